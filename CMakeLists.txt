@@ -1,0 +1,66 @@
+cmake_minimum_required(VERSION 3.20)
+project(tethersim VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(TETHERSIM_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(TETHERSIM_BUILD_BENCH "Build the Google Benchmark suite" ON)
+option(TETHERSIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+# Every dependency comes from Debian's packages; nothing is downloaded.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6.4 REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_path(KLU_INCLUDE_DIR klu.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(KLU_LIBRARY klu REQUIRED)
+
+if(TETHERSIM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_library(tethersim_core
+  src/case_reader.cpp
+  src/case_schema.cpp
+  src/ida_integrator.cpp
+  src/kelvin.cpp
+  src/plant.cpp
+  src/run_writer.cpp
+  src/simulation.cpp
+  src/sparse_pattern.cpp
+  src/state_layout.cpp
+  src/summary.cpp
+)
+target_include_directories(tethersim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                          PRIVATE ${KLU_INCLUDE_DIR} ${HDF5_C_INCLUDE_DIRS})
+target_compile_definitions(tethersim_core PUBLIC TETHERSIM_VERSION="${PROJECT_VERSION}")
+target_compile_options(tethersim_core PRIVATE -Wall -Wextra -Wpedantic)
+target_link_libraries(tethersim_core
+  PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX
+  PRIVATE SUNDIALS::ida SUNDIALS::sunlinsolklu SUNDIALS::sunmatrixsparse SUNDIALS::nvecserial
+          ${KLU_LIBRARY} ${HDF5_C_LIBRARIES})
+
+add_executable(tethersim src/main.cpp)
+target_link_libraries(tethersim PRIVATE tethersim_core CLI11::CLI11)
+target_compile_options(tethersim PRIVATE -Wall -Wextra -Wpedantic)
+
+if(TETHERSIM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(TETHERSIM_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  endif()
+endif()

@@ -1,0 +1,21 @@
+#pragma once
+/// @file case_reader.hpp
+/// Strict TOML case reading: an unknown or missing key, a wrong type, a
+/// non-finite or out-of-range value is an InputError naming the file, the key
+/// and what was expected. `--set KEY=VALUE` overrides are applied first.
+#include <string>
+#include <vector>
+
+#include "tethersim/model.hpp"
+
+namespace tethersim {
+
+/// Reads and validates a case file. `overrides` are "KEY=VALUE" strings whose
+/// VALUE is a TOML value ("64", "[-2.0, 0, 0]", "true").
+Case read_case(const std::string& path, const std::vector<std::string>& overrides = {});
+
+/// As read_case, from TOML text; `origin` names the source in messages.
+Case parse_case(const std::string& toml_text, const std::string& origin,
+                const std::vector<std::string>& overrides = {});
+
+}  // namespace tethersim

@@ -1,0 +1,60 @@
+#pragma once
+/// @file case_schema.hpp
+/// Every case key in one place: its type, unit, range, default and where it
+/// lands in the Model. The case reader, the `--set` parser and the README's
+/// key reference all come from this table.
+#include <functional>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "tethersim/model.hpp"
+
+namespace tethersim {
+
+enum class KeyKind { Real, Integer, Bool, Vector3 };
+
+using KeyValue = std::variant<double, long long, bool, Vec3>;
+
+/// One case key, e.g. "tether.segments".
+struct KeySpec {
+  std::string path;           ///< "section.key"
+  KeyKind kind;
+  std::string unit;           ///< SI unit, "-" when dimensionless
+  double lo = 0.0;            ///< lower bound (Real, Integer; each Vector3 component)
+  double hi = 0.0;            ///< upper bound
+  bool lo_open = false;       ///< lo excluded
+  bool hi_open = false;       ///< hi excluded
+  std::optional<KeyValue> default_value;  ///< std::nullopt: required
+  bool optional_unset = false;            ///< may be absent with no default (e.g. no voltage limit)
+  std::string doc;
+  std::function<void(Case&, const KeyValue&)> assign;
+
+  bool required() const { return !default_value && !optional_unset; }
+  /// "a number in (0, 1e6]" and the like, for error messages.
+  std::string expectation() const;
+  /// Empty when v is in range, otherwise what is wrong.
+  std::string range_error(const KeyValue& v) const;
+};
+
+/// The full table, in README order.
+const std::vector<KeySpec>& case_schema();
+
+/// Key lookup; nullptr when unknown.
+const KeySpec* find_key(const std::string& path);
+
+/// The section names that may appear in a case file.
+std::vector<std::string> case_sections();
+
+/// Markdown table of every key (for the README).
+std::string schema_markdown();
+
+/// Largest accepted tether.segments: refuses absurd sizes up front.
+inline constexpr long long kMaxSegments = 20000;
+/// Largest number of output samples a run may store.
+inline constexpr double kMaxOutputSamples = 2.0e7;
+/// Largest number of stored output values (samples x per-sample values).
+inline constexpr double kMaxOutputValues = 2.0e8;
+
+}  // namespace tethersim

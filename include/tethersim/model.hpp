@@ -1,0 +1,107 @@
+#pragma once
+/// @file model.hpp
+/// The physical model of the space-tethered combination (paper §2, Table 1),
+/// built once from a case and never changed by a run, and the integrator
+/// options, kept apart from the physics.
+#include <Eigen/Core>
+#include <limits>
+#include <string>
+
+namespace tethersim {
+
+using Vec3 = Eigen::Vector3d;
+
+/// A point-mass body (paper assumption 2).
+struct BodyParams {
+  double mass = 0.0;                  ///< dry mass [kg]
+  Vec3 position = Vec3::Zero();       ///< initial position [m]
+  Vec3 velocity = Vec3::Zero();       ///< initial velocity [m/s]
+};
+
+/// The platform: a body that may carry thrust or be held fixed.
+struct PlatformParams : BodyParams {
+  double thrust = 0.0;                ///< thrust F along the tether, away from the target [N] (eq. 1)
+  bool fixed = false;                 ///< infinite mass: the platform does not move
+  double contact_distance = 0.0;      ///< separation at which platform and target collide [m]
+};
+
+/// The tether: Kelvin law per segment (eq. 8-9).
+struct TetherParams {
+  int segments = 1;                   ///< number of Kelvin segments N (1 = the paper's massless spring)
+  double length_total = 0.0;          ///< total tether length L0 [m]
+  double deployed_length = 0.0;       ///< initial unstretched length off the drum L0 - xi0 [m]
+  double radius = 0.0;                ///< tether radius [m]
+  double density = 0.0;               ///< tether material density rho [kg/m^3]
+  double youngs_modulus = 0.0;        ///< elastic modulus E [Pa]
+  double damping = 0.0;               ///< damping coefficient c at the initial deployed length [N/(m/s)]
+  double fracture_tension = 0.0;      ///< tension at which the tether breaks [N]
+
+  double area() const;                ///< cross-section A = pi r^2 [m^2]
+  double EA() const { return youngs_modulus * area(); }          ///< axial stiffness [N]
+  /// Damping parameter sigma = c/k at the initial length (eq. 9) [s].
+  double sigma() const { return damping * deployed_length / EA(); }
+  double linear_density() const { return density * area(); }   ///< mu = rho A [kg/m]
+};
+
+/// Drum and guide rollers (eq. 3-4).
+struct DrumParams {
+  double radius = 0.0;                ///< drum radius R [m]
+  double inertia = 0.0;               ///< drum moment of inertia J [kg m^2]
+  double viscous_friction = 0.0;      ///< viscous friction coefficient b [N m/(rad/s)]
+  double coulomb_torque = 0.0;        ///< Coulomb friction torque tau_c [N m]
+  double roller_friction = 0.0;       ///< guide-roller friction force f_c [N]
+  bool brake = false;                 ///< electromagnetic brake locks the drum
+  /// Drum rate at which the regularised Coulomb sign reaches tanh(1) = 0.76 [rad/s].
+  double coulomb_smoothing = 1e-3;
+};
+
+/// DC servo motor and reducer (eq. 3).
+struct MotorParams {
+  double torque_constant = 0.0;       ///< K_e [V/(rad/s)] = [N m/A]
+  double inductance = 0.0;            ///< L_a [H]
+  double resistance = 0.0;            ///< r_a [ohm]
+  double reduction = 1.0;             ///< reduction ratio i [-]
+  double efficiency = 1.0;            ///< reducer efficiency eta [-]
+  double voltage_limit = std::numeric_limits<double>::infinity();  ///< |U| limit [V]
+};
+
+/// Double closed-loop tension controller (eq. 15-17, Fig. 2).
+struct ControllerParams {
+  bool enabled = false;               ///< false: U = 0 (motor terminals shorted)
+  double outer_gain = 0.0;            ///< K_Tp [N/(m/s)]
+  double kp = 0.0;                    ///< proportional gain [V/N]
+  double ki = 0.0;                    ///< integral gain [V/(N s)]
+  double kd = 0.0;                    ///< derivative gain [V s/N]
+  double sample_rate_hz = 0.0;        ///< 0: continuous control [Hz]
+};
+
+/// Integrator options, apart from the physical model.
+struct SolverOptions {
+  double t_end = 0.0;                 ///< final time [s]
+  double output_dt = 0.01;            ///< output interval [s]
+  double rtol = 1e-8;                 ///< IDA relative tolerance [-]
+  double atol = 1e-9;                 ///< IDA absolute tolerance [state units]
+  long max_steps = 5'000'000;         ///< total internal steps allowed in one run [-]
+  double max_wall_s = 3600.0;         ///< wall-clock limit of one run [s]
+};
+
+/// The physical model. Read-only once built: every thread may share one.
+struct Model {
+  PlatformParams platform;
+  BodyParams target;
+  TetherParams tether;
+  DrumParams drum;
+  MotorParams motor;
+  ControllerParams controller;
+};
+
+/// A validated case: the model, the solver options and the provenance.
+struct Case {
+  std::string name;                   ///< file stem
+  std::string source_path;            ///< file the case was read from
+  std::string toml;                   ///< the full case after overrides, as TOML
+  Model model;
+  SolverOptions solver;
+};
+
+}  // namespace tethersim

@@ -1,0 +1,126 @@
+#pragma once
+/// @file plant.hpp
+/// The space-tethered combination as one DAE in residual form
+/// F(t, y, y') = 0 (paper eq. 1-9, generalised to N lumped segments in 3-D).
+///
+/// Bodies and beads (node n, mass m_n, net tether force f_n):
+/// @f[ \dot r_n - v_n = 0,\qquad m_n \dot v_n - f_n = 0 @f]
+/// with the platform also pushed by the thrust F along the tether (eq. 1).
+/// Drum and motor (eq. 3, 4, 7), with F_{Tl} = F_T + f_c\,\mathrm{sgn}(\omega):
+/// @f[ \dot\varphi - \omega = 0,\qquad
+///     J\dot\omega + b\omega - \eta i K_e I_a + (\tau_c + R f_c)\,s(\omega) + R F_T = 0 @f]
+/// @f[ L_a \dot I_a - U + i K_e \omega + r_a I_a = 0 @f]
+/// where s(omega) = tanh(omega/omega_s) regularises sgn(omega) (drum.coulomb_smoothing),
+/// and phi measures the tether wound on the drum, xi = phi R (eq. 5): paying
+/// out turns phi down. The deployed unstretched length is L0 - phi R; the
+/// first segment (at the drum) absorbs the pay-out, the others keep their
+/// rest length. N = 1 is the paper's massless spring.
+///
+/// The Plant is built once from the Model and never changes: threads share
+/// it. Everything a run changes lives in a DiscreteState owned by the caller.
+#include <cstdint>
+#include <vector>
+
+#include "tethersim/kelvin.hpp"
+#include "tethersim/model.hpp"
+#include "tethersim/sparse_pattern.hpp"
+#include "tethersim/state_layout.hpp"
+
+namespace tethersim {
+
+enum class SegmentMode : uint8_t { Slack = 0, Taut = 1, Broken = 2 };
+
+/// The discrete part of the state, switched only at events.
+struct DiscreteState {
+  std::vector<SegmentMode> segment;   ///< per segment
+  bool drum_locked = false;           ///< brake on, or tether end reached
+};
+
+/// What the root functions mean, in order (see Plant::roots).
+enum class RootKind { SegmentElongation, SegmentForce, SegmentRupture, Collision, TetherEnd, ReelInLimit };
+
+struct RootInfo {
+  RootKind kind;
+  int segment;  ///< segment index, -1 when not a segment root
+};
+
+class Plant {
+ public:
+  explicit Plant(const Model& model);
+
+  const Model& model() const { return model_; }
+  const StateLayout& layout() const { return layout_; }
+  const SparsePattern& pattern() const { return pattern_; }
+  int size() const { return layout_.size(); }
+
+  /// Initial state from the case: the tether straight between the bodies,
+  /// beads evenly spaced with linearly interpolated velocities. y' is left
+  /// for IDACalcIC (set to zero here).
+  void initial_state(std::vector<double>& y, std::vector<double>& yp, DiscreteState& ds) const;
+
+  /// F(t, y, y'). Returns 0, or > 0 (recoverable) when the state is outside
+  /// the model's domain (a segment of zero length).
+  int residual(double t, const double* y, const double* yp, const DiscreteState& ds, double* F) const;
+
+  /// Values of dF/dy + cj dF/dy' in the slots of pattern().
+  int jacobian(double t, double cj, const double* y, const double* yp, const DiscreteState& ds,
+               double* values) const;
+
+  int num_roots() const { return static_cast<int>(roots_.size()); }
+  const RootInfo& root_info(int i) const { return roots_[static_cast<size_t>(i)]; }
+  void roots(double t, const double* y, const DiscreteState& ds, double* g) const;
+
+  // ---- derived quantities (pure functions of y and the discrete state) ----
+  double rest_length(const double* y, int segment) const;          ///< [m]
+  double rest_length_rate(const double* y, int segment) const;     ///< [m/s]
+  double deployed_length(const double* y) const;                   ///< L0 - phi R [m]
+  SegmentKinematics kinematics(const double* y, int segment) const;
+  double kelvin_force(const double* y, int segment) const;         ///< k delta + c delta_dot [N]
+  double tension(const double* y, const DiscreteState& ds, int segment) const;  ///< [N]
+  double motor_voltage(double t, const double* y, const DiscreteState& ds) const;  ///< U [V]
+  double node_mass(int node) const { return node_mass_[static_cast<size_t>(node)]; }  ///< [kg]
+  /// Platform mass including the wound tether (N > 1) [kg].
+  double platform_total_mass(const double* y) const;
+  /// Unit vector of the initial line of sight, from the target to the platform.
+  const Vec3& line_of_sight() const { return line_of_sight_; }
+  /// Separation of platform and target along the initial line of sight [m].
+  double separation(const double* y) const;
+  /// Relative velocity (v_platform - v_target) along the current line of sight [m/s].
+  double delta_v(const double* y) const;
+  /// Mode of a segment from its state, used at start and after events.
+  SegmentMode mode_from_state(const double* y, int segment) const;
+
+  double sigma() const { return sigma_; }
+  double EA() const { return EA_; }
+
+ private:
+  struct SegmentSlots {
+    int block[2][4][9];   ///< rows (vel a, vel b) x cols (pos a, pos b, vel a, vel b), column-major 3x3
+    int drum_col[2][2][3];///< segment 0 only: rows (vel a, vel b) x cols (phi, omega)
+    int drum_row[4][3];   ///< segment 0 only: row omega x cols (pos a, pos b, vel a, vel b)
+  };
+  void build_pattern();
+  Vec3 node_pos(const double* y, int n) const { return Eigen::Map<const Vec3>(y + layout_.pos(n)); }
+  Vec3 node_vel(const double* y, int n) const { return Eigen::Map<const Vec3>(y + layout_.vel(n)); }
+  bool node_free(int n) const { return !(n == 0 && model_.platform.fixed); }
+
+  Model model_;
+  StateLayout layout_;
+  SparsePattern pattern_;
+  double EA_ = 0.0, sigma_ = 0.0;
+  double fixed_rest_length_ = 0.0;       ///< rest length of segments 1..N-1 [m]
+  double min_rest_length_ = 0.0;         ///< reel-in limit of the first segment [m]
+  std::vector<double> node_mass_;
+  Vec3 line_of_sight_;
+  std::vector<RootInfo> roots_;
+  std::vector<SegmentSlots> seg_slots_;
+  struct NodeSlots {
+    int pp[3];  ///< (pos, pos) diagonal
+    int pv[3];  ///< (pos, vel) diagonal
+    int vv[3];  ///< (vel, vel) diagonal
+  };
+  std::vector<NodeSlots> node_slots_;
+  int slot_phi_phi_, slot_phi_omega_, slot_omega_omega_, slot_omega_phi_, slot_omega_I_, slot_I_I_, slot_I_omega_;
+};
+
+}  // namespace tethersim

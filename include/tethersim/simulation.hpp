@@ -1,0 +1,89 @@
+#pragma once
+/// @file simulation.hpp
+/// One run of a case: a pure function of the case. It owns its integrator
+/// and workspace, so runs on different threads share nothing but the case.
+#include <atomic>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tethersim/ida_integrator.hpp"
+#include "tethersim/model.hpp"
+
+namespace tethersim {
+
+/// Stored time series (row-major; nt samples).
+struct TimeSeries {
+  int beads = 0;                          ///< nb (0 for N = 1)
+  int segments = 1;                       ///< ns
+  std::vector<double> time;               ///< [s]
+  std::vector<double> platform_position;  ///< (nt,3) [m]
+  std::vector<double> platform_velocity;  ///< (nt,3) [m/s]
+  std::vector<double> platform_mass;      ///< (nt) [kg]
+  std::vector<double> target_position;    ///< (nt,3) [m]
+  std::vector<double> target_velocity;    ///< (nt,3) [m/s]
+  std::vector<double> tension_drum;       ///< F_T leaving the mechanism [N]
+  std::vector<double> tension_target;     ///< [N]
+  std::vector<double> deployed_length;    ///< unstretched, off the drum [m]
+  std::vector<double> drum_angle;         ///< phi [rad]
+  std::vector<double> drum_rate;          ///< omega [rad/s]
+  std::vector<double> motor_current;      ///< I_a [A]
+  std::vector<double> motor_voltage;      ///< U [V]
+  std::vector<double> tension_ref;        ///< F_Tref [N] (NaN without controller)
+  std::vector<double> delta_v;            ///< Delta v [m/s]
+  std::vector<double> node_position;      ///< (nt,nb,3) [m]
+  std::vector<double> node_velocity;      ///< (nt,nb,3) [m/s]
+  std::vector<double> node_mass;          ///< (nt,nb) [kg]
+  std::vector<double> segment_rest_length;///< (nt,ns) [m]
+  std::vector<double> segment_tension;    ///< (nt,ns) [N]
+  size_t samples() const { return time.size(); }
+};
+
+struct Event {
+  double time;          ///< [s]
+  std::string kind;     ///< slack, taut, rupture, collision, tether_end, reel_in_limit
+  std::string detail;
+};
+
+/// The run summary of SPEC.md (`run --json`).
+struct RunMetrics {
+  double peak_tension_N = 0.0;
+  double t_peak_tension_s = 0.0;
+  std::optional<double> first_slack_s;
+  std::optional<double> min_tension_after_first_peak_N;
+  bool collision = false;
+  std::optional<double> collision_time_s;
+  bool rupture = false;
+  std::optional<double> rupture_time_s;
+  double final_delta_v_mps = 0.0;
+  double final_target_velocity_mps = 0.0;   ///< x component
+  double deployed_length_final_m = 0.0;     ///< paid out since t = 0
+  double max_motor_voltage_V = 0.0;         ///< max |U|
+  double max_motor_current_A = 0.0;         ///< max |I_a|
+  double t_final_s = 0.0;
+};
+
+struct RunResult {
+  TimeSeries series;
+  std::vector<Event> events;
+  RunMetrics metrics;
+  SolverCounters counters;
+  std::string end_reason;   ///< t_end, collision, reel_in_limit
+  int segments = 1;
+  double wall_time_s = 0.0;
+};
+
+struct RunOptions {
+  /// Called after each internal step with (t, t_end); may be empty.
+  std::function<void(double, double)> progress;
+  /// When set and true, the run stops with a RunError.
+  const std::atomic<bool>* cancel = nullptr;
+  bool store_series = true;
+};
+
+/// Runs the case to t_end or to a terminating event. Throws RunError when
+/// the solver fails, the step budget or the wall-time limit is exceeded.
+RunResult simulate(const Case& c, const RunOptions& opt = {});
+
+}  // namespace tethersim

@@ -1,0 +1,46 @@
+#pragma once
+/// @file state_layout.hpp
+/// Every offset into the DAE state y. No index arithmetic anywhere else.
+///
+/// Node n = 0 is the platform (the tether's exit point rides with it), nodes
+/// 1..N-1 are the tether beads, node N is the target. Each node holds its
+/// position and velocity (6 entries, contiguous, so the Jacobian is block
+/// banded in the node index). The drum angle phi, drum rate omega and armature
+/// current I_a follow, then the controller states when the controller is on.
+#include <vector>
+
+namespace tethersim {
+
+struct Model;
+
+class StateLayout {
+ public:
+  StateLayout() = default;
+  /// Layout for N segments; `controller_states` extra differential states.
+  StateLayout(int segments, int controller_states);
+  explicit StateLayout(const Model& model);
+
+  int segments() const { return segments_; }
+  int nodes() const { return segments_ + 1; }        ///< platform, beads, target
+  int beads() const { return segments_ - 1; }
+  int platform_node() const { return 0; }
+  int target_node() const { return segments_; }
+
+  int pos(int node, int axis = 0) const { return 6 * node + axis; }      ///< r_node [m]
+  int vel(int node, int axis = 0) const { return 6 * node + 3 + axis; }  ///< v_node [m/s]
+  int drum_angle() const { return 6 * nodes(); }                        ///< phi [rad]
+  int drum_rate() const { return 6 * nodes() + 1; }                     ///< omega [rad/s]
+  int current() const { return 6 * nodes() + 2; }                      ///< I_a [A]
+  int controller(int k) const { return 6 * nodes() + 3 + k; }           ///< controller state k
+  int controller_states() const { return controller_states_; }
+  int size() const { return 6 * nodes() + 3 + controller_states_; }
+
+  /// IDA's id vector: 1 for a differential component, 0 for an algebraic one.
+  std::vector<double> differential_id() const;
+
+ private:
+  int segments_ = 1;
+  int controller_states_ = 0;
+};
+
+}  // namespace tethersim

@@ -1,0 +1,204 @@
+#include "tethersim/case_reader.hpp"
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#define TOML_EXCEPTIONS 1
+#include <toml++/toml.h>
+
+#include "tethersim/case_schema.hpp"
+#include "tethersim/errors.hpp"
+
+namespace tethersim {
+namespace {
+
+std::string type_name(const toml::node& n) {
+  switch (n.type()) {
+    case toml::node_type::string: return "a string";
+    case toml::node_type::integer: return "an integer";
+    case toml::node_type::floating_point: return "a number";
+    case toml::node_type::boolean: return "a boolean";
+    case toml::node_type::array: return "an array";
+    case toml::node_type::table: return "a table";
+    default: return "a date or time";
+  }
+}
+
+[[noreturn]] void fail(const std::string& origin, const std::string& key, const std::string& what) {
+  throw InputError(origin + ": key '" + key + "': " + what);
+}
+
+// Converts a TOML node to the key's kind, or throws naming the key.
+KeyValue convert(const KeySpec& spec, const toml::node& n, const std::string& origin) {
+  const std::string wrong = "expected " + spec.expectation() + ", got " + type_name(n);
+  auto number = [&](const toml::node& x) -> double {
+    if (auto f = x.as_floating_point()) return f->get();
+    if (auto i = x.as_integer()) return static_cast<double>(i->get());
+    fail(origin, spec.path, "expected " + spec.expectation() + ", got an array holding " + type_name(x));
+  };
+  switch (spec.kind) {
+    case KeyKind::Bool:
+      if (auto b = n.as_boolean()) return b->get();
+      fail(origin, spec.path, wrong);
+    case KeyKind::Integer:
+      if (auto i = n.as_integer()) return static_cast<long long>(i->get());
+      fail(origin, spec.path, wrong);
+    case KeyKind::Real:
+      return number(n);
+    case KeyKind::Vector3: {
+      auto a = n.as_array();
+      if (!a || a->size() != 3) fail(origin, spec.path, wrong + (a ? " of " + std::to_string(a->size()) : std::string()));
+      Vec3 v;
+      for (int j = 0; j < 3; ++j) v[j] = number(*a->get(static_cast<size_t>(j)));
+      return v;
+    }
+  }
+  fail(origin, spec.path, wrong);
+}
+
+std::string list_keys(const std::string& section) {
+  std::string out;
+  for (const KeySpec& k : case_schema())
+    if (k.path.rfind(section + ".", 0) == 0) out += (out.empty() ? "" : ", ") + k.path.substr(section.size() + 1);
+  return out;
+}
+
+std::string list_sections() {
+  std::string out;
+  for (const std::string& s : case_sections()) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+
+// Applies one "KEY=VALUE" override to the parsed table.
+void apply_override(toml::table& root, const std::string& text) {
+  const std::string origin = "--set '" + text + "'";
+  const auto eq = text.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError(origin + ": expected KEY=VALUE, e.g. --set tether.segments=64");
+  std::string key = text.substr(0, eq);
+  const std::string value = text.substr(eq + 1);
+  while (!key.empty() && std::isspace(static_cast<unsigned char>(key.back()))) key.pop_back();
+  const KeySpec* spec = find_key(key);
+  if (!spec) {
+    const std::string sec = key.substr(0, key.find('.'));
+    std::string known = list_keys(sec);
+    throw InputError(origin + ": unknown key '" + key + "'" +
+                     (known.empty() ? "; sections are " + list_sections() : "; keys of [" + sec + "] are " + known));
+  }
+  toml::table parsed;
+  try {
+    parsed = toml::parse("v = " + value, std::string_view{"--set"});
+  } catch (const toml::parse_error& e) {
+    fail(origin, key, "value is not a TOML value (" + std::string(e.description()) + "); expected " +
+                          spec->expectation());
+  }
+  if (parsed.size() != 1 || !parsed.contains("v"))
+    fail(origin, key, "expected a single TOML value, " + spec->expectation());
+  const std::string sec = key.substr(0, key.find('.'));
+  const std::string leaf = key.substr(key.find('.') + 1);
+  toml::node* s = root.get(sec);
+  if (s && !s->is_table())
+    fail(origin, key, "section [" + sec + "] is " + type_name(*s) + " in the case, not a table");
+  if (!s) root.insert(sec, toml::table{});
+  toml::table& t = *root.get(sec)->as_table();
+  t.insert_or_assign(leaf, *parsed.get("v"));
+}
+
+void cross_check(const Case& c, const std::string& origin) {
+  const Model& m = c.model;
+  if (m.tether.deployed_length > m.tether.length_total)
+    fail(origin, "tether.deployed_length",
+         "expected at most tether.length_total = " + std::to_string(m.tether.length_total) + " m");
+  if (c.solver.output_dt > c.solver.t_end)
+    fail(origin, "simulation.output_dt", "expected at most simulation.t_end");
+  const double sep = (m.platform.position - m.target.position).norm();
+  if (!(sep > m.platform.contact_distance))
+    fail(origin, "platform.position",
+         "the bodies start in contact: separation " + std::to_string(sep) +
+             " m must exceed platform.contact_distance");
+  const double samples = c.solver.t_end / c.solver.output_dt + 1.0;
+  if (samples > kMaxOutputSamples)
+    fail(origin, "simulation.output_dt",
+         "t_end/output_dt = " + std::to_string(samples) + " samples exceeds the limit of " +
+             std::to_string(static_cast<long long>(kMaxOutputSamples)));
+  const double values = samples * (30.0 + 8.0 * m.tether.segments);
+  if (values > kMaxOutputValues)
+    fail(origin, "simulation.output_dt",
+         "the time series would hold " + std::to_string(values) + " values (limit " +
+             std::to_string(static_cast<long long>(kMaxOutputValues)) +
+             "): raise output_dt or lower tether.segments");
+  if (m.controller.enabled && m.drum.brake)
+    fail(origin, "controller.enabled", "the controller cannot act with drum.brake = true");
+}
+
+}  // namespace
+
+Case parse_case(const std::string& toml_text, const std::string& origin,
+                const std::vector<std::string>& overrides) {
+  toml::table root;
+  try {
+    root = toml::parse(toml_text, std::string_view{origin});
+  } catch (const toml::parse_error& e) {
+    const auto& where = e.source().begin;
+    throw InputError(origin + ":" + std::to_string(where.line) + ":" + std::to_string(where.column) +
+                     ": TOML syntax error: " + std::string(e.description()));
+  }
+  for (const std::string& o : overrides) apply_override(root, o);
+
+  // Unknown sections and keys first: a typo must never fall back to a default.
+  for (auto&& [sec_key, sec_node] : root) {
+    const std::string sec(sec_key.str());
+    const auto sections = case_sections();
+    if (std::find(sections.begin(), sections.end(), sec) == sections.end())
+      throw InputError(origin + ": unknown section or key '" + sec + "'; sections are " + list_sections());
+    const toml::table* t = sec_node.as_table();
+    if (!t) fail(origin, sec, "expected a table [" + sec + "], got " + type_name(sec_node));
+    for (auto&& [k, node] : *t) {
+      const std::string path = sec + "." + std::string(k.str());
+      if (!find_key(path))
+        throw InputError(origin + ": unknown key '" + path + "'; keys of [" + sec + "] are " + list_keys(sec));
+      (void)node;
+    }
+  }
+
+  Case c;
+  c.source_path = origin;
+  c.name = std::filesystem::path(origin).stem().string();
+  for (const KeySpec& spec : case_schema()) {
+    const std::string sec = spec.path.substr(0, spec.path.find('.'));
+    const std::string leaf = spec.path.substr(spec.path.find('.') + 1);
+    const toml::node* n = nullptr;
+    if (const toml::table* t = root.get_as<toml::table>(sec)) n = t->get(leaf);
+    if (!n) {
+      if (spec.required()) fail(origin, spec.path, "missing; expected " + spec.expectation());
+      if (spec.default_value) spec.assign(c, *spec.default_value);
+      continue;
+    }
+    const KeyValue v = convert(spec, *n, origin);
+    const std::string err = spec.range_error(v);
+    if (!err.empty()) fail(origin, spec.path, err);
+    spec.assign(c, v);
+  }
+  cross_check(c, origin);
+  std::ostringstream text;
+  text << root;
+  c.toml = text.str();
+  return c;
+}
+
+Case read_case(const std::string& path, const std::vector<std::string>& overrides) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError(path + ": no such case file (expected a readable TOML file)");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open the case file for reading");
+  std::ostringstream buf;
+  buf << in.rdbuf();
+  const std::string text = buf.str();
+  if (text.size() > (16u << 20)) throw InputError(path + ": case file larger than 16 MiB");
+  return parse_case(text, path, overrides);
+}
+
+}  // namespace tethersim

@@ -1,0 +1,287 @@
+#include "tethersim/case_schema.hpp"
+
+#include <cmath>
+#include <set>
+#include <sstream>
+
+namespace tethersim {
+namespace {
+
+
+std::string fmt(double x) {
+  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
+std::string value_text(const KeyValue& v) {
+  if (auto d = std::get_if<double>(&v)) return fmt(*d);
+  if (auto i = std::get_if<long long>(&v)) return std::to_string(*i);
+  if (auto b = std::get_if<bool>(&v)) return *b ? "true" : "false";
+  const Vec3& x = std::get<Vec3>(v);
+  return "[" + fmt(x[0]) + ", " + fmt(x[1]) + ", " + fmt(x[2]) + "]";
+}
+
+// Builders keep the table below readable.
+KeySpec real(std::string path, std::string unit, double lo, double hi, bool lo_open, bool hi_open,
+             std::optional<double> def, std::string doc, std::function<void(Case&, double)> set) {
+  KeySpec k;
+  k.path = std::move(path);
+  k.kind = KeyKind::Real;
+  k.unit = std::move(unit);
+  k.lo = lo;
+  k.hi = hi;
+  k.lo_open = lo_open;
+  k.hi_open = hi_open;
+  if (def) k.default_value = KeyValue{*def};
+  k.doc = std::move(doc);
+  k.assign = [set](Case& c, const KeyValue& v) { set(c, std::get<double>(v)); };
+  return k;
+}
+
+KeySpec positive(std::string path, std::string unit, double hi, std::optional<double> def,
+                 std::string doc, std::function<void(Case&, double)> set) {
+  return real(std::move(path), std::move(unit), 0.0, hi, true, false, def, std::move(doc),
+              std::move(set));
+}
+
+KeySpec nonnegative(std::string path, std::string unit, double hi, std::optional<double> def,
+                    std::string doc, std::function<void(Case&, double)> set) {
+  return real(std::move(path), std::move(unit), 0.0, hi, false, false, def, std::move(doc),
+              std::move(set));
+}
+
+KeySpec integer(std::string path, long long lo, long long hi, std::optional<long long> def,
+                std::string doc, std::function<void(Case&, long long)> set) {
+  KeySpec k;
+  k.path = std::move(path);
+  k.kind = KeyKind::Integer;
+  k.unit = "-";
+  k.lo = static_cast<double>(lo);
+  k.hi = static_cast<double>(hi);
+  if (def) k.default_value = KeyValue{*def};
+  k.doc = std::move(doc);
+  k.assign = [set](Case& c, const KeyValue& v) { set(c, std::get<long long>(v)); };
+  return k;
+}
+
+KeySpec boolean(std::string path, std::optional<bool> def, std::string doc,
+                std::function<void(Case&, bool)> set) {
+  KeySpec k;
+  k.path = std::move(path);
+  k.kind = KeyKind::Bool;
+  k.unit = "-";
+  if (def) k.default_value = KeyValue{*def};
+  k.doc = std::move(doc);
+  k.assign = [set](Case& c, const KeyValue& v) { set(c, std::get<bool>(v)); };
+  return k;
+}
+
+KeySpec vector3(std::string path, std::string unit, double bound, std::string doc,
+                std::function<void(Case&, const Vec3&)> set) {
+  KeySpec k;
+  k.path = std::move(path);
+  k.kind = KeyKind::Vector3;
+  k.unit = std::move(unit);
+  k.lo = -bound;
+  k.hi = bound;
+  k.doc = std::move(doc);
+  k.assign = [set](Case& c, const KeyValue& v) { set(c, std::get<Vec3>(v)); };
+  return k;
+}
+
+std::vector<KeySpec> build_schema() {
+  std::vector<KeySpec> s;
+  // [simulation]
+  s.push_back(positive("simulation.t_end", "s", 1e7, std::nullopt, "final time",
+                       [](Case& c, double v) { c.solver.t_end = v; }));
+  s.push_back(positive("simulation.output_dt", "s", 1e7, 0.01, "interval of the stored time series",
+                       [](Case& c, double v) { c.solver.output_dt = v; }));
+  s.push_back(real("simulation.rtol", "-", 1e-14, 1e-2, false, false, 1e-8,
+                   "IDA relative tolerance", [](Case& c, double v) { c.solver.rtol = v; }));
+  s.push_back(real("simulation.atol", "state units", 1e-16, 1.0, false, false, 1e-9,
+                   "IDA absolute tolerance (m, m/s, rad, rad/s, A)",
+                   [](Case& c, double v) { c.solver.atol = v; }));
+  s.push_back(integer("simulation.max_steps", 100, 1'000'000'000, 5'000'000,
+                      "internal IDA steps allowed in one run",
+                      [](Case& c, long long v) { c.solver.max_steps = static_cast<long>(v); }));
+  s.push_back(positive("simulation.max_wall_time", "s", 1e6, 3600.0,
+                       "wall-clock limit of one run: past it the run fails",
+                       [](Case& c, double v) { c.solver.max_wall_s = v; }));
+  // [platform]
+  s.push_back(positive("platform.mass", "kg", 1e9, std::nullopt, "platform dry mass m1",
+                       [](Case& c, double v) { c.model.platform.mass = v; }));
+  s.push_back(vector3("platform.position", "m", 1e9, "initial position x1",
+                      [](Case& c, const Vec3& v) { c.model.platform.position = v; }));
+  s.push_back(vector3("platform.velocity", "m/s", 1e5, "initial velocity v1",
+                      [](Case& c, const Vec3& v) { c.model.platform.velocity = v; }));
+  s.push_back(real("platform.thrust", "N", -1e7, 1e7, false, false, 0.0,
+                   "thrust F along the tether, away from the target (eq. 1)",
+                   [](Case& c, double v) { c.model.platform.thrust = v; }));
+  s.push_back(boolean("platform.fixed", false, "infinite mass: the platform never moves",
+                      [](Case& c, bool v) { c.model.platform.fixed = v; }));
+  s.push_back(nonnegative("platform.contact_distance", "m", 1e6, 0.0,
+                          "separation along the initial line of sight at which the bodies collide",
+                          [](Case& c, double v) { c.model.platform.contact_distance = v; }));
+  // [target]
+  s.push_back(positive("target.mass", "kg", 1e9, std::nullopt, "target mass m2",
+                       [](Case& c, double v) { c.model.target.mass = v; }));
+  s.push_back(vector3("target.position", "m", 1e9, "initial position x2",
+                      [](Case& c, const Vec3& v) { c.model.target.position = v; }));
+  s.push_back(vector3("target.velocity", "m/s", 1e5, "initial velocity v2",
+                      [](Case& c, const Vec3& v) { c.model.target.velocity = v; }));
+  // [tether]
+  s.push_back(integer("tether.segments", 1, kMaxSegments, 1,
+                      "Kelvin segments N (1 = the paper's massless spring)",
+                      [](Case& c, long long v) { c.model.tether.segments = static_cast<int>(v); }));
+  s.push_back(positive("tether.length_total", "m", 1e8, std::nullopt, "total tether length L0",
+                       [](Case& c, double v) { c.model.tether.length_total = v; }));
+  s.push_back(positive("tether.deployed_length", "m", 1e8, std::nullopt,
+                       "initial unstretched length off the drum, L0 - xi0",
+                       [](Case& c, double v) { c.model.tether.deployed_length = v; }));
+  s.push_back(positive("tether.radius", "m", 1.0, std::nullopt, "tether radius r (A = pi r^2)",
+                       [](Case& c, double v) { c.model.tether.radius = v; }));
+  s.push_back(positive("tether.density", "kg/m^3", 1e5, 1440.0,
+                       "material density rho (bead masses; unused for N = 1)",
+                       [](Case& c, double v) { c.model.tether.density = v; }));
+  s.push_back(positive("tether.youngs_modulus", "Pa", 1e13, std::nullopt, "elastic modulus E",
+                       [](Case& c, double v) { c.model.tether.youngs_modulus = v; }));
+  s.push_back(nonnegative("tether.damping", "N/(m/s)", 1e9, std::nullopt,
+                          "Kelvin damping c at the initial deployed length (sigma = c/k, eq. 9)",
+                          [](Case& c, double v) { c.model.tether.damping = v; }));
+  s.push_back(positive("tether.fracture_tension", "N", 1e10, std::nullopt,
+                       "tension at which the tether breaks",
+                       [](Case& c, double v) { c.model.tether.fracture_tension = v; }));
+  // [drum]
+  s.push_back(positive("drum.radius", "m", 100.0, std::nullopt, "drum radius R",
+                       [](Case& c, double v) { c.model.drum.radius = v; }));
+  s.push_back(positive("drum.inertia", "kg m^2", 1e6, std::nullopt, "drum moment of inertia J",
+                       [](Case& c, double v) { c.model.drum.inertia = v; }));
+  s.push_back(nonnegative("drum.viscous_friction", "N m/(rad/s)", 1e6, std::nullopt,
+                          "viscous friction b",
+                          [](Case& c, double v) { c.model.drum.viscous_friction = v; }));
+  s.push_back(nonnegative("drum.coulomb_torque", "N m", 1e6, std::nullopt,
+                          "Coulomb friction torque tau_c",
+                          [](Case& c, double v) { c.model.drum.coulomb_torque = v; }));
+  s.push_back(nonnegative("drum.roller_friction", "N", 1e6, std::nullopt,
+                          "guide-roller friction f_c (eq. 4)",
+                          [](Case& c, double v) { c.model.drum.roller_friction = v; }));
+  s.push_back(boolean("drum.brake", false, "the brake locks the drum for the whole run",
+                      [](Case& c, bool v) { c.model.drum.brake = v; }));
+  s.push_back(positive("drum.coulomb_smoothing", "rad/s", 1e3, 1e-3,
+                       "drum rate scale of the Coulomb regularisation sgn(w) ~ tanh(w/w_s)",
+                       [](Case& c, double v) { c.model.drum.coulomb_smoothing = v; }));
+  // [motor]
+  s.push_back(positive("motor.torque_constant", "N m/A", 1e3, std::nullopt,
+                       "torque constant K_e (= back-EMF constant, V/(rad/s))",
+                       [](Case& c, double v) { c.model.motor.torque_constant = v; }));
+  s.push_back(positive("motor.inductance", "H", 1e3, std::nullopt, "armature inductance L_a",
+                       [](Case& c, double v) { c.model.motor.inductance = v; }));
+  s.push_back(positive("motor.resistance", "ohm", 1e6, std::nullopt, "armature resistance r_a",
+                       [](Case& c, double v) { c.model.motor.resistance = v; }));
+  s.push_back(positive("motor.reduction", "-", 1e5, std::nullopt, "reduction ratio i",
+                       [](Case& c, double v) { c.model.motor.reduction = v; }));
+  s.push_back(real("motor.efficiency", "-", 0.0, 1.0, true, false, std::nullopt,
+                   "reducer efficiency eta", [](Case& c, double v) { c.model.motor.efficiency = v; }));
+  {
+    KeySpec k = positive("motor.voltage_limit", "V", 1e6, std::nullopt,
+                         "armature voltage limit |U| (absent: unlimited)",
+                         [](Case& c, double v) { c.model.motor.voltage_limit = v; });
+    k.optional_unset = true;
+    s.push_back(std::move(k));
+  }
+  // [controller]
+  s.push_back(boolean("controller.enabled", false,
+                      "double closed-loop tension control (false: U = 0, terminals shorted)",
+                      [](Case& c, bool v) { c.model.controller.enabled = v; }));
+  s.push_back(nonnegative("controller.outer_gain", "N/(m/s)", 1e9, 0.0, "outer-loop gain K_Tp (eq. 16)",
+                          [](Case& c, double v) { c.model.controller.outer_gain = v; }));
+  s.push_back(nonnegative("controller.kp", "V/N", 1e6, 0.0, "inner PID proportional gain",
+                          [](Case& c, double v) { c.model.controller.kp = v; }));
+  s.push_back(nonnegative("controller.ki", "V/(N s)", 1e9, 0.0, "inner PID integral gain",
+                          [](Case& c, double v) { c.model.controller.ki = v; }));
+  s.push_back(nonnegative("controller.kd", "V s/N", 1e3, 0.0, "inner PID derivative gain",
+                          [](Case& c, double v) { c.model.controller.kd = v; }));
+  s.push_back(nonnegative("controller.sample_rate_hz", "Hz", 1e6, 0.0,
+                          "sampled-data rate with zero-order hold (0: continuous)",
+                          [](Case& c, double v) { c.model.controller.sample_rate_hz = v; }));
+  return s;
+}
+
+}  // namespace
+
+std::string KeySpec::expectation() const {
+  switch (kind) {
+    case KeyKind::Bool:
+      return "a boolean (true or false)";
+    case KeyKind::Integer:
+      return "an integer in [" + fmt(lo) + ", " + fmt(hi) + "]";
+    case KeyKind::Real:
+      return "a finite number in " + std::string(lo_open ? "(" : "[") + fmt(lo) + ", " + fmt(hi) +
+             (hi_open ? ")" : "]") + " " + unit;
+    case KeyKind::Vector3:
+      return "an array of 3 finite numbers, each in [" + fmt(lo) + ", " + fmt(hi) + "] " + unit;
+  }
+  return "";
+}
+
+std::string KeySpec::range_error(const KeyValue& v) const {
+  auto out_of_range = [&](double x) {
+    if (!std::isfinite(x)) return true;
+    if (x < lo || (lo_open && x == lo)) return true;
+    if (x > hi || (hi_open && x == hi)) return true;
+    return false;
+  };
+  bool bad = false;
+  if (auto d = std::get_if<double>(&v)) bad = out_of_range(*d);
+  if (auto i = std::get_if<long long>(&v)) bad = out_of_range(static_cast<double>(*i));
+  if (auto x = std::get_if<Vec3>(&v))
+    for (int j = 0; j < 3; ++j) bad = bad || out_of_range((*x)[j]);
+  if (!bad) return "";
+  return "expected " + expectation() + ", got " + value_text(v);
+}
+
+const std::vector<KeySpec>& case_schema() {
+  static const std::vector<KeySpec> schema = build_schema();
+  return schema;
+}
+
+const KeySpec* find_key(const std::string& path) {
+  for (const KeySpec& k : case_schema())
+    if (k.path == path) return &k;
+  return nullptr;
+}
+
+std::vector<std::string> case_sections() {
+  std::vector<std::string> out;
+  std::set<std::string> seen;
+  for (const KeySpec& k : case_schema()) {
+    std::string sec = k.path.substr(0, k.path.find('.'));
+    if (seen.insert(sec).second) out.push_back(sec);
+  }
+  return out;
+}
+
+std::string schema_markdown() {
+  std::ostringstream o;
+  o << "| key | unit | range | default | meaning |\n|---|---|---|---|---|\n";
+  for (const KeySpec& k : case_schema()) {
+    std::string range;
+    switch (k.kind) {
+      case KeyKind::Bool: range = "true, false"; break;
+      case KeyKind::Integer: range = "[" + fmt(k.lo) + ", " + fmt(k.hi) + "]"; break;
+      case KeyKind::Real:
+        range = std::string(k.lo_open ? "(" : "[") + fmt(k.lo) + ", " + fmt(k.hi) + (k.hi_open ? ")" : "]");
+        break;
+      case KeyKind::Vector3: range = "3 numbers in [" + fmt(k.lo) + ", " + fmt(k.hi) + "]"; break;
+    }
+    std::string def = k.default_value ? value_text(*k.default_value)
+                                      : (k.optional_unset ? "unset" : "**required**");
+    o << "| `" << k.path << "` | " << k.unit << " | " << range << " | " << def << " | " << k.doc
+      << " |\n";
+  }
+  return o.str();
+}
+
+}  // namespace tethersim

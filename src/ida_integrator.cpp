@@ -1,0 +1,239 @@
+#include "tethersim/ida_integrator.hpp"
+
+#include <ida/ida.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_klu.h>
+#include <sunmatrix/sunmatrix_sparse.h>
+
+#include <algorithm>
+#include <cstring>
+#include <sstream>
+
+#include "tethersim/errors.hpp"
+
+namespace tethersim {
+
+static_assert(sizeof(sunindextype) == sizeof(int64_t), "tethersim expects SUNDIALS with 64-bit indices");
+
+struct IdaIntegrator::Impl {
+  DaeSystem* sys = nullptr;
+  SUNContext ctx = nullptr;
+  N_Vector yy = nullptr, yp = nullptr, id = nullptr;
+  SUNMatrix A = nullptr;
+  SUNLinearSolver LS = nullptr;
+  void* mem = nullptr;
+  std::exception_ptr pending;     ///< exception caught inside a callback
+  std::string last_message;       ///< IDA's last error message
+  SolverCounters done;            ///< counters of finished segments (before the last reinit)
+
+  // Every SUNDIALS return code goes through here.
+  void check(int flag, const char* fn) const {
+    if (flag >= 0) return;
+    std::ostringstream s;
+    s << fn << " failed with flag " << flag;
+    if (!last_message.empty()) s << ": " << last_message;
+    throw RunError(s.str());
+  }
+  void rethrow_pending() {
+    if (pending) {
+      auto p = pending;
+      pending = nullptr;
+      std::rethrow_exception(p);
+    }
+  }
+  SolverCounters live() const {
+    SolverCounters c;
+    long v = 0;
+    IDAGetNumSteps(mem, &v), c.steps = v;
+    IDAGetNumResEvals(mem, &v), c.residual_evals = v;
+    IDAGetNumJacEvals(mem, &v), c.jacobian_evals = v;
+    IDAGetNumNonlinSolvIters(mem, &v), c.nonlinear_iters = v;
+    IDAGetNumNonlinSolvConvFails(mem, &v), c.nonlinear_conv_fails = v;
+    IDAGetNumErrTestFails(mem, &v), c.error_test_fails = v;
+    IDAGetNumLinSolvSetups(mem, &v), c.linear_setups = v;
+    IDAGetNumGEvals(mem, &v), c.root_evals = v;
+    IDAGetLastStep(mem, &c.last_step);
+    IDAGetCurrentTime(mem, &c.current_time);
+    return c;
+  }
+};
+
+namespace {
+
+int residual_cb(realtype t, N_Vector y, N_Vector yp, N_Vector r, void* data) {
+  auto* impl = static_cast<IdaIntegrator::Impl*>(data);
+  try {
+    return impl->sys->residual(t, N_VGetArrayPointer(y), N_VGetArrayPointer(yp), N_VGetArrayPointer(r));
+  } catch (...) {
+    impl->pending = std::current_exception();
+    return -1;
+  }
+}
+
+int jacobian_cb(realtype t, realtype cj, N_Vector y, N_Vector yp, N_Vector, SUNMatrix J, void* data,
+                N_Vector, N_Vector, N_Vector) {
+  auto* impl = static_cast<IdaIntegrator::Impl*>(data);
+  try {
+    // SUNMatZero clears the index arrays too: write the fixed pattern back each time.
+    const auto& cp = impl->sys->jacobian_col_ptr();
+    const auto& ri = impl->sys->jacobian_row_index();
+    std::copy(cp.begin(), cp.end(), SUNSparseMatrix_IndexPointers(J));
+    std::copy(ri.begin(), ri.end(), SUNSparseMatrix_IndexValues(J));
+    return impl->sys->jacobian(t, cj, N_VGetArrayPointer(y), N_VGetArrayPointer(yp), SUNSparseMatrix_Data(J));
+  } catch (...) {
+    impl->pending = std::current_exception();
+    return -1;
+  }
+}
+
+int roots_cb(realtype t, N_Vector y, N_Vector yp, realtype* g, void* data) {
+  auto* impl = static_cast<IdaIntegrator::Impl*>(data);
+  try {
+    return impl->sys->roots(t, N_VGetArrayPointer(y), N_VGetArrayPointer(yp), g);
+  } catch (...) {
+    impl->pending = std::current_exception();
+    return -1;
+  }
+}
+
+void error_cb(int, const char* module, const char* function, char* msg, void* data) {
+  auto* impl = static_cast<IdaIntegrator::Impl*>(data);
+  impl->last_message = std::string(module) + "::" + function + ": " + msg;
+}
+
+}  // namespace
+
+IdaIntegrator::IdaIntegrator(DaeSystem& sys, const SolverOptions& opt, double t0, const std::vector<double>& y0,
+                             const std::vector<double>& yp0, const std::vector<double>& differential_id)
+    : impl_(std::make_unique<Impl>()), t_(t0) {
+  Impl& m = *impl_;
+  m.sys = &sys;
+  const sunindextype n = sys.size();
+  if (static_cast<sunindextype>(y0.size()) != n || static_cast<sunindextype>(yp0.size()) != n ||
+      static_cast<sunindextype>(differential_id.size()) != n)
+    throw RunError("IdaIntegrator: state vectors do not match the system size");
+  m.check(SUNContext_Create(nullptr, &m.ctx), "SUNContext_Create");
+  m.yy = N_VNew_Serial(n, m.ctx);
+  m.yp = N_VNew_Serial(n, m.ctx);
+  m.id = N_VNew_Serial(n, m.ctx);
+  if (!m.yy || !m.yp || !m.id) throw RunError("N_VNew_Serial failed (out of memory?)");
+  std::copy(y0.begin(), y0.end(), N_VGetArrayPointer(m.yy));
+  std::copy(yp0.begin(), yp0.end(), N_VGetArrayPointer(m.yp));
+  std::copy(differential_id.begin(), differential_id.end(), N_VGetArrayPointer(m.id));
+  m.mem = IDACreate(m.ctx);
+  if (!m.mem) throw RunError("IDACreate failed");
+  m.check(IDASetErrHandlerFn(m.mem, error_cb, &m), "IDASetErrHandlerFn");
+  m.check(IDAInit(m.mem, residual_cb, t0, m.yy, m.yp), "IDAInit");
+  m.check(IDASStolerances(m.mem, opt.rtol, opt.atol), "IDASStolerances");
+  m.check(IDASetUserData(m.mem, &m), "IDASetUserData");
+  m.check(IDASetId(m.mem, m.id), "IDASetId");
+  m.check(IDASetMaxNumSteps(m.mem, 100000), "IDASetMaxNumSteps");
+  const sunindextype nnz = static_cast<sunindextype>(sys.jacobian_row_index().size());
+  m.A = SUNSparseMatrix(n, n, nnz, CSC_MAT, m.ctx);
+  if (!m.A) throw RunError("SUNSparseMatrix failed");
+  m.LS = SUNLinSol_KLU(m.yy, m.A, m.ctx);
+  if (!m.LS) throw RunError("SUNLinSol_KLU failed");
+  m.check(IDASetLinearSolver(m.mem, m.LS, m.A), "IDASetLinearSolver");
+  m.check(IDASetJacFn(m.mem, jacobian_cb), "IDASetJacFn");
+  if (sys.num_roots() > 0) m.check(IDARootInit(m.mem, sys.num_roots(), roots_cb), "IDARootInit");
+}
+
+IdaIntegrator::~IdaIntegrator() {
+  Impl& m = *impl_;
+  if (m.mem) IDAFree(&m.mem);
+  if (m.LS) SUNLinSolFree(m.LS);
+  if (m.A) SUNMatDestroy(m.A);
+  if (m.yy) N_VDestroy(m.yy);
+  if (m.yp) N_VDestroy(m.yp);
+  if (m.id) N_VDestroy(m.id);
+  if (m.ctx) SUNContext_Free(&m.ctx);
+}
+
+void IdaIntegrator::calc_ic(double t_next) {
+  Impl& m = *impl_;
+  const int flag = IDACalcIC(m.mem, IDA_YA_YDP_INIT, t_next);
+  m.rethrow_pending();
+  m.check(flag, "IDACalcIC");
+  m.check(IDAGetConsistentIC(m.mem, m.yy, m.yp), "IDAGetConsistentIC");
+}
+
+void IdaIntegrator::reinit(double t, const double* y, const double* yp, double t_next) {
+  Impl& m = *impl_;
+  const SolverCounters c = m.live();
+  m.done.steps += c.steps;
+  m.done.residual_evals += c.residual_evals;
+  m.done.jacobian_evals += c.jacobian_evals;
+  m.done.nonlinear_iters += c.nonlinear_iters;
+  m.done.nonlinear_conv_fails += c.nonlinear_conv_fails;
+  m.done.error_test_fails += c.error_test_fails;
+  m.done.linear_setups += c.linear_setups;
+  m.done.root_evals += c.root_evals;
+  m.done.reinits += 1;
+  const sunindextype n = m.sys->size();
+  if (y != N_VGetArrayPointer(m.yy)) std::copy(y, y + n, N_VGetArrayPointer(m.yy));
+  if (yp != N_VGetArrayPointer(m.yp)) std::copy(yp, yp + n, N_VGetArrayPointer(m.yp));
+  m.check(IDAReInit(m.mem, t, m.yy, m.yp), "IDAReInit");
+  t_ = t;
+  calc_ic(t_next);
+}
+
+void IdaIntegrator::set_stop_time(double t) { impl_->check(IDASetStopTime(impl_->mem, t), "IDASetStopTime"); }
+
+StepStatus IdaIntegrator::step(double tout) {
+  Impl& m = *impl_;
+  realtype tret = t_;
+  const int flag = IDASolve(m.mem, tout, &tret, m.yy, m.yp, IDA_ONE_STEP);
+  m.rethrow_pending();
+  if (flag < 0) {
+    const SolverCounters c = counters();
+    std::ostringstream s;
+    s << "IDASolve failed with flag " << flag << " at t = " << c.current_time << " s (last step "
+      << c.last_step << " s, " << c.steps << " steps, " << c.residual_evals << " residual evaluations, "
+      << c.error_test_fails << " error-test failures, " << c.nonlinear_conv_fails
+      << " nonlinear convergence failures)";
+    if (!m.last_message.empty()) s << ": " << m.last_message;
+    throw RunError(s.str());
+  }
+  t_ = tret;
+  if (flag == IDA_ROOT_RETURN) return StepStatus::Root;
+  if (flag == IDA_TSTOP_RETURN) return StepStatus::StopTime;
+  return StepStatus::Ok;
+}
+
+void IdaIntegrator::dky(double t, int k, double* out) const {
+  Impl& m = *impl_;
+  N_Vector v = N_VMake_Serial(m.sys->size(), out, m.ctx);
+  const int flag = IDAGetDky(m.mem, t, k, v);
+  N_VDestroy(v);
+  m.check(flag, "IDAGetDky");
+}
+
+std::vector<int> IdaIntegrator::roots_found() const {
+  std::vector<int> r(static_cast<size_t>(impl_->sys->num_roots()), 0);
+  if (!r.empty()) impl_->check(IDAGetRootInfo(impl_->mem, r.data()), "IDAGetRootInfo");
+  return r;
+}
+
+const double* IdaIntegrator::y() const { return N_VGetArrayPointer(impl_->yy); }
+const double* IdaIntegrator::yp() const { return N_VGetArrayPointer(impl_->yp); }
+double* IdaIntegrator::y_mut() { return N_VGetArrayPointer(impl_->yy); }
+double* IdaIntegrator::yp_mut() { return N_VGetArrayPointer(impl_->yp); }
+
+SolverCounters IdaIntegrator::counters() const {
+  const SolverCounters l = impl_->live();
+  SolverCounters c = impl_->done;
+  c.steps += l.steps;
+  c.residual_evals += l.residual_evals;
+  c.jacobian_evals += l.jacobian_evals;
+  c.nonlinear_iters += l.nonlinear_iters;
+  c.nonlinear_conv_fails += l.nonlinear_conv_fails;
+  c.error_test_fails += l.error_test_fails;
+  c.linear_setups += l.linear_setups;
+  c.root_evals += l.root_evals;
+  c.last_step = l.last_step;
+  c.current_time = l.current_time;
+  return c;
+}
+
+}  // namespace tethersim

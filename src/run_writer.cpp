@@ -1,0 +1,241 @@
+#include "tethersim/run_writer.hpp"
+
+#include <hdf5.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <vector>
+
+#include "tethersim/errors.hpp"
+
+namespace fs = std::filesystem;
+
+namespace tethersim {
+namespace {
+
+/// Closes an HDF5 handle when it goes out of scope.
+class Handle {
+ public:
+  Handle(hid_t id, herr_t (*close)(hid_t), const std::string& what) : id_(id), close_(close) {
+    if (id_ < 0) throw RunError("HDF5: " + what + " failed");
+  }
+  ~Handle() {
+    if (id_ >= 0) close_(id_);
+  }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  hid_t get() const { return id_; }
+  void close() {
+    if (id_ >= 0 && close_(id_) < 0) {
+      id_ = -1;
+      throw RunError("HDF5: closing a handle failed");
+    }
+    id_ = -1;
+  }
+
+ private:
+  hid_t id_;
+  herr_t (*close_)(hid_t);
+};
+
+void check(herr_t e, const std::string& what) {
+  if (e < 0) throw RunError("HDF5: " + what + " failed");
+}
+
+void string_attribute(hid_t obj, const char* name, const std::string& value) {
+  Handle type(H5Tcopy(H5T_C_S1), H5Tclose, "H5Tcopy");
+  check(H5Tset_size(type.get(), std::max<size_t>(1, value.size())), "H5Tset_size");
+  check(H5Tset_cset(type.get(), H5T_CSET_UTF8), "H5Tset_cset");
+  Handle space(H5Screate(H5S_SCALAR), H5Sclose, "H5Screate");
+  Handle attr(H5Acreate2(obj, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+              std::string("creating attribute ") + name);
+  check(H5Awrite(attr.get(), type.get(), value.empty() ? "" : value.data()), "H5Awrite");
+}
+
+template <typename T>
+void number_attribute(hid_t obj, const char* name, T value) {
+  const hid_t type = std::is_integral<T>::value ? H5T_NATIVE_LLONG : H5T_NATIVE_DOUBLE;
+  Handle space(H5Screate(H5S_SCALAR), H5Sclose, "H5Screate");
+  Handle attr(H5Acreate2(obj, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+              std::string("creating attribute ") + name);
+  if constexpr (std::is_integral<T>::value) {
+    const long long v = value;
+    check(H5Awrite(attr.get(), type, &v), "H5Awrite");
+  } else {
+    const double v = value;
+    check(H5Awrite(attr.get(), type, &v), "H5Awrite");
+  }
+}
+
+Handle group(hid_t parent, const char* name) {
+  return Handle(H5Gcreate2(parent, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
+                std::string("creating group ") + name);
+}
+
+/// A double dataset of shape dims with its units attribute.
+void dataset(hid_t parent, const char* name, const std::vector<hsize_t>& dims, const std::vector<double>& data,
+             const std::string& units) {
+  hsize_t n = 1;
+  for (hsize_t d : dims) n *= d;
+  if (n != data.size()) throw RunError(std::string("HDF5: dataset ") + name + " has the wrong size");
+  Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose, "H5Screate_simple");
+  Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "H5Pcreate");
+  if (n > 4096 && dims[0] > 1) {
+    std::vector<hsize_t> chunk = dims;
+    chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(dims[0], (1u << 16) / std::max<hsize_t>(1, n / dims[0])));
+    check(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()), "H5Pset_chunk");
+    check(H5Pset_deflate(dcpl.get(), 4), "H5Pset_deflate");
+  }
+  Handle ds(H5Dcreate2(parent, name, H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+            H5Dclose, std::string("creating dataset ") + name);
+  if (n > 0) check(H5Dwrite(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()), "H5Dwrite");
+  string_attribute(ds.get(), "units", units);
+}
+
+void write_events(hid_t file, const std::vector<Event>& events) {
+  struct Row {
+    double time;
+    char kind[32];
+    char detail[128];
+  };
+  std::vector<Row> rows(events.size());
+  for (size_t i = 0; i < events.size(); ++i) {
+    std::memset(&rows[i], 0, sizeof(Row));
+    rows[i].time = events[i].time;
+    std::strncpy(rows[i].kind, events[i].kind.c_str(), sizeof(rows[i].kind) - 1);
+    std::strncpy(rows[i].detail, events[i].detail.c_str(), sizeof(rows[i].detail) - 1);
+  }
+  Handle kind_t(H5Tcopy(H5T_C_S1), H5Tclose, "H5Tcopy");
+  check(H5Tset_size(kind_t.get(), 32), "H5Tset_size");
+  Handle detail_t(H5Tcopy(H5T_C_S1), H5Tclose, "H5Tcopy");
+  check(H5Tset_size(detail_t.get(), 128), "H5Tset_size");
+  Handle row_t(H5Tcreate(H5T_COMPOUND, sizeof(Row)), H5Tclose, "H5Tcreate");
+  check(H5Tinsert(row_t.get(), "time", HOFFSET(Row, time), H5T_NATIVE_DOUBLE), "H5Tinsert");
+  check(H5Tinsert(row_t.get(), "kind", HOFFSET(Row, kind), kind_t.get()), "H5Tinsert");
+  check(H5Tinsert(row_t.get(), "detail", HOFFSET(Row, detail), detail_t.get()), "H5Tinsert");
+  const hsize_t n = rows.size();
+  Handle space(H5Screate_simple(1, &n, nullptr), H5Sclose, "H5Screate_simple");
+  Handle ds(H5Dcreate2(file, "events", row_t.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose,
+            "creating dataset events");
+  if (n > 0) check(H5Dwrite(ds.get(), row_t.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, rows.data()), "H5Dwrite events");
+  string_attribute(ds.get(), "units", "time: s; kind, detail: text");
+}
+
+void write_contents(hid_t file, const Case& c, const RunResult& r) {
+  const TimeSeries& s = r.series;
+  const hsize_t nt = s.samples();
+  string_attribute(file, "tethersim_version", TETHERSIM_VERSION);
+  string_attribute(file, "case", c.toml);
+  string_attribute(file, "case_name", c.name);
+  string_attribute(file, "end_reason", r.end_reason);
+  number_attribute(file, "segments", static_cast<long long>(r.segments));
+
+  dataset(file, "time", {nt}, s.time, "s");
+  {
+    Handle g = group(file, "platform");
+    dataset(g.get(), "position", {nt, 3}, s.platform_position, "m");
+    dataset(g.get(), "velocity", {nt, 3}, s.platform_velocity, "m/s");
+    dataset(g.get(), "mass", {nt}, s.platform_mass, "kg");
+  }
+  {
+    Handle g = group(file, "target");
+    dataset(g.get(), "position", {nt, 3}, s.target_position, "m");
+    dataset(g.get(), "velocity", {nt, 3}, s.target_velocity, "m/s");
+  }
+  {
+    Handle g = group(file, "tether");
+    dataset(g.get(), "tension_drum", {nt}, s.tension_drum, "N");
+    dataset(g.get(), "tension_target", {nt}, s.tension_target, "N");
+    dataset(g.get(), "deployed_length", {nt}, s.deployed_length, "m");
+    dataset(g.get(), "delta_v", {nt}, s.delta_v, "m/s");
+    if (s.beads > 0) {
+      Handle nodes = group(g.get(), "nodes");
+      const hsize_t nb = static_cast<hsize_t>(s.beads);
+      dataset(nodes.get(), "position", {nt, nb, 3}, s.node_position, "m");
+      dataset(nodes.get(), "velocity", {nt, nb, 3}, s.node_velocity, "m/s");
+      dataset(nodes.get(), "mass", {nt, nb}, s.node_mass, "kg");
+    }
+    if (s.segments > 1) {
+      Handle seg = group(g.get(), "segments");
+      const hsize_t ns = static_cast<hsize_t>(s.segments);
+      dataset(seg.get(), "rest_length", {nt, ns}, s.segment_rest_length, "m");
+      dataset(seg.get(), "tension", {nt, ns}, s.segment_tension, "N");
+    }
+  }
+  {
+    Handle g = group(file, "drum");
+    dataset(g.get(), "angle", {nt}, s.drum_angle, "rad");
+    dataset(g.get(), "rate", {nt}, s.drum_rate, "rad/s");
+  }
+  {
+    Handle g = group(file, "motor");
+    dataset(g.get(), "current", {nt}, s.motor_current, "A");
+    dataset(g.get(), "voltage", {nt}, s.motor_voltage, "V");
+  }
+  {
+    Handle g = group(file, "controller");
+    dataset(g.get(), "tension_ref", {nt}, s.tension_ref, "N");
+  }
+  write_events(file, r.events);
+  {
+    Handle g = group(file, "solver");
+    const SolverCounters& k = r.counters;
+    number_attribute(g.get(), "steps", static_cast<long long>(k.steps));
+    number_attribute(g.get(), "residual_evals", static_cast<long long>(k.residual_evals));
+    number_attribute(g.get(), "jacobian_evals", static_cast<long long>(k.jacobian_evals));
+    number_attribute(g.get(), "nonlinear_iters", static_cast<long long>(k.nonlinear_iters));
+    number_attribute(g.get(), "nonlinear_conv_fails", static_cast<long long>(k.nonlinear_conv_fails));
+    number_attribute(g.get(), "error_test_fails", static_cast<long long>(k.error_test_fails));
+    number_attribute(g.get(), "linear_setups", static_cast<long long>(k.linear_setups));
+    number_attribute(g.get(), "root_evals", static_cast<long long>(k.root_evals));
+    number_attribute(g.get(), "reinits", static_cast<long long>(k.reinits));
+    number_attribute(g.get(), "wall_time_s", r.wall_time_s);
+    string_attribute(g.get(), "units", "counts; wall_time_s in s");
+  }
+}
+
+}  // namespace
+
+void check_output_path(const std::string& path) {
+  if (path.empty()) throw InputError("-o: empty output path (expected a file path ending in .h5)");
+  const fs::path p(path);
+  std::error_code ec;
+  if (fs::is_directory(p, ec)) throw InputError("-o '" + path + "': is a directory (expected a file path)");
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  if (!fs::is_directory(dir, ec))
+    throw InputError("-o '" + path + "': directory '" + dir.string() + "' does not exist");
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw InputError("-o '" + path + "': directory '" + dir.string() + "' is not writable");
+}
+
+void write_run_file(const std::string& path, const Case& c, const RunResult& r) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become exceptions, not stderr noise
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::string tmpl = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
+  std::vector<char> name(tmpl.begin(), tmpl.end());
+  name.push_back('\0');
+  const int fd = ::mkstemp(name.data());
+  if (fd < 0) throw RunError("cannot create a temporary file in '" + dir.string() + "': " + std::strerror(errno));
+  ::close(fd);
+  const std::string tmp(name.data());
+  try {
+    Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose,
+                "creating '" + tmp + "'");
+    write_contents(file.get(), c, r);
+    check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "H5Fflush");
+    file.close();
+    std::error_code ec;
+    fs::rename(tmp, target, ec);
+    if (ec) throw RunError("cannot rename '" + tmp + "' to '" + path + "': " + ec.message());
+  } catch (...) {
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw;
+  }
+}
+
+}  // namespace tethersim

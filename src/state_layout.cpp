@@ -1,0 +1,24 @@
+#include "tethersim/state_layout.hpp"
+
+#include <stdexcept>
+
+#include "tethersim/model.hpp"
+
+namespace tethersim {
+
+StateLayout::StateLayout(int segments, int controller_states)
+    : segments_(segments), controller_states_(controller_states) {
+  if (segments < 1) throw std::invalid_argument("StateLayout: segments must be >= 1");
+  if (controller_states < 0) throw std::invalid_argument("StateLayout: negative controller states");
+}
+
+StateLayout::StateLayout(const Model& model)
+    : StateLayout(model.tether.segments, model.controller.enabled ? 1 : 0) {}
+
+std::vector<double> StateLayout::differential_id() const {
+  // Every state of this model is differential: positions, velocities, drum,
+  // current and controller integrators all carry a time derivative.
+  return std::vector<double>(static_cast<size_t>(size()), 1.0);
+}
+
+}  // namespace tethersim

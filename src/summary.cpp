@@ -1,0 +1,71 @@
+#include "tethersim/summary.hpp"
+
+#include <sstream>
+
+namespace tethersim {
+namespace {
+
+template <typename T>
+nlohmann::json opt(const std::optional<T>& v) {
+  return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
+}
+
+}  // namespace
+
+nlohmann::json run_summary_json(const Case& c, const RunResult& r) {
+  const RunMetrics& m = r.metrics;
+  nlohmann::json j;
+  j["case"] = c.name;
+  j["peak_tension_N"] = m.peak_tension_N;
+  j["t_peak_tension_s"] = m.t_peak_tension_s;
+  j["first_slack_s"] = opt(m.first_slack_s);
+  j["min_tension_after_first_peak_N"] = opt(m.min_tension_after_first_peak_N);
+  j["collision"] = m.collision;
+  j["collision_time_s"] = opt(m.collision_time_s);
+  j["rupture"] = m.rupture;
+  j["rupture_time_s"] = opt(m.rupture_time_s);
+  j["final_delta_v_mps"] = m.final_delta_v_mps;
+  j["final_target_velocity_mps"] = m.final_target_velocity_mps;
+  j["deployed_length_final_m"] = m.deployed_length_final_m;
+  j["max_motor_voltage_V"] = m.max_motor_voltage_V;
+  j["max_motor_current_A"] = m.max_motor_current_A;
+  j["t_final_s"] = m.t_final_s;
+  j["end_reason"] = r.end_reason;
+  j["segments"] = r.segments;
+  j["events"] = r.events.size();
+  j["wall_time_s"] = r.wall_time_s;
+  const SolverCounters& k = r.counters;
+  j["solver"] = {{"steps", k.steps},
+                 {"residual_evals", k.residual_evals},
+                 {"jacobian_evals", k.jacobian_evals},
+                 {"nonlinear_iters", k.nonlinear_iters},
+                 {"error_test_fails", k.error_test_fails},
+                 {"nonlinear_conv_fails", k.nonlinear_conv_fails},
+                 {"reinits", k.reinits}};
+  return j;
+}
+
+std::string run_summary_text(const Case& c, const RunResult& r) {
+  const RunMetrics& m = r.metrics;
+  std::ostringstream o;
+  o.precision(6);
+  o << "case " << c.name << ": " << r.segments << " segment(s), ended at t = " << m.t_final_s << " s ("
+    << r.end_reason << ")\n";
+  o << "  peak tension        " << m.peak_tension_N << " N at " << m.t_peak_tension_s << " s\n";
+  if (m.first_slack_s) o << "  first slack         " << *m.first_slack_s << " s\n";
+  if (m.min_tension_after_first_peak_N)
+    o << "  min tension after first peak " << *m.min_tension_after_first_peak_N << " N\n";
+  if (m.collision) o << "  COLLISION at        " << *m.collision_time_s << " s\n";
+  if (m.rupture) o << "  RUPTURE at          " << *m.rupture_time_s << " s\n";
+  o << "  final delta v       " << m.final_delta_v_mps << " m/s; target velocity x " << m.final_target_velocity_mps
+    << " m/s\n";
+  o << "  paid out            " << m.deployed_length_final_m << " m\n";
+  o << "  max motor |U|, |I|  " << m.max_motor_voltage_V << " V, " << m.max_motor_current_A << " A\n";
+  const SolverCounters& k = r.counters;
+  o << "  solver              " << k.steps << " steps, " << k.residual_evals << " residuals, " << k.jacobian_evals
+    << " Jacobians, " << k.error_test_fails << " error-test fails, " << k.reinits << " re-initialisations; "
+    << r.wall_time_s << " s wall\n";
+  return o.str();
+}
+
+}  // namespace tethersim
