@@ -46,6 +46,7 @@ KeyValue convert(const KeySpec& spec, const toml::node& n, const std::string& or
       if (auto i = n.as_integer()) return static_cast<long long>(i->get());
       fail(origin, spec.path, wrong);
     case KeyKind::Real:
+      if (!n.is_number()) fail(origin, spec.path, wrong);
       return number(n);
     case KeyKind::Vector3: {
       auto a = n.as_array();

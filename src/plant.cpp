@@ -14,6 +14,9 @@ constexpr double kMinLengthFraction = 1e-9;
 /// Relative elongation below which a segment counts as exactly at rest length
 /// when deciding its initial mode.
 constexpr double kAtRestFraction = 1e-12;
+/// Below this separation (fraction of the initial deployed length) the line
+/// between the bodies has no reliable direction; the initial one is used.
+constexpr double kDirectionFraction = 1e-6;
 /// The first segment may be reeled in down to this fraction of its initial
 /// rest length before the run stops (node removal is not modelled).
 constexpr double kReelInLimitFraction = 1e-3;
@@ -198,7 +201,8 @@ double Plant::separation(const double* y) const {
 double Plant::delta_v(const double* y) const {
   const Vec3 d = node_pos(y, 0) - node_pos(y, layout_.target_node());
   const double n = d.norm();
-  const Vec3 u = n > 0.0 ? Vec3(d / n) : line_of_sight_;
+  // At contact the direction is undefined: fall back to the initial line of sight.
+  const Vec3 u = n > kDirectionFraction * model_.tether.deployed_length ? Vec3(d / n) : line_of_sight_;
   return (node_vel(y, 0) - node_vel(y, layout_.target_node())).dot(u);
 }
 

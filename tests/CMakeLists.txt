@@ -1,16 +1,18 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 add_executable(tethersim_tests
+  cli/cli_test.cpp
   unit/case_reader_test.cpp
   unit/jacobian_test.cpp
   unit/run_writer_test.cpp
   unit/sparse_pattern_test.cpp
-  validation/spring_mass_test.cpp
   validation/paper_open_loop_test.cpp
+  validation/spring_mass_test.cpp
 )
-target_link_libraries(tethersim_tests PRIVATE tethersim_core GTest::gtest_main)
+target_include_directories(tethersim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${HDF5_C_INCLUDE_DIRS})
+target_link_libraries(tethersim_tests PRIVATE tethersim_core GTest::gtest_main ${HDF5_C_LIBRARIES})
 target_compile_definitions(tethersim_tests PRIVATE
   TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   TETHERSIM_BINARY="$<TARGET_FILE:tethersim>")
+add_dependencies(tethersim_tests tethersim)
 gtest_discover_tests(tethersim_tests DISCOVERY_TIMEOUT 60)
-add_subdirectory(cli)

@@ -1,0 +1,105 @@
+// The command line as a user meets it: exit codes, JSON on stdout only,
+// nothing left at the output path when a run fails.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "support/test_cases.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CliResult {
+  int code;
+  std::string out, err;
+};
+
+fs::path work_dir() {
+  fs::path d = fs::temp_directory_path() / ("tethersim_cli_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+CliResult cli(const std::string& args) {
+  const fs::path d = work_dir();
+  const std::string cmd = std::string(TETHERSIM_BINARY) + " " + args + " >" + (d / "out").string() + " 2>" +
+                          (d / "err").string() + " </dev/null";
+  const int st = std::system(cmd.c_str());
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(d / "out"), slurp(d / "err")};
+}
+
+const std::string kOpenLoop = tethersim::testing::source_path("cases/paper_open_loop.toml");
+
+TEST(Cli, RunJsonPrintsOneObjectWithSpecKeys) {
+  const CliResult r = cli("run " + kOpenLoop + " --set simulation.t_end=3 --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);  // throws if stdout holds anything else
+  for (const char* k : {"peak_tension_N", "t_peak_tension_s", "first_slack_s", "min_tension_after_first_peak_N",
+                        "collision", "collision_time_s", "rupture", "final_delta_v_mps",
+                        "final_target_velocity_mps", "deployed_length_final_m", "max_motor_voltage_V",
+                        "max_motor_current_A", "segments", "wall_time_s", "solver"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  for (const char* k : {"steps", "residual_evals", "jacobian_evals", "nonlinear_iters", "error_test_fails"})
+    EXPECT_TRUE(j["solver"].contains(k)) << k;
+  EXPECT_FALSE(r.err.empty());  // the human summary goes to stderr
+}
+
+TEST(Cli, CollisionIsAResultNotAFailure) {
+  const CliResult r = cli("run " + kOpenLoop + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(nlohmann::json::parse(r.out)["collision"].get<bool>());
+}
+
+TEST(Cli, BadInputExitsTwoNamingTheKey) {
+  CliResult r = cli("run " + kOpenLoop + " --set tether.segments=0");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("tether.segments"), std::string::npos) << r.err;
+  EXPECT_TRUE(r.out.empty());
+  r = cli("check /nonexistent.toml");
+  EXPECT_EQ(r.code, 2);
+  r = cli("run " + kOpenLoop + " --bogus-flag");
+  EXPECT_EQ(r.code, 2);
+  r = cli("frobnicate");
+  EXPECT_EQ(r.code, 2);
+  r = cli("run " + kOpenLoop + " -o /nonexistent-dir/out.h5");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("/nonexistent-dir"), std::string::npos);
+}
+
+TEST(Cli, CheckValidatesWithoutRunning) {
+  const CliResult r = cli("check " + kOpenLoop);
+  EXPECT_EQ(r.code, 0) << r.err;
+}
+
+TEST(Cli, FailedRunExitsOneAndLeavesExistingOutputUntouched) {
+  const fs::path out = work_dir() / "keep.h5";
+  { std::ofstream(out) << "previous contents"; }
+  const CliResult r = cli("run " + kOpenLoop + " --set simulation.max_steps=100 -o " + out.string());
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.err.find("max_steps"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp(out), "previous contents");
+  for (const auto& e : fs::directory_iterator(work_dir()))
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+}
+
+TEST(Cli, RunWritesTheFileWhenAsked) {
+  const fs::path out = work_dir() / "run.h5";
+  fs::remove(out);
+  const CliResult r = cli("run " + kOpenLoop + " --set simulation.t_end=2 -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(out));
+}
+
+}  // namespace

@@ -1,0 +1,125 @@
+// The analytic Jacobian dF/dy + cj dF/dy' against central finite differences
+// of the residual at random states, taut and slack, and the check that the
+// sparsity pattern covers every non-zero the differences find.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "support/test_cases.hpp"
+#include "tethersim/plant.hpp"
+
+namespace tethersim {
+namespace {
+
+/// Central differences with step h = kFdStep * max(1, |y_j|). Rounding error is
+/// eps |F| / h: the residual rows reach |F| ~ 1e4 (m1 dv/dt with m1 = 2000 kg),
+/// so h = 1e-4 keeps it near 2e-8. Truncation is h^2 F''' / 6, with F''' set by
+/// the segment geometry (lengths >= 20 m): below 1e-9. The tolerance sits well
+/// above both and well below any real sign or factor error.
+constexpr double kFdStep = 1e-4;
+constexpr double kFdRelTol = 1e-6;
+/// An FD entry above this (absolute, in residual units per state unit) must be in the pattern.
+constexpr double kStructuralZero = 1e-8;
+
+struct Scenario {
+  int segments;
+  bool drum_locked;
+  bool fixed_platform;
+  double thrust;
+  unsigned seed;
+};
+
+class JacobianTest : public ::testing::TestWithParam<Scenario> {};
+
+std::vector<double> residual(const Plant& p, const std::vector<double>& y, const std::vector<double>& yp,
+                             const DiscreteState& ds) {
+  std::vector<double> F(y.size());
+  EXPECT_EQ(p.residual(0.0, y.data(), yp.data(), ds, F.data()), 0);
+  return F;
+}
+
+TEST_P(JacobianTest, MatchesCentralDifferencesAndPatternCoversThem) {
+  const Scenario sc = GetParam();
+  std::vector<std::string> set = {"tether.segments=" + std::to_string(sc.segments),
+                                  "drum.brake=" + std::string(sc.drum_locked ? "true" : "false"),
+                                  "platform.fixed=" + std::string(sc.fixed_platform ? "true" : "false"),
+                                  "platform.thrust=" + std::to_string(sc.thrust),
+                                  "drum.coulomb_smoothing=0.5"};
+  const Case c = testing::table1_case(set);
+  const Plant plant(c.model);
+  const StateLayout& L = plant.layout();
+  std::mt19937 rng(sc.seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+
+  for (int trial = 0; trial < 4; ++trial) {
+    std::vector<double> y, yp;
+    DiscreteState ds;
+    plant.initial_state(y, yp, ds);
+    // Perturb positions off the line (3-D), stretch some segments, compress others.
+    for (int n = 0; n < L.nodes(); ++n)
+      for (int i = 0; i < 3; ++i) {
+        y[static_cast<size_t>(L.pos(n, i))] += (i == 0 ? 0.5 : 2.0) * u(rng);
+        y[static_cast<size_t>(L.vel(n, i))] = 2.0 * u(rng);
+      }
+    y[static_cast<size_t>(L.drum_rate())] = 0.8 * u(rng);
+    y[static_cast<size_t>(L.current())] = 20.0 * u(rng);
+    for (double& v : yp) v = u(rng);
+    // Alternate taut and slack segments, first one taut on even trials.
+    for (int s = 0; s < L.segments(); ++s)
+      ds.segment[static_cast<size_t>(s)] = ((s + trial) % 2 == 0) ? SegmentMode::Taut : SegmentMode::Slack;
+    const double cj = 10.0 + 100.0 * std::abs(u(rng));
+
+    std::vector<double> Jv(static_cast<size_t>(plant.pattern().nnz()));
+    ASSERT_EQ(plant.jacobian(0.0, cj, y.data(), yp.data(), ds, Jv.data()), 0);
+    const auto& cp = plant.pattern().col_ptr();
+    const auto& ri = plant.pattern().row_index();
+
+    const int n = L.size();
+    int compared = 0;
+    for (int j = 0; j < n; ++j) {
+      const double h = kFdStep * std::max(1.0, std::abs(y[static_cast<size_t>(j)]));
+      auto yph = y, ymh = y, ypph = yp, ypmh = yp;
+      yph[static_cast<size_t>(j)] += h;
+      ymh[static_cast<size_t>(j)] -= h;
+      ypph[static_cast<size_t>(j)] += h;
+      ypmh[static_cast<size_t>(j)] -= h;
+      const auto Fp = residual(plant, yph, yp, ds), Fm = residual(plant, ymh, yp, ds);
+      const auto Gp = residual(plant, y, ypph, ds), Gm = residual(plant, y, ypmh, ds);
+      std::vector<double> col(static_cast<size_t>(n), 0.0);
+      for (int k = static_cast<int>(cp[static_cast<size_t>(j)]); k < cp[static_cast<size_t>(j) + 1]; ++k)
+        col[static_cast<size_t>(ri[static_cast<size_t>(k)])] = Jv[static_cast<size_t>(k)];
+      for (int i = 0; i < n; ++i) {
+        const double fd = (Fp[static_cast<size_t>(i)] - Fm[static_cast<size_t>(i)]) / (2 * h) +
+                          cj * (Gp[static_cast<size_t>(i)] - Gm[static_cast<size_t>(i)]) / (2 * h);
+        const double an = col[static_cast<size_t>(i)];
+        if (std::abs(fd) > kStructuralZero)
+          EXPECT_TRUE(plant.pattern().contains(i, j)) << "FD non-zero " << fd << " at (" << i << ", " << j
+                                                      << ") missing from the pattern";
+        EXPECT_NEAR(an, fd, kFdRelTol * std::max(1.0, std::abs(fd)))
+            << "entry (" << i << ", " << j << "), N = " << sc.segments << ", trial " << trial;
+        ++compared;
+      }
+    }
+    EXPECT_EQ(compared, n * n);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Scenarios, JacobianTest,
+                         ::testing::Values(Scenario{1, false, false, 0.0, 1}, Scenario{1, true, false, 0.0, 2},
+                                           Scenario{1, false, true, 0.0, 3}, Scenario{1, false, false, 25.0, 4},
+                                           Scenario{2, false, false, 10.0, 5}, Scenario{5, false, false, 0.0, 6},
+                                           Scenario{7, false, true, 5.0, 7}));
+
+TEST(JacobianPattern, HasOrderNNonZeros) {
+  // The pattern grows linearly with N: every segment touches two nodes.
+  auto nnz = [](int N) {
+    const Case c = testing::table1_case({"tether.segments=" + std::to_string(N)});
+    return Plant(c.model).pattern().nnz();
+  };
+  const int a = nnz(10), b = nnz(20), d = nnz(40);
+  EXPECT_EQ(d - b, 2 * (b - a));
+}
+
+}  // namespace
+}  // namespace tethersim

@@ -1,0 +1,109 @@
+// HDF5 round trip: what the writer stores is what the run computed, every
+// dataset carries units, and the stored case re-reads to the same model.
+#include "tethersim/run_writer.hpp"
+
+#include <gtest/gtest.h>
+#include <hdf5.h>
+
+#include <filesystem>
+#include <set>
+
+#include "support/test_cases.hpp"
+#include "tethersim/errors.hpp"
+
+namespace fs = std::filesystem;
+
+namespace tethersim {
+namespace {
+
+std::string read_string_attr(hid_t obj, const char* name) {
+  const hid_t a = H5Aopen(obj, name, H5P_DEFAULT);
+  EXPECT_GE(a, 0) << name;
+  if (a < 0) return "";
+  const hid_t t = H5Aget_type(a);
+  std::string s(H5Tget_size(t), '\0');
+  H5Aread(a, t, s.data());
+  H5Tclose(t);
+  H5Aclose(a);
+  return std::string(s.c_str());
+}
+
+std::vector<double> read_doubles(hid_t file, const char* path) {
+  const hid_t d = H5Dopen2(file, path, H5P_DEFAULT);
+  EXPECT_GE(d, 0) << path;
+  const hid_t sp = H5Dget_space(d);
+  std::vector<double> v(static_cast<size_t>(H5Sget_simple_extent_npoints(sp)));
+  H5Dread(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data());
+  H5Sclose(sp);
+  H5Dclose(d);
+  return v;
+}
+
+herr_t collect(hid_t, const char* name, const H5O_info_t* info, void* data) {
+  if (info->type == H5O_TYPE_DATASET) static_cast<std::vector<std::string>*>(data)->push_back(name);
+  return 0;
+}
+
+fs::path temp_dir() {
+  fs::path d = fs::temp_directory_path() / ("tethersim_test_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+TEST(RunWriter, RoundTrip) {
+  for (int N : {1, 4}) {
+    const Case c = testing::table1_case({"tether.segments=" + std::to_string(N)}, 2.0);
+    const RunResult r = simulate(c);
+    const fs::path out = temp_dir() / ("run" + std::to_string(N) + ".h5");
+    write_run_file(out.string(), c, r);
+    ASSERT_TRUE(fs::exists(out));
+    // No temporary file is left beside it.
+    for (const auto& e : fs::directory_iterator(out.parent_path()))
+      EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+
+    const hid_t f = H5Fopen(out.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    ASSERT_GE(f, 0);
+    EXPECT_EQ(read_string_attr(f, "tethersim_version"), TETHERSIM_VERSION);
+    const Case back = parse_case(read_string_attr(f, "case"), "stored.toml");
+    EXPECT_EQ(back.model.tether.segments, N);
+    EXPECT_DOUBLE_EQ(back.model.target.velocity.x(), c.model.target.velocity.x());
+
+    EXPECT_EQ(read_doubles(f, "/time"), r.series.time);
+    EXPECT_EQ(read_doubles(f, "/tether/tension_drum"), r.series.tension_drum);
+    EXPECT_EQ(read_doubles(f, "/target/velocity"), r.series.target_velocity);
+    EXPECT_EQ(H5Lexists(f, "/tether/nodes", H5P_DEFAULT) > 0, N > 1);
+    if (N > 1) {
+      EXPECT_EQ(read_doubles(f, "/tether/nodes/position").size(), r.series.samples() * (N - 1) * 3);
+      EXPECT_EQ(read_doubles(f, "/tether/segments/tension"), r.series.segment_tension);
+    }
+
+    std::vector<std::string> names;
+    H5Ovisit2(f, H5_INDEX_NAME, H5_ITER_NATIVE, collect, &names, H5O_INFO_BASIC);
+    const std::set<std::string> required = {"time", "platform/position", "platform/velocity", "platform/mass",
+                                            "target/position", "target/velocity", "tether/tension_drum",
+                                            "tether/tension_target", "tether/deployed_length", "drum/angle",
+                                            "drum/rate", "motor/current", "motor/voltage",
+                                            "controller/tension_ref", "events"};
+    for (const auto& req : required)
+      EXPECT_NE(std::find(names.begin(), names.end(), req), names.end()) << req;
+    for (const auto& n : names) {
+      const hid_t d = H5Dopen2(f, n.c_str(), H5P_DEFAULT);
+      EXPECT_GT(H5Aexists(d, "units"), 0) << n << " has no units attribute";
+      H5Dclose(d);
+    }
+    const hid_t g = H5Gopen2(f, "/solver", H5P_DEFAULT);
+    EXPECT_GT(H5Aexists(g, "steps"), 0);
+    H5Gclose(g);
+    H5Fclose(f);
+  }
+}
+
+TEST(RunWriter, BadOutputPathIsInputError) {
+  EXPECT_THROW(check_output_path("/nonexistent-dir/x.h5"), InputError);
+  EXPECT_THROW(check_output_path(temp_dir().string()), InputError);
+  EXPECT_THROW(check_output_path(""), InputError);
+  EXPECT_NO_THROW(check_output_path((temp_dir() / "ok.h5").string()));
+}
+
+}  // namespace
+}  // namespace tethersim
