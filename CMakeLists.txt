@@ -23,6 +23,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_path(KLU_INCLUDE_DIR klu.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(KLU_LIBRARY klu REQUIRED)
+find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 
 if(TETHERSIM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -32,6 +33,8 @@ endif()
 add_library(tethersim_core
   src/case_reader.cpp
   src/case_schema.cpp
+  src/controller.cpp
+  src/sensors.cpp
   src/ida_integrator.cpp
   src/kelvin.cpp
   src/plant.cpp
@@ -42,7 +45,7 @@ add_library(tethersim_core
   src/summary.cpp
 )
 target_include_directories(tethersim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-                                          PRIVATE ${KLU_INCLUDE_DIR} ${HDF5_C_INCLUDE_DIRS})
+                                          PRIVATE ${KLU_INCLUDE_DIR} ${HDF5_C_INCLUDE_DIRS} ${RANDOM123_INCLUDE_DIR})
 target_compile_definitions(tethersim_core PUBLIC TETHERSIM_VERSION="${PROJECT_VERSION}")
 target_compile_options(tethersim_core PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(tethersim_core

@@ -130,6 +130,18 @@ void cross_check(const Case& c, const std::string& origin) {
          "the time series would hold " + std::to_string(values) + " values (limit " +
              std::to_string(static_cast<long long>(kMaxOutputValues)) +
              "): raise output_dt or lower tether.segments");
+  const bool sampled = m.controller.sample_rate_hz > 0.0;
+  if (!sampled && m.sensors.noisy())
+    fail(origin, m.sensors.tension_noise_std > 0.0 ? "sensors.tension_noise_std" : "sensors.delta_v_noise_std",
+         "sensor noise needs sampled control: set controller.sample_rate_hz > 0");
+  if (!sampled && m.sensors.delta_v_latency > 0.0)
+    fail(origin, "sensors.delta_v_latency", "a latency needs sampled control: set controller.sample_rate_hz > 0");
+  if (sampled && 1.0 / m.controller.sample_rate_hz > c.solver.t_end)
+    fail(origin, "controller.sample_rate_hz", "expected at least one sample before simulation.t_end");
+  if (sampled && c.solver.t_end * m.controller.sample_rate_hz > 1e9)
+    fail(origin, "controller.sample_rate_hz", "more than 1e9 samples in the run");
+  if (m.controller.enabled && m.controller.kp == 0.0 && m.controller.ki == 0.0 && m.controller.kd == 0.0)
+    fail(origin, "controller.kp", "the controller is enabled but kp, ki and kd are all zero");
   if (m.controller.enabled && m.drum.brake)
     fail(origin, "controller.enabled", "the controller cannot act with drum.brake = true");
 }

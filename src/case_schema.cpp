@@ -206,6 +206,37 @@ std::vector<KeySpec> build_schema() {
   s.push_back(nonnegative("controller.sample_rate_hz", "Hz", 1e6, 0.0,
                           "sampled-data rate with zero-order hold (0: continuous)",
                           [](Case& c, double v) { c.model.controller.sample_rate_hz = v; }));
+  s.push_back(positive("controller.derivative_filter", "s", 1e3, 1e-3,
+                       "time constant tau_d of the filtered derivative",
+                       [](Case& c, double v) { c.model.controller.derivative_filter = v; }));
+  s.push_back(boolean("controller.anti_windup", true, "back-calculation anti-windup at the voltage limit",
+                      [](Case& c, bool v) { c.model.controller.anti_windup = v; }));
+  s.push_back(nonnegative("controller.antiwindup_time", "s", 1e3, 0.0,
+                          "anti-windup tracking time T_t (0: kp/ki, or 1 s when kp = 0)",
+                          [](Case& c, double v) { c.model.controller.antiwindup_time = v; }));
+  // [sensors]
+  s.push_back(real("sensors.tension_wrap_angle", "rad", 0.0, 2.0 * 3.14159265358979323846, true, true,
+                   3.14159265358979323846, "wrap angle alpha over the tension roller, F_N = 2T sin(alpha/2) (eq. 18)",
+                   [](Case& c, double v) { c.model.sensors.tension_wrap_angle = v; }));
+  s.push_back(nonnegative("sensors.tension_noise_std", "N", 1e6, 0.0,
+                          "white noise on the roller normal force F_N (sampled control only)",
+                          [](Case& c, double v) { c.model.sensors.tension_noise_std = v; }));
+  s.push_back(real("sensors.tension_bias", "N", -1e6, 1e6, false, false, 0.0, "bias of the normal force F_N",
+                   [](Case& c, double v) { c.model.sensors.tension_bias = v; }));
+  s.push_back(nonnegative("sensors.encoder_roller_radius", "m", 10.0, 0.0,
+                          "length-encoder roller radius r, l = n r (eq. 19); 0: ideal",
+                          [](Case& c, double v) { c.model.sensors.encoder_roller_radius = v; }));
+  s.push_back(integer("sensors.encoder_counts", 0, 1'000'000'000, 0,
+                      "quadrature counts per roller revolution; 0: ideal",
+                      [](Case& c, long long v) { c.model.sensors.encoder_counts = v; }));
+  s.push_back(nonnegative("sensors.delta_v_noise_std", "m/s", 1e3, 0.0,
+                          "vision delta-v white noise (sampled control only)",
+                          [](Case& c, double v) { c.model.sensors.delta_v_noise_std = v; }));
+  s.push_back(nonnegative("sensors.delta_v_latency", "s", 1e3, 0.0,
+                          "vision latency, rounded to whole samples (sampled control only)",
+                          [](Case& c, double v) { c.model.sensors.delta_v_latency = v; }));
+  s.push_back(integer("sensors.seed", 0, 9'000'000'000'000'000'000LL, 1, "noise seed (Philox key)",
+                      [](Case& c, long long v) { c.model.sensors.seed = v; }));
   return s;
 }
 

@@ -136,7 +136,12 @@ IdaIntegrator::IdaIntegrator(DaeSystem& sys, const SolverOptions& opt, double t0
   if (!m.LS) throw RunError("SUNLinSol_KLU failed");
   m.check(IDASetLinearSolver(m.mem, m.LS, m.A), "IDASetLinearSolver");
   m.check(IDASetJacFn(m.mem, jacobian_cb), "IDASetJacFn");
-  if (sys.num_roots() > 0) m.check(IDARootInit(m.mem, sys.num_roots(), roots_cb), "IDARootInit");
+  if (sys.num_roots() > 0) {
+    m.check(IDARootInit(m.mem, sys.num_roots(), roots_cb), "IDARootInit");
+    // Events are falling crossings only (see DaeSystem::roots).
+    std::vector<int> dir(static_cast<size_t>(sys.num_roots()), -1);
+    m.check(IDASetRootDirection(m.mem, dir.data()), "IDASetRootDirection");
+  }
 }
 
 IdaIntegrator::~IdaIntegrator() {
@@ -159,6 +164,11 @@ void IdaIntegrator::calc_ic(double t_next) {
 }
 
 void IdaIntegrator::reinit(double t, const double* y, const double* yp, double t_next) {
+  restart(t, y, yp);
+  calc_ic(t_next);
+}
+
+void IdaIntegrator::restart(double t, const double* y, const double* yp) {
   Impl& m = *impl_;
   const SolverCounters c = m.live();
   m.done.steps += c.steps;
@@ -175,7 +185,6 @@ void IdaIntegrator::reinit(double t, const double* y, const double* yp, double t
   if (yp != N_VGetArrayPointer(m.yp)) std::copy(yp, yp + n, N_VGetArrayPointer(m.yp));
   m.check(IDAReInit(m.mem, t, m.yy, m.yp), "IDAReInit");
   t_ = t;
-  calc_ic(t_next);
 }
 
 void IdaIntegrator::set_stop_time(double t) { impl_->check(IDASetStopTime(impl_->mem, t), "IDASetStopTime"); }

@@ -1,8 +1,13 @@
 #include "tethersim/plant.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
+
+#include "tethersim/controller.hpp"
+#include "tethersim/sensors.hpp"
 
 namespace tethersim {
 namespace {
@@ -20,6 +25,11 @@ constexpr double kDirectionFraction = 1e-6;
 /// The first segment may be reeled in down to this fraction of its initial
 /// rest length before the run stops (node removal is not modelled).
 constexpr double kReelInLimitFraction = 1e-3;
+/// Hysteresis of the mode switches, as a fraction of the fracture tension
+/// (tension switches) or of the voltage limit: a taut segment goes slack at a
+/// Kelvin force of -eps, a saturated voltage command leaves the limit at
+/// U_max - eps. 1e-9 of 2041 N is 2 uN: far below anything measured.
+constexpr double kModeHysteresis = 1e-9;
 
 }  // namespace
 
@@ -49,12 +59,17 @@ Plant::Plant(const Model& model) : model_(model), layout_(model) {
   const Vec3 d = model_.platform.position - model_.target.position;
   line_of_sight_ = d / d.norm();
 
-  for (int s = 0; s < N; ++s) roots_.push_back({RootKind::SegmentElongation, s});
-  for (int s = 0; s < N; ++s) roots_.push_back({RootKind::SegmentForce, s});
+  for (int s = 0; s < N; ++s) roots_.push_back({RootKind::SegmentMode, s});
   for (int s = 0; s < N; ++s) roots_.push_back({RootKind::SegmentRupture, s});
   roots_.push_back({RootKind::Collision, -1});
   roots_.push_back({RootKind::TetherEnd, -1});
   roots_.push_back({RootKind::ReelInLimit, -1});
+  continuous_control_ = model_.controller.enabled && model_.controller.sample_rate_hz == 0.0;
+  has_filter_ = continuous_control_ && model_.controller.kd > 0.0;
+  if (continuous_control_ && std::isfinite(model_.motor.voltage_limit)) {
+    roots_.push_back({RootKind::VoltageHigh, -1});
+    roots_.push_back({RootKind::VoltageLow, -1});
+  }
   build_pattern();
 }
 
@@ -90,7 +105,31 @@ void Plant::build_pattern() {
   pattern_.add(om, I);
   pattern_.add(I, I);
   pattern_.add(I, om);
+  if (continuous_control_) {
+    // The tension error depends on the first segment (nodes 0, 1, phi, omega)
+    // and on delta v (platform and target); the PID on its own states.
+    const int nodes[3] = {0, 1, L.target_node()};
+    for (int n : nodes)
+      for (int i = 0; i < 3; ++i) {
+        ctrl_cols_.push_back(L.pos(n, i));
+        ctrl_cols_.push_back(L.vel(n, i));
+      }
+    ctrl_cols_.push_back(phi);
+    ctrl_cols_.push_back(om);
+    for (int k = 0; k < L.controller_states(); ++k) ctrl_cols_.push_back(L.controller(k));
+    for (int r = 0; r < 1 + L.controller_states(); ++r) {
+      const int row = r == 0 ? I : L.controller(r - 1);
+      for (int col : ctrl_cols_) pattern_.add(row, col);
+    }
+  }
   pattern_.finalize();
+  if (continuous_control_) {
+    ctrl_slots_.resize(static_cast<size_t>(1 + L.controller_states()));
+    for (int r = 0; r < 1 + L.controller_states(); ++r) {
+      const int row = r == 0 ? I : L.controller(r - 1);
+      for (int col : ctrl_cols_) ctrl_slots_[static_cast<size_t>(r)].push_back(pattern_.slot(row, col));
+    }
+  }
 
   node_slots_.resize(static_cast<size_t>(L.nodes()));
   for (int n = 0; n < L.nodes(); ++n)
@@ -146,6 +185,12 @@ void Plant::initial_state(std::vector<double>& y, std::vector<double>& yp, Discr
   ds.segment.assign(static_cast<size_t>(N), SegmentMode::Slack);
   ds.drum_locked = model_.drum.brake;
   for (int s = 0; s < N; ++s) ds.segment[static_cast<size_t>(s)] = mode_from_state(y.data(), s);
+  if (continuous_control_) {
+    // Integral starts at zero; the derivative filter starts at the error so
+    // there is no derivative kick at t = 0.
+    if (has_filter_) y[static_cast<size_t>(L.controller(1))] = control_error(y.data(), ds);
+    ds.voltage_mode = voltage_mode_from_state(y.data(), ds);
+  }
 }
 
 double Plant::deployed_length(const double* y) const {
@@ -187,9 +232,42 @@ SegmentMode Plant::mode_from_state(const double* y, int s) const {
   return SegmentMode::Slack;
 }
 
-double Plant::motor_voltage(double /*t*/, const double* /*y*/, const DiscreteState& /*ds*/) const {
-  // Without the controller the armature terminals are shorted.
-  return 0.0;
+double Plant::motor_voltage(double /*t*/, const double* y, const DiscreteState& ds) const {
+  if (!model_.controller.enabled) return 0.0;  // terminals shorted
+  if (!continuous_control_) return ds.held_voltage;
+  if (ds.voltage_mode != 0) return ds.voltage_mode * model_.motor.voltage_limit;
+  return voltage_command(y, ds);
+}
+
+double Plant::tension_reference(const double* y, const DiscreteState& ds) const {
+  if (!model_.controller.enabled) return std::numeric_limits<double>::quiet_NaN();
+  if (!continuous_control_) return ds.held_reference;
+  return tethersim::tension_reference(model_, delta_v(y));
+}
+
+double Plant::measured_tension(const double* y, const DiscreteState& ds) const {
+  if (sampled_control()) return ds.held_tension;
+  // Inside the taut mode the Kelvin force is used unclamped, as in the residual.
+  const double T = ds.segment[0] == SegmentMode::Taut ? kelvin_force(y, 0) : 0.0;
+  return tethersim::measured_tension(model_.sensors, T, 0.0);
+}
+
+double Plant::control_error(const double* y, const DiscreteState& ds) const {
+  return tethersim::tension_reference(model_, delta_v(y)) - measured_tension(y, ds);
+}
+
+double Plant::voltage_command(const double* y, const DiscreteState& ds) const {
+  const ControllerParams& c = model_.controller;
+  const StateLayout& L = layout_;
+  const double e = control_error(y, ds);
+  double u = c.kp * e + c.ki * y[L.controller(0)];
+  if (has_filter_) u += c.kd * (e - y[L.controller(1)]) / c.derivative_filter;
+  return u;
+}
+
+int Plant::voltage_mode_from_state(const double* y, const DiscreteState& ds) const {
+  const double u = voltage_command(y, ds), lim = model_.motor.voltage_limit;
+  return u > lim ? 1 : (u < -lim ? -1 : 0);
 }
 
 double Plant::platform_total_mass(const double* /*y*/) const { return node_mass_.front(); }
@@ -250,6 +328,14 @@ int Plant::residual(double t, const double* y, const double* yp, const DiscreteS
   const double U = motor_voltage(t, y, ds);
   F[L.current()] = mo.inductance * yp[L.current()] - U + mo.reduction * mo.torque_constant * omega +
                    mo.resistance * Ia;
+  if (continuous_control_) {
+    const ControllerParams& c = model_.controller;
+    const double e = control_error(y, ds);
+    double dz = e;
+    if (c.anti_windup && c.ki > 0.0) dz += (U - voltage_command(y, ds)) / (c.ki * c.tracking_time());
+    F[L.controller(0)] = yp[L.controller(0)] - dz;
+    if (has_filter_) F[L.controller(1)] = yp[L.controller(1)] - (e - y[L.controller(1)]) / c.derivative_filter;
+  }
   return 0;
 }
 
@@ -269,6 +355,9 @@ int Plant::jacobian(double /*t*/, double cj, const double* y, const double* /*yp
     }
   }
   const bool drum_free = !ds.drum_locked;
+  // Gradient of the first segment's tension over (r_0, r_1, v_0, v_1, phi, omega).
+  Eigen::RowVector3d dT0_dd = Eigen::RowVector3d::Zero(), dT0_dw = Eigen::RowVector3d::Zero();
+  double dT0_dphi = 0.0, dT0_domega = 0.0;
   for (int s = 0; s < L.segments(); ++s) {
     const SegmentSlots& ss = seg_slots_[static_cast<size_t>(s)];
     const double l = rest_length(y, s);
@@ -289,6 +378,12 @@ int Plant::jacobian(double /*t*/, double cj, const double* y, const double* /*yp
     const KelvinCoefficients kc = kelvin_coefficients(EA_, sigma_, l);
     const double T = tethersim::kelvin_force(k, kc);
     const SegmentForceJacobian fj = segment_force_jacobian(k, kc, l, T);
+    if (s == 0) {
+      dT0_dd = fj.dT_dd;
+      dT0_dw = fj.dT_dw;
+      dT0_dphi = fj.dT_dl * (-dr.radius);
+      dT0_domega = fj.dT_dldot * (-dr.radius);
+    }
     // Residual rows: node a carries -f, node b carries +f; d = r_b - r_a, w = v_b - v_a.
     const double row_sign[2] = {-1.0, 1.0};
     const double col_sign[2] = {-1.0, 1.0};  // d/dr_a = -d/dd, d/dr_b = +d/dd
@@ -334,28 +429,106 @@ int Plant::jacobian(double /*t*/, double cj, const double* y, const double* /*yp
   }
   J[slot_I_I_] += cj * mo.inductance + mo.resistance;
   J[slot_I_omega_] += mo.reduction * mo.torque_constant;
+  if (continuous_control_) controller_jacobian(cj, y, ds, dT0_dd, dT0_dw, dT0_dphi, dT0_domega, J);
   return 0;
+}
+
+void Plant::controller_jacobian(double cj, const double* y, const DiscreteState& ds,
+                                const Eigen::RowVector3d& dT0_dd, const Eigen::RowVector3d& dT0_dw,
+                                double dT0_dphi, double dT0_domega, double* J) const {
+  const StateLayout& L = layout_;
+  const ControllerParams& c = model_.controller;
+  const int ncols = static_cast<int>(ctrl_cols_.size());
+  // de/dy over ctrl_cols_ (order: node 0, node 1, target; each pos x,vel x,pos y,...; then phi, omega, states).
+  std::array<double, 22> ge{};
+  auto at = [&](int node_slot, int i, bool vel) -> double& {
+    return ge[static_cast<size_t>(6 * node_slot + 2 * i + (vel ? 1 : 0))];
+  };
+  // e = K_Tp delta_v - T_0 (the sensor's bias is a constant).
+  for (int i = 0; i < 3; ++i) {
+    at(0, i, false) += dT0_dd[i];   // d = r_1 - r_0
+    at(1, i, false) -= dT0_dd[i];
+    at(0, i, true) += dT0_dw[i];
+    at(1, i, true) -= dT0_dw[i];
+  }
+  ge[18] -= dT0_dphi;
+  ge[19] -= dT0_domega;
+  const Vec3 d = node_pos(y, 0) - node_pos(y, L.target_node());
+  const double n = d.norm();
+  const double K = c.outer_gain;
+  if (n > kDirectionFraction * model_.tether.deployed_length) {
+    const Vec3 u = d / n;
+    const Vec3 w = node_vel(y, 0) - node_vel(y, L.target_node());
+    const Vec3 dr = (w - u * u.dot(w)) / n;  // d(w.u)/dr_0
+    for (int i = 0; i < 3; ++i) {
+      at(0, i, true) += K * u[i];
+      at(2, i, true) -= K * u[i];
+      at(0, i, false) += K * dr[i];
+      at(2, i, false) -= K * dr[i];
+    }
+  } else {
+    for (int i = 0; i < 3; ++i) {
+      at(0, i, true) += K * line_of_sight_[i];
+      at(2, i, true) -= K * line_of_sight_[i];
+    }
+  }
+  // dU_cmd/dy
+  const double kd_tau = has_filter_ ? c.kd / c.derivative_filter : 0.0;
+  std::array<double, 22> gu{};
+  for (int k = 0; k < ncols; ++k) gu[static_cast<size_t>(k)] = (c.kp + kd_tau) * ge[static_cast<size_t>(k)];
+  gu[20] += c.ki;
+  if (has_filter_) gu[21] -= kd_tau;
+  const bool linear = ds.voltage_mode == 0;
+  const bool aw = c.anti_windup && c.ki > 0.0;
+  const double aw_gain = aw ? 1.0 / (c.ki * c.tracking_time()) : 0.0;
+  const auto& sI = ctrl_slots_[0];
+  const auto& sz = ctrl_slots_[1];
+  for (int k = 0; k < ncols; ++k) {
+    const double dU = linear ? gu[static_cast<size_t>(k)] : 0.0;
+    J[sI[static_cast<size_t>(k)]] -= dU;
+    // z row: z' - e - aw (U - U_cmd)
+    J[sz[static_cast<size_t>(k)]] -= ge[static_cast<size_t>(k)] + aw_gain * (dU - gu[static_cast<size_t>(k)]);
+    if (has_filter_) J[ctrl_slots_[2][static_cast<size_t>(k)]] -= ge[static_cast<size_t>(k)] / c.derivative_filter;
+  }
+  J[sz[20]] += cj;
+  if (has_filter_) J[ctrl_slots_[2][21]] += cj + 1.0 / c.derivative_filter;
 }
 
 void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double* g) const {
   const int N = layout_.segments();
   const double Tf = model_.tether.fracture_tension;
+  const double epsT = kModeHysteresis * Tf;
   for (int s = 0; s < N; ++s) {
     const SegmentMode mode = ds.segment[static_cast<size_t>(s)];
     if (mode == SegmentMode::Broken) {
-      g[s] = g[N + s] = g[2 * N + s] = 1.0;
+      g[s] = g[N + s] = 1.0;
       continue;
     }
     const double l = rest_length(y, s);
     const SegmentKinematics k = kinematics(y, s);
-    const double h = tethersim::kelvin_force(k, kelvin_coefficients(EA_, sigma_, l));
-    g[s] = k.delta;
-    g[N + s] = h;
-    g[2 * N + s] = mode == SegmentMode::Taut ? Tf - h : Tf;
+    const KelvinCoefficients kc = kelvin_coefficients(EA_, sigma_, l);
+    const double h = tethersim::kelvin_force(k, kc);
+    if (mode == SegmentMode::Taut) {
+      // Taut until the Kelvin force reaches zero: with it positive, delta = 0
+      // can only be crossed upward (h = c delta_dot there), so h alone decides.
+      g[s] = h + epsT;
+      g[N + s] = Tf - h;
+    } else {
+      // Slack until both delta > 0 and the Kelvin force > 0: min(k delta, h) > 0.
+      g[s] = -std::min(kc.k * k.delta, h);
+      g[N + s] = Tf;
+    }
   }
-  g[3 * N] = separation(y) - model_.platform.contact_distance;
-  g[3 * N + 1] = ds.drum_locked ? 1.0 : y[layout_.drum_angle()] * model_.drum.radius;
-  g[3 * N + 2] = rest_length(y, 0) - min_rest_length_;
+  g[2 * N] = separation(y) - model_.platform.contact_distance;
+  g[2 * N + 1] = ds.drum_locked ? 1.0 : y[layout_.drum_angle()] * model_.drum.radius;
+  g[2 * N + 2] = rest_length(y, 0) - min_rest_length_;
+  if (num_roots() > 2 * N + 3) {
+    const double u = voltage_command(y, ds), lim = model_.motor.voltage_limit;
+    const double epsU = kModeHysteresis * lim;
+    // Linear: leave at +-U_max. Saturated: return once U_cmd is eps inside the limit.
+    g[2 * N + 3] = ds.voltage_mode == 0 ? lim - u : (ds.voltage_mode > 0 ? u - lim + epsU : 1.0);
+    g[2 * N + 4] = ds.voltage_mode == 0 ? u + lim : (ds.voltage_mode < 0 ? -lim + epsU - u : 1.0);
+  }
 }
 
 }  // namespace tethersim

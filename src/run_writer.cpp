@@ -179,6 +179,12 @@ void write_contents(hid_t file, const Case& c, const RunResult& r) {
     Handle g = group(file, "controller");
     dataset(g.get(), "tension_ref", {nt}, s.tension_ref, "N");
   }
+  {
+    Handle g = group(file, "sensors");
+    dataset(g.get(), "tension", {nt}, s.measured_tension, "N");
+    dataset(g.get(), "delta_v", {nt}, s.measured_delta_v, "m/s");
+    dataset(g.get(), "paid_out", {nt}, s.measured_paid_out, "m");
+  }
   write_events(file, r.events);
   {
     Handle g = group(file, "solver");

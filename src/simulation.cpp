@@ -6,7 +6,9 @@
 #include <limits>
 #include <sstream>
 
+#include "tethersim/controller.hpp"
 #include "tethersim/errors.hpp"
+#include "tethersim/sensors.hpp"
 #include "tethersim/plant.hpp"
 
 namespace tethersim {
@@ -52,7 +54,7 @@ std::string fmt(double x) {
 
 class Recorder {
  public:
-  Recorder(const Plant& p, RunResult& r) : p_(p), r_(r) {
+  Recorder(const Plant& p, RunResult& r, double L_dep0) : p_(p), r_(r), L_dep0_(L_dep0) {
     r_.series.beads = p.layout().beads();
     r_.series.segments = p.layout().segments();
   }
@@ -74,8 +76,12 @@ class Recorder {
     s.drum_rate.push_back(y[L.drum_rate()]);
     s.motor_current.push_back(y[L.current()]);
     s.motor_voltage.push_back(p_.motor_voltage(t, y, ds));
-    s.tension_ref.push_back(std::numeric_limits<double>::quiet_NaN());
+    s.tension_ref.push_back(p_.tension_reference(y, ds));
     s.delta_v.push_back(p_.delta_v(y));
+    const bool sampled = p_.sampled_control();
+    s.measured_tension.push_back(sampled ? ds.held_tension : p_.measured_tension(y, ds));
+    s.measured_delta_v.push_back(sampled ? ds.held_delta_v : p_.delta_v(y));
+    s.measured_paid_out.push_back(measured_length(p_.model().sensors, p_.deployed_length(y) - L_dep0_));
     for (int n = 1; n <= L.beads(); ++n) {
       push3(s.node_position, L.pos(n));
       push3(s.node_velocity, L.vel(n));
@@ -91,6 +97,41 @@ class Recorder {
  private:
   const Plant& p_;
   RunResult& r_;
+  double L_dep0_;
+};
+
+/// Sampled-data control with zero-order hold: sensors and the discrete PID
+/// run at t_k = k / sample_rate; the held voltage enters the DAE as an input.
+class SampledController {
+ public:
+  explicit SampledController(const Plant& p)
+      : p_(p),
+        period_(1.0 / p.model().controller.sample_rate_hz),
+        pid_(p.model().controller, p.model().motor.voltage_limit, period_),
+        vision_(p.model().sensors, period_) {}
+
+  double period() const { return period_; }
+  double next_time() const { return static_cast<double>(k_) * period_; }
+
+  /// Samples the sensors at y, updates the PID and the hold.
+  void sample(const double* y, DiscreteState& ds) {
+    const Model& m = p_.model();
+    const uint64_t seed = static_cast<uint64_t>(m.sensors.seed);
+    const double nT = m.sensors.tension_noise_std > 0.0 ? standard_normal(seed, k_, NoiseChannel::Tension) : 0.0;
+    const double nV = m.sensors.delta_v_noise_std > 0.0 ? standard_normal(seed, k_, NoiseChannel::DeltaV) : 0.0;
+    ds.held_tension = measured_tension(m.sensors, p_.tension(y, ds, 0), nT);
+    ds.held_delta_v = vision_.sample(p_.delta_v(y), nV);
+    ds.held_reference = tension_reference(m, ds.held_delta_v);
+    ds.held_voltage = pid_.update(ds.held_reference - ds.held_tension);
+    ++k_;
+  }
+
+ private:
+  const Plant& p_;
+  double period_;
+  DiscretePid pid_;
+  VisionSensor vision_;
+  uint64_t k_ = 0;
 };
 
 /// Running metrics, observed at every internal step, output and event.
@@ -151,15 +192,21 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
   std::vector<double> y0, yp0;
   plant.initial_state(y0, yp0, ds);
   const double L_dep0 = plant.deployed_length(y0.data());
+  std::optional<SampledController> sampler;
+  if (plant.sampled_control()) {
+    sampler.emplace(plant);
+    sampler->sample(y0.data(), ds);
+  }
   PlantDae dae(plant, ds);
   IdaIntegrator ida(dae, so, 0.0, y0, yp0, L.differential_id());
   const double t_end = so.t_end;
   const double dt_out = so.output_dt;
-  const double ic_horizon = std::min(dt_out, t_end);
+  const double ic_horizon = std::min({dt_out, t_end, sampler ? sampler->period() : t_end});
   ida.calc_ic(ic_horizon);
-  ida.set_stop_time(t_end);
+  auto stop_time = [&] { return sampler ? std::min(sampler->next_time(), t_end) : t_end; };
+  ida.set_stop_time(stop_time());
 
-  Recorder rec(plant, result);
+  Recorder rec(plant, result, L_dep0);
   MetricsTracker metrics(plant);
   auto record = [&](double t, const double* y) {
     if (opt.store_series) rec.sample(t, y, ds);
@@ -203,34 +250,27 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
       bool changed = false;
       double* y = ida.y_mut();
       for (int i = 0; i < static_cast<int>(found.size()); ++i) {
-        const int dir = found[static_cast<size_t>(i)];
-        if (dir == 0) continue;
+        // Every root function is set up so that its event is a falling crossing
+        // (IDASetRootDirection -1): any reported root is an event.
+        if (found[static_cast<size_t>(i)] == 0) continue;
         const RootInfo& info = plant.root_info(i);
         const int s = info.segment;
         SegmentMode* mode = s >= 0 ? &ds.segment[static_cast<size_t>(s)] : nullptr;
         switch (info.kind) {
-          case RootKind::SegmentElongation:
-          case RootKind::SegmentForce: {
-            if (*mode == SegmentMode::Broken) break;
-            if (dir < 0 && *mode == SegmentMode::Taut) {
+          case RootKind::SegmentMode:
+            if (*mode == SegmentMode::Taut) {
               *mode = SegmentMode::Slack;
               changed = true;
               if (!metrics.m.first_slack_s) metrics.m.first_slack_s = t;
               event(t, "slack", "segment " + std::to_string(s));
-            } else if (dir > 0 && *mode == SegmentMode::Slack) {
-              const SegmentKinematics k = plant.kinematics(y, s);
-              const bool other_ok = info.kind == RootKind::SegmentElongation ? plant.kelvin_force(y, s) >= 0.0
-                                                                             : k.delta > 0.0;
-              if (other_ok) {
-                *mode = SegmentMode::Taut;
-                changed = true;
-                event(t, "taut", "segment " + std::to_string(s));
-              }
+            } else if (*mode == SegmentMode::Slack) {
+              *mode = SegmentMode::Taut;
+              changed = true;
+              event(t, "taut", "segment " + std::to_string(s));
             }
             break;
-          }
           case RootKind::SegmentRupture:
-            if (dir < 0 && *mode == SegmentMode::Taut) {
+            if (*mode == SegmentMode::Taut) {
               const double T = plant.kelvin_force(y, s);
               *mode = SegmentMode::Broken;
               changed = true;
@@ -239,18 +279,17 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
               event(t, "rupture", "segment " + std::to_string(s) + " at " + fmt(T) + " N");
             }
             break;
-          case RootKind::Collision:
-            if (dir < 0) {
+          case RootKind::Collision: {
               metrics.m.collision = true;
               metrics.m.collision_time_s = t;
               event(t, "collision",
                     "relative speed " + fmt(std::abs(plant.delta_v(y))) + " m/s");
               result.end_reason = "collision";
               stop = true;
-            }
             break;
+          }
           case RootKind::TetherEnd:
-            if (dir < 0 && !ds.drum_locked) {
+            if (!ds.drum_locked) {
               event(t, "tether_end",
                     "all tether off the drum; end fixed, drum stopped from " + fmt(y[L.drum_rate()]) + " rad/s");
               ds.drum_locked = true;
@@ -258,12 +297,24 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
               changed = true;
             }
             break;
-          case RootKind::ReelInLimit:
-            if (dir < 0) {
-              event(t, "reel_in_limit", "first segment reeled in to its minimum length");
-              result.end_reason = "reel_in_limit";
-              stop = true;
+          case RootKind::VoltageHigh:
+          case RootKind::VoltageLow: {
+            const int side = info.kind == RootKind::VoltageHigh ? 1 : -1;
+            if (ds.voltage_mode == 0) {
+              ds.voltage_mode = side;
+              changed = true;
+              event(t, "voltage_limit", side > 0 ? "U = +U_max" : "U = -U_max");
+            } else if (ds.voltage_mode == side) {
+              ds.voltage_mode = 0;
+              changed = true;
+              event(t, "voltage_linear", "U back inside the limit");
             }
+            break;
+          }
+          case RootKind::ReelInLimit:
+            event(t, "reel_in_limit", "first segment reeled in to its minimum length");
+            result.end_reason = "reel_in_limit";
+            stop = true;
             break;
         }
       }
@@ -273,12 +324,25 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
         break;
       }
       if (changed) {
-        ida.reinit(t, ida.y(), ida.yp(), std::min(t + ic_horizon, t_end + ic_horizon));
-        ida.set_stop_time(t_end);
+        ida.reinit(t, ida.y(), ida.yp(), t + ic_horizon);
+        ida.set_stop_time(stop_time());
         metrics.observe(t, ida.y(), ds);
       }
     }
-    if (st == StepStatus::StopTime || t >= t_end) break;
+    if (t >= t_end) break;
+    if (st == StepStatus::StopTime && sampler && t >= sampler->next_time()) {
+      // A new held voltage: only the armature row's derivative changes.
+      sampler->sample(ida.y(), ds);
+      const MotorParams& mo = c.model.motor;
+      const double* yy = ida.y();
+      double* yp = ida.yp_mut();
+      yp[L.current()] = (ds.held_voltage - mo.reduction * mo.torque_constant * yy[L.drum_rate()] -
+                         mo.resistance * yy[L.current()]) /
+                        mo.inductance;
+      ida.restart(t, yy, yp);
+      ida.set_stop_time(stop_time());
+      metrics.observe(t, yy, ds);
+    }
 
     const SolverCounters cnt = ida.counters();
     if (cnt.steps > so.max_steps)

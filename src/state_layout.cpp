@@ -13,7 +13,13 @@ StateLayout::StateLayout(int segments, int controller_states)
 }
 
 StateLayout::StateLayout(const Model& model)
-    : StateLayout(model.tether.segments, model.controller.enabled ? 1 : 0) {}
+    : StateLayout(model.tether.segments,
+                  // Continuous control carries the PID integral, and the
+                  // derivative filter when kd > 0; sampled control holds its
+                  // states outside the DAE.
+                  model.controller.enabled && model.controller.sample_rate_hz == 0.0
+                      ? 1 + (model.controller.kd > 0.0 ? 1 : 0)
+                      : 0) {}
 
 std::vector<double> StateLayout::differential_id() const {
   // Every state of this model is differential: positions, velocities, drum,

@@ -25,6 +25,7 @@ class DaeSystem {
   /// Values of dF/dy + cj dF/dy' in the pattern's order.
   virtual int jacobian(double t, double cj, const double* y, const double* yp, double* values) = 0;
   virtual int num_roots() const = 0;
+  /// Root functions; an event is a falling zero crossing (rising ones are ignored).
   virtual int roots(double t, const double* y, const double* yp, double* g) = 0;
 };
 
@@ -57,6 +58,9 @@ class IdaIntegrator {
   void calc_ic(double t_next);
   /// Restart from (t, y, y') after an event: IDAReInit, then calc_ic.
   void reinit(double t, const double* y, const double* yp, double t_next);
+  /// Restart from a consistent (t, y, y') without IDACalcIC: for a change
+  /// of an input whose effect on y' the caller has computed (a held voltage).
+  void restart(double t, const double* y, const double* yp);
   /// One internal step toward tout, never past the stop time.
   StepStatus step(double tout);
   void set_stop_time(double t);

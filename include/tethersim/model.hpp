@@ -73,6 +73,30 @@ struct ControllerParams {
   double ki = 0.0;                    ///< integral gain [V/(N s)]
   double kd = 0.0;                    ///< derivative gain [V s/N]
   double sample_rate_hz = 0.0;        ///< 0: continuous control [Hz]
+  double derivative_filter = 1e-3;    ///< time constant tau_d of the filtered derivative [s]
+  bool anti_windup = true;            ///< back-calculation anti-windup at the voltage limit
+  double antiwindup_time = 0.0;       ///< tracking time T_t [s]; 0: T_t = kp/ki (or 1 s when kp = 0)
+
+  /// Tracking time actually used [s].
+  double tracking_time() const {
+    if (antiwindup_time > 0.0) return antiwindup_time;
+    return kp > 0.0 && ki > 0.0 ? kp / ki : 1.0;
+  }
+};
+
+/// Sensors of paper §6. Every modelled effect defaults to zero: an ideal sensor.
+struct SensorParams {
+  /// Wrap angle alpha of the tether over the measuring roller, F_N = 2 T sin(alpha/2) (eq. 18) [rad].
+  double tension_wrap_angle = 3.14159265358979323846;
+  double tension_noise_std = 0.0;     ///< white noise on the normal force F_N [N]
+  double tension_bias = 0.0;          ///< bias of the normal force F_N [N]
+  double encoder_roller_radius = 0.0; ///< length-encoder roller radius r (eq. 19); 0: ideal [m]
+  long long encoder_counts = 0;       ///< quadrature counts per roller revolution; 0: ideal [-]
+  double delta_v_noise_std = 0.0;     ///< vision delta-v noise [m/s]
+  double delta_v_latency = 0.0;       ///< vision latency [s] (whole controller samples)
+  long long seed = 1;                 ///< noise seed (Philox key)
+
+  bool noisy() const { return tension_noise_std > 0.0 || delta_v_noise_std > 0.0; }
 };
 
 /// Integrator options, apart from the physical model.
@@ -93,6 +117,10 @@ struct Model {
   DrumParams drum;
   MotorParams motor;
   ControllerParams controller;
+  SensorParams sensors;
+
+  /// Thrust compensation K_m = m2/(m1 + m2) (eq. 15-16); 0 for a fixed platform.
+  double K_m() const { return platform.fixed ? 0.0 : target.mass / (platform.mass + target.mass); }
 };
 
 /// A validated case: the model, the solver options and the provenance.

@@ -34,10 +34,27 @@ enum class SegmentMode : uint8_t { Slack = 0, Taut = 1, Broken = 2 };
 struct DiscreteState {
   std::vector<SegmentMode> segment;   ///< per segment
   bool drum_locked = false;           ///< brake on, or tether end reached
+  int voltage_mode = 0;               ///< continuous control: -1, +1 saturated at -+U_max, 0 linear
+  // Sampled-data control: what the zero-order hold holds until the next sample.
+  double held_voltage = 0.0;          ///< U [V]
+  double held_reference = 0.0;        ///< F_Tref [N]
+  double held_tension = 0.0;          ///< measured F_T [N]
+  double held_delta_v = 0.0;          ///< measured delta v [m/s]
 };
 
-/// What the root functions mean, in order (see Plant::roots).
-enum class RootKind { SegmentElongation, SegmentForce, SegmentRupture, Collision, TetherEnd, ReelInLimit };
+/// What the root functions mean, in order (see Plant::roots). Every root
+/// function is written so that the event it marks is a falling zero crossing,
+/// and is strictly positive when its mode begins (a small hysteresis), so IDA
+/// never starts a mode on a zero of its own switching function.
+enum class RootKind {
+  SegmentMode,
+  SegmentRupture,
+  Collision,
+  TetherEnd,
+  ReelInLimit,
+  VoltageHigh,
+  VoltageLow
+};
 
 struct RootInfo {
   RootKind kind;
@@ -78,6 +95,18 @@ class Plant {
   double kelvin_force(const double* y, int segment) const;         ///< k delta + c delta_dot [N]
   double tension(const double* y, const DiscreteState& ds, int segment) const;  ///< [N]
   double motor_voltage(double t, const double* y, const DiscreteState& ds) const;  ///< U [V]
+  /// F_Tref of eq. 16 [N]; NaN without the controller.
+  double tension_reference(const double* y, const DiscreteState& ds) const;
+  /// Tension the controller sees: the sensor of eq. 18 on F_T (continuous: bias only) [N].
+  double measured_tension(const double* y, const DiscreteState& ds) const;
+  /// Continuous control: tension error e = F_Tref - F_T,meas [N].
+  double control_error(const double* y, const DiscreteState& ds) const;
+  /// Continuous control: the PID output before saturation [V].
+  double voltage_command(const double* y, const DiscreteState& ds) const;
+  bool continuous_control() const { return continuous_control_; }
+  bool sampled_control() const { return model_.controller.enabled && !continuous_control_; }
+  /// Voltage-saturation mode from the state (continuous control).
+  int voltage_mode_from_state(const double* y, const DiscreteState& ds) const;
   double node_mass(int node) const { return node_mass_[static_cast<size_t>(node)]; }  ///< [kg]
   /// Platform mass including the wound tether (N > 1) [kg].
   double platform_total_mass(const double* y) const;
@@ -100,6 +129,8 @@ class Plant {
     int drum_row[4][3];   ///< segment 0 only: row omega x cols (pos a, pos b, vel a, vel b)
   };
   void build_pattern();
+  void controller_jacobian(double cj, const double* y, const DiscreteState& ds, const Eigen::RowVector3d& dT0_dd,
+                           const Eigen::RowVector3d& dT0_dw, double dT0_dphi, double dT0_domega, double* J) const;
   Vec3 node_pos(const double* y, int n) const { return Eigen::Map<const Vec3>(y + layout_.pos(n)); }
   Vec3 node_vel(const double* y, int n) const { return Eigen::Map<const Vec3>(y + layout_.vel(n)); }
   bool node_free(int n) const { return !(n == 0 && model_.platform.fixed); }
@@ -120,6 +151,11 @@ class Plant {
     int vv[3];  ///< (vel, vel) diagonal
   };
   std::vector<NodeSlots> node_slots_;
+  bool continuous_control_ = false;
+  bool has_filter_ = false;
+  /// Columns the tension error depends on (controller rows), and their slots per row.
+  std::vector<int> ctrl_cols_;
+  std::vector<std::vector<int>> ctrl_slots_;  ///< [row: I, z, x_d][k]
   int slot_phi_phi_, slot_phi_omega_, slot_omega_omega_, slot_omega_phi_, slot_omega_I_, slot_I_I_, slot_I_omega_;
 };
 

@@ -32,6 +32,9 @@ struct TimeSeries {
   std::vector<double> motor_voltage;      ///< U [V]
   std::vector<double> tension_ref;        ///< F_Tref [N] (NaN without controller)
   std::vector<double> delta_v;            ///< Delta v [m/s]
+  std::vector<double> measured_tension;   ///< what the controller sees of F_T [N]
+  std::vector<double> measured_delta_v;   ///< what the controller sees of Delta v [m/s]
+  std::vector<double> measured_paid_out;  ///< encoder reading of the paid-out length (eq. 19) [m]
   std::vector<double> node_position;      ///< (nt,nb,3) [m]
   std::vector<double> node_velocity;      ///< (nt,nb,3) [m/s]
   std::vector<double> node_mass;          ///< (nt,nb) [kg]

@@ -1,0 +1,51 @@
+#pragma once
+/// @file controller.hpp
+/// Double closed-loop tension control (paper §4, eq. 15-17, Fig. 2).
+///
+/// Outer loop, on the velocity difference:
+/// @f[ F_{Tref} = K_{Tp}\,\Delta v + K_m F,\qquad K_m = \frac{m_2}{m_1 + m_2} \quad (16) @f]
+/// which, with perfect tension tracking, gives
+/// @f[ \dot{\Delta v} = -\frac{m_1 + m_2}{m_1 m_2} K_{Tp}\,\Delta v \quad (17). @f]
+/// Inner loop: a PID on e = F_Tref - F_T gives the armature voltage
+/// @f[ U_{cmd} = k_p e + k_i z + k_d \dot e_f,\qquad U = \mathrm{sat}(U_{cmd}) @f]
+/// with a first-order filtered derivative e_f (time constant tau_d) and
+/// back-calculation anti-windup (tracking time T_t):
+/// @f[ \dot z = e + \frac{U - U_{cmd}}{k_i T_t}. @f]
+/// A positive e (tension too low) raises U, so the motor brakes the pay-out harder.
+///
+/// The continuous law is part of the DAE (plant.cpp); this header carries the
+/// pieces shared with the sampled-data law.
+#include "tethersim/model.hpp"
+
+namespace tethersim {
+
+/// Outer loop, eq. 16 [N].
+inline double tension_reference(const Model& m, double delta_v) {
+  return m.controller.outer_gain * delta_v + m.K_m() * m.platform.thrust;
+}
+
+/// Symmetric saturation at +-limit (limit may be infinite).
+inline double saturate(double u, double limit) { return u > limit ? limit : (u < -limit ? -limit : u); }
+
+/// The sampled-data PID with zero-order hold: one update per sample.
+/// The integral uses forward Euler, the filtered derivative backward Euler,
+/// so a sample's output depends only on measurements up to that sample.
+class DiscretePid {
+ public:
+  DiscretePid(const ControllerParams& c, double voltage_limit, double sample_period);
+
+  /// New held voltage from the tension error e_k [N] at this sample.
+  double update(double error);
+  void reset();
+
+  double integral() const { return z_; }          ///< z [N s]
+  double last_command() const { return u_cmd_; }  ///< U_cmd before saturation [V]
+
+ private:
+  ControllerParams c_;
+  double limit_, Ts_;
+  double z_ = 0.0, d_ = 0.0, e_prev_ = 0.0, u_cmd_ = 0.0;
+  bool first_ = true;
+};
+
+}  // namespace tethersim
