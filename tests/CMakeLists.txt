@@ -3,9 +3,12 @@ include(GoogleTest)
 add_executable(tethersim_tests
   cli/cli_test.cpp
   unit/case_reader_test.cpp
+  unit/controller_test.cpp
+  unit/sensors_test.cpp
   unit/jacobian_test.cpp
   unit/run_writer_test.cpp
   unit/sparse_pattern_test.cpp
+  validation/paper_closed_loop_test.cpp
   validation/paper_open_loop_test.cpp
   validation/spring_mass_test.cpp
 )

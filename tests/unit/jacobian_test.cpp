@@ -28,6 +28,7 @@ struct Scenario {
   bool fixed_platform;
   double thrust;
   unsigned seed;
+  bool controller = false;  ///< continuous PID with derivative filter and a voltage limit
 };
 
 class JacobianTest : public ::testing::TestWithParam<Scenario> {};
@@ -46,6 +47,10 @@ TEST_P(JacobianTest, MatchesCentralDifferencesAndPatternCoversThem) {
                                   "platform.fixed=" + std::string(sc.fixed_platform ? "true" : "false"),
                                   "platform.thrust=" + std::to_string(sc.thrust),
                                   "drum.coulomb_smoothing=0.5"};
+  if (sc.controller)
+    set.insert(set.end(), {"controller.enabled=true", "controller.outer_gain=20", "controller.kp=0.5",
+                           "controller.ki=100", "controller.kd=0.002", "controller.derivative_filter=0.01",
+                           "motor.voltage_limit=12", "sensors.tension_bias=0.3"});
   const Case c = testing::table1_case(set);
   const Plant plant(c.model);
   const StateLayout& L = plant.layout();
@@ -68,6 +73,8 @@ TEST_P(JacobianTest, MatchesCentralDifferencesAndPatternCoversThem) {
     // Alternate taut and slack segments, first one taut on even trials.
     for (int s = 0; s < L.segments(); ++s)
       ds.segment[static_cast<size_t>(s)] = ((s + trial) % 2 == 0) ? SegmentMode::Taut : SegmentMode::Slack;
+    for (int k = 0; k < L.controller_states(); ++k) y[static_cast<size_t>(L.controller(k))] = 0.5 * u(rng);
+    ds.voltage_mode = (trial % 3) - 1;  // saturated low, linear, saturated high
     const double cj = 10.0 + 100.0 * std::abs(u(rng));
 
     std::vector<double> Jv(static_cast<size_t>(plant.pattern().nnz()));
@@ -109,7 +116,14 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, JacobianTest,
                          ::testing::Values(Scenario{1, false, false, 0.0, 1}, Scenario{1, true, false, 0.0, 2},
                                            Scenario{1, false, true, 0.0, 3}, Scenario{1, false, false, 25.0, 4},
                                            Scenario{2, false, false, 10.0, 5}, Scenario{5, false, false, 0.0, 6},
-                                           Scenario{7, false, true, 5.0, 7}));
+                                           Scenario{7, false, true, 5.0, 7}, Scenario{1, false, false, 10.0, 8, true},
+                                           Scenario{3, false, false, 0.0, 9, true}),
+                         [](const ::testing::TestParamInfo<Scenario>& i) {
+                           const Scenario& s = i.param;
+                           return "N" + std::to_string(s.segments) + (s.drum_locked ? "_locked" : "") +
+                                  (s.fixed_platform ? "_fixed" : "") + (s.thrust != 0.0 ? "_thrust" : "") +
+                                  (s.controller ? "_pid" : "");
+                         });
 
 TEST(JacobianPattern, HasOrderNNonZeros) {
   // The pattern grows linearly with N: every segment touches two nodes.
