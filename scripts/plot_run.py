@@ -113,7 +113,7 @@ def main(argv=None):
     ax4b.set_ylabel("current [A]")
     if seg_T is not None:
         ns = seg_T.shape[1]
-        im = ax[5].pcolormesh(t, np.arange(ns + 1) - 0.5, seg_T.T, shading="auto", cmap="viridis")
+        im = ax[5].pcolormesh(t, np.arange(ns), seg_T.T, shading="nearest", cmap="viridis")
         ax[5].set_ylabel("segment (0 = drum)")
         fig.colorbar(im, ax=ax[5], label="tension [N]")
     for a in ax:

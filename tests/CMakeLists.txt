@@ -19,3 +19,5 @@ target_compile_definitions(tethersim_tests PRIVATE
   TETHERSIM_BINARY="$<TARGET_FILE:tethersim>")
 add_dependencies(tethersim_tests tethersim)
 gtest_discover_tests(tethersim_tests DISCOVERY_TIMEOUT 60)
+add_test(NAME PlotScript.WritesPngForSingleAndLumpedRuns
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plot/plot_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
