@@ -37,6 +37,8 @@ add_library(tethersim_core
   src/sensors.cpp
   src/ida_integrator.cpp
   src/kelvin.cpp
+  src/linearize.cpp
+  src/linearize_report.cpp
   src/plant.cpp
   src/run_writer.cpp
   src/simulation.cpp

@@ -10,6 +10,7 @@
 #include "tethersim/case_reader.hpp"
 #include "tethersim/case_schema.hpp"
 #include "tethersim/errors.hpp"
+#include "tethersim/linearize.hpp"
 #include "tethersim/run_writer.hpp"
 #include "tethersim/simulation.hpp"
 #include "tethersim/summary.hpp"
@@ -47,6 +48,21 @@ int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, 
   return 0;
 }
 
+int cmd_linearize(const std::string& case_path, const std::vector<std::string>& sets, const std::string& out,
+                  bool json) {
+  using namespace tethersim;
+  const Case c = read_case(case_path, sets);
+  if (!out.empty()) check_output_path(out);
+  const nlohmann::json j = linearize_json(c);
+  if (!out.empty()) {
+    write_bode_file(out, c, transfer_function(linear_model(c.model)));
+    std::cerr << "tethersim: wrote " << out << "\n";
+  }
+  std::cerr << linearize_text(j);
+  if (json) std::cout << j.dump(2) << std::endl;
+  return 0;
+}
+
 int cmd_check(const std::string& case_path, const std::vector<std::string>& sets, bool json) {
   const tethersim::Case c = tethersim::read_case(case_path, sets);
   std::cerr << case_path << ": valid case, " << c.model.tether.segments << " segment(s), t_end = " << c.solver.t_end
@@ -72,6 +88,12 @@ int main(int argc, char** argv) {
   run->add_option("--set", sets, "override a case key: KEY=VALUE (TOML value)")->take_all();
   run->add_flag("--json", json, "print the run summary as one JSON object on stdout");
 
+  auto* lin = app.add_subcommand("linearize", "linearised model, controllability, observability, W(s) (paper §3)");
+  lin->add_option("case", case_path, "case file (TOML)")->required();
+  lin->add_option("-o,--output", out, "HDF5 file for the Bode data of W(s)");
+  lin->add_option("--set", sets, "override a case key: KEY=VALUE")->take_all();
+  lin->add_flag("--json", json, "print the analysis as one JSON object on stdout");
+
   auto* check = app.add_subcommand("check", "validate a case, run nothing");
   check->add_option("case", case_path, "case file (TOML)")->required();
   check->add_option("--set", sets, "override a case key: KEY=VALUE")->take_all();
@@ -94,6 +116,7 @@ int main(int argc, char** argv) {
   try {
     if (*run) return cmd_run(case_path, sets, out, json);
     if (*check) return cmd_check(case_path, sets, json);
+    if (*lin) return cmd_linearize(case_path, sets, out, json);
     if (*keys) {
       std::cout << tethersim::schema_markdown();
       return 0;

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <complex>
 #include <cstring>
 #include <filesystem>
 #include <limits>
@@ -217,7 +218,12 @@ void check_output_path(const std::string& path) {
     throw InputError("-o '" + path + "': directory '" + dir.string() + "' is not writable");
 }
 
-void write_run_file(const std::string& path, const Case& c, const RunResult& r) {
+namespace {
+
+/// Writes an HDF5 file through `contents` into a temporary file beside
+/// `path`, then renames it over `path`.
+template <typename Contents>
+void write_atomically(const std::string& path, Contents contents) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become exceptions, not stderr noise
   const fs::path target(path);
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
@@ -231,7 +237,7 @@ void write_run_file(const std::string& path, const Case& c, const RunResult& r) 
   try {
     Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose,
                 "creating '" + tmp + "'");
-    write_contents(file.get(), c, r);
+    contents(file.get());
     check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "H5Fflush");
     file.close();
     std::error_code ec;
@@ -242,6 +248,44 @@ void write_run_file(const std::string& path, const Case& c, const RunResult& r) 
     fs::remove(tmp, ec);
     throw;
   }
+}
+
+}  // namespace
+
+void write_run_file(const std::string& path, const Case& c, const RunResult& r) {
+  write_atomically(path, [&](hid_t file) { write_contents(file, c, r); });
+}
+
+void write_bode_file(const std::string& path, const Case& c, const std::vector<std::vector<Rational>>& W) {
+  constexpr int kPoints = 400;
+  constexpr double kLogMin = -3.0, kLogMax = 5.0;  // 1e-3 .. 1e5 rad/s
+  std::vector<double> w(kPoints), mag(kPoints * 4), phase(kPoints * 4);
+  double prev[4] = {0, 0, 0, 0};
+  for (int k = 0; k < kPoints; ++k) {
+    w[static_cast<size_t>(k)] = std::pow(10.0, kLogMin + (kLogMax - kLogMin) * k / (kPoints - 1));
+    for (int e = 0; e < 4; ++e) {
+      const std::complex<double> v = W[static_cast<size_t>(e / 2)][static_cast<size_t>(e % 2)](
+          std::complex<double>(0.0, w[static_cast<size_t>(k)]));
+      double ph = std::arg(v) * 180.0 / 3.14159265358979323846;
+      if (k > 0)  // unwrap
+        while (ph - prev[e] > 180.0) ph -= 360.0;
+      if (k > 0)
+        while (ph - prev[e] < -180.0) ph += 360.0;
+      prev[e] = ph;
+      mag[static_cast<size_t>(4 * k + e)] = std::abs(v);
+      phase[static_cast<size_t>(4 * k + e)] = ph;
+    }
+  }
+  write_atomically(path, [&](hid_t file) {
+    string_attribute(file, "tethersim_version", TETHERSIM_VERSION);
+    string_attribute(file, "case", c.toml);
+    string_attribute(file, "case_name", c.name);
+    string_attribute(file, "description", "W(s) = C (sI - A)^-1 B of paper eq. 11-12; u = [F, U_s], y = [delta_v, F_T]");
+    const hsize_t n = kPoints;
+    dataset(file, "frequency", {n}, w, "rad/s");
+    dataset(file, "magnitude", {n, 2, 2}, mag, "W11 (m/s)/N; W12 (m/s)/V; W21 N/N; W22 N/V");
+    dataset(file, "phase", {n, 2, 2}, phase, "deg");
+  });
 }
 
 }  // namespace tethersim

@@ -10,6 +10,7 @@
 
 #include "tethersim/model.hpp"
 #include "tethersim/simulation.hpp"
+#include "tethersim/linearize.hpp"
 
 namespace tethersim {
 
@@ -19,5 +20,9 @@ void check_output_path(const std::string& path);
 
 /// Writes the run file; throws RunError on any HDF5 or file-system failure.
 void write_run_file(const std::string& path, const Case& c, const RunResult& r);
+
+/// Bode data of W(s) (`tethersim linearize -o`): /frequency (nf) rad/s,
+/// /magnitude and /phase (nf, 2, 2), entry (i, j) = W_ij(j omega).
+void write_bode_file(const std::string& path, const Case& c, const std::vector<std::vector<Rational>>& W);
 
 }  // namespace tethersim

@@ -14,3 +14,18 @@ nlohmann::json run_summary_json(const Case& c, const RunResult& r);
 std::string run_summary_text(const Case& c, const RunResult& r);
 
 }  // namespace tethersim
+
+namespace tethersim {
+
+/// Everything `tethersim linearize` reports (SPEC.md keys A, B, C, poles,
+/// controllability_rank, observability_rank, transfer_function, decoupler, and more).
+nlohmann::json linearize_json(const Case& c);
+std::string linearize_text(const nlohmann::json& j);
+
+/// Relative tolerance of the cross-check between A (eq. 11) and the central
+/// differences of the nonlinear residual: the differences carry O(h^2) and
+/// O(eps/h) errors of about 1e-9 relative; the drum's regularised Coulomb
+/// slope, sech^2(omega/omega_s)/omega_s, vanishes at the operating point.
+inline constexpr double kLinearizationCheckTol = 1e-6;
+
+}  // namespace tethersim

@@ -103,3 +103,23 @@ TEST(Cli, RunWritesTheFileWhenAsked) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Cli, LinearizeJsonAndBodeFile) {
+  const fs::path out = work_dir() / "bode.h5";
+  fs::remove(out);
+  const CliResult r = cli("linearize " + tethersim::testing::source_path("cases/paper_closed_loop.toml") +
+                          " --json -o " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["controllability_rank"].get<int>(), 4);
+  EXPECT_EQ(j["observability_rank"].get<int>(), 4);
+  EXPECT_TRUE(fs::exists(out));
+  EXPECT_NE(r.err.find("agrees"), std::string::npos);
+  const CliResult bad = cli("linearize " + kOpenLoop + " --set platform.fixed=true");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("platform.fixed"), std::string::npos);
+}
+
+}  // namespace

@@ -1,0 +1,86 @@
+#pragma once
+/// @file linearize.hpp
+/// The linearised model of paper §3 (eq. 10-14) and its control-system analysis.
+///
+/// State x = [delta_dot, phi_dot, delta, i_a], input u = [F, U_s], output
+/// y = [delta_v, F_T]; x' = A x + B u, y = C x (eq. 11), with k = EA/l and
+/// c = sigma k at the case's deployed length, M = (m1 + m2)/(m1 m2):
+/// @f[ A = \begin{bmatrix} -c(M + R^2/J) & -bR/J & -k(M + R^2/J) & i K_e \eta R/J \\ %
+///        -cR/J & -b/J & -kR/J & i K_e \eta/J \\ 1 & 0 & 0 & 0 \\ %
+///        0 & -i K_e/L_a & 0 & -r_a/L_a \end{bmatrix},\quad
+///     B = \begin{bmatrix} 1/m_1 & 0 \\ 0 & 0 \\ 0 & 0 \\ 0 & 1/L_a \end{bmatrix},\quad %
+///     C = \begin{bmatrix} 1 & -R & 0 & 0 \\ c & 0 & k & 0 \end{bmatrix} @f]
+/// Friction offset (eq. 10). Eq. 7 subtracts tau_c + R f_c from the drum
+/// torque, so i_a = I_a - s (tau_c + R f_c)/(eta i K_e) and
+/// U_s = U - r_a s (tau_c + R f_c)/(eta i K_e), with s = sgn(phi_dot) at the
+/// operating point. The paper prints (tau_c - R f_c): a sign slip.
+#include <Eigen/Dense>
+#include <complex>
+#include <vector>
+
+#include "tethersim/model.hpp"
+
+namespace tethersim {
+
+/// A rational function num(s)/den(s), coefficients highest power first.
+struct Rational {
+  std::vector<double> num;
+  std::vector<double> den;
+  std::complex<double> operator()(std::complex<double> s) const;
+  double dc_gain() const;  ///< num(0)/den(0); inf when den(0) = 0
+};
+
+/// Polynomial helpers (coefficients highest power first).
+std::vector<double> poly_mul(const std::vector<double>& a, const std::vector<double>& b);
+std::vector<double> poly_sub(const std::vector<double>& a, const std::vector<double>& b);
+std::complex<double> poly_eval(const std::vector<double>& p, std::complex<double> s);
+
+struct RankReport {
+  int rank = 0;
+  std::vector<double> singular_values;         ///< of the equilibrated matrix
+  std::vector<double> raw_singular_values;     ///< of the matrix as built
+  double tolerance = 0.0;                      ///< threshold on the equilibrated singular values
+};
+
+struct LinearModel {
+  Eigen::Matrix4d A;
+  Eigen::Matrix<double, 4, 2> B;
+  Eigen::Matrix<double, 2, 4> C;
+  double k = 0.0, c = 0.0;                 ///< stiffness [N/m], damping [N/(m/s)] at the operating point
+  double friction_sign = 1.0;              ///< s = sgn(phi_dot) at the operating point
+  double current_offset = 0.0;             ///< I_a - i_a [A] (eq. 10, corrected sign)
+  double voltage_offset = 0.0;             ///< U - U_s [V]
+  double drum_rate = 0.0;                  ///< operating phi_dot [rad/s]
+};
+
+/// A, B, C of eq. 11 from the case parameters. The operating point pays out
+/// tether at the case's initial relative speed: phi_dot = -|delta_v0|/R.
+LinearModel linear_model(const Model& m);
+
+/// Controllability (eq. 13) and observability (eq. 14) matrices.
+Eigen::Matrix<double, 4, 8> controllability_matrix(const LinearModel& lm);
+Eigen::Matrix<double, 8, 4> observability_matrix(const LinearModel& lm);
+
+/// Rank by SVD after row and column equilibration (which leaves the rank
+/// unchanged): singular values above max(rows, cols) * eps * sigma_max count.
+RankReport numerical_rank(const Eigen::MatrixXd& M);
+
+/// W(s) = C (sI - A)^-1 B as rational entries sharing den = det(sI - A)
+/// (Faddeev-LeVerrier).
+std::vector<std::vector<Rational>> transfer_function(const LinearModel& lm);
+
+/// Transmission zeros: finite generalised eigenvalues of the Rosenbrock pencil.
+std::vector<std::complex<double>> transmission_zeros(const LinearModel& lm);
+
+/// Feed-forward decoupler K(s) = adj W(s): W K = det(W) I is diagonal.
+struct Decoupler {
+  std::vector<std::vector<Rational>> K;  ///< 2x2
+  Rational diagonal;                     ///< each diagonal entry of W K
+};
+Decoupler decoupler(const std::vector<std::vector<Rational>>& W);
+
+/// A of the nonlinear N = 1 DAE at the operating point, by central
+/// differences, reduced to x = [delta_dot, phi_dot, delta, i_a].
+Eigen::Matrix4d numerical_state_matrix(const Model& m);
+
+}  // namespace tethersim

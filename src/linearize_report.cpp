@@ -1,0 +1,137 @@
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+#include "tethersim/linearize.hpp"
+#include "tethersim/summary.hpp"
+
+namespace tethersim {
+namespace {
+
+template <typename Derived>
+nlohmann::json matrix_json(const Eigen::MatrixBase<Derived>& M) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (int i = 0; i < M.rows(); ++i) {
+    nlohmann::json r = nlohmann::json::array();
+    for (int j = 0; j < M.cols(); ++j) r.push_back(M(i, j));
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+nlohmann::json rational_json(const Rational& r) { return {{"num", r.num}, {"den", r.den}, {"dc_gain", r.dc_gain()}}; }
+
+nlohmann::json complex_list(const std::vector<std::complex<double>>& z) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& v : z) a.push_back({v.real(), v.imag()});
+  return a;
+}
+
+}  // namespace
+
+nlohmann::json linearize_json(const Case& c) {
+  const LinearModel lm = linear_model(c.model);
+  nlohmann::json j;
+  j["case"] = c.name;
+  j["state"] = {"delta_dot [m/s]", "phi_dot [rad/s]", "delta [m]", "i_a [A]"};
+  j["inputs"] = {"F [N]", "U_s [V]"};
+  j["outputs"] = {"delta_v [m/s]", "F_T [N]"};
+  j["A"] = matrix_json(lm.A);
+  j["B"] = matrix_json(lm.B);
+  j["C"] = matrix_json(lm.C);
+  j["operating_point"] = {{"k_N_per_m", lm.k}, {"c_N_s_per_m", lm.c}, {"drum_rate_rad_s", lm.drum_rate},
+                          {"friction_sign", lm.friction_sign}, {"current_offset_A", lm.current_offset},
+                          {"voltage_offset_V", lm.voltage_offset},
+                          {"friction_offset_formula", "i_a = I_a - s (tau_c + R f_c)/(eta i K_e), s = sgn(phi_dot)"}};
+  Eigen::EigenSolver<Eigen::Matrix4d> es(lm.A);
+  std::vector<std::complex<double>> poles;
+  for (int i = 0; i < 4; ++i) poles.push_back(es.eigenvalues()[i]);
+  j["poles"] = complex_list(poles);
+  j["transmission_zeros"] = complex_list(transmission_zeros(lm));
+  const RankReport rc = numerical_rank(controllability_matrix(lm));
+  const RankReport ro = numerical_rank(observability_matrix(lm));
+  j["controllability_rank"] = rc.rank;
+  j["observability_rank"] = ro.rank;
+  auto rank_json = [](const RankReport& r) {
+    return nlohmann::json{{"rank", r.rank},
+                          {"singular_values_equilibrated", r.singular_values},
+                          {"singular_values_raw", r.raw_singular_values},
+                          {"tolerance", r.tolerance},
+                          {"method", "SVD after row/column max-norm equilibration; sigma > max(m,n) eps sigma_max"}};
+  };
+  j["controllability"] = rank_json(rc);
+  j["observability"] = rank_json(ro);
+  const auto W = transfer_function(lm);
+  nlohmann::json tf = nlohmann::json::array();
+  for (int r = 0; r < 2; ++r) tf.push_back({rational_json(W[r][0]), rational_json(W[r][1])});
+  j["transfer_function"] = tf;
+  const Decoupler d = decoupler(W);
+  nlohmann::json K = nlohmann::json::array();
+  for (int r = 0; r < 2; ++r) K.push_back({rational_json(d.K[r][0]), rational_json(d.K[r][1])});
+  j["decoupler"] = {{"K", K},
+                    {"diagonal", rational_json(d.diagonal)},
+                    {"form", "K(s) = adj W(s) in series at the input: W K = det(W) I"}};
+  const Eigen::Matrix4d An = numerical_state_matrix(c.model);
+  double worst = 0.0;
+  const double scale = lm.A.cwiseAbs().maxCoeff();
+  for (int a = 0; a < 4; ++a)
+    for (int b = 0; b < 4; ++b)
+      worst = std::max(worst, std::abs(An(a, b) - lm.A(a, b)) / std::max(std::abs(lm.A(a, b)), 1e-9 * scale));
+  j["jacobian_check"] = {{"A_numerical", matrix_json(An)},
+                         {"max_relative_difference", worst},
+                         {"tolerance", kLinearizationCheckTol},
+                         {"agrees", worst <= kLinearizationCheckTol}};
+  return j;
+}
+
+std::string linearize_text(const nlohmann::json& j) {
+  std::ostringstream o;
+  o << std::setprecision(6);
+  auto mat = [&](const char* name, const nlohmann::json& M) {
+    o << name << " =\n";
+    for (const auto& r : M) {
+      o << "  ";
+      for (const auto& v : r) o << std::setw(14) << v.get<double>();
+      o << "\n";
+    }
+  };
+  o << "linearised model of " << j["case"].get<std::string>() << " (paper eq. 11)\n";
+  o << "  x = [delta_dot, phi_dot, delta, i_a], u = [F, U_s], y = [delta_v, F_T]\n";
+  const auto& op = j["operating_point"];
+  o << "  k = " << op["k_N_per_m"].get<double>() << " N/m, c = " << op["c_N_s_per_m"].get<double>()
+    << " N/(m/s), phi_dot = " << op["drum_rate_rad_s"].get<double>() << " rad/s\n";
+  o << "  friction offset (eq. 10, corrected sign): I_a - i_a = " << op["current_offset_A"].get<double>()
+    << " A, U - U_s = " << op["voltage_offset_V"].get<double>() << " V\n";
+  mat("A", j["A"]);
+  mat("B", j["B"]);
+  mat("C", j["C"]);
+  o << "poles:";
+  for (const auto& p : j["poles"]) o << "  " << p[0].get<double>() << (p[1].get<double>() >= 0 ? "+" : "") << p[1].get<double>() << "j";
+  o << "\ntransmission zeros:";
+  for (const auto& p : j["transmission_zeros"]) o << "  " << p[0].get<double>() << (p[1].get<double>() >= 0 ? "+" : "") << p[1].get<double>() << "j";
+  o << "\ncontrollability rank " << j["controllability_rank"].get<int>() << ", observability rank "
+    << j["observability_rank"].get<int>() << " (SVD of the equilibrated matrices; tolerance "
+    << j["controllability"]["tolerance"].get<double>() << ")\n";
+  o << "  controllability singular values:";
+  for (const auto& s : j["controllability"]["singular_values_equilibrated"]) o << " " << s.get<double>();
+  o << "\n  observability singular values:";
+  for (const auto& s : j["observability"]["singular_values_equilibrated"]) o << " " << s.get<double>();
+  o << "\nW(s) = C (sI - A)^-1 B, den = [";
+  for (const auto& c : j["transfer_function"][0][0]["den"]) o << " " << c.get<double>();
+  o << " ]\n";
+  for (int r = 0; r < 2; ++r)
+    for (int c = 0; c < 2; ++c) {
+      const auto& e = j["transfer_function"][r][c];
+      o << "  W" << r + 1 << c + 1 << " num = [";
+      for (const auto& v : e["num"]) o << " " << v.get<double>();
+      o << " ], DC gain " << e["dc_gain"].get<double>() << "\n";
+    }
+  o << "decoupler: K(s) = adj W(s) in series at the input, W K = det(W) I\n";
+  const auto& chk = j["jacobian_check"];
+  o << "check: A vs central differences of the nonlinear residual: max relative difference "
+    << chk["max_relative_difference"].get<double>() << (chk["agrees"].get<bool>() ? " (agrees" : " (DISAGREES")
+    << ", tolerance " << chk["tolerance"].get<double>() << ")\n";
+  return o.str();
+}
+
+}  // namespace tethersim
