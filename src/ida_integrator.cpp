@@ -97,6 +97,17 @@ int roots_cb(realtype t, N_Vector y, N_Vector yp, realtype* g, void* data) {
   }
 }
 
+// IDA calls the linear solver's initialize at its first step after every
+// IDAReInit, and SUNLinSol_KLU's initialize discards the symbolic analysis.
+// The sparsity pattern never changes within one integrator (slack segments
+// keep their slots), so the analysis is kept and KLU only refactors.
+int klu_initialize_keep_analysis(SUNLinearSolver S) {
+  auto* content = static_cast<SUNLinearSolverContent_KLU>(S->content);
+  if (content->symbolic == nullptr || content->numeric == nullptr) return SUNLinSolInitialize_KLU(S);
+  content->last_flag = SUNLS_SUCCESS;
+  return SUNLS_SUCCESS;
+}
+
 void error_cb(int, const char* module, const char* function, char* msg, void* data) {
   auto* impl = static_cast<IdaIntegrator::Impl*>(data);
   impl->last_message = std::string(module) + "::" + function + ": " + msg;
@@ -134,6 +145,7 @@ IdaIntegrator::IdaIntegrator(DaeSystem& sys, const SolverOptions& opt, double t0
   if (!m.A) throw RunError("SUNSparseMatrix failed");
   m.LS = SUNLinSol_KLU(m.yy, m.A, m.ctx);
   if (!m.LS) throw RunError("SUNLinSol_KLU failed");
+  m.LS->ops->initialize = klu_initialize_keep_analysis;
   m.check(IDASetLinearSolver(m.mem, m.LS, m.A), "IDASetLinearSolver");
   m.check(IDASetJacFn(m.mem, jacobian_cb), "IDASetJacFn");
   if (sys.num_roots() > 0) {
@@ -168,7 +180,7 @@ void IdaIntegrator::reinit(double t, const double* y, const double* yp, double t
   calc_ic(t_next);
 }
 
-void IdaIntegrator::restart(double t, const double* y, const double* yp) {
+void IdaIntegrator::restart(double t, const double* y, const double* yp, double initial_step) {
   Impl& m = *impl_;
   const SolverCounters c = m.live();
   m.done.steps += c.steps;
@@ -184,6 +196,8 @@ void IdaIntegrator::restart(double t, const double* y, const double* yp) {
   if (y != N_VGetArrayPointer(m.yy)) std::copy(y, y + n, N_VGetArrayPointer(m.yy));
   if (yp != N_VGetArrayPointer(m.yp)) std::copy(yp, yp + n, N_VGetArrayPointer(m.yp));
   m.check(IDAReInit(m.mem, t, m.yy, m.yp), "IDAReInit");
+  // 0 lets IDA estimate the first step; set every time so no value sticks.
+  m.check(IDASetInitStep(m.mem, initial_step), "IDASetInitStep");
   t_ = t;
 }
 

@@ -35,27 +35,18 @@ constexpr double kModeHysteresis = 1e-9;
 
 double TetherParams::area() const { return kPi * radius * radius; }
 
-Plant::Plant(const Model& model) : model_(model), layout_(model) {
+Plant::Plant(const Model& model, int active_segments)
+    : model_(model),
+      layout_(active_segments > 0 ? active_segments : model.tether.segments,
+              StateLayout(model).controller_states()) {
   const TetherParams& tp = model_.tether;
-  const int N = tp.segments;
+  const int N = layout_.segments();
   EA_ = tp.EA();
   sigma_ = tp.sigma();
-  fixed_rest_length_ = tp.deployed_length / N;
+  massive_ = tp.segments > 1;
+  mu_ = massive_ ? tp.linear_density() : 0.0;
+  fixed_rest_length_ = tp.deployed_length / tp.segments;
   min_rest_length_ = kReelInLimitFraction * fixed_rest_length_;
-
-  // Masses: N = 1 is the paper's massless spring; for N > 1 each bead carries
-  // half of each neighbouring segment and the end bodies carry the end halves
-  // (the platform also carries the wound tether).
-  node_mass_.assign(static_cast<size_t>(layout_.nodes()), 0.0);
-  node_mass_.front() = model_.platform.mass;
-  node_mass_.back() = model_.target.mass;
-  if (N > 1) {
-    const double mu = tp.linear_density();
-    const double l = fixed_rest_length_;
-    for (int n = 1; n < N; ++n) node_mass_[static_cast<size_t>(n)] = mu * l;
-    node_mass_.front() += mu * (tp.length_total - tp.deployed_length) + 0.5 * mu * l;
-    node_mass_.back() += 0.5 * mu * l;
-  }
   const Vec3 d = model_.platform.position - model_.target.position;
   line_of_sight_ = d / d.norm();
 
@@ -64,6 +55,8 @@ Plant::Plant(const Model& model) : model_(model), layout_(model) {
   roots_.push_back({RootKind::Collision, -1});
   roots_.push_back({RootKind::TetherEnd, -1});
   roots_.push_back({RootKind::ReelInLimit, -1});
+  roots_.push_back({RootKind::SegmentSplit, -1});
+  roots_.push_back({RootKind::SegmentMerge, -1});
   continuous_control_ = model_.controller.enabled && model_.controller.sample_rate_hz == 0.0;
   has_filter_ = continuous_control_ && model_.controller.kd > 0.0;
   if (continuous_control_ && std::isfinite(model_.motor.voltage_limit)) {
@@ -168,6 +161,8 @@ void Plant::build_pattern() {
 
 void Plant::initial_state(std::vector<double>& y, std::vector<double>& yp, DiscreteState& ds) const {
   const StateLayout& L = layout_;
+  if (L.segments() != model_.tether.segments)
+    throw std::logic_error("Plant::initial_state: only for the case's own topology");
   y.assign(static_cast<size_t>(L.size()), 0.0);
   yp.assign(static_cast<size_t>(L.size()), 0.0);
   const int N = L.segments();
@@ -270,7 +265,41 @@ int Plant::voltage_mode_from_state(const double* y, const DiscreteState& ds) con
   return u > lim ? 1 : (u < -lim ? -1 : 0);
 }
 
-double Plant::platform_total_mass(const double* /*y*/) const { return node_mass_.front(); }
+double Plant::node_mass(const double* y, int n) const {
+  const int N = layout_.segments();
+  if (!massive_) return n == 0 ? model_.platform.mass : (n == N ? model_.target.mass : 0.0);
+  const double l0 = rest_length(y, 0), l = fixed_rest_length_;
+  double m = 0.0;
+  if (n == 0) m = model_.platform.mass + mu_ * y[layout_.drum_angle()] * model_.drum.radius;  // + wound tether
+  if (n == N) m = model_.target.mass;
+  // Half of each adjacent segment.
+  if (n > 0) m += 0.5 * mu_ * (n == 1 ? l0 : l);
+  if (n < N) m += 0.5 * mu_ * (n == 0 ? l0 : l);
+  return m;
+}
+
+double Plant::node_mass_rate_phi(int n) const {
+  // m_0 = m1 + mu phi R + mu l0/2, m_1 = mu (l0 + l)/2 (or m2 + mu l0/2), l0 = L0 - phi R - (N-1) l.
+  if (!massive_) return 0.0;
+  const double R = model_.drum.radius;
+  if (n == 0) return 0.5 * mu_ * R;
+  if (n == 1) return -0.5 * mu_ * R;
+  return 0.0;
+}
+
+double Plant::total_mass(const double* y) const {
+  double m = 0.0;
+  for (int n = 0; n < layout_.nodes(); ++n) m += node_mass(y, n);
+  return m;
+}
+
+Vec3 Plant::total_momentum(const double* y) const {
+  Vec3 p = Vec3::Zero();
+  for (int n = 0; n < layout_.nodes(); ++n) p += node_mass(y, n) * node_vel(y, n);
+  return p;
+}
+
+double Plant::platform_total_mass(const double* y) const { return node_mass(y, 0); }
 
 double Plant::separation(const double* y) const {
   return (node_pos(y, 0) - node_pos(y, layout_.target_node())).dot(line_of_sight_);
@@ -284,16 +313,41 @@ double Plant::delta_v(const double* y) const {
   return (node_vel(y, 0) - node_vel(y, layout_.target_node())).dot(u);
 }
 
+void Plant::consistent_derivatives(double t, const double* y, const DiscreteState& ds, double* yp) const {
+  const StateLayout& L = layout_;
+  const int n = L.size();
+  std::fill(yp, yp + n, 0.0);
+  std::vector<double> F(static_cast<size_t>(n));
+  if (residual(t, y, yp, ds, F.data()) != 0)
+    throw std::runtime_error("consistent_derivatives: the state is outside the model's domain");
+  for (int k = 0; k < n; ++k) yp[k] = -F[static_cast<size_t>(k)];
+  for (int nd = 0; nd < L.nodes(); ++nd) {
+    const double m = node_free(nd) ? node_mass(y, nd) : 1.0;
+    for (int i = 0; i < 3; ++i) yp[L.vel(nd, i)] /= m;
+  }
+  yp[L.drum_rate()] /= model_.drum.inertia;
+  yp[L.current()] /= model_.motor.inductance;
+}
+
 int Plant::residual(double t, const double* y, const double* yp, const DiscreteState& ds, double* F) const {
   const StateLayout& L = layout_;
   const DrumParams& dr = model_.drum;
   const MotorParams& mo = model_.motor;
   for (int n = 0; n < L.nodes(); ++n) {
-    const double m = node_free(n) ? node_mass_[static_cast<size_t>(n)] : 1.0;
+    const double m = node_free(n) ? node_mass(y, n) : 1.0;
     for (int i = 0; i < 3; ++i) {
       F[L.pos(n, i)] = yp[L.pos(n, i)] - y[L.vel(n, i)];
       F[L.vel(n, i)] = m * yp[L.vel(n, i)];
     }
+  }
+  if (massive_) {
+    // Mass flux through the drum: paying out moves mass mu dl0/dt from the
+    // platform's wound tether into segment 0, half of which node 1 accretes.
+    // That material leaves the drum at the platform's velocity, so node 1
+    // feels X_1 = (mu/2) dl0/dt (v_0 - v_1); the platform loses mass at its
+    // own velocity and feels nothing. Total momentum is exact (tested).
+    const double mdot1 = 0.5 * mu_ * rest_length_rate(y, 0);
+    for (int i = 0; i < 3; ++i) F[L.vel(1, i)] -= mdot1 * (y[L.vel(0, i)] - y[L.vel(1, i)]);
   }
   double T0 = 0.0;
   for (int s = 0; s < L.segments(); ++s) {
@@ -339,7 +393,7 @@ int Plant::residual(double t, const double* y, const double* yp, const DiscreteS
   return 0;
 }
 
-int Plant::jacobian(double /*t*/, double cj, const double* y, const double* /*yp*/, const DiscreteState& ds,
+int Plant::jacobian(double /*t*/, double cj, const double* y, const double* yp, const DiscreteState& ds,
                     double* J) const {
   const StateLayout& L = layout_;
   const DrumParams& dr = model_.drum;
@@ -347,11 +401,25 @@ int Plant::jacobian(double /*t*/, double cj, const double* y, const double* /*yp
   std::fill(J, J + pattern_.nnz(), 0.0);
   for (int n = 0; n < L.nodes(); ++n) {
     const NodeSlots& ns = node_slots_[static_cast<size_t>(n)];
-    const double m = node_free(n) ? node_mass_[static_cast<size_t>(n)] : 1.0;
+    const double m = node_free(n) ? node_mass(y, n) : 1.0;
     for (int i = 0; i < 3; ++i) {
       J[ns.pp[i]] += cj;
       J[ns.pv[i]] -= 1.0;
       J[ns.vv[i]] += cj * m;
+    }
+  }
+  if (massive_) {
+    const SegmentSlots& s0 = seg_slots_[0];
+    const double R = dr.radius;
+    const double mdot1 = 0.5 * mu_ * rest_length_rate(y, 0);
+    for (int i = 0; i < 3; ++i) {
+      // d(m_n(phi) v_n')/dphi for n = 0, 1
+      if (node_free(0)) J[s0.drum_col[0][0][i]] += node_mass_rate_phi(0) * yp[L.vel(0, i)];
+      J[s0.drum_col[1][0][i]] += node_mass_rate_phi(1) * yp[L.vel(1, i)];
+      // -X_1 = -mdot1 (v_0 - v_1), mdot1 = -(mu/2) R omega
+      J[s0.drum_col[1][1][i]] += 0.5 * mu_ * R * (y[L.vel(0, i)] - y[L.vel(1, i)]);
+      J[s0.block[1][2][4 * i]] -= mdot1;  // d/dv_0, diagonal of the 3x3 block
+      J[s0.block[1][3][4 * i]] += mdot1;  // d/dv_1
     }
   }
   const bool drum_free = !ds.drum_locked;
@@ -521,13 +589,20 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
   }
   g[2 * N] = separation(y) - model_.platform.contact_distance;
   g[2 * N + 1] = ds.drum_locked ? 1.0 : y[layout_.drum_angle()] * model_.drum.radius;
-  g[2 * N + 2] = rest_length(y, 0) - min_rest_length_;
-  if (num_roots() > 2 * N + 3) {
+  const double l0 = rest_length(y, 0), l = fixed_rest_length_;
+  // Reel-in stops the run once no bead is left to remove.
+  g[2 * N + 2] = N == 1 ? l0 - min_rest_length_ : 1.0;
+  // Node activation at the drum (lumped tether only): segment 0 lives in
+  // [l/2, 2l); at 2l a bead is released at l from the drum end... of segment 0,
+  // at l/2 its bead is absorbed into the platform side.
+  g[2 * N + 3] = massive_ && N < kMaxActiveSegments ? kSplitFactor * l - l0 : 1.0;
+  g[2 * N + 4] = massive_ && N > 1 ? l0 - kMergeFactor * l : 1.0;
+  if (num_roots() > 2 * N + 5) {
     const double u = voltage_command(y, ds), lim = model_.motor.voltage_limit;
     const double epsU = kModeHysteresis * lim;
     // Linear: leave at +-U_max. Saturated: return once U_cmd is eps inside the limit.
-    g[2 * N + 3] = ds.voltage_mode == 0 ? lim - u : (ds.voltage_mode > 0 ? u - lim + epsU : 1.0);
-    g[2 * N + 4] = ds.voltage_mode == 0 ? u + lim : (ds.voltage_mode < 0 ? -lim + epsU - u : 1.0);
+    g[2 * N + 5] = ds.voltage_mode == 0 ? lim - u : (ds.voltage_mode > 0 ? u - lim + epsU : 1.0);
+    g[2 * N + 6] = ds.voltage_mode == 0 ? u + lim : (ds.voltage_mode < 0 ? -lim + epsU - u : 1.0);
   }
 }
 

@@ -152,19 +152,25 @@ void write_contents(hid_t file, const Case& c, const RunResult& r) {
     dataset(g.get(), "tension_target", {nt}, s.tension_target, "N");
     dataset(g.get(), "deployed_length", {nt}, s.deployed_length, "m");
     dataset(g.get(), "delta_v", {nt}, s.delta_v, "m/s");
-    if (s.beads > 0) {
+    if (!s.segment_rest_length.empty()) {
+      // Beads are released and absorbed at the drum: nb and ns are the largest
+      // counts, unused slots hold NaN, /tether/segments/count says how many live.
+      const hsize_t nb = static_cast<hsize_t>(s.beads), ns = static_cast<hsize_t>(s.segments);
       Handle nodes = group(g.get(), "nodes");
-      const hsize_t nb = static_cast<hsize_t>(s.beads);
-      dataset(nodes.get(), "position", {nt, nb, 3}, s.node_position, "m");
-      dataset(nodes.get(), "velocity", {nt, nb, 3}, s.node_velocity, "m/s");
-      dataset(nodes.get(), "mass", {nt, nb}, s.node_mass, "kg");
-    }
-    if (s.segments > 1) {
+      dataset(nodes.get(), "position", {nt, nb, 3}, s.padded(s.node_position, s.beads, 3, -1), "m");
+      dataset(nodes.get(), "velocity", {nt, nb, 3}, s.padded(s.node_velocity, s.beads, 3, -1), "m/s");
+      dataset(nodes.get(), "mass", {nt, nb}, s.padded(s.node_mass, s.beads, 1, -1), "kg");
       Handle seg = group(g.get(), "segments");
-      const hsize_t ns = static_cast<hsize_t>(s.segments);
-      dataset(seg.get(), "rest_length", {nt, ns}, s.segment_rest_length, "m");
-      dataset(seg.get(), "tension", {nt, ns}, s.segment_tension, "N");
+      dataset(seg.get(), "rest_length", {nt, ns}, s.padded(s.segment_rest_length, s.segments, 1, 0), "m");
+      dataset(seg.get(), "tension", {nt, ns}, s.padded(s.segment_tension, s.segments, 1, 0), "N");
+      std::vector<double> count(s.segment_count.begin(), s.segment_count.end());
+      dataset(seg.get(), "count", {nt}, count, "-");
     }
+  }
+  {
+    Handle g = group(file, "invariants");
+    dataset(g.get(), "total_mass", {nt}, s.total_mass, "kg");
+    dataset(g.get(), "momentum", {nt, 3}, s.momentum, "kg m/s");
   }
   {
     Handle g = group(file, "drum");

@@ -4,12 +4,13 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <sstream>
 
 #include "tethersim/controller.hpp"
 #include "tethersim/errors.hpp"
-#include "tethersim/sensors.hpp"
 #include "tethersim/plant.hpp"
+#include "tethersim/sensors.hpp"
 
 namespace tethersim {
 namespace {
@@ -52,97 +53,63 @@ std::string fmt(double x) {
   return s.str();
 }
 
-class Recorder {
- public:
-  Recorder(const Plant& p, RunResult& r, double L_dep0) : p_(p), r_(r), L_dep0_(L_dep0) {
-    r_.series.beads = p.layout().beads();
-    r_.series.segments = p.layout().segments();
-  }
+/// One topology of the tether: its plant, discrete state and integrator.
+/// Replaced whole when a bead is released or absorbed at the drum.
+struct Stage {
+  std::unique_ptr<Plant> plant;
+  DiscreteState ds;
+  std::unique_ptr<PlantDae> dae;
+  std::unique_ptr<IdaIntegrator> ida;
+};
 
-  void sample(double t, const double* y, const DiscreteState& ds) {
-    const StateLayout& L = p_.layout();
-    TimeSeries& s = r_.series;
-    s.time.push_back(t);
-    auto push3 = [&](std::vector<double>& v, int idx) { v.insert(v.end(), y + idx, y + idx + 3); };
-    push3(s.platform_position, L.pos(0));
-    push3(s.platform_velocity, L.vel(0));
-    s.platform_mass.push_back(p_.platform_total_mass(y));
-    push3(s.target_position, L.pos(L.target_node()));
-    push3(s.target_velocity, L.vel(L.target_node()));
-    s.tension_drum.push_back(p_.tension(y, ds, 0));
-    s.tension_target.push_back(p_.tension(y, ds, L.segments() - 1));
-    s.deployed_length.push_back(p_.deployed_length(y));
-    s.drum_angle.push_back(y[L.drum_angle()]);
-    s.drum_rate.push_back(y[L.drum_rate()]);
-    s.motor_current.push_back(y[L.current()]);
-    s.motor_voltage.push_back(p_.motor_voltage(t, y, ds));
-    s.tension_ref.push_back(p_.tension_reference(y, ds));
-    s.delta_v.push_back(p_.delta_v(y));
-    const bool sampled = p_.sampled_control();
-    s.measured_tension.push_back(sampled ? ds.held_tension : p_.measured_tension(y, ds));
-    s.measured_delta_v.push_back(sampled ? ds.held_delta_v : p_.delta_v(y));
-    s.measured_paid_out.push_back(measured_length(p_.model().sensors, p_.deployed_length(y) - L_dep0_));
+void record_sample(const Plant& p, double t, const double* y, const DiscreteState& ds, double L_dep0, TimeSeries& s) {
+  const StateLayout& L = p.layout();
+  s.time.push_back(t);
+  auto push3 = [&](std::vector<double>& v, int idx) { v.insert(v.end(), y + idx, y + idx + 3); };
+  push3(s.platform_position, L.pos(0));
+  push3(s.platform_velocity, L.vel(0));
+  s.platform_mass.push_back(p.platform_total_mass(y));
+  push3(s.target_position, L.pos(L.target_node()));
+  push3(s.target_velocity, L.vel(L.target_node()));
+  s.tension_drum.push_back(p.tension(y, ds, 0));
+  s.tension_target.push_back(p.tension(y, ds, L.segments() - 1));
+  s.deployed_length.push_back(p.deployed_length(y));
+  s.drum_angle.push_back(y[L.drum_angle()]);
+  s.drum_rate.push_back(y[L.drum_rate()]);
+  s.motor_current.push_back(y[L.current()]);
+  s.motor_voltage.push_back(p.motor_voltage(t, y, ds));
+  s.tension_ref.push_back(p.tension_reference(y, ds));
+  s.delta_v.push_back(p.delta_v(y));
+  const bool sampled = p.sampled_control();
+  s.measured_tension.push_back(sampled ? ds.held_tension : p.measured_tension(y, ds));
+  s.measured_delta_v.push_back(sampled ? ds.held_delta_v : p.delta_v(y));
+  s.measured_paid_out.push_back(measured_length(p.model().sensors, p.deployed_length(y) - L_dep0));
+  s.total_mass.push_back(p.total_mass(y));
+  const Vec3 P = p.total_momentum(y);
+  s.momentum.insert(s.momentum.end(), P.data(), P.data() + 3);
+  s.segment_count.push_back(L.segments());
+  s.segments = std::max(s.segments, L.segments());
+  s.beads = std::max(s.beads, L.beads());
+  if (p.massive()) {
     for (int n = 1; n <= L.beads(); ++n) {
       push3(s.node_position, L.pos(n));
       push3(s.node_velocity, L.vel(n));
-      s.node_mass.push_back(p_.node_mass(n));
+      s.node_mass.push_back(p.node_mass(y, n));
     }
-    if (L.segments() > 1)
-      for (int k = 0; k < L.segments(); ++k) {
-        s.segment_rest_length.push_back(p_.rest_length(y, k));
-        s.segment_tension.push_back(p_.tension(y, ds, k));
-      }
+    for (int k = 0; k < L.segments(); ++k) {
+      s.segment_rest_length.push_back(p.rest_length(y, k));
+      s.segment_tension.push_back(p.tension(y, ds, k));
+    }
   }
-
- private:
-  const Plant& p_;
-  RunResult& r_;
-  double L_dep0_;
-};
-
-/// Sampled-data control with zero-order hold: sensors and the discrete PID
-/// run at t_k = k / sample_rate; the held voltage enters the DAE as an input.
-class SampledController {
- public:
-  explicit SampledController(const Plant& p)
-      : p_(p),
-        period_(1.0 / p.model().controller.sample_rate_hz),
-        pid_(p.model().controller, p.model().motor.voltage_limit, period_),
-        vision_(p.model().sensors, period_) {}
-
-  double period() const { return period_; }
-  double next_time() const { return static_cast<double>(k_) * period_; }
-
-  /// Samples the sensors at y, updates the PID and the hold.
-  void sample(const double* y, DiscreteState& ds) {
-    const Model& m = p_.model();
-    const uint64_t seed = static_cast<uint64_t>(m.sensors.seed);
-    const double nT = m.sensors.tension_noise_std > 0.0 ? standard_normal(seed, k_, NoiseChannel::Tension) : 0.0;
-    const double nV = m.sensors.delta_v_noise_std > 0.0 ? standard_normal(seed, k_, NoiseChannel::DeltaV) : 0.0;
-    ds.held_tension = measured_tension(m.sensors, p_.tension(y, ds, 0), nT);
-    ds.held_delta_v = vision_.sample(p_.delta_v(y), nV);
-    ds.held_reference = tension_reference(m, ds.held_delta_v);
-    ds.held_voltage = pid_.update(ds.held_reference - ds.held_tension);
-    ++k_;
-  }
-
- private:
-  const Plant& p_;
-  double period_;
-  DiscretePid pid_;
-  VisionSensor vision_;
-  uint64_t k_ = 0;
-};
+}
 
 /// Running metrics, observed at every internal step, output and event.
 class MetricsTracker {
  public:
-  explicit MetricsTracker(const Plant& p) : p_(p) {}
-
-  void observe(double t, const double* y, const DiscreteState& ds) {
+  void observe(const Plant& p, double t, const double* y, const DiscreteState& ds) {
     double T = 0.0, Tmin = std::numeric_limits<double>::infinity();
-    for (int s = 0; s < p_.layout().segments(); ++s) {
-      const double Ts = p_.tension(y, ds, s);
+    for (int s = 0; s < p.layout().segments(); ++s) {
+      const double Ts = p.tension(y, ds, s);
       T = std::max(T, Ts);
       Tmin = std::min(Tmin, Ts);
     }
@@ -165,56 +132,161 @@ class MetricsTracker {
     } else {
       m.min_tension_after_first_peak_N = std::min(*m.min_tension_after_first_peak_N, Tmin);
     }
-    m.max_motor_voltage_V = std::max(m.max_motor_voltage_V, std::abs(p_.motor_voltage(t, y, ds)));
-    m.max_motor_current_A = std::max(m.max_motor_current_A, std::abs(y[p_.layout().current()]));
+    m.max_motor_voltage_V = std::max(m.max_motor_voltage_V, std::abs(p.motor_voltage(t, y, ds)));
+    m.max_motor_current_A = std::max(m.max_motor_current_A, std::abs(y[p.layout().current()]));
   }
 
   RunMetrics m;
 
  private:
-  const Plant& p_;
   bool first_peak_found_ = false;
   double running_max_ = 0.0;
   double min_since_max_ = std::numeric_limits<double>::infinity();
 };
 
+/// Sampled-data control with zero-order hold: sensors and the discrete PID
+/// run at t_k = k / sample_rate; the held voltage enters the DAE as an input.
+class SampledController {
+ public:
+  explicit SampledController(const Model& m)
+      : period_(1.0 / m.controller.sample_rate_hz),
+        pid_(m.controller, m.motor.voltage_limit, period_),
+        vision_(m.sensors, period_) {}
+
+  double period() const { return period_; }
+  double next_time() const { return static_cast<double>(k_) * period_; }
+
+  /// Samples the sensors at y, updates the PID and the hold.
+  void sample(const Plant& p, const double* y, DiscreteState& ds) {
+    const Model& m = p.model();
+    const uint64_t seed = static_cast<uint64_t>(m.sensors.seed);
+    const double nT = m.sensors.tension_noise_std > 0.0 ? standard_normal(seed, k_, NoiseChannel::Tension) : 0.0;
+    const double nV = m.sensors.delta_v_noise_std > 0.0 ? standard_normal(seed, k_, NoiseChannel::DeltaV) : 0.0;
+    ds.held_tension = measured_tension(m.sensors, p.tension(y, ds, 0), nT);
+    ds.held_delta_v = vision_.sample(p.delta_v(y), nV);
+    ds.held_reference = tension_reference(m, ds.held_delta_v);
+    ds.held_voltage = pid_.update(ds.held_reference - ds.held_tension);
+    ++k_;
+  }
+
+ private:
+  double period_;
+  DiscretePid pid_;
+  VisionSensor vision_;
+  uint64_t k_ = 0;
+};
+
+/// Maps the state of `from` to a topology with one more segment (a bead
+/// released at the drum) or one fewer (bead 1 absorbed), conserving mass
+/// and linear momentum exactly.
+///
+/// Split: segment 0 of rest length l0 becomes l0 - l (drum side) and l; the
+/// new bead sits on the segment's line at the same strain, with the velocity
+/// interpolated there: that is also the velocity that conserves momentum,
+/// since the new bead's mass mu l0/2 comes mu l/2 from the platform and
+/// mu (l0 - l)/2 from the old bead 1.
+/// Merge: bead 1 (mass mu (l0 + l)/2) goes mu l/2 to the platform and mu l0/2
+/// to its outer neighbour, each an inelastic, momentum-conserving accretion.
+std::vector<double> retopologise(const Plant& from, const Plant& to, const double* y) {
+  const StateLayout& A = from.layout();
+  const StateLayout& B = to.layout();
+  std::vector<double> z(static_cast<size_t>(B.size()), 0.0);
+  auto put = [&](int dst, const Vec3& v) {
+    for (int i = 0; i < 3; ++i) z[static_cast<size_t>(dst + i)] = v[i];
+  };
+  auto get = [&](int src) { return Vec3(y[src], y[src + 1], y[src + 2]); };
+  const double l = from.nominal_segment_length();
+  const double l0 = from.rest_length(y, 0);
+  if (B.segments() == A.segments() + 1) {
+    const double f = (l0 - l) / l0;  // fraction of segment 0 from the drum end
+    put(B.pos(0), get(A.pos(0)));
+    put(B.vel(0), get(A.vel(0)));
+    put(B.pos(1), (1 - f) * get(A.pos(0)) + f * get(A.pos(1)));
+    put(B.vel(1), (1 - f) * get(A.vel(0)) + f * get(A.vel(1)));
+    for (int n = 1; n <= A.target_node(); ++n) {
+      put(B.pos(n + 1), get(A.pos(n)));
+      put(B.vel(n + 1), get(A.vel(n)));
+    }
+  } else if (B.segments() == A.segments() - 1) {
+    const double m0 = from.node_mass(y, 0), m2 = from.node_mass(y, 2);
+    const double mu = from.model().tether.linear_density();
+    const double to0 = 0.5 * mu * l, to2 = 0.5 * mu * l0;
+    const Vec3 v0 = get(A.vel(0)), v1 = get(A.vel(1)), v2 = get(A.vel(2));
+    put(B.pos(0), get(A.pos(0)));
+    const bool fixed = from.model().platform.fixed;
+    put(B.vel(0), fixed ? v0 : Vec3((m0 * v0 + to0 * v1) / (m0 + to0)));
+    put(B.pos(1), get(A.pos(2)));
+    put(B.vel(1), (m2 * v2 + to2 * v1) / (m2 + to2));
+    for (int n = 3; n <= A.target_node(); ++n) {
+      put(B.pos(n - 1), get(A.pos(n)));
+      put(B.vel(n - 1), get(A.vel(n)));
+    }
+  } else {
+    throw std::logic_error("retopologise: topologies differ by more than one segment");
+  }
+  for (int k = A.drum_angle(); k < A.size(); ++k) z[static_cast<size_t>(k - A.drum_angle() + B.drum_angle())] = y[k];
+  return z;
+}
+
 }  // namespace
+
+std::vector<double> TimeSeries::padded(const std::vector<double>& ragged, int width, int comps,
+                                       int offset_per_sample) const {
+  std::vector<double> out(samples() * static_cast<size_t>(width) * static_cast<size_t>(comps),
+                          std::numeric_limits<double>::quiet_NaN());
+  size_t src = 0;
+  for (size_t i = 0; i < samples(); ++i) {
+    const size_t n = static_cast<size_t>(segment_count[i] + offset_per_sample) * static_cast<size_t>(comps);
+    std::copy(ragged.begin() + static_cast<long>(src), ragged.begin() + static_cast<long>(src + n),
+              out.begin() + static_cast<long>(i * static_cast<size_t>(width * comps)));
+    src += n;
+  }
+  return out;
+}
 
 RunResult simulate(const Case& c, const RunOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
-  const Plant plant(c.model);
-  const StateLayout& L = plant.layout();
   const SolverOptions& so = c.solver;
   RunResult result;
-  result.segments = L.segments();
+  SolverCounters finished;  // counters of integrators already replaced
 
-  DiscreteState ds;
+  Stage st;
+  st.plant = std::make_unique<Plant>(c.model);
   std::vector<double> y0, yp0;
-  plant.initial_state(y0, yp0, ds);
-  const double L_dep0 = plant.deployed_length(y0.data());
+  st.plant->initial_state(y0, yp0, st.ds);
+  result.segments = st.plant->layout().segments();
+  const double L_dep0 = st.plant->deployed_length(y0.data());
+
   std::optional<SampledController> sampler;
-  if (plant.sampled_control()) {
-    sampler.emplace(plant);
-    sampler->sample(y0.data(), ds);
+  if (st.plant->sampled_control()) {
+    sampler.emplace(c.model);
+    sampler->sample(*st.plant, y0.data(), st.ds);
   }
-  PlantDae dae(plant, ds);
-  IdaIntegrator ida(dae, so, 0.0, y0, yp0, L.differential_id());
   const double t_end = so.t_end;
   const double dt_out = so.output_dt;
   const double ic_horizon = std::min({dt_out, t_end, sampler ? sampler->period() : t_end});
-  ida.calc_ic(ic_horizon);
   auto stop_time = [&] { return sampler ? std::min(sampler->next_time(), t_end) : t_end; };
-  ida.set_stop_time(stop_time());
-
-  Recorder rec(plant, result, L_dep0);
-  MetricsTracker metrics(plant);
-  auto record = [&](double t, const double* y) {
-    if (opt.store_series) rec.sample(t, y, ds);
-    metrics.observe(t, y, ds);
+  // At t = 0 IDACalcIC makes y' consistent; after an event the plant gives
+  // it directly (Plant::consistent_derivatives): the same y' without a
+  // Newton iteration and its Jacobian.
+  auto start = [&](Stage& s, double t, const std::vector<double>& y, const std::vector<double>& yp,
+                   bool yp_consistent) {
+    s.dae = std::make_unique<PlantDae>(*s.plant, s.ds);
+    s.ida = std::make_unique<IdaIntegrator>(*s.dae, so, t, y, yp, s.plant->layout().differential_id());
+    if (!yp_consistent) s.ida->calc_ic(t + ic_horizon);
+    s.ida->set_stop_time(stop_time());
   };
-  record(0.0, ida.y());
-  for (int s = 0; s < L.segments(); ++s)
-    if (ds.segment[static_cast<size_t>(s)] == SegmentMode::Slack)
+  start(st, 0.0, y0, yp0, false);
+
+  MetricsTracker metrics;
+  auto observe = [&](double t, const double* y) { metrics.observe(*st.plant, t, y, st.ds); };
+  auto sample = [&](double t, const double* y) {
+    if (opt.store_series) record_sample(*st.plant, t, y, st.ds, L_dep0, result.series);
+  };
+  sample(0.0, st.ida->y());
+  observe(0.0, st.ida->y());
+  for (int s = 0; s < st.plant->layout().segments(); ++s)
+    if (st.ds.segment[static_cast<size_t>(s)] == SegmentMode::Slack)
       result.events.push_back({0.0, "initially_slack", "segment " + std::to_string(s)});
 
   const long n_out = static_cast<long>(std::floor(t_end / dt_out * (1.0 + 1e-12)));
@@ -223,7 +295,7 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
   const bool final_on_grid = std::abs(n_out * dt_out - t_end) <= kOutputTimeSlack * dt_out;
   const long last_out = final_on_grid ? n_out : n_out + 1;
 
-  std::vector<double> buf(static_cast<size_t>(L.size()));
+  std::vector<double> buf;
   bool stop = false;
   result.end_reason = "t_end";
   auto event = [&](double t, std::string kind, std::string detail) {
@@ -232,21 +304,54 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
       throw RunError("more than " + std::to_string(kMaxEvents) + " events by t = " + fmt(t) +
                      " s: a mode switch is chattering");
   };
+  auto accumulate = [&](const SolverCounters& k) {
+    finished.steps += k.steps;
+    finished.residual_evals += k.residual_evals;
+    finished.jacobian_evals += k.jacobian_evals;
+    finished.nonlinear_iters += k.nonlinear_iters;
+    finished.nonlinear_conv_fails += k.nonlinear_conv_fails;
+    finished.error_test_fails += k.error_test_fails;
+    finished.linear_setups += k.linear_setups;
+    finished.root_evals += k.root_evals;
+    finished.reinits += k.reinits + 1;
+  };
+  auto counters = [&] {
+    SolverCounters k = st.ida->counters();
+    k.steps += finished.steps;
+    k.residual_evals += finished.residual_evals;
+    k.jacobian_evals += finished.jacobian_evals;
+    k.nonlinear_iters += finished.nonlinear_iters;
+    k.nonlinear_conv_fails += finished.nonlinear_conv_fails;
+    k.error_test_fails += finished.error_test_fails;
+    k.linear_setups += finished.linear_setups;
+    k.root_evals += finished.root_evals;
+    k.reinits += finished.reinits;
+    return k;
+  };
 
   while (!stop) {
-    const StepStatus st = ida.step(t_end);
+    IdaIntegrator& ida = *st.ida;
+    const Plant& plant = *st.plant;
+    const StateLayout& L = plant.layout();
+    DiscreteState& ds = st.ds;
+    const StepStatus status = ida.step(t_end);
     const double t = ida.t();
+    buf.resize(static_cast<size_t>(L.size()));
     while (next_out <= last_out && out_time(next_out) <= t + kOutputTimeSlack * dt_out) {
       const double to = std::min(out_time(next_out), t);
       ida.dky(to, 0, buf.data());
-      if (opt.store_series) rec.sample(to, buf.data(), ds);
-      metrics.observe(to, buf.data(), ds);
+      sample(to, buf.data());
+      observe(to, buf.data());
       ++next_out;
     }
-    metrics.observe(t, ida.y(), ds);
+    observe(t, ida.y());
 
-    if (st == StepStatus::Root) {
+    int new_topology = 0;  // +1 split, -1 merge
+    if (status == StepStatus::Root) {
       const std::vector<int> found = ida.roots_found();
+      // Every switch restarts IDA from consistent derivatives: even where the
+      // residual stays continuous (slack at zero force), the BDF history would
+      // carry the old mode's curvature past the switch.
       bool changed = false;
       double* y = ida.y_mut();
       for (int i = 0; i < static_cast<int>(found.size()); ++i) {
@@ -279,15 +384,13 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
               event(t, "rupture", "segment " + std::to_string(s) + " at " + fmt(T) + " N");
             }
             break;
-          case RootKind::Collision: {
-              metrics.m.collision = true;
-              metrics.m.collision_time_s = t;
-              event(t, "collision",
-                    "relative speed " + fmt(std::abs(plant.delta_v(y))) + " m/s");
-              result.end_reason = "collision";
-              stop = true;
+          case RootKind::Collision:
+            metrics.m.collision = true;
+            metrics.m.collision_time_s = t;
+            event(t, "collision", "relative speed " + fmt(std::abs(plant.delta_v(y))) + " m/s");
+            result.end_reason = "collision";
+            stop = true;
             break;
-          }
           case RootKind::TetherEnd:
             if (!ds.drum_locked) {
               event(t, "tether_end",
@@ -296,6 +399,17 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
               y[L.drum_rate()] = 0.0;
               changed = true;
             }
+            break;
+          case RootKind::ReelInLimit:
+            event(t, "reel_in_limit", "first segment reeled in to its minimum length");
+            result.end_reason = "reel_in_limit";
+            stop = true;
+            break;
+          case RootKind::SegmentSplit:
+            new_topology = 1;
+            break;
+          case RootKind::SegmentMerge:
+            new_topology = -1;
             break;
           case RootKind::VoltageHigh:
           case RootKind::VoltageLow: {
@@ -311,28 +425,48 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
             }
             break;
           }
-          case RootKind::ReelInLimit:
-            event(t, "reel_in_limit", "first segment reeled in to its minimum length");
-            result.end_reason = "reel_in_limit";
-            stop = true;
-            break;
         }
       }
       if (stop) {
-        if (opt.store_series && (result.series.time.empty() || result.series.time.back() < t))
-          rec.sample(t, ida.y(), ds);
+        if (opt.store_series && (result.series.time.empty() || result.series.time.back() < t)) sample(t, ida.y());
         break;
       }
+      if (new_topology != 0) {
+        // Release or absorb a bead at the drum: a new plant, state and
+        // integrator (the sparsity pattern changes, so KLU is analysed anew).
+        Stage next;
+        next.plant = std::make_unique<Plant>(c.model, L.segments() + new_topology);
+        const std::vector<double> z = retopologise(plant, *next.plant, ida.y());
+        next.ds = ds;
+        if (new_topology > 0) {
+          next.ds.segment.insert(next.ds.segment.begin() + 1, ds.segment[0]);
+        } else {
+          next.ds.segment.erase(next.ds.segment.begin() + 1);
+          if (next.ds.segment[0] != SegmentMode::Broken)
+            next.ds.segment[0] = next.plant->mode_from_state(z.data(), 0);
+        }
+        event(t, new_topology > 0 ? "bead_released" : "bead_absorbed",
+              std::to_string(next.plant->layout().segments()) + " segments");
+        accumulate(ida.counters());
+        std::vector<double> zp(z.size(), 0.0);
+        next.plant->consistent_derivatives(t, z.data(), next.ds, zp.data());
+        st.plant.reset();  // the DAE wrapper and integrator reference it: replace all three
+        st = std::move(next);
+        start(st, t, z, zp, true);
+        observe(t, st.ida->y());
+        continue;
+      }
       if (changed) {
-        ida.reinit(t, ida.y(), ida.yp(), t + ic_horizon);
+        plant.consistent_derivatives(t, ida.y(), ds, ida.yp_mut());
+        ida.restart(t, ida.y(), ida.yp());
         ida.set_stop_time(stop_time());
-        metrics.observe(t, ida.y(), ds);
+        observe(t, ida.y());
       }
     }
     if (t >= t_end) break;
-    if (st == StepStatus::StopTime && sampler && t >= sampler->next_time()) {
+    if (status == StepStatus::StopTime && sampler && t >= sampler->next_time()) {
       // A new held voltage: only the armature row's derivative changes.
-      sampler->sample(ida.y(), ds);
+      sampler->sample(plant, ida.y(), ds);
       const MotorParams& mo = c.model.motor;
       const double* yy = ida.y();
       double* yp = ida.yp_mut();
@@ -341,10 +475,10 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
                         mo.inductance;
       ida.restart(t, yy, yp);
       ida.set_stop_time(stop_time());
-      metrics.observe(t, yy, ds);
+      observe(t, yy);
     }
 
-    const SolverCounters cnt = ida.counters();
+    const SolverCounters cnt = counters();
     if (cnt.steps > so.max_steps)
       throw RunError("step budget simulation.max_steps = " + std::to_string(so.max_steps) + " exceeded at t = " +
                      fmt(t) + " s (last step " + fmt(cnt.last_step) + " s)");
@@ -356,14 +490,17 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
     if (opt.progress) opt.progress(t, t_end);
   }
 
-  const double* y = ida.y();
+  const Plant& plant = *st.plant;
+  const StateLayout& L = plant.layout();
+  const double* y = st.ida->y();
   RunMetrics& m = metrics.m;
-  m.t_final_s = ida.t();
+  m.t_final_s = st.ida->t();
   m.final_delta_v_mps = plant.delta_v(y);
   m.final_target_velocity_mps = y[L.vel(L.target_node(), 0)];
   m.deployed_length_final_m = plant.deployed_length(y) - L_dep0;
   result.metrics = m;
-  result.counters = ida.counters();
+  result.counters = counters();
+  result.segments_final = L.segments();
   result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return result;
 }

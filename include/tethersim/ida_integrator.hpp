@@ -60,7 +60,7 @@ class IdaIntegrator {
   void reinit(double t, const double* y, const double* yp, double t_next);
   /// Restart from a consistent (t, y, y') without IDACalcIC: for a change
   /// of an input whose effect on y' the caller has computed (a held voltage).
-  void restart(double t, const double* y, const double* yp);
+  void restart(double t, const double* y, const double* yp, double initial_step = 0.0);
   /// One internal step toward tout, never past the stop time.
   StepStatus step(double tout);
   void set_stop_time(double t);

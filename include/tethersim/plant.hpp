@@ -52,6 +52,8 @@ enum class RootKind {
   Collision,
   TetherEnd,
   ReelInLimit,
+  SegmentSplit,
+  SegmentMerge,
   VoltageHigh,
   VoltageLow
 };
@@ -61,9 +63,18 @@ struct RootInfo {
   int segment;  ///< segment index, -1 when not a segment root
 };
 
+/// Node activation at the drum: segment 0 (at the drum) lives between
+/// kMergeFactor and kSplitFactor times the nominal segment length.
+inline constexpr double kSplitFactor = 2.0;
+inline constexpr double kMergeFactor = 0.5;
+/// Most segments a lumped tether may activate by paying out.
+inline constexpr int kMaxActiveSegments = 40000;
+
 class Plant {
  public:
-  explicit Plant(const Model& model);
+  /// `active_segments`: the current topology of a lumped tether (segments
+  /// released or absorbed at the drum); -1 for the case's own.
+  explicit Plant(const Model& model, int active_segments = -1);
 
   const Model& model() const { return model_; }
   const StateLayout& layout() const { return layout_; }
@@ -82,6 +93,12 @@ class Plant {
   /// Values of dF/dy + cj dF/dy' in the slots of pattern().
   int jacobian(double t, double cj, const double* y, const double* yp, const DiscreteState& ds,
                double* values) const;
+
+  /// The y' that makes F(t, y, y') = 0 for the given y. Every residual row
+  /// holds one derivative, weighted by a mass, inertia, inductance or 1, so
+  /// y' = -F(t, y, 0) / diag(dF/dy') exactly: after an event this replaces
+  /// IDACalcIC's Newton iteration.
+  void consistent_derivatives(double t, const double* y, const DiscreteState& ds, double* yp) const;
 
   int num_roots() const { return static_cast<int>(roots_.size()); }
   const RootInfo& root_info(int i) const { return roots_[static_cast<size_t>(i)]; }
@@ -107,9 +124,16 @@ class Plant {
   bool sampled_control() const { return model_.controller.enabled && !continuous_control_; }
   /// Voltage-saturation mode from the state (continuous control).
   int voltage_mode_from_state(const double* y, const DiscreteState& ds) const;
-  double node_mass(int node) const { return node_mass_[static_cast<size_t>(node)]; }  ///< [kg]
+  /// Mass of node n: the end bodies carry the half segments next to them and
+  /// the platform the wound tether; beads carry half of each neighbour [kg].
+  double node_mass(const double* y, int node) const;
+  double node_mass_rate_phi(int node) const;  ///< d m_n / d phi [kg/rad]
   /// Platform mass including the wound tether (N > 1) [kg].
   double platform_total_mass(const double* y) const;
+  double total_mass(const double* y) const;      ///< [kg]
+  Vec3 total_momentum(const double* y) const;    ///< [kg m/s]
+  double nominal_segment_length() const { return fixed_rest_length_; }  ///< [m]
+  bool massive() const { return massive_; }
   /// Unit vector of the initial line of sight, from the target to the platform.
   const Vec3& line_of_sight() const { return line_of_sight_; }
   /// Separation of platform and target along the initial line of sight [m].
@@ -141,7 +165,8 @@ class Plant {
   double EA_ = 0.0, sigma_ = 0.0;
   double fixed_rest_length_ = 0.0;       ///< rest length of segments 1..N-1 [m]
   double min_rest_length_ = 0.0;         ///< reel-in limit of the first segment [m]
-  std::vector<double> node_mass_;
+  bool massive_ = false;                 ///< N > 1: the tether has mass
+  double mu_ = 0.0;                      ///< linear density of a massive tether [kg/m]
   Vec3 line_of_sight_;
   std::vector<RootInfo> roots_;
   std::vector<SegmentSlots> seg_slots_;

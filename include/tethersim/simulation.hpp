@@ -13,10 +13,13 @@
 
 namespace tethersim {
 
-/// Stored time series (row-major; nt samples).
+/// Stored time series (row-major; nt samples). Node and segment data are
+/// ragged where beads are activated at the drum: sample i holds
+/// segment_count[i] segments and segment_count[i] - 1 beads, appended in order.
 struct TimeSeries {
-  int beads = 0;                          ///< nb (0 for N = 1)
-  int segments = 1;                       ///< ns
+  int beads = 0;                          ///< largest bead count nb (0 for N = 1)
+  int segments = 1;                       ///< largest segment count ns
+  std::vector<int> segment_count;         ///< (nt) live segments
   std::vector<double> time;               ///< [s]
   std::vector<double> platform_position;  ///< (nt,3) [m]
   std::vector<double> platform_velocity;  ///< (nt,3) [m/s]
@@ -35,11 +38,15 @@ struct TimeSeries {
   std::vector<double> measured_tension;   ///< what the controller sees of F_T [N]
   std::vector<double> measured_delta_v;   ///< what the controller sees of Delta v [m/s]
   std::vector<double> measured_paid_out;  ///< encoder reading of the paid-out length (eq. 19) [m]
-  std::vector<double> node_position;      ///< (nt,nb,3) [m]
-  std::vector<double> node_velocity;      ///< (nt,nb,3) [m/s]
-  std::vector<double> node_mass;          ///< (nt,nb) [kg]
-  std::vector<double> segment_rest_length;///< (nt,ns) [m]
-  std::vector<double> segment_tension;    ///< (nt,ns) [N]
+  std::vector<double> node_position;      ///< ragged (sum nb_i, 3) [m]
+  std::vector<double> node_velocity;      ///< ragged (sum nb_i, 3) [m/s]
+  std::vector<double> node_mass;          ///< ragged (sum nb_i) [kg]
+  std::vector<double> segment_rest_length;///< ragged (sum ns_i) [m]
+  std::vector<double> segment_tension;    ///< ragged (sum ns_i) [N]
+  std::vector<double> total_mass;         ///< bodies + tether [kg]
+  std::vector<double> momentum;           ///< (nt,3) total linear momentum [kg m/s]
+  /// Ragged per-sample data padded with NaN to (nt, width, comps).
+  std::vector<double> padded(const std::vector<double>& ragged, int width, int comps, int offset_per_sample) const;
   size_t samples() const { return time.size(); }
 };
 
@@ -69,6 +76,7 @@ struct RunMetrics {
 
 struct RunResult {
   TimeSeries series;
+  int segments_final = 1;   ///< live segments at the end
   std::vector<Event> events;
   RunMetrics metrics;
   SolverCounters counters;
