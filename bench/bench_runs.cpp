@@ -32,6 +32,32 @@ void BM_PaperOpenLoop(benchmark::State& state) {
 }
 BENCHMARK(BM_PaperOpenLoop)->Unit(benchmark::kMillisecond);
 
+// Issue benchmark: fixed platform, 150 m Table 1 Kevlar, 100 kg target
+// released from rest at 1.0836 m stretch, 3 s simulated, N segments.
+void BM_LumpedRelease(benchmark::State& state) {
+  const int N = static_cast<int>(state.range(0));
+  const double t_end = static_cast<double>(state.range(1)) / 1000.0;
+  const Case c = read_case(testing::source_path("cases/bench_lumped_release.toml"),
+                           {"tether.segments=" + std::to_string(N), "simulation.t_end=" + std::to_string(t_end)});
+  RunOptions opt;
+  opt.store_series = false;
+  RunResult r;
+  for (auto _ : state) {
+    r = simulate(c, opt);
+    benchmark::DoNotOptimize(r.metrics.peak_tension_N);
+  }
+  report(state, r);
+  state.counters["events"] = static_cast<double>(r.events.size());
+}
+// Args: N, t_end [ms]. 3 s is the issue's case (every segment goes slack near
+// 0.87 s, one event each); 0.8 s stops before, with the tether taut throughout.
+BENCHMARK(BM_LumpedRelease)
+    ->Args({100, 3000})
+    ->Args({400, 3000})
+    ->Args({100, 800})
+    ->Args({400, 800})
+    ->Unit(benchmark::kMillisecond);
+
 // One residual and one Jacobian evaluation for N segments: cost per step is O(N).
 void BM_Jacobian(benchmark::State& state) {
   const int N = static_cast<int>(state.range(0));

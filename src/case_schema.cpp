@@ -153,6 +153,9 @@ std::vector<KeySpec> build_schema() {
   s.push_back(positive("tether.fracture_tension", "N", 1e10, std::nullopt,
                        "tension at which the tether breaks",
                        [](Case& c, double v) { c.model.tether.fracture_tension = v; }));
+  s.push_back(boolean("tether.beads_start_at_rest", false,
+                      "N > 1: beads start at rest instead of moving with a uniformly stretching tether",
+                      [](Case& c, bool v) { c.model.tether.beads_start_at_rest = v; }));
   // [drum]
   s.push_back(positive("drum.radius", "m", 100.0, std::nullopt, "drum radius R",
                        [](Case& c, double v) { c.model.drum.radius = v; }));

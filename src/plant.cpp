@@ -27,8 +27,9 @@ constexpr double kDirectionFraction = 1e-6;
 constexpr double kReelInLimitFraction = 1e-3;
 /// Hysteresis of the mode switches, as a fraction of the fracture tension
 /// (tension switches) or of the voltage limit: a taut segment goes slack at a
-/// Kelvin force of -eps, a saturated voltage command leaves the limit at
-/// U_max - eps. 1e-9 of 2041 N is 2 uN: far below anything measured.
+/// Kelvin force of -eps and a slack one re-tensions at +eps; a saturated
+/// voltage command leaves the limit at U_max - eps. 1e-9 of 2041 N is 2 uN:
+/// far below anything measured.
 constexpr double kModeHysteresis = 1e-9;
 
 }  // namespace
@@ -169,7 +170,8 @@ void Plant::initial_state(std::vector<double>& y, std::vector<double>& yp, Discr
   for (int n = 0; n <= N; ++n) {
     const double f = static_cast<double>(n) / N;
     const Vec3 r = (1.0 - f) * model_.platform.position + f * model_.target.position;
-    const Vec3 v = (1.0 - f) * model_.platform.velocity + f * model_.target.velocity;
+    Vec3 v = (1.0 - f) * model_.platform.velocity + f * model_.target.velocity;
+    if (model_.tether.beads_start_at_rest && n > 0 && n < N) v.setZero();
     for (int i = 0; i < 3; ++i) {
       y[static_cast<size_t>(L.pos(n, i))] = r[i];
       y[static_cast<size_t>(L.vel(n, i))] = model_.platform.fixed && n == 0 ? 0.0 : v[i];
@@ -562,6 +564,28 @@ void Plant::controller_jacobian(double cj, const double* y, const DiscreteState&
   if (has_filter_) J[ctrl_slots_[2][21]] += cj + 1.0 / c.derivative_filter;
 }
 
+std::pair<double, double> Plant::segment_switch_function(const double* y, const double* yp, const DiscreteState& ds,
+                                                        int s) const {
+  const SegmentMode mode = ds.segment[static_cast<size_t>(s)];
+  if (mode == SegmentMode::Broken) return {1.0, 0.0};
+  const double epsT = kModeHysteresis * model_.tether.fracture_tension;
+  const double l = rest_length(y, s), ldot = rest_length_rate(y, s);
+  const double lddot = s == 0 ? -model_.drum.radius * yp[layout_.drum_rate()] : 0.0;
+  const SegmentKinematics k = kinematics(y, s);
+  const KelvinCoefficients kc = kelvin_coefficients(EA_, sigma_, l);
+  const Vec3 a = Eigen::Map<const Vec3>(yp + layout_.vel(s + 1)) - Eigen::Map<const Vec3>(yp + layout_.vel(s));
+  // delta'' = e.(a_b - a_a) + (|w|^2 - (e.w)^2)/|d| - l''
+  const double ew = k.e.dot(k.w);
+  const double delta_ddot = k.e.dot(a) + (k.w.squaredNorm() - ew * ew) / k.length - lddot;
+  // k and c scale as 1/l: k' = -k l'/l, c' = -c l'/l.
+  const double kdot = -kc.k * ldot / l, cdot = -kc.c * ldot / l;
+  const double h = kc.k * k.delta + kc.c * k.delta_dot;
+  const double hdot = kdot * k.delta + kc.k * k.delta_dot + cdot * k.delta_dot + kc.c * delta_ddot;
+  if (mode == SegmentMode::Taut) return {h + epsT, hdot};
+  const double kd = kc.k * k.delta, kd_dot = kdot * k.delta + kc.k * k.delta_dot;
+  return kd < h ? std::make_pair(epsT - kd, -kd_dot) : std::make_pair(epsT - h, -hdot);
+}
+
 void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double* g) const {
   const int N = layout_.segments();
   const double Tf = model_.tether.fracture_tension;
@@ -582,8 +606,10 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
       g[s] = h + epsT;
       g[N + s] = Tf - h;
     } else {
-      // Slack until both delta > 0 and the Kelvin force > 0: min(k delta, h) > 0.
-      g[s] = -std::min(kc.k * k.delta, h);
+      // Slack until both delta > 0 and the Kelvin force > 0: min(k delta, h) > eps.
+      // The band [-eps, eps] also keeps rounding noise on a segment lying at
+      // exactly its rest length (k delta ~ 1e-10 N) from switching it.
+      g[s] = epsT - std::min(kc.k * k.delta, h);
       g[N + s] = Tf;
     }
   }

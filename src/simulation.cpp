@@ -43,6 +43,14 @@ class PlantDae final : public DaeSystem {
 constexpr double kOutputTimeSlack = 1e-9;
 /// A tension this far below its running maximum (relative) marks the first peak.
 constexpr double kPeakDropFraction = 1e-3;
+/// Mode switches of other segments due within this time of a switch are
+/// taken with it. A slack wave can reach hundreds of segments within 1e-8 s
+/// (all of them at zero force together), and each restart of IDA costs O(N).
+/// 0.1 us is far below the model's fastest physical time scales (the
+/// armature's L/r = 130 us, a segment's transit l/c = 57 us at N = 400 on
+/// 150 m): switching that much early moves a force by |dT/dt| 1e-7 s, about
+/// 0.1 mN in the paper's cases.
+constexpr double kEventBatchWindow = 1e-7;
 /// Events beyond this count mean a chattering mode switch: the run fails.
 constexpr size_t kMaxEvents = 100000;
 
@@ -458,6 +466,24 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
       }
       if (changed) {
         plant.consistent_derivatives(t, ida.y(), ds, ida.yp_mut());
+        // Segments whose own switch is due within the batch window switch now.
+        bool batched = false;
+        for (int s = 0; s < L.segments(); ++s) {
+          const auto [g, gdot] = plant.segment_switch_function(ida.y(), ida.yp(), ds, s);
+          if (!(gdot < 0.0 && g <= -gdot * kEventBatchWindow)) continue;
+          SegmentMode& mode = ds.segment[static_cast<size_t>(s)];
+          if (mode == SegmentMode::Taut) {
+            mode = SegmentMode::Slack;
+            event(t, "slack", "segment " + std::to_string(s) + " (due within " + fmt(g / -gdot) + " s)");
+          } else {
+            mode = SegmentMode::Taut;
+            event(t, "taut", "segment " + std::to_string(s) + " (due within " + fmt(g / -gdot) + " s)");
+          }
+          batched = true;
+        }
+        if (batched) plant.consistent_derivatives(t, ida.y(), ds, ida.yp_mut());
+        // IDA estimates the first step itself: a fast mode (the armature's
+        // L/r = 0.13 ms) can need a far smaller step than the one before the event.
         ida.restart(t, ida.y(), ida.yp());
         ida.set_stop_time(stop_time());
         observe(t, ida.y());

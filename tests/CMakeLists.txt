@@ -9,6 +9,7 @@ add_executable(tethersim_tests
   unit/run_writer_test.cpp
   unit/sparse_pattern_test.cpp
   validation/linearize_test.cpp
+  validation/lumped_tether_test.cpp
   validation/paper_closed_loop_test.cpp
   validation/paper_open_loop_test.cpp
   validation/spring_mass_test.cpp

@@ -35,6 +35,9 @@ struct TetherParams {
   double youngs_modulus = 0.0;        ///< elastic modulus E [Pa]
   double damping = 0.0;               ///< damping coefficient c at the initial deployed length [N/(m/s)]
   double fracture_tension = 0.0;      ///< tension at which the tether breaks [N]
+  /// Initial bead velocities: false interpolates linearly between the end
+  /// bodies (a uniformly stretching tether), true starts the beads at rest.
+  bool beads_start_at_rest = false;
 
   double area() const;                ///< cross-section A = pi r^2 [m^2]
   double EA() const { return youngs_modulus * area(); }          ///< axial stiffness [N]

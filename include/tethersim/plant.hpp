@@ -19,6 +19,7 @@
 /// The Plant is built once from the Model and never changes: threads share
 /// it. Everything a run changes lives in a DiscreteState owned by the caller.
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "tethersim/kelvin.hpp"
@@ -99,6 +100,11 @@ class Plant {
   /// y' = -F(t, y, 0) / diag(dF/dy') exactly: after an event this replaces
   /// IDACalcIC's Newton iteration.
   void consistent_derivatives(double t, const double* y, const DiscreteState& ds, double* yp) const;
+
+  /// Value and time derivative of segment s's mode-switching root function
+  /// (see roots()), from y and a consistent y'.
+  std::pair<double, double> segment_switch_function(const double* y, const double* yp, const DiscreteState& ds,
+                                                    int s) const;
 
   int num_roots() const { return static_cast<int>(roots_.size()); }
   const RootInfo& root_info(int i) const { return roots_[static_cast<size_t>(i)]; }
