@@ -59,6 +59,16 @@ add_executable(tethersim src/main.cpp)
 target_link_libraries(tethersim PRIVATE tethersim_core CLI11::CLI11)
 target_compile_options(tethersim PRIVATE -Wall -Wextra -Wpedantic)
 
+# libFuzzer targets on the input parsers (clang only): tests/fuzz.
+option(TETHERSIM_FUZZ "Build the libFuzzer targets (needs clang with libclang-rt)" OFF)
+if(TETHERSIM_FUZZ)
+  add_executable(case_parser_fuzz tests/fuzz/case_parser_fuzz.cpp src/case_reader.cpp src/case_schema.cpp)
+  target_include_directories(case_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(case_parser_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus)
+  target_compile_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
+  target_link_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+endif()
+
 if(TETHERSIM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

@@ -34,8 +34,6 @@ constexpr double kModeHysteresis = 1e-9;
 
 }  // namespace
 
-double TetherParams::area() const { return kPi * radius * radius; }
-
 Plant::Plant(const Model& model, int active_segments)
     : model_(model),
       layout_(active_segments > 0 ? active_segments : model.tether.segments,

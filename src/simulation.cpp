@@ -505,14 +505,19 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
     }
 
     const SolverCounters cnt = counters();
+    // Where the run stood, for every failure message.
+    auto where = [&] {
+      return " at t = " + fmt(t) + " s (last step " + fmt(cnt.last_step) + " s, " + std::to_string(cnt.steps) +
+             " steps, " + std::to_string(cnt.residual_evals) + " residual evaluations, " +
+             std::to_string(cnt.error_test_fails) + " error-test failures, " +
+             std::to_string(cnt.nonlinear_conv_fails) + " nonlinear convergence failures)";
+    };
     if (cnt.steps > so.max_steps)
-      throw RunError("step budget simulation.max_steps = " + std::to_string(so.max_steps) + " exceeded at t = " +
-                     fmt(t) + " s (last step " + fmt(cnt.last_step) + " s)");
+      throw RunError("step budget simulation.max_steps = " + std::to_string(so.max_steps) + " exceeded" + where());
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
     if (wall > so.max_wall_s)
-      throw RunError("wall-time limit simulation.max_wall_time = " + fmt(so.max_wall_s) + " s exceeded at t = " +
-                     fmt(t) + " s");
-    if (opt.cancel && opt.cancel->load()) throw RunError("interrupted at t = " + fmt(t) + " s");
+      throw RunError("wall-time limit simulation.max_wall_time = " + fmt(so.max_wall_s) + " s exceeded" + where());
+    if (opt.cancel && opt.cancel->load()) throw RunError("interrupted" + where());
     if (opt.progress) opt.progress(t, t_end);
   }
 

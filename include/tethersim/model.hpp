@@ -39,7 +39,7 @@ struct TetherParams {
   /// bodies (a uniformly stretching tether), true starts the beads at rest.
   bool beads_start_at_rest = false;
 
-  double area() const;                ///< cross-section A = pi r^2 [m^2]
+  double area() const { return 3.14159265358979323846 * radius * radius; }  ///< cross-section A = pi r^2 [m^2]
   double EA() const { return youngs_modulus * area(); }          ///< axial stiffness [N]
   /// Damping parameter sigma = c/k at the initial length (eq. 9) [s].
   double sigma() const { return damping * deployed_length / EA(); }

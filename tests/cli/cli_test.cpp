@@ -78,6 +78,25 @@ TEST(Cli, BadInputExitsTwoNamingTheKey) {
   EXPECT_NE(r.err.find("/nonexistent-dir"), std::string::npos);
 }
 
+TEST(Cli, InterruptedRunLeavesNoFileAndExitsOne) {
+  const fs::path out = work_dir() / "interrupted.h5";
+  fs::remove(out);
+  // A long run, stopped by SIGTERM after it started.
+  const std::string cmd = "( " + std::string(TETHERSIM_BINARY) + " run " +
+                          tethersim::testing::source_path("cases/paper_closed_loop.toml") +
+                          " --set controller.sample_rate_hz=200 --set simulation.t_end=1e4 --set simulation.output_dt=1 -o " +
+                          out.string() + " 2>/dev/null & pid=$!; sleep 1; kill -TERM $pid; wait $pid; echo $? )";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  char buf[64] = {0};
+  ASSERT_NE(std::fgets(buf, sizeof buf, p), nullptr);
+  ::pclose(p);
+  EXPECT_EQ(std::atoi(buf), 1);
+  EXPECT_FALSE(fs::exists(out));
+  for (const auto& e : fs::directory_iterator(work_dir()))
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+}
+
 TEST(Cli, CheckValidatesWithoutRunning) {
   const CliResult r = cli("check " + kOpenLoop);
   EXPECT_EQ(r.code, 0) << r.err;
@@ -89,6 +108,9 @@ TEST(Cli, FailedRunExitsOneAndLeavesExistingOutputUntouched) {
   const CliResult r = cli("run " + kOpenLoop + " --set simulation.max_steps=100 -o " + out.string());
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_NE(r.err.find("max_steps"), std::string::npos) << r.err;
+  // A solver failure says where: simulated time, last step and IDA's counters.
+  for (const char* what : {"at t = ", "last step", "steps", "residual evaluations", "error-test failures"})
+    EXPECT_NE(r.err.find(what), std::string::npos) << what << " in: " << r.err;
   EXPECT_EQ(slurp(out), "previous contents");
   for (const auto& e : fs::directory_iterator(work_dir()))
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
