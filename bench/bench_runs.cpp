@@ -18,27 +18,8 @@ void report(benchmark::State& state, const RunResult& r) {
   state.counters["err_fails"] = static_cast<double>(r.counters.error_test_fails);
 }
 
-// Fig. 3 to the collision (77.5 s), no time series stored.
-void BM_PaperOpenLoop(benchmark::State& state) {
-  const Case c = read_case(testing::source_path("cases/paper_open_loop.toml"));
-  RunOptions opt;
-  opt.store_series = false;
-  RunResult r;
-  for (auto _ : state) {
-    r = simulate(c, opt);
-    benchmark::DoNotOptimize(r.metrics.peak_tension_N);
-  }
-  report(state, r);
-}
-BENCHMARK(BM_PaperOpenLoop)->Unit(benchmark::kMillisecond);
-
-// Issue benchmark: fixed platform, 150 m Table 1 Kevlar, 100 kg target
-// released from rest at 1.0836 m stretch, 3 s simulated, N segments.
-void BM_LumpedRelease(benchmark::State& state) {
-  const int N = static_cast<int>(state.range(0));
-  const double t_end = static_cast<double>(state.range(1)) / 1000.0;
-  const Case c = read_case(testing::source_path("cases/bench_lumped_release.toml"),
-                           {"tether.segments=" + std::to_string(N), "simulation.t_end=" + std::to_string(t_end)});
+// Times whole runs of a case (no time series stored) and reports IDA's counters.
+void run_case(benchmark::State& state, const Case& c) {
   RunOptions opt;
   opt.store_series = false;
   RunResult r;
@@ -48,6 +29,21 @@ void BM_LumpedRelease(benchmark::State& state) {
   }
   report(state, r);
   state.counters["events"] = static_cast<double>(r.events.size());
+}
+
+// Fig. 3 to the collision (77.5 s).
+void BM_PaperOpenLoop(benchmark::State& state) {
+  run_case(state, read_case(testing::source_path("cases/paper_open_loop.toml")));
+}
+BENCHMARK(BM_PaperOpenLoop)->Unit(benchmark::kMillisecond);
+
+// Issue benchmark: fixed platform, 150 m Table 1 Kevlar, 100 kg target
+// released from rest at 1.0836 m stretch, 3 s simulated, N segments.
+void BM_LumpedRelease(benchmark::State& state) {
+  const int N = static_cast<int>(state.range(0));
+  const double t_end = static_cast<double>(state.range(1)) / 1000.0;
+  run_case(state, read_case(testing::source_path("cases/bench_lumped_release.toml"),
+                            {"tether.segments=" + std::to_string(N), "simulation.t_end=" + std::to_string(t_end)}));
 }
 // Args: N, t_end [ms]. 3 s is the issue's case (every segment goes slack near
 // 0.87 s, one event each); 0.8 s stops before, with the tether taut throughout.

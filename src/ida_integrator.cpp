@@ -182,15 +182,7 @@ void IdaIntegrator::reinit(double t, const double* y, const double* yp, double t
 
 void IdaIntegrator::restart(double t, const double* y, const double* yp, double initial_step) {
   Impl& m = *impl_;
-  const SolverCounters c = m.live();
-  m.done.steps += c.steps;
-  m.done.residual_evals += c.residual_evals;
-  m.done.jacobian_evals += c.jacobian_evals;
-  m.done.nonlinear_iters += c.nonlinear_iters;
-  m.done.nonlinear_conv_fails += c.nonlinear_conv_fails;
-  m.done.error_test_fails += c.error_test_fails;
-  m.done.linear_setups += c.linear_setups;
-  m.done.root_evals += c.root_evals;
+  m.done += m.live();
   m.done.reinits += 1;
   const sunindextype n = m.sys->size();
   if (y != N_VGetArrayPointer(m.yy)) std::copy(y, y + n, N_VGetArrayPointer(m.yy));
@@ -246,14 +238,7 @@ double* IdaIntegrator::yp_mut() { return N_VGetArrayPointer(impl_->yp); }
 SolverCounters IdaIntegrator::counters() const {
   const SolverCounters l = impl_->live();
   SolverCounters c = impl_->done;
-  c.steps += l.steps;
-  c.residual_evals += l.residual_evals;
-  c.jacobian_evals += l.jacobian_evals;
-  c.nonlinear_iters += l.nonlinear_iters;
-  c.nonlinear_conv_fails += l.nonlinear_conv_fails;
-  c.error_test_fails += l.error_test_fails;
-  c.linear_setups += l.linear_setups;
-  c.root_evals += l.root_evals;
+  c += l;
   c.last_step = l.last_step;
   c.current_time = l.current_time;
   return c;

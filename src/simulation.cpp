@@ -313,27 +313,15 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
                      " s: a mode switch is chattering");
   };
   auto accumulate = [&](const SolverCounters& k) {
-    finished.steps += k.steps;
-    finished.residual_evals += k.residual_evals;
-    finished.jacobian_evals += k.jacobian_evals;
-    finished.nonlinear_iters += k.nonlinear_iters;
-    finished.nonlinear_conv_fails += k.nonlinear_conv_fails;
-    finished.error_test_fails += k.error_test_fails;
-    finished.linear_setups += k.linear_setups;
-    finished.root_evals += k.root_evals;
-    finished.reinits += k.reinits + 1;
+    finished += k;
+    finished.reinits += 1;  // the integrator replaced at a topology change
   };
   auto counters = [&] {
     SolverCounters k = st.ida->counters();
-    k.steps += finished.steps;
-    k.residual_evals += finished.residual_evals;
-    k.jacobian_evals += finished.jacobian_evals;
-    k.nonlinear_iters += finished.nonlinear_iters;
-    k.nonlinear_conv_fails += finished.nonlinear_conv_fails;
-    k.error_test_fails += finished.error_test_fails;
-    k.linear_setups += finished.linear_setups;
-    k.root_evals += finished.root_evals;
-    k.reinits += finished.reinits;
+    const double h = k.last_step, tc = k.current_time;
+    k += finished;
+    k.last_step = h;
+    k.current_time = tc;
     return k;
   };
 

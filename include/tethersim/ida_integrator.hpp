@@ -42,6 +42,20 @@ struct SolverCounters {
   long reinits = 0;
   double last_step = 0.0;   ///< last internal step size [s]
   double current_time = 0.0;  ///< time reached [s]
+
+  /// Adds the counts of `o` (last_step and current_time stay).
+  SolverCounters& operator+=(const SolverCounters& o) {
+    steps += o.steps;
+    residual_evals += o.residual_evals;
+    jacobian_evals += o.jacobian_evals;
+    nonlinear_iters += o.nonlinear_iters;
+    nonlinear_conv_fails += o.nonlinear_conv_fails;
+    error_test_fails += o.error_test_fails;
+    linear_setups += o.linear_setups;
+    root_evals += o.root_evals;
+    reinits += o.reinits;
+    return *this;
+  }
 };
 
 enum class StepStatus { Ok, StopTime, Root };
