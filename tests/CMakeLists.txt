@@ -5,6 +5,7 @@ add_executable(tethersim_tests
   unit/case_reader_test.cpp
   unit/controller_test.cpp
   unit/sensors_test.cpp
+  unit/simulation_test.cpp
   unit/jacobian_test.cpp
   unit/run_writer_test.cpp
   unit/sparse_pattern_test.cpp

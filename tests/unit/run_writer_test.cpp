@@ -6,9 +6,11 @@
 #include <hdf5.h>
 
 #include <filesystem>
+#include <cmath>
 #include <set>
 
 #include "support/test_cases.hpp"
+#include "tethersim/case_reader.hpp"
 #include "tethersim/errors.hpp"
 
 namespace fs = std::filesystem;
@@ -96,6 +98,30 @@ TEST(RunWriter, RoundTrip) {
     H5Gclose(g);
     H5Fclose(f);
   }
+}
+
+TEST(RunWriter, ReleasedBeadsArePaddedWithNaNAndCounted) {
+  // Closed loop with 20 segments: 7.5 m of pay-out releases a bead near 6 s.
+  const Case c = read_case(testing::source_path("cases/paper_closed_loop.toml"),
+                           {"tether.segments=20", "simulation.t_end=10", "simulation.output_dt=0.1"});
+  const RunResult r = simulate(c);
+  ASSERT_GT(r.segments_final, 20);
+  const fs::path out = temp_dir() / "released.h5";
+  write_run_file(out.string(), c, r);
+  const hid_t f = H5Fopen(out.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  const std::vector<double> count = read_doubles(f, "/tether/segments/count");
+  const std::vector<double> T = read_doubles(f, "/tether/segments/tension");
+  const std::vector<double> pos = read_doubles(f, "/tether/nodes/position");
+  const size_t nt = count.size(), ns = T.size() / nt, nb = pos.size() / nt / 3;
+  EXPECT_EQ(ns, static_cast<size_t>(r.segments_final));
+  EXPECT_EQ(nb, ns - 1);
+  EXPECT_EQ(count.front(), 20.0);
+  EXPECT_EQ(count.back(), static_cast<double>(r.segments_final));
+  // Live slots hold numbers, the rest NaN.
+  for (size_t i = 0; i < nt; ++i)
+    for (size_t k = 0; k < ns; ++k) EXPECT_EQ(std::isnan(T[i * ns + k]), k >= static_cast<size_t>(count[i])) << i << " " << k;
+  H5Fclose(f);
 }
 
 TEST(RunWriter, BadOutputPathIsInputError) {

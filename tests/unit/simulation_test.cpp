@@ -1,0 +1,65 @@
+// Runs are pure functions of their case: repeatable, independent of threads,
+// and seeded noise repeats with its seed.
+#include "tethersim/simulation.hpp"
+
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include "support/test_cases.hpp"
+#include "tethersim/case_reader.hpp"
+
+namespace tethersim {
+namespace {
+
+Case closed_loop(const std::vector<std::string>& set) {
+  return read_case(testing::source_path("cases/paper_closed_loop.toml"), set);
+}
+
+TEST(Simulation, SeededSensorNoiseRepeatsWithItsSeedOnly) {
+  const std::vector<std::string> noisy = {"controller.sample_rate_hz=200", "sensors.tension_noise_std=0.5",
+                                          "sensors.delta_v_noise_std=0.01", "sensors.delta_v_latency=0.02",
+                                          "sensors.tension_bias=0.2", "simulation.t_end=5"};
+  auto with_seed = [&](int seed) {
+    auto s = noisy;
+    s.push_back("sensors.seed=" + std::to_string(seed));
+    return simulate(closed_loop(s));
+  };
+  const RunResult a = with_seed(7), b = with_seed(7), c = with_seed(8);
+  EXPECT_EQ(a.series.motor_voltage, b.series.motor_voltage);
+  EXPECT_EQ(a.series.measured_tension, b.series.measured_tension);
+  EXPECT_NE(a.series.motor_voltage, c.series.motor_voltage);
+  // The noise is there: measured and true tension differ, by about the
+  // normal-force noise std / (2 sin(alpha/2)) = 0.25 N plus the 0.1 N bias.
+  double sum2 = 0.0;
+  int n = 0;
+  for (size_t i = 10; i < a.series.samples(); ++i) {
+    const double d = a.series.measured_tension[i] - a.series.tension_drum[i];
+    sum2 += d * d;
+    ++n;
+  }
+  EXPECT_GT(std::sqrt(sum2 / n), 0.1);
+  // Still braking: eq. 17 alone would leave 2 exp(-0.21 * 5) = 0.70 m/s.
+  EXPECT_LT(std::abs(a.metrics.final_delta_v_mps), 1.0);
+}
+
+TEST(Simulation, ConcurrentRunsMatchSerialRuns) {
+  // One read-only case per run, each run its own plant, integrator and
+  // SUNContext: threads change nothing.
+  const std::vector<std::vector<std::string>> sets = {
+      {"simulation.t_end=5"}, {"simulation.t_end=5", "tether.segments=8"},
+      {"simulation.t_end=5", "platform.thrust=10"}, {"simulation.t_end=5", "motor.voltage_limit=12"}};
+  std::vector<Case> cases;
+  for (const auto& s : sets) cases.push_back(closed_loop(s));
+  std::vector<RunResult> serial(cases.size()), parallel(cases.size());
+  for (size_t i = 0; i < cases.size(); ++i) serial[i] = simulate(cases[i]);
+#pragma omp parallel for num_threads(2) schedule(dynamic)
+  for (int i = 0; i < static_cast<int>(cases.size()); ++i) parallel[static_cast<size_t>(i)] = simulate(cases[static_cast<size_t>(i)]);
+  for (size_t i = 0; i < cases.size(); ++i) {
+    EXPECT_EQ(serial[i].series.tension_drum, parallel[i].series.tension_drum) << i;
+    EXPECT_EQ(serial[i].metrics.peak_tension_N, parallel[i].metrics.peak_tension_N) << i;
+    EXPECT_EQ(serial[i].counters.steps, parallel[i].counters.steps) << i;
+  }
+}
+
+}  // namespace
+}  // namespace tethersim
