@@ -175,11 +175,6 @@ void IdaIntegrator::calc_ic(double t_next) {
   m.check(IDAGetConsistentIC(m.mem, m.yy, m.yp), "IDAGetConsistentIC");
 }
 
-void IdaIntegrator::reinit(double t, const double* y, const double* yp, double t_next) {
-  restart(t, y, yp);
-  calc_ic(t_next);
-}
-
 void IdaIntegrator::restart(double t, const double* y, const double* yp, double initial_step) {
   Impl& m = *impl_;
   m.done += m.live();

@@ -70,10 +70,8 @@ class IdaIntegrator {
 
   /// Consistent y' (differential states held) through IDACalcIC.
   void calc_ic(double t_next);
-  /// Restart from (t, y, y') after an event: IDAReInit, then calc_ic.
-  void reinit(double t, const double* y, const double* yp, double t_next);
-  /// Restart from a consistent (t, y, y') without IDACalcIC: for a change
-  /// of an input whose effect on y' the caller has computed (a held voltage).
+  /// Restart from a consistent (t, y, y') (IDAReInit, no IDACalcIC): after an
+  /// event, with y' from the system itself. initial_step 0 lets IDA choose.
   void restart(double t, const double* y, const double* yp, double initial_step = 0.0);
   /// One internal step toward tout, never past the stop time.
   StepStatus step(double tout);

@@ -57,6 +57,15 @@ TEST(PaperClosedLoop, ReproducesFigure4) {
   EXPECT_NEAR(fitted_decay_rate(r.series), eq17, kDecayRateRelTol * eq17);
 }
 
+TEST(PaperClosedLoop, FilteredDerivativeActionStillCaptures) {
+  // kd > 0 adds the derivative filter's state to the DAE.
+  const Case c = paper_case("paper_closed_loop.toml", {"controller.kd=0.001", "controller.derivative_filter=0.002"});
+  const RunResult r = simulate(c);
+  EXPECT_LE(r.metrics.peak_tension_N, kPaperMaxTensionN);
+  EXPECT_FALSE(r.metrics.first_slack_s.has_value());
+  EXPECT_LT(std::abs(r.metrics.final_delta_v_mps), kFinalDeltaVMps);
+}
+
 TEST(PaperClosedLoop, ThrustIsCompensatedByKm) {
   // With F = 10 N the towing tension settles at K_m F and delta v at 0.
   const Case c = paper_case("paper_closed_loop.toml", {"platform.thrust=10", "simulation.t_end=60"});
