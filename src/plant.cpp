@@ -12,7 +12,6 @@
 namespace tethersim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 /// A segment shorter than this fraction of its rest length has no direction:
 /// the residual reports a recoverable error so IDA retries a smaller step.
 constexpr double kMinLengthFraction = 1e-9;
@@ -22,8 +21,8 @@ constexpr double kAtRestFraction = 1e-12;
 /// Below this separation (fraction of the initial deployed length) the line
 /// between the bodies has no reliable direction; the initial one is used.
 constexpr double kDirectionFraction = 1e-6;
-/// The first segment may be reeled in down to this fraction of its initial
-/// rest length before the run stops (node removal is not modelled).
+/// With one segment left, it may be reeled in down to this fraction of the
+/// nominal segment length before the run stops (no bead is left to absorb).
 constexpr double kReelInLimitFraction = 1e-3;
 /// Hysteresis of the mode switches, as a fraction of the fracture tension
 /// (tension switches) or of the voltage limit: a taut segment goes slack at a
@@ -617,8 +616,8 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
   // Reel-in stops the run once no bead is left to remove.
   g[2 * N + 2] = N == 1 ? l0 - min_rest_length_ : 1.0;
   // Node activation at the drum (lumped tether only): segment 0 lives in
-  // [l/2, 2l); at 2l a bead is released at l from the drum end... of segment 0,
-  // at l/2 its bead is absorbed into the platform side.
+  // [l/2, 2l). At 2l it splits into l (drum side) and l with a new bead
+  // between; at l/2 it merges with segment 1, whose inner bead is absorbed.
   g[2 * N + 3] = massive_ && N < kMaxActiveSegments ? kSplitFactor * l - l0 : 1.0;
   g[2 * N + 4] = massive_ && N > 1 ? l0 - kMergeFactor * l : 1.0;
   if (num_roots() > 2 * N + 5) {

@@ -14,7 +14,11 @@
 /// and phi measures the tether wound on the drum, xi = phi R (eq. 5): paying
 /// out turns phi down. The deployed unstretched length is L0 - phi R; the
 /// first segment (at the drum) absorbs the pay-out, the others keep their
-/// rest length. N = 1 is the paper's massless spring.
+/// rest length l. N = 1 is the paper's massless spring. For N > 1 the tether
+/// has mass: the platform carries the wound tether and half of segment 0,
+/// node 1 accretes paid-out mass with the momentum flux
+/// (mu/2) dl0/dt (v_0 - v_1), and the simulation releases or absorbs a bead at
+/// the drum when segment 0 leaves [l/2, 2l) (a new Plant for each topology).
 ///
 /// The Plant is built once from the Model and never changes: threads share
 /// it. Everything a run changes lives in a DiscreteState owned by the caller.
