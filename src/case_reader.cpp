@@ -117,8 +117,8 @@ void cross_check(const Case& c, const std::string& origin) {
   const double sep = (m.platform.position - m.target.position).norm();
   if (!(sep > m.platform.contact_distance))
     fail(origin, "platform.position",
-         "the bodies start in contact: separation " + std::to_string(sep) +
-             " m must exceed platform.contact_distance");
+         "the bodies start in contact: the separation of platform.position and target.position, " +
+             std::to_string(sep) + " m, must exceed platform.contact_distance");
   const double samples = c.solver.t_end / c.solver.output_dt + 1.0;
   if (samples > kMaxOutputSamples)
     fail(origin, "simulation.output_dt",
@@ -203,8 +203,10 @@ Case parse_case(const std::string& toml_text, const std::string& origin,
 
 Case read_case(const std::string& path, const std::vector<std::string>& overrides) {
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
+  if (!std::filesystem::exists(path, ec))
     throw InputError(path + ": no such case file (expected a readable TOML file)");
+  if (!std::filesystem::is_regular_file(path, ec))
+    throw InputError(path + ": not a regular file (expected a readable TOML file)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path + ": cannot open the case file for reading");
   std::ostringstream buf;

@@ -84,13 +84,13 @@ int main(int argc, char** argv) {
 
   auto* run = app.add_subcommand("run", "simulate a case; write HDF5 with -o");
   run->add_option("case", case_path, "case file (TOML)")->required();
-  run->add_option("-o,--output", out, "HDF5 run file to write");
+  auto* run_out = run->add_option("-o,--output", out, "HDF5 run file to write");
   run->add_option("--set", sets, "override a case key: KEY=VALUE (TOML value)")->take_all();
   run->add_flag("--json", json, "print the run summary as one JSON object on stdout");
 
   auto* lin = app.add_subcommand("linearize", "linearised model, controllability, observability, W(s) (paper §3)");
   lin->add_option("case", case_path, "case file (TOML)")->required();
-  lin->add_option("-o,--output", out, "HDF5 file for the Bode data of W(s)");
+  auto* lin_out = lin->add_option("-o,--output", out, "HDF5 file for the Bode data of W(s)");
   lin->add_option("--set", sets, "override a case key: KEY=VALUE")->take_all();
   lin->add_flag("--json", json, "print the analysis as one JSON object on stdout");
 
@@ -114,6 +114,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   try {
+    if ((run_out->count() > 0 || lin_out->count() > 0) && out.empty())
+      throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
     if (*run) return cmd_run(case_path, sets, out, json);
     if (*check) return cmd_check(case_path, sets, json);
     if (*lin) return cmd_linearize(case_path, sets, out, json);

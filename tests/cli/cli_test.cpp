@@ -73,6 +73,12 @@ TEST(Cli, BadInputExitsTwoNamingTheKey) {
   EXPECT_EQ(r.code, 2);
   r = cli("frobnicate");
   EXPECT_EQ(r.code, 2);
+  r = cli("run " + kOpenLoop + " -o ''");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("-o"), std::string::npos) << r.err;
+  r = cli("run /dev/null");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("not a regular file"), std::string::npos) << r.err;
   r = cli("run " + kOpenLoop + " -o /nonexistent-dir/out.h5");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("/nonexistent-dir"), std::string::npos);
