@@ -205,6 +205,26 @@ TEST(LumpedTether, PayOutConservesMassAndMomentumAndReleasesBeads) {
   EXPECT_GT(s.deployed_length.back() - s.deployed_length.front(), 9.0);
 }
 
+TEST(LumpedTether, ReelInAbsorbsBeadsConservingMassAndMomentum) {
+  // The target drifts toward the platform; a biased tension sensor (T_meas =
+  // T - 1 N) makes the controller hold about 1 N by reeling in: beads are absorbed.
+  const Case c = read_case(testing::source_path("cases/paper_closed_loop.toml"),
+                           {"tether.segments=20", "target.velocity=[0.3,0,0]", "controller.outer_gain=1",
+                            "sensors.tension_bias=-2", "simulation.t_end=30"});
+  const RunResult r = simulate(c);
+  EXPECT_LT(r.segments_final, 20);
+  int absorbed = 0;
+  for (const Event& e : r.events) absorbed += e.kind == "bead_absorbed";
+  EXPECT_EQ(absorbed, 20 - r.segments_final);
+  const TimeSeries& s = r.series;
+  for (size_t i = 0; i < s.samples(); ++i) {
+    EXPECT_NEAR(s.total_mass[i], s.total_mass[0], 1e-9);
+    for (int a = 0; a < 3; ++a)
+      EXPECT_NEAR(s.momentum[3 * i + static_cast<size_t>(a)], s.momentum[static_cast<size_t>(a)], 1e-6);
+  }
+  EXPECT_LT(s.deployed_length.back(), s.deployed_length.front() - 10.0);
+}
+
 /// "N = 50 within 1 %": Kevlar at 150 m weighs 0.17 kg against a 100 kg target.
 constexpr double kLumpedVsSpringRelTol = 0.01;
 
