@@ -111,6 +111,8 @@ def main(argv=None):
     ax4b.plot(t, I, color="tab:orange", label="current I_a [A]")
     ax[4].set_ylabel("voltage [V]")
     ax4b.set_ylabel("current [A]")
+    lines = ax[4].get_lines() + ax4b.get_lines()
+    ax[4].legend(lines, [ln.get_label() for ln in lines], loc="best")
     if seg_T is not None:
         ns = seg_T.shape[1]
         im = ax[5].pcolormesh(t, np.arange(ns), seg_T.T, shading="nearest", cmap="viridis")
