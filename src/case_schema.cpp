@@ -189,7 +189,7 @@ std::vector<KeySpec> build_schema() {
                    "reducer efficiency eta", [](Case& c, double v) { c.model.motor.efficiency = v; }));
   {
     KeySpec k = positive("motor.voltage_limit", "V", 1e6, std::nullopt,
-                         "armature voltage limit |U| (absent: unlimited)",
+                         "limit on the magnitude of the armature voltage U (absent: unlimited)",
                          [](Case& c, double v) { c.model.motor.voltage_limit = v; });
     k.optional_unset = true;
     s.push_back(std::move(k));
