@@ -136,7 +136,11 @@ TEST(CaseReader, EveryShippedCaseIsValid) {
 
 TEST(CaseSchema, MarkdownListsEveryKey) {
   const std::string md = schema_markdown();
-  for (const KeySpec& k : case_schema()) EXPECT_NE(md.find("`" + k.path + "`"), std::string::npos) << k.path;
+  for (const KeySpec& k : case_schema()) {
+    EXPECT_NE(md.find("`" + k.path + "`"), std::string::npos) << k.path;
+    // A '|' in a cell would split the README's table.
+    EXPECT_EQ((k.doc + k.unit).find('|'), std::string::npos) << k.path;
+  }
 }
 
 }  // namespace
