@@ -4,6 +4,7 @@ add_executable(tethersim_tests
   cli/cli_test.cpp
   unit/case_reader_test.cpp
   unit/controller_test.cpp
+  unit/ida_integrator_test.cpp
   unit/sensors_test.cpp
   unit/simulation_test.cpp
   unit/jacobian_test.cpp
