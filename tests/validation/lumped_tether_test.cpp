@@ -14,6 +14,19 @@ namespace tethersim {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+/// Energy with rtol 1e-10 over ~1e3 steps and the mode switches' 2 uN hysteresis.
+constexpr double kEnergyRelTol = 1e-6;
+/// Momentum of an internal-force system at rtol 1e-10: rounding of sums of
+/// ~1e3 kg m/s terms plus integration error [kg m/s].
+constexpr double kMomentumTolUndamped = 1e-9;
+/// Momentum with pay-out at the cases' rtol 1e-8 (about 200 kg m/s in all) [kg m/s].
+constexpr double kMomentumTolPayOut = 1e-6;
+/// Mass: rounding of sums of ~2000 kg terms [kg].
+constexpr double kMassTol = 1e-9;
+/// Sum of rest lengths against L0 - phi R: rounding, relative.
+constexpr double kLengthSumRelTol = 1e-9;
+/// The rod frequency at N = 64: O(1/N^2) puts it near 5e-4; 0.1 % bound.
+constexpr double kRodN64RelTol = 1e-3;
 
 /// First root beta of tan(beta L) = (p1 + p2)/(p1 p2 - 1), p_j = M_j beta / mu:
 /// the rod with end masses M1, M2 (free-free otherwise). Bisection on
@@ -82,7 +95,7 @@ TEST(LumpedTether, FirstFrequencyConvergesToTheRodAsOneOverNSquared) {
     EXPECT_GT(err[i - 1] / err[i], 3.5) << i;
     EXPECT_LT(err[i - 1] / err[i], 4.5) << i;
   }
-  EXPECT_LT(err.back(), 1e-3);  // N = 64 within 0.1 % of the rod
+  EXPECT_LT(err.back(), kRodN64RelTol);
 }
 
 /// Wave travel. The discrete chain disperses the step: its front spreads over
@@ -172,10 +185,9 @@ TEST(LumpedTether, UndampedEnergyAndMomentumAreConserved) {
   EXPECT_TRUE(any_slack);  // the test crosses mode switches
   for (size_t i = 0; i < s.samples(); ++i) {
     const double E = kinetic(i) + elastic_energy(s, i, c.model.tether.EA());
-    // rtol 1e-10 over ~1e3 steps and the switches' 2 uN hysteresis: 1e-6 relative.
-    EXPECT_NEAR(E, E0, 1e-6 * E0) << "t = " << s.time[i];
-    for (int a = 0; a < 3; ++a)  // momentum: exact to rounding of ~1e3 kg m/s sums
-      EXPECT_NEAR(s.momentum[3 * i + static_cast<size_t>(a)], s.momentum[static_cast<size_t>(a)], 1e-9);
+    EXPECT_NEAR(E, E0, kEnergyRelTol * E0) << "t = " << s.time[i];
+    for (int a = 0; a < 3; ++a)
+      EXPECT_NEAR(s.momentum[3 * i + static_cast<size_t>(a)], s.momentum[static_cast<size_t>(a)], kMomentumTolUndamped);
   }
 }
 
@@ -191,16 +203,15 @@ TEST(LumpedTether, PayOutConservesMassAndMomentumAndReleasesBeads) {
   EXPECT_EQ(released, r.segments_final - 20);
   size_t seg0 = 0;
   for (size_t i = 0; i < s.samples(); ++i) {
-    // Mass: constant to rounding (terms of ~2000 kg).
-    EXPECT_NEAR(s.total_mass[i], s.total_mass[0], 1e-9);
-    // Momentum: the flux term makes it exact; integration error only (rtol 1e-8 of 200 kg m/s).
+    EXPECT_NEAR(s.total_mass[i], s.total_mass[0], kMassTol);
+    // The flux term makes momentum exact: integration error only.
     for (int a = 0; a < 3; ++a)
-      EXPECT_NEAR(s.momentum[3 * i + static_cast<size_t>(a)], s.momentum[static_cast<size_t>(a)], 1e-6);
+      EXPECT_NEAR(s.momentum[3 * i + static_cast<size_t>(a)], s.momentum[static_cast<size_t>(a)], kMomentumTolPayOut);
     // Rest lengths add up to the deployed length L0 - phi R.
     double sum = 0.0;
     for (int k = 0; k < s.segment_count[i]; ++k) sum += s.segment_rest_length[seg0 + static_cast<size_t>(k)];
     seg0 += static_cast<size_t>(s.segment_count[i]);
-    EXPECT_NEAR(sum, s.deployed_length[i], 1e-9 * s.deployed_length[i]);
+    EXPECT_NEAR(sum, s.deployed_length[i], kLengthSumRelTol * s.deployed_length[i]);
   }
   EXPECT_GT(s.deployed_length.back() - s.deployed_length.front(), 9.0);
 }
@@ -218,9 +229,9 @@ TEST(LumpedTether, ReelInAbsorbsBeadsConservingMassAndMomentum) {
   EXPECT_EQ(absorbed, 20 - r.segments_final);
   const TimeSeries& s = r.series;
   for (size_t i = 0; i < s.samples(); ++i) {
-    EXPECT_NEAR(s.total_mass[i], s.total_mass[0], 1e-9);
+    EXPECT_NEAR(s.total_mass[i], s.total_mass[0], kMassTol);
     for (int a = 0; a < 3; ++a)
-      EXPECT_NEAR(s.momentum[3 * i + static_cast<size_t>(a)], s.momentum[static_cast<size_t>(a)], 1e-6);
+      EXPECT_NEAR(s.momentum[3 * i + static_cast<size_t>(a)], s.momentum[static_cast<size_t>(a)], kMomentumTolPayOut);
   }
   EXPECT_LT(s.deployed_length.back(), s.deployed_length.front() - 10.0);
 }
@@ -249,9 +260,11 @@ TEST(LumpedTether, FiftySegmentsInTheClosedLoopShowTheTensionWave) {
   const RunResult a = simulate(one), b = simulate(fifty);
   EXPECT_NEAR(b.metrics.deployed_length_final_m, a.metrics.deployed_length_final_m,
               kLumpedVsSpringRelTol * a.metrics.deployed_length_final_m);
-  EXPECT_LT(std::abs(b.metrics.final_delta_v_mps), 0.05);
+  EXPECT_LT(std::abs(b.metrics.final_delta_v_mps), 0.05);  // the Fig. 4 criterion
   double drum_peak = 0.0;
   for (double T : b.series.tension_drum) drum_peak = std::max(drum_peak, T);
+  // The regulated end agrees with the spring (measured 0.2 %; 2 % band), the
+  // far end overshoots by far more than that (measured +67 %; asserted +30 %).
   EXPECT_NEAR(drum_peak, a.metrics.peak_tension_N, 0.02 * a.metrics.peak_tension_N);
   EXPECT_GT(b.metrics.peak_tension_N, 1.3 * a.metrics.peak_tension_N);
 }

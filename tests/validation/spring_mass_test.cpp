@@ -21,6 +21,12 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kAnalyticRelTol = 1e-5;
 /// Root location error of IDA at rtol 1e-10 [s].
 constexpr double kEventTimeTol = 1e-6;
+/// The peak time is read off the 1 ms output grid and the solver's steps [s].
+constexpr double kPeakTimeGridTol = 1e-3;
+/// Energy: rtol 1e-10 over ~100 steps, relative.
+constexpr double kEnergyRelTol = 1e-6;
+/// Momentum: an internal force, exact to rounding of ~200 kg m/s sums [kg m/s].
+constexpr double kMomentumTol = 1e-9;
 
 struct SpringCase {
   bool fixed_platform;
@@ -43,7 +49,7 @@ TEST_P(SpringMass, PeakAndSlackTimeMatchClosedForm) {
   const RunResult r = simulate(c);
   const RunMetrics& m = r.metrics;
   EXPECT_NEAR(m.peak_tension_N, v0 * std::sqrt(k * mu), kAnalyticRelTol * v0 * std::sqrt(k * mu));
-  EXPECT_NEAR(m.t_peak_tension_s, 0.5 * kPi / omega, 1e-3);  // sampled at the 1 ms output grid
+  EXPECT_NEAR(m.t_peak_tension_s, 0.5 * kPi / omega, kPeakTimeGridTol);
   ASSERT_TRUE(m.first_slack_s.has_value());
   EXPECT_NEAR(*m.first_slack_s, kPi / omega, kEventTimeTol);
   // After slack: elastic exchange of the relative velocity; the target moves
@@ -63,16 +69,14 @@ TEST(SpringMass, UndampedBounceConservesEnergyAndMomentum) {
   const double m1 = c.model.platform.mass, m2 = c.model.target.mass;
   const double k = c.model.tether.EA() / c.model.tether.deployed_length;
   const double E0 = 0.5 * m2 * 4.0;
-  // Momentum: exact to rounding for an internal force (kRounding ~ 1e3 eps * |p|).
   for (size_t i = 0; i < s.samples(); ++i) {
     const double p = m1 * s.platform_velocity[3 * i] + m2 * s.target_velocity[3 * i];
-    EXPECT_NEAR(p, m2 * -2.0, 1e-9);
+    EXPECT_NEAR(p, m2 * -2.0, kMomentumTol);
     const double sep = s.platform_position[3 * i] - s.target_position[3 * i];
     const double d = std::max(0.0, sep - c.model.tether.deployed_length);
     const double E = 0.5 * m1 * std::pow(s.platform_velocity[3 * i], 2) +
                      0.5 * m2 * std::pow(s.target_velocity[3 * i], 2) + 0.5 * k * d * d;
-    // Energy: conserved to the integrator's tolerance (rtol 1e-10 over ~100 steps).
-    EXPECT_NEAR(E, E0, 1e-6 * E0) << "t = " << s.time[i];
+    EXPECT_NEAR(E, E0, kEnergyRelTol * E0) << "t = " << s.time[i];
   }
 }
 
