@@ -270,6 +270,10 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
     sampler.emplace(c.model);
     sampler->sample(*st.plant, y0.data(), st.ds);
   }
+  // The plant's exact y' is IDACalcIC's starting guess: its Newton iteration
+  // then starts converged, which also keeps it from failing on very stiff
+  // tethers (N = 20000 on 150 m) where it does not converge from y' = 0.
+  st.plant->consistent_derivatives(0.0, y0.data(), st.ds, yp0.data());
   const double t_end = so.t_end;
   const double dt_out = so.output_dt;
   const double ic_horizon = std::min({dt_out, t_end, sampler ? sampler->period() : t_end});

@@ -7,6 +7,7 @@
 
 #include "support/test_cases.hpp"
 #include "tethersim/case_reader.hpp"
+#include "tethersim/case_schema.hpp"
 #include "tethersim/plant.hpp"
 #include "tethersim/simulation.hpp"
 
@@ -267,6 +268,25 @@ TEST(LumpedTether, FiftySegmentsInTheClosedLoopShowTheTensionWave) {
   // far end overshoots by far more than that (measured +67 %; asserted +30 %).
   EXPECT_NEAR(drum_peak, a.metrics.peak_tension_N, 0.02 * a.metrics.peak_tension_N);
   EXPECT_GT(b.metrics.peak_tension_N, 1.3 * a.metrics.peak_tension_N);
+}
+
+}  // namespace
+}  // namespace tethersim
+
+namespace tethersim {
+namespace {
+
+TEST(LumpedTether, LargestAllowedSizeStartsAndRuns) {
+  // tether.segments at its limit (kMaxSegments): 7.5 mm segments of 6.5e6 N/m
+  // on 8.5 mg beads. IDACalcIC starts from the plant's exact y'.
+  const Case c = read_case(testing::source_path("cases/bench_lumped_release.toml"),
+                           {"tether.segments=" + std::to_string(kMaxSegments), "simulation.t_end=0.002",
+                            "simulation.output_dt=0.001"});
+  RunOptions opt;
+  opt.store_series = false;
+  const RunResult r = simulate(c, opt);
+  EXPECT_EQ(r.metrics.t_final_s, 0.002);
+  EXPECT_NEAR(r.metrics.peak_tension_N, 351.8, 0.5);  // k x at release
 }
 
 }  // namespace
