@@ -2,6 +2,8 @@
 // the shipped case file.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "support/test_cases.hpp"
 #include "tethersim/case_reader.hpp"
 #include "tethersim/simulation.hpp"
@@ -56,6 +58,22 @@ TEST(PaperOpenLoop, ReproducesFigure3) {
   EXPECT_GT(slack_samples, 7000u);
   // The paper's figure 3 never shows a negative tension.
   for (double T : s.tension_drum) EXPECT_GE(T, 0.0);
+}
+
+TEST(PaperOpenLoop, RuptureAtTheFractureTension) {
+  // With a 200 N fracture tension the Fig. 3 pull (350 N) breaks the tether.
+  const Case c = read_case(testing::source_path("cases/paper_open_loop.toml"), {"tether.fracture_tension=200"});
+  const RunResult r = simulate(c);
+  EXPECT_TRUE(r.metrics.rupture);
+  ASSERT_TRUE(r.metrics.rupture_time_s.has_value());
+  // Undamped estimate: T = v0 sqrt(k mu) sin(omega t) reaches 200 N at asin(200/351.8)/omega = 0.33 s.
+  EXPECT_NEAR(*r.metrics.rupture_time_s, std::asin(200.0 / 351.8) / 1.8458, 0.01);
+  EXPECT_NEAR(r.metrics.peak_tension_N, 200.0, 1e-3);  // located by root finding
+  EXPECT_FALSE(r.metrics.collision);  // the bodies drift apart
+  const TimeSeries& s = r.series;
+  for (size_t i = 0; i < s.samples(); ++i)
+    if (s.time[i] > *r.metrics.rupture_time_s) EXPECT_EQ(s.tension_drum[i], 0.0);
+  EXPECT_LT(s.target_position[3 * (s.samples() - 1)], -100.0);  // x: still moving away at t_end
 }
 
 }  // namespace
