@@ -1,6 +1,7 @@
 #include "tethersim/run_writer.hpp"
 
 #include <hdf5.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -238,6 +239,10 @@ void write_atomically(const std::string& path, Contents contents) {
   name.push_back('\0');
   const int fd = ::mkstemp(name.data());
   if (fd < 0) throw RunError("cannot create a temporary file in '" + dir.string() + "': " + std::strerror(errno));
+  // mkstemp creates the file 0600; give it the mode a plain create would.
+  const mode_t mask = ::umask(0);
+  ::umask(mask);
+  ::fchmod(fd, 0666 & ~mask);
   ::close(fd);
   const std::string tmp(name.data());
   try {

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 #include <hdf5.h>
 
+#include <sys/stat.h>
+
 #include <filesystem>
 #include <cmath>
 #include <set>
@@ -59,6 +61,10 @@ TEST(RunWriter, RoundTrip) {
     const fs::path out = temp_dir() / ("run" + std::to_string(N) + ".h5");
     write_run_file(out.string(), c, r);
     ASSERT_TRUE(fs::exists(out));
+    // Created with the mode a plain create would give (0666 less the umask).
+    const mode_t mask = ::umask(0);
+    ::umask(mask);
+    EXPECT_EQ(static_cast<unsigned>(fs::status(out).permissions()) & 0777u, 0666u & ~static_cast<unsigned>(mask));
     // No temporary file is left beside it.
     for (const auto& e : fs::directory_iterator(out.parent_path()))
       EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
