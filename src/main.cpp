@@ -24,8 +24,6 @@ int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, 
   using namespace tethersim;
   const Case c = read_case(case_path, sets);
   if (!out.empty()) check_output_path(out);
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
   RunOptions opt;
   opt.cancel = &g_cancel;
   auto last = std::chrono::steady_clock::now();
@@ -74,6 +72,9 @@ int cmd_check(const std::string& case_path, const std::vector<std::string>& sets
 }  // namespace
 
 int main(int argc, char** argv) {
+  // From the start: an interrupt ends a run with exit 1 and no output file.
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
   CLI::App app{"tethersim: anti-impact tension control of a space-tethered combination"};
   app.require_subcommand(1);
   app.set_version_flag("--version", TETHERSIM_VERSION);
