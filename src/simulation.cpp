@@ -466,6 +466,7 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
           SegmentMode& mode = ds.segment[static_cast<size_t>(s)];
           if (mode == SegmentMode::Taut) {
             mode = SegmentMode::Slack;
+            if (!metrics.m.first_slack_s) metrics.m.first_slack_s = t;
             event(t, "slack", "segment " + std::to_string(s) + " (due within " + fmt(g / -gdot) + " s)");
           } else {
             mode = SegmentMode::Taut;
