@@ -316,6 +316,18 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
       throw RunError("more than " + std::to_string(kMaxEvents) + " events by t = " + fmt(t) +
                      " s: a mode switch is chattering");
   };
+  // Taut <-> slack for segment s of the current stage, with its event.
+  auto toggle_segment = [&](double t, int s, const std::string& note) {
+    SegmentMode& mode = st.ds.segment[static_cast<size_t>(s)];
+    if (mode == SegmentMode::Taut) {
+      mode = SegmentMode::Slack;
+      if (!metrics.m.first_slack_s) metrics.m.first_slack_s = t;
+      event(t, "slack", "segment " + std::to_string(s) + note);
+    } else {
+      mode = SegmentMode::Taut;
+      event(t, "taut", "segment " + std::to_string(s) + note);
+    }
+  };
   auto accumulate = [&](const SolverCounters& k) {
     finished += k;
     finished.reinits += 1;  // the integrator replaced at a topology change
@@ -363,15 +375,9 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
         SegmentMode* mode = s >= 0 ? &ds.segment[static_cast<size_t>(s)] : nullptr;
         switch (info.kind) {
           case RootKind::SegmentMode:
-            if (*mode == SegmentMode::Taut) {
-              *mode = SegmentMode::Slack;
+            if (*mode != SegmentMode::Broken) {
+              toggle_segment(t, s, "");
               changed = true;
-              if (!metrics.m.first_slack_s) metrics.m.first_slack_s = t;
-              event(t, "slack", "segment " + std::to_string(s));
-            } else if (*mode == SegmentMode::Slack) {
-              *mode = SegmentMode::Taut;
-              changed = true;
-              event(t, "taut", "segment " + std::to_string(s));
             }
             break;
           case RootKind::SegmentRupture:
@@ -463,15 +469,7 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
         for (int s = 0; s < L.segments(); ++s) {
           const auto [g, gdot] = plant.segment_switch_function(ida.y(), ida.yp(), ds, s);
           if (!(gdot < 0.0 && g <= -gdot * kEventBatchWindow)) continue;
-          SegmentMode& mode = ds.segment[static_cast<size_t>(s)];
-          if (mode == SegmentMode::Taut) {
-            mode = SegmentMode::Slack;
-            if (!metrics.m.first_slack_s) metrics.m.first_slack_s = t;
-            event(t, "slack", "segment " + std::to_string(s) + " (due within " + fmt(g / -gdot) + " s)");
-          } else {
-            mode = SegmentMode::Taut;
-            event(t, "taut", "segment " + std::to_string(s) + " (due within " + fmt(g / -gdot) + " s)");
-          }
+          toggle_segment(t, s, " (due within " + fmt(g / -gdot) + " s)");
           batched = true;
         }
         if (batched) plant.consistent_derivatives(t, ida.y(), ds, ida.yp_mut());
