@@ -45,6 +45,7 @@ add_library(tethersim_core
   src/sparse_pattern.cpp
   src/state_layout.cpp
   src/summary.cpp
+  src/text.cpp
 )
 target_include_directories(tethersim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                           PRIVATE ${KLU_INCLUDE_DIR} ${HDF5_C_INCLUDE_DIRS} ${RANDOM123_INCLUDE_DIR})
@@ -62,7 +63,8 @@ target_compile_options(tethersim PRIVATE -Wall -Wextra -Wpedantic)
 # libFuzzer targets on the input parsers (clang only): tests/fuzz.
 option(TETHERSIM_FUZZ "Build the libFuzzer targets (needs clang with libclang-rt)" OFF)
 if(TETHERSIM_FUZZ)
-  add_executable(case_parser_fuzz tests/fuzz/case_parser_fuzz.cpp src/case_reader.cpp src/case_schema.cpp)
+  add_executable(case_parser_fuzz tests/fuzz/case_parser_fuzz.cpp src/case_reader.cpp src/case_schema.cpp
+                                  src/text.cpp)
   target_include_directories(case_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(case_parser_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus)
   target_compile_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)

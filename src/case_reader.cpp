@@ -3,13 +3,18 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
+#include <sys/stat.h>
+#include <cerrno>
+#include <cstring>
 
 #define TOML_EXCEPTIONS 1
 #include <toml++/toml.h>
 
 #include "tethersim/case_schema.hpp"
 #include "tethersim/errors.hpp"
+#include "tethersim/text.hpp"
 
 namespace tethersim {
 namespace {
@@ -27,8 +32,28 @@ std::string type_name(const toml::node& n) {
 }
 
 [[noreturn]] void fail(const std::string& origin, const std::string& key, const std::string& what) {
-  throw InputError(origin + ": key '" + key + "': " + what);
+  throw InputError(origin + ": key '" + printable(key) + "': " + what);
 }
+
+/// Where each key's value came from: the case file, or the --set that gave it.
+class Origins {
+ public:
+  explicit Origins(std::string file) : file_(std::move(file)) {}
+  void set(const std::string& key, const std::string& text) { overrides_[key] = "--set '" + printable(text) + "'"; }
+  const std::string& of(const std::string& key) const {
+    const auto it = overrides_.find(key);
+    return it == overrides_.end() ? file_ : it->second;
+  }
+  const std::string& file() const { return file_; }
+  /// Of two keys a check relates, the one an override gave (else `a`).
+  std::string blame(const std::string& a, const std::string& b) const {
+    return overrides_.count(b) && !overrides_.count(a) ? b : a;
+  }
+
+ private:
+  std::string file_;
+  std::map<std::string, std::string> overrides_;
+};
 
 // Converts a TOML node to the key's kind, or throws naming the key.
 KeyValue convert(const KeySpec& spec, const toml::node& n, const std::string& origin) {
@@ -73,8 +98,8 @@ std::string list_sections() {
 }
 
 // Applies one "KEY=VALUE" override to the parsed table.
-void apply_override(toml::table& root, const std::string& text) {
-  const std::string origin = "--set '" + text + "'";
+void apply_override(toml::table& root, const std::string& text, Origins& origins) {
+  const std::string origin = "--set '" + printable(text) + "'";
   const auto eq = text.find('=');
   if (eq == std::string::npos || eq == 0)
     throw InputError(origin + ": expected KEY=VALUE, e.g. --set tether.segments=64");
@@ -85,14 +110,14 @@ void apply_override(toml::table& root, const std::string& text) {
   if (!spec) {
     const std::string sec = key.substr(0, key.find('.'));
     std::string known = list_keys(sec);
-    throw InputError(origin + ": unknown key '" + key + "'" +
+    throw InputError(origin + ": unknown key '" + printable(key) + "'" +
                      (known.empty() ? "; sections are " + list_sections() : "; keys of [" + sec + "] are " + known));
   }
   toml::table parsed;
   try {
     parsed = toml::parse("v = " + value, std::string_view{"--set"});
   } catch (const toml::parse_error& e) {
-    fail(origin, key, "value is not a TOML value (" + std::string(e.description()) + "); expected " +
+    fail(origin, key, "value is not a TOML value (" + printable(e.description()) + "); expected " +
                           spec->expectation());
   }
   if (parsed.size() != 1 || !parsed.contains("v"))
@@ -105,73 +130,82 @@ void apply_override(toml::table& root, const std::string& text) {
   if (!s) root.insert(sec, toml::table{});
   toml::table& t = *root.get(sec)->as_table();
   t.insert_or_assign(leaf, *parsed.get("v"));
+  origins.set(key, text);
 }
 
-void cross_check(const Case& c, const std::string& origin) {
+void cross_check(const Case& c, const Origins& o) {
   const Model& m = c.model;
+  // Each failure names the source of the key it blames.
+  auto fail = [&](const std::string& key, const std::string& what) { tethersim::fail(o.of(key), key, what); };
   if (m.tether.deployed_length > m.tether.length_total)
-    fail(origin, "tether.deployed_length",
+    fail(o.blame("tether.deployed_length", "tether.length_total"),
          "expected at most tether.length_total = " + std::to_string(m.tether.length_total) + " m");
   if (c.solver.output_dt > c.solver.t_end)
-    fail(origin, "simulation.output_dt", "expected at most simulation.t_end");
+    fail(o.blame("simulation.output_dt", "simulation.t_end"), "expected at most simulation.t_end");
   const double sep = (m.platform.position - m.target.position).norm();
   if (!(sep > m.platform.contact_distance))
-    fail(origin, "platform.position",
+    fail(o.blame(o.blame("platform.position", "target.position"), "platform.contact_distance"),
          "the bodies start in contact: the separation of platform.position and target.position, " +
              std::to_string(sep) + " m, must exceed platform.contact_distance");
   const double samples = c.solver.t_end / c.solver.output_dt + 1.0;
   if (samples > kMaxOutputSamples)
-    fail(origin, "simulation.output_dt",
+    fail("simulation.output_dt",
          "t_end/output_dt = " + std::to_string(samples) + " samples exceeds the limit of " +
              std::to_string(static_cast<long long>(kMaxOutputSamples)));
-  const double values = samples * (30.0 + 8.0 * m.tether.segments);
+  // What the run stores per sample: 31 values, and 7 per bead and 2 per
+  // segment of a lumped tether (the run checks again as pay-out adds segments).
+  const double N = m.tether.segments;
+  const double values = samples * (31.0 + (N > 1 ? 7.0 * (N - 1) + 2.0 * N : 0.0));
   if (values > kMaxOutputValues)
-    fail(origin, "simulation.output_dt",
+    fail("simulation.output_dt",
          "the time series would hold " + std::to_string(values) + " values (limit " +
              std::to_string(static_cast<long long>(kMaxOutputValues)) +
              "): raise output_dt or lower tether.segments");
   const bool sampled = m.controller.sample_rate_hz > 0.0;
   if (!sampled && m.sensors.noisy())
-    fail(origin, m.sensors.tension_noise_std > 0.0 ? "sensors.tension_noise_std" : "sensors.delta_v_noise_std",
+    fail(m.sensors.tension_noise_std > 0.0 ? "sensors.tension_noise_std" : "sensors.delta_v_noise_std",
          "sensor noise needs sampled control: set controller.sample_rate_hz > 0");
   if (!sampled && m.sensors.delta_v_latency > 0.0)
-    fail(origin, "sensors.delta_v_latency", "a latency needs sampled control: set controller.sample_rate_hz > 0");
+    fail("sensors.delta_v_latency", "a latency needs sampled control: set controller.sample_rate_hz > 0");
   if (sampled && 1.0 / m.controller.sample_rate_hz > c.solver.t_end)
-    fail(origin, "controller.sample_rate_hz", "expected at least one sample before simulation.t_end");
+    fail("controller.sample_rate_hz", "expected at least one sample before simulation.t_end");
   if (sampled && c.solver.t_end * m.controller.sample_rate_hz > 1e9)
-    fail(origin, "controller.sample_rate_hz", "more than 1e9 samples in the run");
+    fail("controller.sample_rate_hz", "more than 1e9 samples in the run");
   if (m.controller.enabled && m.controller.kp == 0.0 && m.controller.ki == 0.0 && m.controller.kd == 0.0)
-    fail(origin, "controller.kp", "the controller is enabled but kp, ki and kd are all zero");
+    fail("controller.kp", "the controller is enabled but kp, ki and kd are all zero");
   if (m.controller.enabled && m.drum.brake)
-    fail(origin, "controller.enabled", "the controller cannot act with drum.brake = true");
+    fail("controller.enabled", "the controller cannot act with drum.brake = true");
 }
 
 }  // namespace
 
 Case parse_case(const std::string& toml_text, const std::string& origin,
                 const std::vector<std::string>& overrides) {
+  const std::string shown = printable(origin);
   toml::table root;
   try {
     root = toml::parse(toml_text, std::string_view{origin});
   } catch (const toml::parse_error& e) {
     const auto& where = e.source().begin;
-    throw InputError(origin + ":" + std::to_string(where.line) + ":" + std::to_string(where.column) +
-                     ": TOML syntax error: " + std::string(e.description()));
+    throw InputError(shown + ":" + std::to_string(where.line) + ":" + std::to_string(where.column) +
+                     ": TOML syntax error: " + printable(e.description()));
   }
-  for (const std::string& o : overrides) apply_override(root, o);
+  Origins origins(shown);
+  for (const std::string& o : overrides) apply_override(root, o, origins);
 
   // Unknown sections and keys first: a typo must never fall back to a default.
   for (auto&& [sec_key, sec_node] : root) {
     const std::string sec(sec_key.str());
     const auto sections = case_sections();
     if (std::find(sections.begin(), sections.end(), sec) == sections.end())
-      throw InputError(origin + ": unknown section or key '" + sec + "'; sections are " + list_sections());
+      throw InputError(shown + ": unknown section or key '" + printable(sec) + "'; sections are " + list_sections());
     const toml::table* t = sec_node.as_table();
-    if (!t) fail(origin, sec, "expected a table [" + sec + "], got " + type_name(sec_node));
+    if (!t) fail(shown, sec, "expected a table [" + printable(sec) + "], got " + type_name(sec_node));
     for (auto&& [k, node] : *t) {
       const std::string path = sec + "." + std::string(k.str());
       if (!find_key(path))
-        throw InputError(origin + ": unknown key '" + path + "'; keys of [" + sec + "] are " + list_keys(sec));
+        throw InputError(shown + ": unknown key '" + printable(path) + "'; keys of [" + printable(sec) + "] are " +
+                         list_keys(sec));
       (void)node;
     }
   }
@@ -185,16 +219,16 @@ Case parse_case(const std::string& toml_text, const std::string& origin,
     const toml::node* n = nullptr;
     if (const toml::table* t = root.get_as<toml::table>(sec)) n = t->get(leaf);
     if (!n) {
-      if (spec.required()) fail(origin, spec.path, "missing; expected " + spec.expectation());
+      if (spec.required()) fail(shown, spec.path, "missing; expected " + spec.expectation());
       if (spec.default_value) spec.assign(c, *spec.default_value);
       continue;
     }
-    const KeyValue v = convert(spec, *n, origin);
+    const KeyValue v = convert(spec, *n, origins.of(spec.path));
     const std::string err = spec.range_error(v);
-    if (!err.empty()) fail(origin, spec.path, err);
+    if (!err.empty()) fail(origins.of(spec.path), spec.path, err);
     spec.assign(c, v);
   }
-  cross_check(c, origin);
+  cross_check(c, origins);
   std::ostringstream text;
   text << root;
   c.toml = text.str();
@@ -202,17 +236,25 @@ Case parse_case(const std::string& toml_text, const std::string& origin,
 }
 
 Case read_case(const std::string& path, const std::vector<std::string>& overrides) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec))
-    throw InputError(path + ": no such case file (expected a readable TOML file)");
-  if (!std::filesystem::is_regular_file(path, ec))
-    throw InputError(path + ": not a regular file (expected a readable TOML file)");
+  constexpr size_t kMaxCaseBytes = 16u << 20;
+  const std::string shown = printable(path);
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    if (errno == ENOENT) throw InputError(shown + ": no such case file (expected a readable TOML file)");
+    throw InputError(shown + ": cannot open the case file: " + std::strerror(errno));
+  }
+  if (!S_ISREG(st.st_mode)) throw InputError(shown + ": not a regular file (expected a readable TOML file)");
+  // The size first: a huge file is refused before any of it is read.
+  if (static_cast<unsigned long long>(st.st_size) > kMaxCaseBytes)
+    throw InputError(shown + ": case file of " + std::to_string(st.st_size) + " bytes, larger than 16 MiB");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open the case file for reading");
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  const std::string text = buf.str();
-  if (text.size() > (16u << 20)) throw InputError(path + ": case file larger than 16 MiB");
+  if (!in) throw InputError(shown + ": cannot open the case file for reading: " + std::strerror(errno));
+  // Read at most the limit and one byte more (a file may grow after the stat).
+  std::string text(kMaxCaseBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  if (in.bad()) throw InputError(shown + ": reading the case file failed");
+  text.resize(static_cast<size_t>(in.gcount()));
+  if (text.size() > kMaxCaseBytes) throw InputError(shown + ": case file larger than 16 MiB");
   return parse_case(text, path, overrides);
 }
 

@@ -60,6 +60,8 @@ KeySpec integer(std::string path, long long lo, long long hi, std::optional<long
   k.unit = "-";
   k.lo = static_cast<double>(lo);
   k.hi = static_cast<double>(hi);
+  k.ilo = lo;
+  k.ihi = hi;
   if (def) k.default_value = KeyValue{*def};
   k.doc = std::move(doc);
   k.assign = [set](Case& c, const KeyValue& v) { set(c, std::get<long long>(v)); };
@@ -250,7 +252,7 @@ std::string KeySpec::expectation() const {
     case KeyKind::Bool:
       return "a boolean (true or false)";
     case KeyKind::Integer:
-      return "an integer in [" + fmt(lo) + ", " + fmt(hi) + "]";
+      return "an integer in [" + std::to_string(ilo) + ", " + std::to_string(ihi) + "]";
     case KeyKind::Real:
       return "a finite number in " + std::string(lo_open ? "(" : "[") + fmt(lo) + ", " + fmt(hi) +
              (hi_open ? ")" : "]") + " " + unit;
@@ -269,7 +271,7 @@ std::string KeySpec::range_error(const KeyValue& v) const {
   };
   bool bad = false;
   if (auto d = std::get_if<double>(&v)) bad = out_of_range(*d);
-  if (auto i = std::get_if<long long>(&v)) bad = out_of_range(static_cast<double>(*i));
+  if (auto i = std::get_if<long long>(&v)) bad = *i < ilo || *i > ihi;  // as integers, never through a double
   if (auto x = std::get_if<Vec3>(&v))
     for (int j = 0; j < 3; ++j) bad = bad || out_of_range((*x)[j]);
   if (!bad) return "";

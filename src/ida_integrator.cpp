@@ -203,7 +203,7 @@ StepStatus IdaIntegrator::step(double tout) {
       << c.error_test_fails << " error-test failures, " << c.nonlinear_conv_fails
       << " nonlinear convergence failures)";
     if (!m.last_message.empty()) s << ": " << m.last_message;
-    throw RunError(s.str());
+    throw LocatedRunError(s.str());
   }
   t_ = tret;
   if (flag == IDA_ROOT_RETURN) return StepStatus::Root;

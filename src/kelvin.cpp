@@ -7,7 +7,9 @@ SegmentKinematics segment_kinematics(const Vec3& ra, const Vec3& rb, const Vec3&
   SegmentKinematics s;
   const Vec3 d = rb - ra;
   s.length = d.norm();
-  s.e = d / s.length;
+  // Two nodes of a slack stretch may pass through each other: a segment of
+  // zero length has no direction and, being slack, needs none.
+  s.e = s.length > 0.0 ? Vec3(d / s.length) : Vec3::Zero();
   s.w = vb - va;
   s.delta = s.length - rest_length;
   s.delta_dot = s.e.dot(s.w) - rest_length_rate;

@@ -27,6 +27,15 @@ nlohmann::json complex_list(const std::vector<std::complex<double>>& z) {
   return a;
 }
 
+/// Whether every number in j is finite (nlohmann keeps a NaN, and prints it as null).
+bool all_finite(const nlohmann::json& j) {
+  if (j.is_number_float()) return std::isfinite(j.get<double>());
+  if (j.is_structured())
+    for (const auto& v : j)
+      if (!all_finite(v)) return false;
+  return true;
+}
+
 }  // namespace
 
 nlohmann::json linearize_json(const Case& c) {
@@ -77,10 +86,21 @@ nlohmann::json linearize_json(const Case& c) {
   for (int a = 0; a < 4; ++a)
     for (int b = 0; b < 4; ++b)
       worst = std::max(worst, std::abs(An(a, b) - lm.A(a, b)) / std::max(std::abs(lm.A(a, b)), 1e-9 * scale));
+  // A NaN anywhere fails the check (std::max would drop a NaN difference).
+  const bool finite = lm.A.allFinite() && lm.B.allFinite() && lm.C.allFinite() && An.allFinite() &&
+                      std::isfinite(worst) && all_finite(j);
+  j["finite"] = finite;
   j["jacobian_check"] = {{"A_numerical", matrix_json(An)},
-                         {"max_relative_difference", worst},
+                         {"max_relative_difference", finite ? nlohmann::json(worst) : nlohmann::json(nullptr)},
                          {"tolerance", kLinearizationCheckTol},
-                         {"agrees", worst <= kLinearizationCheckTol}};
+                         {"agrees", finite && worst <= kLinearizationCheckTol}};
+  // Settings of the case that eq. 11 has no place for.
+  nlohmann::json ignored = nlohmann::json::array();
+  if (c.model.tether.segments > 1)
+    ignored.push_back("tether.segments = " + std::to_string(c.model.tether.segments) +
+                      ": eq. 11 is the massless single spring (N = 1)");
+  if (c.model.drum.brake) ignored.push_back("drum.brake = true: eq. 11 has a free drum");
+  j["ignored_settings"] = ignored;
   return j;
 }
 
@@ -128,9 +148,14 @@ std::string linearize_text(const nlohmann::json& j) {
     }
   o << "decoupler: K(s) = adj W(s) in series at the input, W K = det(W) I\n";
   const auto& chk = j["jacobian_check"];
-  o << "check: A vs central differences of the nonlinear residual: max relative difference "
-    << chk["max_relative_difference"].get<double>() << (chk["agrees"].get<bool>() ? " (agrees" : " (DISAGREES")
-    << ", tolerance " << chk["tolerance"].get<double>() << ")\n";
+  o << "check: A vs central differences of the nonlinear residual: max relative difference ";
+  if (chk["max_relative_difference"].is_number())
+    o << chk["max_relative_difference"].get<double>();
+  else
+    o << "not finite";
+  o << (chk["agrees"].get<bool>() ? " (agrees" : " (DISAGREES") << ", tolerance " << chk["tolerance"].get<double>()
+    << ")\n";
+  for (const auto& n : j["ignored_settings"]) o << "note: ignored " << n.get<std::string>() << "\n";
   return o.str();
 }
 

@@ -4,7 +4,9 @@
 #include <atomic>
 #include <chrono>
 #include <csignal>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 
 #include "tethersim/case_reader.hpp"
@@ -14,16 +16,26 @@
 #include "tethersim/run_writer.hpp"
 #include "tethersim/simulation.hpp"
 #include "tethersim/summary.hpp"
+#include "tethersim/text.hpp"
 
 namespace {
 
 std::atomic<bool> g_cancel{false};
 extern "C" void on_signal(int) { g_cancel.store(true); }
 
+/// Writes to stdout and flushes; a failed write (a full disk, a closed pipe)
+/// is a run failure, not a silent exit 0.
+void emit(const std::string& text) {
+  std::cout << text;
+  std::cout.flush();
+  if (!std::cout || std::fflush(stdout) != 0 || std::ferror(stdout))
+    throw tethersim::RunError(std::string("cannot write to standard output: ") + std::strerror(errno));
+}
+
 int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, const std::string& out, bool json) {
   using namespace tethersim;
   const Case c = read_case(case_path, sets);
-  if (!out.empty()) check_output_path(out);
+  if (!out.empty()) check_output_path(out, {case_path});
   RunOptions opt;
   opt.cancel = &g_cancel;
   auto last = std::chrono::steady_clock::now();
@@ -38,11 +50,16 @@ int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, 
   opt.store_series = !out.empty();
   const RunResult r = simulate(c, opt);
   if (!out.empty()) {
-    write_run_file(out, c, r);
-    std::cerr << "tethersim: wrote " << out << "\n";
+    try {
+      write_run_file(out, c, r, &g_cancel);
+    } catch (const RunError& e) {
+      throw RunError(std::string(e.what()) + " (after the run ended at t = " + std::to_string(r.metrics.t_final_s) +
+                     " s, " + std::to_string(r.counters.steps) + " steps)");
+    }
+    std::cerr << "tethersim: wrote " << printable(out) << "\n";
   }
   std::cerr << run_summary_text(c, r);
-  if (json) std::cout << run_summary_json(c, r).dump(2) << std::endl;
+  if (json) emit(run_summary_json(c, r).dump(2) + "\n");
   return 0;
 }
 
@@ -50,22 +67,42 @@ int cmd_linearize(const std::string& case_path, const std::vector<std::string>& 
                   bool json) {
   using namespace tethersim;
   const Case c = read_case(case_path, sets);
-  if (!out.empty()) check_output_path(out);
+  if (!out.empty()) check_output_path(out, {case_path});
   const nlohmann::json j = linearize_json(c);
-  if (!out.empty()) {
-    write_bode_file(out, c, transfer_function(linear_model(c.model)));
-    std::cerr << "tethersim: wrote " << out << "\n";
+  const bool finite = j["finite"].get<bool>();
+  const bool agrees = j["jacobian_check"]["agrees"].get<bool>();
+  if (!out.empty() && finite) {
+    write_bode_file(out, c, transfer_function(linear_model(c.model)), &g_cancel);
+    std::cerr << "tethersim: wrote " << printable(out) << "\n";
   }
   std::cerr << linearize_text(j);
-  if (json) std::cout << j.dump(2) << std::endl;
+  if (json) emit(j.dump(2) + "\n");
+  if (!finite) throw RunError("the linear model is not finite (NaN or infinity in A, B, C or W(s))" +
+                              std::string(out.empty() ? "" : "; no Bode file written"));
+  if (!agrees) {
+    const bool at_rest = j["operating_point"]["drum_rate_rad_s"].get<double>() == 0.0;
+    throw RunError("A disagrees with the Jacobian of the nonlinear residual (jacobian_check)" +
+                   std::string(at_rest ? ": the drum is at rest at this operating point (delta v = 0), where the "
+                                         "Coulomb friction's regularisation tanh(omega/omega_s) has a slope "
+                                         "1/omega_s that eq. 11's constant sgn(omega) leaves out"
+                                       : ""));
+  }
   return 0;
 }
 
 int cmd_check(const std::string& case_path, const std::vector<std::string>& sets, bool json) {
-  const tethersim::Case c = tethersim::read_case(case_path, sets);
-  std::cerr << case_path << ": valid case, " << c.model.tether.segments << " segment(s), t_end = " << c.solver.t_end
+  using namespace tethersim;
+  const Case c = read_case(case_path, sets);
+  // What check accepts starts: the plant, its initial state and IDA's
+  // consistent initial conditions are built as a run builds them.
+  try {
+    check_start(c);
+  } catch (const RunError& e) {
+    throw InputError(printable(case_path) + ": the case cannot start: " + e.what());
+  }
+  std::cerr << printable(case_path) << ": valid case, " << c.model.tether.segments << " segment(s), t_end = " << c.solver.t_end
             << " s\n";
-  if (json) std::cout << nlohmann::json{{"valid", true}, {"case", c.name}}.dump() << std::endl;
+  if (json) emit(nlohmann::json{{"valid", true}, {"case", c.name}}.dump() + "\n");
   return 0;
 }
 
@@ -73,8 +110,11 @@ int cmd_check(const std::string& case_path, const std::vector<std::string>& sets
 
 int main(int argc, char** argv) {
   // From the start: an interrupt ends a run with exit 1 and no output file.
+  // A closed terminal (SIGHUP) is an interrupt too.
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  std::signal(SIGHUP, on_signal);
+  tethersim::process_umask();  // read once, before anything could run in threads
   CLI::App app{"tethersim: anti-impact tension control of a space-tethered combination"};
   app.require_subcommand(1);
   app.set_version_flag("--version", TETHERSIM_VERSION);
@@ -111,7 +151,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForVersion& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    std::cerr << "tethersim: " << e.what() << "\n(see tethersim --help)\n";
+    std::cerr << "tethersim: " << tethersim::printable(e.what(), 2000) << "\n(see tethersim --help)\n";
     return 2;
   }
   try {
@@ -121,17 +161,17 @@ int main(int argc, char** argv) {
     if (*check) return cmd_check(case_path, sets, json);
     if (*lin) return cmd_linearize(case_path, sets, out, json);
     if (*keys) {
-      std::cout << tethersim::schema_markdown();
+      emit(tethersim::schema_markdown());
       return 0;
     }
   } catch (const tethersim::InputError& e) {
-    std::cerr << "tethersim: error: " << e.what() << "\n";
+    std::cerr << "tethersim: error: " << tethersim::printable(e.what(), 4000) << "\n";
     return 2;
   } catch (const tethersim::RunError& e) {
-    std::cerr << "tethersim: run failed: " << e.what() << "\n";
+    std::cerr << "tethersim: run failed: " << tethersim::printable(e.what(), 4000) << "\n";
     return 1;
   } catch (const std::exception& e) {
-    std::cerr << "tethersim: run failed: " << e.what() << "\n";
+    std::cerr << "tethersim: run failed: " << tethersim::printable(e.what(), 4000) << "\n";
     return 1;
   }
   return 2;

@@ -55,6 +55,7 @@ Plant::Plant(const Model& model, int active_segments)
   roots_.push_back({RootKind::ReelInLimit, -1});
   roots_.push_back({RootKind::SegmentSplit, -1});
   roots_.push_back({RootKind::SegmentMerge, -1});
+  roots_.push_back({RootKind::ClosestApproach, -1});
   continuous_control_ = model_.controller.enabled && model_.controller.sample_rate_hz == 0.0;
   has_filter_ = continuous_control_ && model_.controller.kd > 0.0;
   if (continuous_control_ && std::isfinite(model_.motor.voltage_limit)) {
@@ -300,8 +301,22 @@ Vec3 Plant::total_momentum(const double* y) const {
 
 double Plant::platform_total_mass(const double* y) const { return node_mass(y, 0); }
 
-double Plant::separation(const double* y) const {
+double Plant::distance(const double* y) const {
+  return (node_pos(y, 0) - node_pos(y, layout_.target_node())).norm();
+}
+
+double Plant::collision_function(const double* y) const {
+  const double c = model_.platform.contact_distance;
+  if (c > 0.0) return distance(y) - c;
+  // Point bodies meet only by passing through each other: the root is the
+  // crossing of the plane normal to the initial line of sight, and in_contact
+  // says whether they met there or passed at a distance.
   return (node_pos(y, 0) - node_pos(y, layout_.target_node())).dot(line_of_sight_);
+}
+
+bool Plant::in_contact(const double* y) const {
+  if (model_.platform.contact_distance > 0.0) return true;  // the root is |d| = c itself
+  return distance(y) <= kDirectionFraction * model_.tether.deployed_length;
 }
 
 double Plant::delta_v(const double* y) const {
@@ -353,8 +368,11 @@ int Plant::residual(double t, const double* y, const double* yp, const DiscreteS
     const double l = rest_length(y, s);
     if (!(l > 0.0)) return 1;
     const SegmentKinematics k = kinematics(y, s);
-    if (!(k.length > kMinLengthFraction * l)) return 1;
     const bool taut = ds.segment[static_cast<size_t>(s)] == SegmentMode::Taut;
+    const bool thrust_here = s == 0 && node_free(0) && model_.platform.thrust != 0.0;
+    // Only a segment that carries a force needs a direction: a slack one may
+    // pass through zero length (two beads of a slack stretch crossing).
+    if ((taut || thrust_here) && !(k.length > kMinLengthFraction * l)) return 1;
     const double T = taut ? tethersim::kelvin_force(k, kelvin_coefficients(EA_, sigma_, l)) : 0.0;
     if (s == 0) {
       T0 = T;
@@ -430,9 +448,11 @@ int Plant::jacobian(double /*t*/, double cj, const double* y, const double* yp, 
     const double l = rest_length(y, s);
     if (!(l > 0.0)) return 1;
     const SegmentKinematics k = kinematics(y, s);
-    if (!(k.length > kMinLengthFraction * l)) return 1;
     const bool free_row[2] = {node_free(s), node_free(s + 1)};
-    if (s == 0 && free_row[0] && model_.platform.thrust != 0.0) {
+    const bool taut = ds.segment[static_cast<size_t>(s)] == SegmentMode::Taut;
+    const bool thrust_here = s == 0 && free_row[0] && model_.platform.thrust != 0.0;
+    if ((taut || thrust_here) && !(k.length > kMinLengthFraction * l)) return 1;
+    if (thrust_here) {
       // d(F e)/dd = F (I - e e^T)/|d|, d = r_1 - r_0; the residual carries +F e.
       const Mat3 P = model_.platform.thrust * (Mat3::Identity() - k.e * k.e.transpose()) / k.length;
       for (int j = 0; j < 3; ++j)
@@ -441,7 +461,7 @@ int Plant::jacobian(double /*t*/, double cj, const double* y, const double* yp, 
           J[ss.block[0][1][3 * j + i]] += P(i, j);
         }
     }
-    if (ds.segment[static_cast<size_t>(s)] != SegmentMode::Taut) continue;
+    if (!taut) continue;
     const KelvinCoefficients kc = kelvin_coefficients(EA_, sigma_, l);
     const double T = tethersim::kelvin_force(k, kc);
     const SegmentForceJacobian fj = segment_force_jacobian(k, kc, l, T);
@@ -610,7 +630,7 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
       g[N + s] = Tf;
     }
   }
-  g[2 * N] = separation(y) - model_.platform.contact_distance;
+  g[2 * N] = collision_function(y);
   g[2 * N + 1] = ds.drum_locked ? 1.0 : y[layout_.drum_angle()] * model_.drum.radius;
   const double l0 = rest_length(y, 0), l = fixed_rest_length_;
   // Reel-in stops the run once no bead is left to remove.
@@ -620,12 +640,22 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
   // between; at l/2 it merges with segment 1, whose inner bead is absorbed.
   g[2 * N + 3] = massive_ && N < kMaxActiveSegments ? kSplitFactor * l - l0 : 1.0;
   g[2 * N + 4] = massive_ && N > 1 ? l0 - kMergeFactor * l : 1.0;
-  if (num_roots() > 2 * N + 5) {
+  // Closest approach of the bodies (d.w rising through 0) with a contact
+  // distance: IDA sees |d| - c change sign only between step ends, and a long
+  // step of free flight can pass the whole contact interval. This function
+  // changes sign there, and IDA's search onto its zero finds |d| - c < 0.
+  if (model_.platform.contact_distance > 0.0) {
+    const Vec3 d = node_pos(y, 0) - node_pos(y, N), w = node_vel(y, 0) - node_vel(y, N);
+    g[2 * N + 5] = -d.dot(w);
+  } else {
+    g[2 * N + 5] = 1.0;
+  }
+  if (num_roots() > 2 * N + 6) {
     const double u = voltage_command(y, ds), lim = model_.motor.voltage_limit;
     const double epsU = kModeHysteresis * lim;
     // Linear: leave at +-U_max. Saturated: return once U_cmd is eps inside the limit.
-    g[2 * N + 5] = ds.voltage_mode == 0 ? lim - u : (ds.voltage_mode > 0 ? u - lim + epsU : 1.0);
-    g[2 * N + 6] = ds.voltage_mode == 0 ? u + lim : (ds.voltage_mode < 0 ? -lim + epsU - u : 1.0);
+    g[2 * N + 6] = ds.voltage_mode == 0 ? lim - u : (ds.voltage_mode > 0 ? u - lim + epsU : 1.0);
+    g[2 * N + 7] = ds.voltage_mode == 0 ? u + lim : (ds.voltage_mode < 0 ? -lim + epsU - u : 1.0);
   }
 }
 

@@ -4,6 +4,10 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
+#include <climits>
+#include <cstdint>
+
 #include <cmath>
 #include <complex>
 #include <cstring>
@@ -12,6 +16,7 @@
 #include <vector>
 
 #include "tethersim/errors.hpp"
+#include "tethersim/text.hpp"
 
 namespace fs = std::filesystem;
 
@@ -211,63 +216,152 @@ void write_contents(hid_t file, const Case& c, const RunResult& r) {
   }
 }
 
+/// Longest file name the directory's file system takes.
+size_t name_max(const fs::path& dir) {
+  errno = 0;
+  const long n = ::pathconf(dir.c_str(), _PC_NAME_MAX);
+  return n > 0 ? static_cast<size_t>(n) : static_cast<size_t>(NAME_MAX);
+}
+
+fs::path directory_of(const fs::path& p) { return p.has_parent_path() ? p.parent_path() : fs::path("."); }
+
+/// ".NAME.tmp-XXXXXX" beside the target, the name cut so the whole fits the
+/// file system's name limit.
+std::string temp_template(const fs::path& target) {
+  constexpr size_t kSuffix = 12;  // "." + ".tmp-XXXXXX"
+  const std::string name = target.filename().string();
+  const size_t room = name_max(directory_of(target)) - kSuffix;
+  return (directory_of(target) / ("." + name.substr(0, std::min(name.size(), room)) + ".tmp-XXXXXX")).string();
+}
+
 }  // namespace
 
-void check_output_path(const std::string& path) {
+void check_output_path(const std::string& path, const std::vector<std::string>& inputs) {
   if (path.empty()) throw InputError("-o: empty output path (expected a file path ending in .h5)");
+  const std::string shown = "-o '" + printable(path) + "'";
+  if (path.size() >= PATH_MAX)
+    throw InputError(shown + ": the path is " + std::to_string(path.size()) + " bytes, longer than the limit of " +
+                     std::to_string(PATH_MAX - 1));
   const fs::path p(path);
-  std::error_code ec;
-  if (fs::is_directory(p, ec)) throw InputError("-o '" + path + "': is a directory (expected a file path)");
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  if (!fs::is_directory(dir, ec))
-    throw InputError("-o '" + path + "': directory '" + dir.string() + "' does not exist");
+  const std::string name = p.filename().string();
+  if (name.empty() || name == "." || name == "..") throw InputError(shown + ": is a directory (expected a file path)");
+  const fs::path dir = directory_of(p);
+  struct stat ds {};
+  if (::stat(dir.c_str(), &ds) != 0) {
+    if (errno == ENOENT) throw InputError(shown + ": directory '" + printable(dir.string()) + "' does not exist");
+    if (errno == ENOTDIR)
+      throw InputError(shown + ": '" + printable(dir.string()) + "' is not a directory (a part of it is a file)");
+    throw InputError(shown + ": directory '" + printable(dir.string()) + "': " + std::strerror(errno));
+  }
+  if (!S_ISDIR(ds.st_mode)) throw InputError(shown + ": '" + printable(dir.string()) + "' is not a directory");
   if (::access(dir.c_str(), W_OK) != 0)
-    throw InputError("-o '" + path + "': directory '" + dir.string() + "' is not writable");
+    throw InputError(shown + ": directory '" + printable(dir.string()) + "' is not writable");
+  const size_t limit = name_max(dir);
+  if (name.size() > limit)
+    throw InputError(shown + ": the file name is " + std::to_string(name.size()) +
+                     " bytes, longer than the file system's limit of " + std::to_string(limit));
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) == 0) {
+    if (S_ISDIR(st.st_mode)) throw InputError(shown + ": is a directory (expected a file path)");
+    // Only a regular file is ever replaced: never a device node, a FIFO, a
+    // socket, or what a symbolic link points to.
+    if (!S_ISREG(st.st_mode))
+      throw InputError(shown + ": exists and is not a regular file (" +
+                       (S_ISLNK(st.st_mode) ? "a symbolic link" : S_ISFIFO(st.st_mode) ? "a FIFO"
+                        : S_ISSOCK(st.st_mode) ? "a socket" : "a device node") +
+                       "); refusing to replace it");
+    for (const std::string& in : inputs) {
+      struct stat si {};
+      if (::stat(in.c_str(), &si) == 0 && si.st_dev == st.st_dev && si.st_ino == st.st_ino)
+        throw InputError(shown + ": is the input file '" + printable(in) + "' itself; refusing to overwrite it");
+    }
+  } else if (errno != ENOENT) {
+    throw InputError(shown + ": " + std::strerror(errno));
+  }
 }
 
 namespace {
 
-/// Writes an HDF5 file through `contents` into a temporary file beside
-/// `path`, then renames it over `path`.
+/// Writes all of `data` to fd, or throws with the system's reason.
+void write_all(int fd, const char* data, size_t n, const std::string& what) {
+  while (n > 0) {
+    const ssize_t w = ::write(fd, data, n);
+    if (w < 0 && errno == EINTR) continue;
+    if (w < 0) throw RunError("writing " + what + ": " + std::strerror(errno));
+    data += w;
+    n -= static_cast<size_t>(w);
+  }
+}
+
+/// Removes a temporary file when it goes out of scope unless released.
+struct TempFile {
+  std::string path;
+  int fd = -1;
+  ~TempFile() {
+    if (fd >= 0) ::close(fd);
+    if (!path.empty()) ::unlink(path.c_str());
+  }
+};
+
+/// Builds an HDF5 file through `contents` in memory (HDF5's core driver:
+/// HDF5 itself never touches the disk, so a full disk cannot leave it with an
+/// open file it fails to close at exit), writes the image to a temporary file
+/// beside `path`, syncs it and renames it over `path`, unless `cancel` became
+/// true meanwhile. Every failure removes the temporary file and leaves `path`
+/// as it was.
 template <typename Contents>
-void write_atomically(const std::string& path, Contents contents) {
+void write_atomically(const std::string& path, const std::atomic<bool>* cancel, Contents contents) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become exceptions, not stderr noise
-  const fs::path target(path);
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  std::string tmpl = (dir / ("." + target.filename().string() + ".tmp-XXXXXX")).string();
-  std::vector<char> name(tmpl.begin(), tmpl.end());
-  name.push_back('\0');
-  const int fd = ::mkstemp(name.data());
-  if (fd < 0) throw RunError("cannot create a temporary file in '" + dir.string() + "': " + std::strerror(errno));
-  // mkstemp creates the file 0600; give it the mode a plain create would.
-  const mode_t mask = ::umask(0);
-  ::umask(mask);
-  ::fchmod(fd, 0666 & ~mask);
-  ::close(fd);
-  const std::string tmp(name.data());
-  try {
-    Handle file(H5Fcreate(tmp.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose,
-                "creating '" + tmp + "'");
+  std::vector<char> image;
+  {
+    constexpr size_t kIncrement = 4u << 20;  // the in-memory file grows 4 MiB at a time
+    Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "H5Pcreate");
+    check(H5Pset_fapl_core(fapl.get(), kIncrement, 0), "H5Pset_fapl_core");
+    const std::string mem_name = "tethersim-" + std::to_string(::getpid()) + "-" +
+                                 std::to_string(reinterpret_cast<uintptr_t>(&image));
+    Handle file(H5Fcreate(mem_name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose,
+                "creating the in-memory file");
     contents(file.get());
     check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "H5Fflush");
+    const ssize_t n = H5Fget_file_image(file.get(), nullptr, 0);
+    if (n < 0) throw RunError("HDF5: H5Fget_file_image failed");
+    image.resize(static_cast<size_t>(n));
+    if (H5Fget_file_image(file.get(), image.data(), image.size()) != n)
+      throw RunError("HDF5: H5Fget_file_image failed");
     file.close();
-    std::error_code ec;
-    fs::rename(tmp, target, ec);
-    if (ec) throw RunError("cannot rename '" + tmp + "' to '" + path + "': " + ec.message());
-  } catch (...) {
-    std::error_code ec;
-    fs::remove(tmp, ec);
-    throw;
   }
+  const fs::path target(path);
+  TempFile tmp;
+  std::string tmpl = temp_template(target);
+  std::vector<char> name(tmpl.begin(), tmpl.end());
+  name.push_back('\0');
+  tmp.fd = ::mkstemp(name.data());
+  if (tmp.fd < 0)
+    throw RunError("cannot create a temporary file in '" + directory_of(target).string() + "': " +
+                   std::strerror(errno));
+  tmp.path = name.data();
+  // mkstemp creates the file 0600; give it the mode a plain create would.
+  ::fchmod(tmp.fd, 0666 & ~process_umask());
+  const std::string what = "'" + printable(tmp.path) + "' for '" + printable(path) + "'";
+  write_all(tmp.fd, image.data(), image.size(), what);
+  if (::fsync(tmp.fd) != 0) throw RunError("writing " + what + ": " + std::strerror(errno));
+  const int fd = tmp.fd;
+  tmp.fd = -1;
+  if (::close(fd) != 0) throw RunError("writing " + what + ": " + std::strerror(errno));
+  if (cancel && cancel->load()) throw RunError("interrupted while writing '" + printable(path) + "'; nothing written");
+  if (::rename(tmp.path.c_str(), path.c_str()) != 0)
+    throw RunError("cannot rename '" + printable(tmp.path) + "' to '" + printable(path) + "': " + std::strerror(errno));
+  tmp.path.clear();
 }
 
 }  // namespace
 
-void write_run_file(const std::string& path, const Case& c, const RunResult& r) {
-  write_atomically(path, [&](hid_t file) { write_contents(file, c, r); });
+void write_run_file(const std::string& path, const Case& c, const RunResult& r, const std::atomic<bool>* cancel) {
+  write_atomically(path, cancel, [&](hid_t file) { write_contents(file, c, r); });
 }
 
-void write_bode_file(const std::string& path, const Case& c, const std::vector<std::vector<Rational>>& W) {
+void write_bode_file(const std::string& path, const Case& c, const std::vector<std::vector<Rational>>& W,
+                     const std::atomic<bool>* cancel) {
   constexpr int kPoints = 400;
   constexpr double kLogMin = -3.0, kLogMax = 5.0;  // 1e-3 .. 1e5 rad/s
   std::vector<double> w(kPoints), mag(kPoints * 4), phase(kPoints * 4);
@@ -287,7 +381,7 @@ void write_bode_file(const std::string& path, const Case& c, const std::vector<s
       phase[static_cast<size_t>(4 * k + e)] = ph;
     }
   }
-  write_atomically(path, [&](hid_t file) {
+  write_atomically(path, cancel, [&](hid_t file) {
     string_attribute(file, "tethersim_version", TETHERSIM_VERSION);
     string_attribute(file, "case", c.toml);
     string_attribute(file, "case_name", c.name);

@@ -236,6 +236,411 @@ std::vector<double> retopologise(const Plant& from, const Plant& to, const doubl
   return z;
 }
 
+
+/// One run, in named steps: start (t = 0), the integration loop with its root
+/// handling, topology changes, sampled control, recording and budgets.
+class Run {
+ public:
+  Run(const Case& c, const RunOptions& opt)
+      : c_(c), opt_(opt), so_(c.solver), wall0_(std::chrono::steady_clock::now()) {}
+
+  /// Builds the plant and its initial state at t = 0, breaks what is already
+  /// overloaded, and starts IDA with consistent derivatives (IDACalcIC).
+  void start();
+  /// Integrates to t_end or to a terminating event.
+  void integrate();
+  RunResult finish();
+
+  /// Where the run stands, for failure messages.
+  std::string where() const;
+
+ private:
+  struct Roots {
+    bool changed = false;   ///< a mode switched: restart from consistent y'
+    int topology = 0;       ///< +1 release a bead, -1 absorb one
+  };
+  Roots handle_roots(double t);
+  void change_topology(double t, int delta);
+  void restart_after_switch(double t);
+  /// Breaks every taut segment at or above the fracture tension. A root only
+  /// sees a crossing: a segment can start, re-tension or be jolted (drum
+  /// stopped at the tether end) above it. Returns whether one broke.
+  bool break_overloaded(double t, const double* y, DiscreteState& ds, const Plant& p);
+  void toggle_segment(double t, int s, const std::string& note);
+  void event(double t, std::string kind, std::string detail);
+  void record_outputs(double t);
+  void sample(double t, const double* y);
+  void observe(double t, const double* y) { metrics_.observe(*st_.plant, t, y, st_.ds); }
+  void check_budgets(double t);
+  void start_stage(Stage& s, double t, const std::vector<double>& y, const std::vector<double>& yp,
+                   bool yp_consistent);
+  double stop_time() const { return sampler_ ? std::min(sampler_->next_time(), so_.t_end) : so_.t_end; }
+  double out_time(long k) const {
+    return k > n_out_ || (k == n_out_ && final_on_grid_) ? so_.t_end : static_cast<double>(k) * so_.output_dt;
+  }
+  SolverCounters counters() const;
+
+  const Case& c_;
+  const RunOptions& opt_;
+  const SolverOptions& so_;
+  std::chrono::steady_clock::time_point wall0_;
+  RunResult result_;
+  SolverCounters finished_;  ///< counters of integrators already replaced
+  Stage st_;
+  std::optional<SampledController> sampler_;
+  MetricsTracker metrics_;
+  double L_dep0_ = 0.0;
+  double ic_horizon_ = 0.0;
+  double t_ = 0.0;
+  long n_out_ = 0, next_out_ = 1, last_out_ = 0;
+  bool final_on_grid_ = false;
+  bool stop_ = false;
+  double stored_values_ = 0.0;
+  std::vector<double> buf_;
+};
+
+std::string Run::where() const {
+  if (!st_.ida) return " at t = " + fmt(t_) + " s (before the first step)";
+  const SolverCounters k = counters();
+  return " at t = " + fmt(t_) + " s (last step " + fmt(k.last_step) + " s, " + std::to_string(k.steps) +
+         " steps, " + std::to_string(k.residual_evals) + " residual evaluations, " +
+         std::to_string(k.error_test_fails) + " error-test failures, " + std::to_string(k.nonlinear_conv_fails) +
+         " nonlinear convergence failures)";
+}
+
+SolverCounters Run::counters() const {
+  SolverCounters k = st_.ida->counters();
+  const double h = k.last_step, tc = k.current_time;
+  k += finished_;
+  k.last_step = h;
+  k.current_time = tc;
+  return k;
+}
+
+void Run::event(double t, std::string kind, std::string detail) {
+  result_.events.push_back({t, std::move(kind), std::move(detail)});
+  if (result_.events.size() > kMaxEvents)
+    throw RunError("more than " + std::to_string(kMaxEvents) + " events: a mode switch is chattering");
+}
+
+void Run::toggle_segment(double t, int s, const std::string& note) {
+  SegmentMode& mode = st_.ds.segment[static_cast<size_t>(s)];
+  if (mode == SegmentMode::Taut) {
+    mode = SegmentMode::Slack;
+    if (!metrics_.m.first_slack_s) metrics_.m.first_slack_s = t;
+    event(t, "slack", "segment " + std::to_string(s) + note);
+  } else {
+    mode = SegmentMode::Taut;
+    event(t, "taut", "segment " + std::to_string(s) + note);
+  }
+}
+
+bool Run::break_overloaded(double t, const double* y, DiscreteState& ds, const Plant& p) {
+  const double Tf = c_.model.tether.fracture_tension;
+  bool broke = false;
+  for (int s = 0; s < p.layout().segments(); ++s) {
+    if (ds.segment[static_cast<size_t>(s)] != SegmentMode::Taut) continue;
+    const double T = p.kelvin_force(y, s);
+    if (!(T >= Tf)) continue;
+    // The segment carried T at this instant: that is the peak it reached.
+    if (T > metrics_.m.peak_tension_N) {
+      metrics_.m.peak_tension_N = T;
+      metrics_.m.t_peak_tension_s = t;
+    }
+    ds.segment[static_cast<size_t>(s)] = SegmentMode::Broken;
+    metrics_.m.rupture = true;
+    if (!metrics_.m.rupture_time_s) metrics_.m.rupture_time_s = t;
+    event(t, "rupture", "segment " + std::to_string(s) + " at " + fmt(T) + " N (fracture tension " + fmt(Tf) +
+                            " N reached " + (t == 0.0 ? "at the start" : "as the mode began") + ")");
+    broke = true;
+  }
+  return broke;
+}
+
+void Run::start_stage(Stage& s, double t, const std::vector<double>& y, const std::vector<double>& yp,
+                      bool yp_consistent) {
+  s.dae = std::make_unique<PlantDae>(*s.plant, s.ds);
+  s.ida = std::make_unique<IdaIntegrator>(*s.dae, so_, t, y, yp, s.plant->layout().differential_id());
+  // At t = 0 IDACalcIC makes y' consistent; after an event the plant gives it
+  // directly (Plant::consistent_derivatives): the same y' without a Newton
+  // iteration and its Jacobian.
+  if (!yp_consistent) s.ida->calc_ic(t + ic_horizon_);
+  s.ida->set_stop_time(stop_time());
+}
+
+void Run::sample(double t, const double* y) {
+  if (!opt_.store_series) return;
+  const StateLayout& L = st_.plant->layout();
+  // What record_sample stores: 31 values per sample, 7 per bead, 2 per segment.
+  const double values = 31.0 + (st_.plant->massive() ? 7.0 * L.beads() + 2.0 * L.segments() : 0.0);
+  if (stored_values_ + values > opt_.max_output_values)
+    throw RunError("the stored time series would exceed " + fmt(opt_.max_output_values) + " values (" +
+                   std::to_string(result_.series.samples()) + " samples of up to " + fmt(values) +
+                   " values, the tether now has " + std::to_string(L.segments()) +
+                   " segments): raise simulation.output_dt or run without -o");
+  stored_values_ += values;
+  record_sample(*st_.plant, t, y, st_.ds, L_dep0_, result_.series);
+}
+
+void Run::start() {
+  st_.plant = std::make_unique<Plant>(c_.model);
+  std::vector<double> y0, yp0;
+  st_.plant->initial_state(y0, yp0, st_.ds);
+  result_.segments = st_.plant->layout().segments();
+  L_dep0_ = st_.plant->deployed_length(y0.data());
+  for (int s = 0; s < st_.plant->layout().segments(); ++s)
+    if (st_.ds.segment[static_cast<size_t>(s)] == SegmentMode::Slack)
+      result_.events.push_back({0.0, "initially_slack", "segment " + std::to_string(s)});
+  metrics_.observe(*st_.plant, 0.0, y0.data(), st_.ds);
+  break_overloaded(0.0, y0.data(), st_.ds, *st_.plant);
+
+  if (st_.plant->sampled_control()) {
+    sampler_.emplace(c_.model);
+    sampler_->sample(*st_.plant, y0.data(), st_.ds);
+  }
+  // The plant's exact y' is IDACalcIC's starting guess: its Newton iteration
+  // then starts converged, which also keeps it from failing on very stiff
+  // tethers (N = 20000 on 150 m) where it does not converge from y' = 0.
+  st_.plant->consistent_derivatives(0.0, y0.data(), st_.ds, yp0.data());
+  ic_horizon_ = std::min({so_.output_dt, so_.t_end, sampler_ ? sampler_->period() : so_.t_end});
+  start_stage(st_, 0.0, y0, yp0, false);
+
+  n_out_ = static_cast<long>(std::floor(so_.t_end / so_.output_dt * (1.0 + 1e-12)));
+  final_on_grid_ = std::abs(static_cast<double>(n_out_) * so_.output_dt - so_.t_end) <= kOutputTimeSlack * so_.output_dt;
+  last_out_ = final_on_grid_ ? n_out_ : n_out_ + 1;
+  result_.end_reason = "t_end";
+  sample(0.0, st_.ida->y());
+  observe(0.0, st_.ida->y());
+}
+
+void Run::record_outputs(double t) {
+  IdaIntegrator& ida = *st_.ida;
+  buf_.resize(static_cast<size_t>(st_.plant->size()));
+  while (next_out_ <= last_out_ && out_time(next_out_) <= t + kOutputTimeSlack * so_.output_dt) {
+    const double to = std::min(out_time(next_out_), t);
+    ida.dky(to, 0, buf_.data());
+    sample(to, buf_.data());
+    observe(to, buf_.data());
+    ++next_out_;
+  }
+}
+
+Run::Roots Run::handle_roots(double t) {
+  IdaIntegrator& ida = *st_.ida;
+  const Plant& plant = *st_.plant;
+  const StateLayout& L = plant.layout();
+  DiscreteState& ds = st_.ds;
+  const std::vector<int> found = ida.roots_found();
+  Roots r;
+  double* y = ida.y_mut();
+  for (int i = 0; i < static_cast<int>(found.size()); ++i) {
+    // Every root function is set up so that its event is a falling crossing
+    // (IDASetRootDirection -1): any reported root is an event.
+    if (found[static_cast<size_t>(i)] == 0) continue;
+    const RootInfo& info = plant.root_info(i);
+    const int s = info.segment;
+    SegmentMode* mode = s >= 0 ? &ds.segment[static_cast<size_t>(s)] : nullptr;
+    switch (info.kind) {
+      case RootKind::SegmentMode:
+        if (*mode != SegmentMode::Broken) {
+          toggle_segment(t, s, "");
+          r.changed = true;
+        }
+        break;
+      case RootKind::SegmentRupture:
+        if (*mode == SegmentMode::Taut) r.changed |= break_overloaded(t, y, ds, plant);
+        break;
+      case RootKind::Collision:
+        // Point bodies (contact_distance 0): the root is the crossing of the
+        // plane normal to the initial line of sight; a pass at a distance is no collision.
+        if (!plant.in_contact(y)) break;
+        metrics_.m.collision = true;
+        metrics_.m.collision_time_s = t;
+        event(t, "collision", "relative speed " + fmt(std::abs(plant.delta_v(y))) + " m/s, distance " +
+                                  fmt(plant.distance(y)) + " m");
+        result_.end_reason = "collision";
+        stop_ = true;
+        break;
+      case RootKind::ClosestApproach:
+        // No event of its own. A step of free flight can pass the whole
+        // interval where |d| < c with |d| - c positive at both ends; this
+        // root changes sign there, and IDA's root search, narrowing onto it,
+        // finds |d| - c negative inside and reports the collision instead.
+        break;
+      case RootKind::TetherEnd:
+        if (!ds.drum_locked) {
+          event(t, "tether_end",
+                "all tether off the drum; end fixed, drum stopped from " + fmt(y[L.drum_rate()]) + " rad/s");
+          ds.drum_locked = true;
+          y[L.drum_rate()] = 0.0;
+          r.changed = true;
+        }
+        break;
+      case RootKind::ReelInLimit:
+        event(t, "reel_in_limit", "first segment reeled in to its minimum length");
+        result_.end_reason = "reel_in_limit";
+        stop_ = true;
+        break;
+      case RootKind::SegmentSplit:
+        r.topology = 1;
+        break;
+      case RootKind::SegmentMerge:
+        r.topology = -1;
+        break;
+      case RootKind::VoltageHigh:
+      case RootKind::VoltageLow: {
+        const int side = info.kind == RootKind::VoltageHigh ? 1 : -1;
+        if (ds.voltage_mode == 0) {
+          ds.voltage_mode = side;
+          r.changed = true;
+          event(t, "voltage_limit", side > 0 ? "U = +U_max" : "U = -U_max");
+        } else if (ds.voltage_mode == side) {
+          ds.voltage_mode = 0;
+          r.changed = true;
+          event(t, "voltage_linear", "U back inside the limit");
+        }
+        break;
+      }
+    }
+  }
+  return r;
+}
+
+void Run::change_topology(double t, int delta) {
+  // Release or absorb a bead at the drum: a new plant, state and integrator
+  // (the sparsity pattern changes, so KLU is analysed anew).
+  const Plant& plant = *st_.plant;
+  const DiscreteState& ds = st_.ds;
+  Stage next;
+  next.plant = std::make_unique<Plant>(c_.model, plant.layout().segments() + delta);
+  const std::vector<double> z = retopologise(plant, *next.plant, st_.ida->y());
+  next.ds = ds;
+  if (delta > 0) {
+    next.ds.segment.insert(next.ds.segment.begin() + 1, ds.segment[0]);
+  } else {
+    next.ds.segment.erase(next.ds.segment.begin() + 1);
+    if (next.ds.segment[0] != SegmentMode::Broken) next.ds.segment[0] = next.plant->mode_from_state(z.data(), 0);
+  }
+  event(t, delta > 0 ? "bead_released" : "bead_absorbed", std::to_string(next.plant->layout().segments()) + " segments");
+  break_overloaded(t, z.data(), next.ds, *next.plant);
+  finished_ += st_.ida->counters();
+  finished_.reinits += 1;  // the integrator replaced at a topology change
+  std::vector<double> zp(z.size(), 0.0);
+  next.plant->consistent_derivatives(t, z.data(), next.ds, zp.data());
+  st_.plant.reset();  // the DAE wrapper and integrator reference it: replace all three
+  st_ = std::move(next);
+  start_stage(st_, t, z, zp, true);
+  observe(t, st_.ida->y());
+}
+
+void Run::restart_after_switch(double t) {
+  // Every switch restarts IDA from consistent derivatives: even where the
+  // residual stays continuous (slack at zero force), the BDF history would
+  // carry the old mode's curvature past the switch.
+  IdaIntegrator& ida = *st_.ida;
+  const Plant& plant = *st_.plant;
+  DiscreteState& ds = st_.ds;
+  break_overloaded(t, ida.y(), ds, plant);
+  plant.consistent_derivatives(t, ida.y(), ds, ida.yp_mut());
+  // Segments whose own switch is due within the batch window switch now.
+  bool batched = false;
+  for (int s = 0; s < plant.layout().segments(); ++s) {
+    const auto [g, gdot] = plant.segment_switch_function(ida.y(), ida.yp(), ds, s);
+    if (!(gdot < 0.0 && g <= -gdot * kEventBatchWindow)) continue;
+    toggle_segment(t, s, " (due within " + fmt(g / -gdot) + " s)");
+    batched = true;
+  }
+  if (batched) {
+    break_overloaded(t, ida.y(), ds, plant);
+    plant.consistent_derivatives(t, ida.y(), ds, ida.yp_mut());
+  }
+  // IDA estimates the first step itself: a fast mode (the armature's
+  // L/r = 0.13 ms) can need a far smaller step than the one before the event.
+  ida.restart(t, ida.y(), ida.yp());
+  ida.set_stop_time(stop_time());
+  observe(t, ida.y());
+}
+
+void Run::check_budgets(double t) {
+  const SolverCounters cnt = counters();
+  if (cnt.steps > so_.max_steps)
+    throw LocatedRunError("step budget simulation.max_steps = " + std::to_string(so_.max_steps) + " exceeded" +
+                          where());
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();
+  if (wall > so_.max_wall_s)
+    throw LocatedRunError("wall-time limit simulation.max_wall_time = " + fmt(so_.max_wall_s) + " s exceeded" +
+                          where());
+  if (opt_.cancel && opt_.cancel->load()) throw LocatedRunError("interrupted" + where());
+  if (opt_.progress) opt_.progress(t, so_.t_end);
+}
+
+void Run::integrate() {
+  while (!stop_) {
+    const StepStatus status = st_.ida->step(so_.t_end);
+    const double t = t_ = st_.ida->t();
+    record_outputs(t);
+    observe(t, st_.ida->y());
+    if (status == StepStatus::Root) {
+      const Roots r = handle_roots(t);
+      if (stop_) {
+        if (opt_.store_series && (result_.series.time.empty() || result_.series.time.back() < t))
+          sample(t, st_.ida->y());
+        break;
+      }
+      if (r.topology != 0) {
+        change_topology(t, r.topology);
+        continue;
+      }
+      if (r.changed) restart_after_switch(t);
+    }
+    if (t >= so_.t_end) break;
+    if (status == StepStatus::StopTime && sampler_ && t >= sampler_->next_time()) {
+      // A new held voltage. IDA stopped exactly at the sample instant, so the
+      // kink it puts in the armature current lies on a step boundary; IDA
+      // continues without re-initialisation and its error test cuts the order
+      // and step where the old history no longer fits. (Checked: the Fig. 4
+      // case at 200 Hz agrees with a restart at every sample, and with both at
+      // rtol 1e-10, to 1e-8 relative in the paid-out length.)
+      sampler_->sample(*st_.plant, st_.ida->y(), st_.ds);
+      st_.ida->set_stop_time(stop_time());
+      observe(t, st_.ida->y());
+    }
+    check_budgets(t);
+  }
+}
+
+RunResult Run::finish() {
+  const Plant& plant = *st_.plant;
+  const StateLayout& L = plant.layout();
+  const double* y = st_.ida->y();
+  RunMetrics& m = metrics_.m;
+  m.t_final_s = st_.ida->t();
+  m.final_delta_v_mps = plant.delta_v(y);
+  m.final_target_velocity_mps = y[L.vel(L.target_node(), 0)];
+  m.deployed_length_final_m = plant.deployed_length(y) - L_dep0_;
+  result_.metrics = m;
+  result_.counters = counters();
+  result_.segments_final = L.segments();
+  result_.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();
+  return std::move(result_);
+}
+
+/// Runs `steps` on `run`; every failure leaves with where the run stood.
+template <typename Steps>
+void located(Run& run, Steps steps) {
+  try {
+    steps();
+  } catch (const LocatedRunError&) {
+    throw;
+  } catch (const std::bad_alloc&) {
+    throw LocatedRunError("out of memory" + run.where());
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw LocatedRunError(std::string(e.what()) + run.where());
+  }
+}
+
 }  // namespace
 
 std::vector<double> TimeSeries::padded(const std::vector<double>& ragged, int width, int comps,
@@ -252,277 +657,21 @@ std::vector<double> TimeSeries::padded(const std::vector<double>& ragged, int wi
   return out;
 }
 
+
 RunResult simulate(const Case& c, const RunOptions& opt) {
-  const auto wall0 = std::chrono::steady_clock::now();
-  const SolverOptions& so = c.solver;
-  RunResult result;
-  SolverCounters finished;  // counters of integrators already replaced
+  Run run(c, opt);
+  located(run, [&] {
+    run.start();
+    run.integrate();
+  });
+  return run.finish();
+}
 
-  Stage st;
-  st.plant = std::make_unique<Plant>(c.model);
-  std::vector<double> y0, yp0;
-  st.plant->initial_state(y0, yp0, st.ds);
-  result.segments = st.plant->layout().segments();
-  const double L_dep0 = st.plant->deployed_length(y0.data());
-
-  std::optional<SampledController> sampler;
-  if (st.plant->sampled_control()) {
-    sampler.emplace(c.model);
-    sampler->sample(*st.plant, y0.data(), st.ds);
-  }
-  // The plant's exact y' is IDACalcIC's starting guess: its Newton iteration
-  // then starts converged, which also keeps it from failing on very stiff
-  // tethers (N = 20000 on 150 m) where it does not converge from y' = 0.
-  st.plant->consistent_derivatives(0.0, y0.data(), st.ds, yp0.data());
-  const double t_end = so.t_end;
-  const double dt_out = so.output_dt;
-  const double ic_horizon = std::min({dt_out, t_end, sampler ? sampler->period() : t_end});
-  auto stop_time = [&] { return sampler ? std::min(sampler->next_time(), t_end) : t_end; };
-  // At t = 0 IDACalcIC makes y' consistent; after an event the plant gives
-  // it directly (Plant::consistent_derivatives): the same y' without a
-  // Newton iteration and its Jacobian.
-  auto start = [&](Stage& s, double t, const std::vector<double>& y, const std::vector<double>& yp,
-                   bool yp_consistent) {
-    s.dae = std::make_unique<PlantDae>(*s.plant, s.ds);
-    s.ida = std::make_unique<IdaIntegrator>(*s.dae, so, t, y, yp, s.plant->layout().differential_id());
-    if (!yp_consistent) s.ida->calc_ic(t + ic_horizon);
-    s.ida->set_stop_time(stop_time());
-  };
-  start(st, 0.0, y0, yp0, false);
-
-  MetricsTracker metrics;
-  auto observe = [&](double t, const double* y) { metrics.observe(*st.plant, t, y, st.ds); };
-  auto sample = [&](double t, const double* y) {
-    if (opt.store_series) record_sample(*st.plant, t, y, st.ds, L_dep0, result.series);
-  };
-  sample(0.0, st.ida->y());
-  observe(0.0, st.ida->y());
-  for (int s = 0; s < st.plant->layout().segments(); ++s)
-    if (st.ds.segment[static_cast<size_t>(s)] == SegmentMode::Slack)
-      result.events.push_back({0.0, "initially_slack", "segment " + std::to_string(s)});
-
-  const long n_out = static_cast<long>(std::floor(t_end / dt_out * (1.0 + 1e-12)));
-  long next_out = 1;
-  auto out_time = [&](long k) { return k >= n_out ? t_end : k * dt_out; };
-  const bool final_on_grid = std::abs(n_out * dt_out - t_end) <= kOutputTimeSlack * dt_out;
-  const long last_out = final_on_grid ? n_out : n_out + 1;
-
-  std::vector<double> buf;
-  bool stop = false;
-  result.end_reason = "t_end";
-  auto event = [&](double t, std::string kind, std::string detail) {
-    result.events.push_back({t, std::move(kind), std::move(detail)});
-    if (result.events.size() > kMaxEvents)
-      throw RunError("more than " + std::to_string(kMaxEvents) + " events by t = " + fmt(t) +
-                     " s: a mode switch is chattering");
-  };
-  // Taut <-> slack for segment s of the current stage, with its event.
-  auto toggle_segment = [&](double t, int s, const std::string& note) {
-    SegmentMode& mode = st.ds.segment[static_cast<size_t>(s)];
-    if (mode == SegmentMode::Taut) {
-      mode = SegmentMode::Slack;
-      if (!metrics.m.first_slack_s) metrics.m.first_slack_s = t;
-      event(t, "slack", "segment " + std::to_string(s) + note);
-    } else {
-      mode = SegmentMode::Taut;
-      event(t, "taut", "segment " + std::to_string(s) + note);
-    }
-  };
-  auto accumulate = [&](const SolverCounters& k) {
-    finished += k;
-    finished.reinits += 1;  // the integrator replaced at a topology change
-  };
-  auto counters = [&] {
-    SolverCounters k = st.ida->counters();
-    const double h = k.last_step, tc = k.current_time;
-    k += finished;
-    k.last_step = h;
-    k.current_time = tc;
-    return k;
-  };
-
-  while (!stop) {
-    IdaIntegrator& ida = *st.ida;
-    const Plant& plant = *st.plant;
-    const StateLayout& L = plant.layout();
-    DiscreteState& ds = st.ds;
-    const StepStatus status = ida.step(t_end);
-    const double t = ida.t();
-    buf.resize(static_cast<size_t>(L.size()));
-    while (next_out <= last_out && out_time(next_out) <= t + kOutputTimeSlack * dt_out) {
-      const double to = std::min(out_time(next_out), t);
-      ida.dky(to, 0, buf.data());
-      sample(to, buf.data());
-      observe(to, buf.data());
-      ++next_out;
-    }
-    observe(t, ida.y());
-
-    int new_topology = 0;  // +1 split, -1 merge
-    if (status == StepStatus::Root) {
-      const std::vector<int> found = ida.roots_found();
-      // Every switch restarts IDA from consistent derivatives: even where the
-      // residual stays continuous (slack at zero force), the BDF history would
-      // carry the old mode's curvature past the switch.
-      bool changed = false;
-      double* y = ida.y_mut();
-      for (int i = 0; i < static_cast<int>(found.size()); ++i) {
-        // Every root function is set up so that its event is a falling crossing
-        // (IDASetRootDirection -1): any reported root is an event.
-        if (found[static_cast<size_t>(i)] == 0) continue;
-        const RootInfo& info = plant.root_info(i);
-        const int s = info.segment;
-        SegmentMode* mode = s >= 0 ? &ds.segment[static_cast<size_t>(s)] : nullptr;
-        switch (info.kind) {
-          case RootKind::SegmentMode:
-            if (*mode != SegmentMode::Broken) {
-              toggle_segment(t, s, "");
-              changed = true;
-            }
-            break;
-          case RootKind::SegmentRupture:
-            if (*mode == SegmentMode::Taut) {
-              const double T = plant.kelvin_force(y, s);
-              *mode = SegmentMode::Broken;
-              changed = true;
-              metrics.m.rupture = true;
-              if (!metrics.m.rupture_time_s) metrics.m.rupture_time_s = t;
-              event(t, "rupture", "segment " + std::to_string(s) + " at " + fmt(T) + " N");
-            }
-            break;
-          case RootKind::Collision:
-            metrics.m.collision = true;
-            metrics.m.collision_time_s = t;
-            event(t, "collision", "relative speed " + fmt(std::abs(plant.delta_v(y))) + " m/s");
-            result.end_reason = "collision";
-            stop = true;
-            break;
-          case RootKind::TetherEnd:
-            if (!ds.drum_locked) {
-              event(t, "tether_end",
-                    "all tether off the drum; end fixed, drum stopped from " + fmt(y[L.drum_rate()]) + " rad/s");
-              ds.drum_locked = true;
-              y[L.drum_rate()] = 0.0;
-              changed = true;
-            }
-            break;
-          case RootKind::ReelInLimit:
-            event(t, "reel_in_limit", "first segment reeled in to its minimum length");
-            result.end_reason = "reel_in_limit";
-            stop = true;
-            break;
-          case RootKind::SegmentSplit:
-            new_topology = 1;
-            break;
-          case RootKind::SegmentMerge:
-            new_topology = -1;
-            break;
-          case RootKind::VoltageHigh:
-          case RootKind::VoltageLow: {
-            const int side = info.kind == RootKind::VoltageHigh ? 1 : -1;
-            if (ds.voltage_mode == 0) {
-              ds.voltage_mode = side;
-              changed = true;
-              event(t, "voltage_limit", side > 0 ? "U = +U_max" : "U = -U_max");
-            } else if (ds.voltage_mode == side) {
-              ds.voltage_mode = 0;
-              changed = true;
-              event(t, "voltage_linear", "U back inside the limit");
-            }
-            break;
-          }
-        }
-      }
-      if (stop) {
-        if (opt.store_series && (result.series.time.empty() || result.series.time.back() < t)) sample(t, ida.y());
-        break;
-      }
-      if (new_topology != 0) {
-        // Release or absorb a bead at the drum: a new plant, state and
-        // integrator (the sparsity pattern changes, so KLU is analysed anew).
-        Stage next;
-        next.plant = std::make_unique<Plant>(c.model, L.segments() + new_topology);
-        const std::vector<double> z = retopologise(plant, *next.plant, ida.y());
-        next.ds = ds;
-        if (new_topology > 0) {
-          next.ds.segment.insert(next.ds.segment.begin() + 1, ds.segment[0]);
-        } else {
-          next.ds.segment.erase(next.ds.segment.begin() + 1);
-          if (next.ds.segment[0] != SegmentMode::Broken)
-            next.ds.segment[0] = next.plant->mode_from_state(z.data(), 0);
-        }
-        event(t, new_topology > 0 ? "bead_released" : "bead_absorbed",
-              std::to_string(next.plant->layout().segments()) + " segments");
-        accumulate(ida.counters());
-        std::vector<double> zp(z.size(), 0.0);
-        next.plant->consistent_derivatives(t, z.data(), next.ds, zp.data());
-        st.plant.reset();  // the DAE wrapper and integrator reference it: replace all three
-        st = std::move(next);
-        start(st, t, z, zp, true);
-        observe(t, st.ida->y());
-        continue;
-      }
-      if (changed) {
-        plant.consistent_derivatives(t, ida.y(), ds, ida.yp_mut());
-        // Segments whose own switch is due within the batch window switch now.
-        bool batched = false;
-        for (int s = 0; s < L.segments(); ++s) {
-          const auto [g, gdot] = plant.segment_switch_function(ida.y(), ida.yp(), ds, s);
-          if (!(gdot < 0.0 && g <= -gdot * kEventBatchWindow)) continue;
-          toggle_segment(t, s, " (due within " + fmt(g / -gdot) + " s)");
-          batched = true;
-        }
-        if (batched) plant.consistent_derivatives(t, ida.y(), ds, ida.yp_mut());
-        // IDA estimates the first step itself: a fast mode (the armature's
-        // L/r = 0.13 ms) can need a far smaller step than the one before the event.
-        ida.restart(t, ida.y(), ida.yp());
-        ida.set_stop_time(stop_time());
-        observe(t, ida.y());
-      }
-    }
-    if (t >= t_end) break;
-    if (status == StepStatus::StopTime && sampler && t >= sampler->next_time()) {
-      // A new held voltage. IDA stopped exactly at the sample instant, so the
-      // kink it puts in the armature current lies on a step boundary; IDA
-      // continues without re-initialisation and its error test cuts the order
-      // and step where the old history no longer fits. (Checked: the Fig. 4
-      // case at 200 Hz agrees with a restart at every sample, and with both at
-      // rtol 1e-10, to 1e-8 relative in the paid-out length.)
-      sampler->sample(plant, ida.y(), ds);
-      ida.set_stop_time(stop_time());
-      observe(t, ida.y());
-    }
-
-    const SolverCounters cnt = counters();
-    // Where the run stood, for every failure message.
-    auto where = [&] {
-      return " at t = " + fmt(t) + " s (last step " + fmt(cnt.last_step) + " s, " + std::to_string(cnt.steps) +
-             " steps, " + std::to_string(cnt.residual_evals) + " residual evaluations, " +
-             std::to_string(cnt.error_test_fails) + " error-test failures, " +
-             std::to_string(cnt.nonlinear_conv_fails) + " nonlinear convergence failures)";
-    };
-    if (cnt.steps > so.max_steps)
-      throw RunError("step budget simulation.max_steps = " + std::to_string(so.max_steps) + " exceeded" + where());
-    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-    if (wall > so.max_wall_s)
-      throw RunError("wall-time limit simulation.max_wall_time = " + fmt(so.max_wall_s) + " s exceeded" + where());
-    if (opt.cancel && opt.cancel->load()) throw RunError("interrupted" + where());
-    if (opt.progress) opt.progress(t, t_end);
-  }
-
-  const Plant& plant = *st.plant;
-  const StateLayout& L = plant.layout();
-  const double* y = st.ida->y();
-  RunMetrics& m = metrics.m;
-  m.t_final_s = st.ida->t();
-  m.final_delta_v_mps = plant.delta_v(y);
-  m.final_target_velocity_mps = y[L.vel(L.target_node(), 0)];
-  m.deployed_length_final_m = plant.deployed_length(y) - L_dep0;
-  result.metrics = m;
-  result.counters = counters();
-  result.segments_final = L.segments();
-  result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  return result;
+void check_start(const Case& c) {
+  RunOptions opt;
+  opt.store_series = false;
+  Run run(c, opt);
+  located(run, [&] { run.start(); });
 }
 
 }  // namespace tethersim

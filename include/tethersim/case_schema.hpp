@@ -24,6 +24,7 @@ struct KeySpec {
   std::string unit;           ///< SI unit, "-" when dimensionless
   double lo = 0.0;            ///< lower bound (Real, Integer; each Vector3 component)
   double hi = 0.0;            ///< upper bound
+  long long ilo = 0, ihi = 0; ///< exact bounds of an Integer key (a double cannot hold every int64)
   bool lo_open = false;       ///< lo excluded
   bool hi_open = false;       ///< hi excluded
   std::optional<KeyValue> default_value;  ///< std::nullopt: required

@@ -20,4 +20,11 @@ class RunError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// A RunError whose message already says where the run stood (simulated
+/// time, last step, IDA's counters); other failures get that added.
+class LocatedRunError : public RunError {
+ public:
+  using RunError::RunError;
+};
+
 }  // namespace tethersim

@@ -20,14 +20,15 @@ using Mat3 = Eigen::Matrix3d;
 
 /// Geometry and rates of one segment.
 struct SegmentKinematics {
-  Vec3 e;              ///< unit vector from a to b [-]
+  Vec3 e;              ///< unit vector from a to b [-] (0 at zero length)
   Vec3 w;              ///< relative velocity v_b - v_a [m/s]
   double length;       ///< stretched length |d| [m]
   double delta;        ///< elongation |d| - l [m]
   double delta_dot;    ///< elongation rate [m/s]
 };
 
-/// Kinematics of a segment; length must be positive.
+/// Kinematics of a segment. At zero length e = 0 (only a slack segment can
+/// be that short: a taut one is longer than its rest length).
 SegmentKinematics segment_kinematics(const Vec3& ra, const Vec3& rb, const Vec3& va, const Vec3& vb,
                                      double rest_length, double rest_length_rate);
 

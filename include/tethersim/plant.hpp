@@ -59,6 +59,7 @@ enum class RootKind {
   ReelInLimit,
   SegmentSplit,
   SegmentMerge,
+  ClosestApproach,  ///< platform.contact_distance > 0: d.(v_1 - v_2) rising through 0
   VoltageHigh,
   VoltageLow
 };
@@ -146,8 +147,17 @@ class Plant {
   bool massive() const { return massive_; }
   /// Unit vector of the initial line of sight, from the target to the platform.
   const Vec3& line_of_sight() const { return line_of_sight_; }
-  /// Separation of platform and target along the initial line of sight [m].
-  double separation(const double* y) const;
+  /// Distance |r_platform - r_target| [m].
+  double distance(const double* y) const;
+  /// Root function of the collision (falling crossing) [m]: with
+  /// platform.contact_distance c > 0 the 3-D distance minus c; with c = 0
+  /// (point bodies) the separation along the initial line of sight, whose
+  /// zero is a collision only where in_contact() holds.
+  double collision_function(const double* y) const;
+  /// At a zero of collision_function(): whether the bodies touch. For c = 0,
+  /// whether they are within 1e-6 of the deployed length of each other (the
+  /// scale below which the line between them has no reliable direction).
+  bool in_contact(const double* y) const;
   /// Relative velocity (v_platform - v_target) along the current line of sight [m/s].
   double delta_v(const double* y) const;
   /// Mode of a segment from its state, used at start and after events.

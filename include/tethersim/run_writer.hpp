@@ -6,7 +6,9 @@
 /// over it only when complete: a failed or killed run never leaves a partial
 /// file at the output path, and an existing file is replaced only by a
 /// complete one.
+#include <atomic>
 #include <string>
+#include <vector>
 
 #include "tethersim/model.hpp"
 #include "tethersim/simulation.hpp"
@@ -14,15 +16,20 @@
 
 namespace tethersim {
 
-/// Throws InputError when the output's directory does not exist or is not
-/// writable; call before a run so bad paths fail fast.
-void check_output_path(const std::string& path);
+/// Throws InputError unless `path` can take the output: its directory
+/// exists and is writable, its name fits the file system, and it is absent or
+/// a regular file that is none of `inputs` (never a device node, FIFO,
+/// socket or symbolic link). Call before a run so bad paths fail fast.
+void check_output_path(const std::string& path, const std::vector<std::string>& inputs = {});
 
-/// Writes the run file; throws RunError on any HDF5 or file-system failure.
-void write_run_file(const std::string& path, const Case& c, const RunResult& r);
+/// Writes the run file; throws RunError on any HDF5 or file-system failure,
+/// and when `cancel` is set and true before the file is renamed into place.
+void write_run_file(const std::string& path, const Case& c, const RunResult& r,
+                    const std::atomic<bool>* cancel = nullptr);
 
 /// Bode data of W(s) (`tethersim linearize -o`): /frequency (nf) rad/s,
 /// /magnitude and /phase (nf, 2, 2), entry (i, j) = W_ij(j omega).
-void write_bode_file(const std::string& path, const Case& c, const std::vector<std::vector<Rational>>& W);
+void write_bode_file(const std::string& path, const Case& c, const std::vector<std::vector<Rational>>& W,
+                     const std::atomic<bool>* cancel = nullptr);
 
 }  // namespace tethersim

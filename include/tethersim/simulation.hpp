@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "tethersim/case_schema.hpp"
 #include "tethersim/ida_integrator.hpp"
 #include "tethersim/model.hpp"
 
@@ -91,10 +92,19 @@ struct RunOptions {
   /// When set and true, the run stops with a RunError.
   const std::atomic<bool>* cancel = nullptr;
   bool store_series = true;
+  /// Most values the stored time series may hold; checked as each sample is
+  /// stored (pay-out can multiply the segments a run started with).
+  double max_output_values = kMaxOutputValues;
 };
 
 /// Runs the case to t_end or to a terminating event. Throws RunError when
-/// the solver fails, the step budget or the wall-time limit is exceeded.
+/// the solver fails, the step budget, the wall-time limit or the output
+/// limit is exceeded; the message says where the run stood.
 RunResult simulate(const Case& c, const RunOptions& opt = {});
+
+/// Everything simulate() does before its first step: the plant, the initial
+/// state, ruptures at t = 0 and IDA's consistent initial conditions. Throws
+/// RunError (with where it stood) when the case cannot start.
+void check_start(const Case& c);
 
 }  // namespace tethersim
