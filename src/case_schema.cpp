@@ -124,7 +124,7 @@ std::vector<KeySpec> build_schema() {
   s.push_back(boolean("platform.fixed", false, "infinite mass: the platform never moves",
                       [](Case& c, bool v) { c.model.platform.fixed = v; }));
   s.push_back(nonnegative("platform.contact_distance", "m", 1e6, 0.0,
-                          "separation along the initial line of sight at which the bodies collide",
+                          "distance between the bodies at which they collide (0: point bodies, colliding where they meet)",
                           [](Case& c, double v) { c.model.platform.contact_distance = v; }));
   // [target]
   s.push_back(positive("target.mass", "kg", 1e9, std::nullopt, "target mass m2",

@@ -2,6 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 add_executable(tethersim_tests
   cli/cli_test.cpp
+  cli/hostile_cli_test.cpp
   unit/case_reader_test.cpp
   unit/controller_test.cpp
   unit/ida_integrator_test.cpp
@@ -10,6 +11,7 @@ add_executable(tethersim_tests
   unit/jacobian_test.cpp
   unit/run_writer_test.cpp
   unit/sparse_pattern_test.cpp
+  validation/hostile_physics_test.cpp
   validation/linearize_test.cpp
   validation/lumped_tether_test.cpp
   validation/paper_closed_loop_test.cpp
