@@ -31,6 +31,8 @@ if(TETHERSIM_SANITIZE)
 endif()
 
 add_library(tethersim_core
+  src/campaign.cpp
+  src/campaign_sweep.cpp
   src/case_reader.cpp
   src/case_schema.cpp
   src/controller.cpp
@@ -40,10 +42,12 @@ add_library(tethersim_core
   src/linearize.cpp
   src/linearize_report.cpp
   src/plant.cpp
+  src/hdf5_io.cpp
   src/run_writer.cpp
   src/simulation.cpp
   src/sparse_pattern.cpp
   src/state_layout.cpp
+  src/statistics.cpp
   src/summary.cpp
   src/text.cpp
 )

@@ -8,7 +8,12 @@
 #include <cstdio>
 #include <cstring>
 #include <iostream>
+#include <omp.h>
+#include <unistd.h>
+#include <filesystem>
+#include "tethersim/statistics.hpp"
 
+#include "tethersim/campaign.hpp"
 #include "tethersim/case_reader.hpp"
 #include "tethersim/case_schema.hpp"
 #include "tethersim/errors.hpp"
@@ -90,8 +95,104 @@ int cmd_linearize(const std::string& case_path, const std::vector<std::string>& 
   return 0;
 }
 
+struct SweepArgs {
+  std::string campaign, out, range;
+  long long samples = 0;
+  int threads = 0;
+  bool resume = false, quiet = false, json = false;
+};
+
+int cmd_sweep(const SweepArgs& a) {
+  using namespace tethersim;
+  const Campaign c = read_campaign(a.campaign, a.samples);
+  SweepOptions opt;
+  opt.output = a.out.empty() ? std::filesystem::path(a.campaign).stem().string() + ".h5" : a.out;
+  check_output_path(opt.output, {a.campaign, c.case_path});
+  opt.threads = a.threads > 0 ? a.threads : omp_get_max_threads();
+  opt.resume = a.resume;
+  opt.cancel = &g_cancel;
+  if (!a.range.empty()) {
+    const auto colon = a.range.find(':');
+    try {
+      size_t p1 = 0, p2 = 0;
+      if (colon == std::string::npos) throw std::invalid_argument("no colon");
+      opt.range_begin = std::stoll(a.range.substr(0, colon), &p1);
+      opt.range_end = std::stoll(a.range.substr(colon + 1), &p2);
+      if (p1 != colon || p2 != a.range.size() - colon - 1) throw std::invalid_argument("trailing text");
+    } catch (const std::exception&) {
+      throw InputError("--range '" + printable(a.range) + "': expected START:END, e.g. --range 0:100");
+    }
+    if (opt.range_begin < 0 || opt.range_end <= opt.range_begin || opt.range_end > c.total_samples())
+      throw InputError("--range '" + printable(a.range) + "': expected 0 <= START < END <= " +
+                       std::to_string(c.total_samples()) + " samples");
+  }
+  const bool tty = ::isatty(2) == 1;
+  double last = -1e300;
+  opt.progress = [&](long long done, long long total, long long failures, double el) {
+    if (a.quiet) return;
+    const double every = tty ? 0.5 : 30.0;
+    if (el - last < every && done < total) return;
+    last = el;
+    const double rate = el > 0.0 ? done / el : 0.0;
+    const double eta = rate > 0.0 ? (total - done) / rate : 0.0;
+    if (tty) {
+      const int width = 30, fill = total ? static_cast<int>(width * done / total) : width;
+      std::fprintf(stderr, "\r[%s%s] %lld/%lld  %.2f samples/s  ETA %.0f s  %lld failed runs ",
+                   std::string(static_cast<size_t>(fill), '#').c_str(),
+                   std::string(static_cast<size_t>(width - fill), '.').c_str(), done, total, rate, eta, failures);
+      if (done == total) std::fprintf(stderr, "\n");
+    } else {
+      std::fprintf(stderr, "tethersim sweep: %lld/%lld samples, %.2f samples/s, ETA %.0f s, %lld failed runs\n", done,
+                   total, rate, eta, failures);
+    }
+  };
+  const SweepSummary s = run_sweep(c, opt);
+  if (s.interrupted)
+    throw RunError("interrupted after " + std::to_string(s.done) + " of " + std::to_string(s.total) +
+                   " samples; the checkpoint '" + printable(opt.output) + ".partial' resumes with --resume");
+  nlohmann::json j;
+  j["campaign"] = a.campaign;
+  j["output"] = opt.output;
+  j["samples"] = s.total;
+  j["samples_run_now"] = s.run_now;
+  j["wall_time_s"] = s.wall_time_s;
+  j["samples_per_s"] = s.wall_time_s > 0.0 ? s.run_now / s.wall_time_s : 0.0;
+  j["threads"] = opt.threads;
+  for (size_t m = 0; m < c.models.size(); ++m) {
+    nlohmann::json mj;
+    for (int o = 0; o < kOutcomes; ++o) {
+      const long long k = s.counts[m][static_cast<size_t>(o)];
+      const Interval w = wilson(static_cast<size_t>(k), static_cast<size_t>(s.total));
+      mj[outcome_name(static_cast<Outcome>(o))] = {{"count", k}, {"probability", w.p}, {"ci95", {w.lo, w.hi}}};
+    }
+    j["models"][model_name(c.models[m])] = mj;
+  }
+  if (!a.quiet) {
+    std::fprintf(stderr, "tethersim sweep: %lld samples (%lld run now) in %.1f s, %.2f samples/s, %d threads; wrote %s\n",
+                 s.total, s.run_now, s.wall_time_s, j["samples_per_s"].get<double>(), opt.threads,
+                 printable(opt.output).c_str());
+    for (size_t m = 0; m < c.models.size(); ++m) {
+      std::fprintf(stderr, "  %-14s", model_name(c.models[m]));
+      for (int o = 0; o < kOutcomes; ++o)
+        if (s.counts[m][static_cast<size_t>(o)])
+          std::fprintf(stderr, " %s %lld", outcome_name(static_cast<Outcome>(o)), s.counts[m][static_cast<size_t>(o)]);
+      std::fprintf(stderr, "\n");
+    }
+  }
+  if (a.json) emit(j.dump(2) + "\n");
+  return 0;
+}
+
 int cmd_check(const std::string& case_path, const std::vector<std::string>& sets, bool json) {
   using namespace tethersim;
+  if (is_campaign_file(case_path)) {
+    if (!sets.empty()) throw InputError("--set applies to cases; a campaign sets its case with [campaign] set");
+    const Campaign cam = read_campaign(case_path);
+    std::cerr << printable(case_path) << ": valid campaign, " << cam.total_samples() << " samples ("
+              << cam.grid_points() << " grid points x " << cam.samples << "), " << cam.models.size() << " model(s)\n";
+    if (json) emit(nlohmann::json{{"valid", true}, {"campaign", case_path}, {"samples", cam.total_samples()}}.dump() + "\n");
+    return 0;
+  }
   const Case c = read_case(case_path, sets);
   // What check accepts starts: the plant, its initial state and IDA's
   // consistent initial conditions are built as a run builds them.
@@ -142,6 +243,18 @@ int main(int argc, char** argv) {
 
   auto* keys = app.add_subcommand("keys", "print the case-key reference as a Markdown table");
 
+  SweepArgs sw;
+  auto* sweep = app.add_subcommand("sweep", "run a Monte Carlo / grid campaign over OpenMP threads into HDF5");
+  sweep->add_option("campaign", sw.campaign, "campaign file (TOML)")->required();
+  auto* sweep_out = sweep->add_option("-o,--output", sw.out, "campaign HDF5 file (default: CAMPAIGN stem .h5)");
+  sweep->add_option("--samples", sw.samples, "Monte Carlo repeats per grid point (replaces [campaign] samples)")
+      ->check(CLI::Range(1LL, 10000000LL));
+  sweep->add_option("--threads", sw.threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 1024));
+  sweep->add_flag("--resume", sw.resume, "continue from OUT.h5.partial without redoing finished samples");
+  sweep->add_flag("--quiet", sw.quiet, "no progress or summary on stderr");
+  sweep->add_flag("--json", sw.json, "print outcome counts and probabilities as one JSON object on stdout");
+  sweep->add_option("--range", sw.range, "run samples START:END only (a shard)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -157,8 +270,11 @@ int main(int argc, char** argv) {
   try {
     if ((run_out->count() > 0 || lin_out->count() > 0) && out.empty())
       throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
+    if (sweep_out->count() > 0 && sw.out.empty())
+      throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
     if (*run) return cmd_run(case_path, sets, out, json);
     if (*check) return cmd_check(case_path, sets, json);
+    if (*sweep) return cmd_sweep(sw);
     if (*lin) return cmd_linearize(case_path, sets, out, json);
     if (*keys) {
       emit(tethersim::schema_markdown());

@@ -140,6 +140,19 @@ class MetricsTracker {
     } else {
       m.min_tension_after_first_peak_N = std::min(*m.min_tension_after_first_peak_N, Tmin);
     }
+    m.peak_tension_drum_N = std::max(m.peak_tension_drum_N, p.tension(y, ds, 0));
+    m.peak_tension_target_N = std::max(m.peak_tension_target_N, p.tension(y, ds, p.layout().segments() - 1));
+    // Settling: the first observation after the last one outside the band.
+    const double dv = std::abs(p.delta_v(y));
+    if (!dv0_) {
+      dv0_ = dv;
+      m.initial_delta_v_mps = p.delta_v(y);
+    }
+    if (dv > kSettlingFraction * *dv0_) {
+      m.settling_time_s.reset();
+    } else if (!m.settling_time_s) {
+      m.settling_time_s = t;
+    }
     m.max_motor_voltage_V = std::max(m.max_motor_voltage_V, std::abs(p.motor_voltage(t, y, ds)));
     m.max_motor_current_A = std::max(m.max_motor_current_A, std::abs(y[p.layout().current()]));
   }
@@ -148,6 +161,7 @@ class MetricsTracker {
 
  private:
   bool first_peak_found_ = false;
+  std::optional<double> dv0_;  ///< |delta v| at t = 0 [m/s]
   double running_max_ = 0.0;
   double min_since_max_ = std::numeric_limits<double>::infinity();
 };
@@ -347,6 +361,9 @@ bool Run::break_overloaded(double t, const double* y, DiscreteState& ds, const P
       metrics_.m.peak_tension_N = T;
       metrics_.m.t_peak_tension_s = t;
     }
+    if (s == 0) metrics_.m.peak_tension_drum_N = std::max(metrics_.m.peak_tension_drum_N, T);
+    if (s == p.layout().segments() - 1)
+      metrics_.m.peak_tension_target_N = std::max(metrics_.m.peak_tension_target_N, T);
     ds.segment[static_cast<size_t>(s)] = SegmentMode::Broken;
     metrics_.m.rupture = true;
     if (!metrics_.m.rupture_time_s) metrics_.m.rupture_time_s = t;
@@ -564,13 +581,13 @@ void Run::restart_after_switch(double t) {
 void Run::check_budgets(double t) {
   const SolverCounters cnt = counters();
   if (cnt.steps > so_.max_steps)
-    throw LocatedRunError("step budget simulation.max_steps = " + std::to_string(so_.max_steps) + " exceeded" +
+    throw BudgetError("step budget simulation.max_steps = " + std::to_string(so_.max_steps) + " exceeded" +
                           where());
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();
   if (wall > so_.max_wall_s)
-    throw LocatedRunError("wall-time limit simulation.max_wall_time = " + fmt(so_.max_wall_s) + " s exceeded" +
+    throw BudgetError("wall-time limit simulation.max_wall_time = " + fmt(so_.max_wall_s) + " s exceeded" +
                           where());
-  if (opt_.cancel && opt_.cancel->load()) throw LocatedRunError("interrupted" + where());
+  if (opt_.cancel && opt_.cancel->load()) throw InterruptedError("interrupted" + where());
   if (opt_.progress) opt_.progress(t, so_.t_end);
 }
 
@@ -665,6 +682,41 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
     run.integrate();
   });
   return run.finish();
+}
+
+const char* run_status_name(RunStatus s) {
+  switch (s) {
+    case RunStatus::Ok: return "ok";
+    case RunStatus::InvalidInput: return "invalid_input";
+    case RunStatus::SolverFailure: return "solver_failure";
+    case RunStatus::BudgetExceeded: return "budget_exceeded";
+    case RunStatus::Interrupted: return "interrupted";
+  }
+  return "unknown";
+}
+
+RunAttempt try_simulate(const Case& c, const RunOptions& opt) noexcept {
+  RunAttempt a;
+  try {
+    a.result = simulate(c, opt);
+    a.status = RunStatus::Ok;
+  } catch (const InterruptedError& e) {
+    a.status = RunStatus::Interrupted;
+    a.message = e.what();
+  } catch (const BudgetError& e) {
+    a.status = RunStatus::BudgetExceeded;
+    a.message = e.what();
+  } catch (const InputError& e) {
+    a.status = RunStatus::InvalidInput;
+    a.message = e.what();
+  } catch (const std::bad_alloc&) {
+    a.status = RunStatus::SolverFailure;
+    a.message = "out of memory";
+  } catch (const std::exception& e) {
+    a.status = RunStatus::SolverFailure;
+    a.message = e.what();
+  }
+  return a;
 }
 
 void check_start(const Case& c) {

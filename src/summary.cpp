@@ -18,6 +18,9 @@ nlohmann::json run_summary_json(const Case& c, const RunResult& r) {
   j["case"] = c.name;
   j["peak_tension_N"] = m.peak_tension_N;
   j["t_peak_tension_s"] = m.t_peak_tension_s;
+  j["peak_tension_drum_N"] = m.peak_tension_drum_N;
+  j["peak_tension_target_N"] = m.peak_tension_target_N;
+  j["settling_time_s"] = opt(m.settling_time_s);
   j["first_slack_s"] = opt(m.first_slack_s);
   j["min_tension_after_first_peak_N"] = opt(m.min_tension_after_first_peak_N);
   j["collision"] = m.collision;

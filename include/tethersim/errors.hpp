@@ -27,4 +27,16 @@ class LocatedRunError : public RunError {
   using RunError::RunError;
 };
 
+/// The step budget or the wall-time limit was exceeded.
+class BudgetError : public LocatedRunError {
+ public:
+  using LocatedRunError::LocatedRunError;
+};
+
+/// The run was cancelled (SIGINT, SIGTERM, SIGHUP).
+class InterruptedError : public LocatedRunError {
+ public:
+  using LocatedRunError::LocatedRunError;
+};
+
 }  // namespace tethersim

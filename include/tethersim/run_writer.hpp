@@ -27,6 +27,10 @@ void check_output_path(const std::string& path, const std::vector<std::string>& 
 void write_run_file(const std::string& path, const Case& c, const RunResult& r,
                     const std::atomic<bool>* cancel = nullptr);
 
+/// The run file's contents under an HDF5 location (a file or a group):
+/// the campaign file keeps runs under /runs/<index>/<model>. `loc` is an hid_t.
+void write_run_group(long long loc, const Case& c, const RunResult& r);
+
 /// Bode data of W(s) (`tethersim linearize -o`): /frequency (nf) rad/s,
 /// /magnitude and /phase (nf, 2, 2), entry (i, j) = W_ij(j omega).
 void write_bode_file(const std::string& path, const Case& c, const std::vector<std::vector<Rational>>& W,

@@ -59,14 +59,19 @@ struct Event {
 
 /// The run summary of SPEC.md (`run --json`).
 struct RunMetrics {
-  double peak_tension_N = 0.0;
+  double peak_tension_N = 0.0;             ///< largest tension in any segment
   double t_peak_tension_s = 0.0;
+  double peak_tension_drum_N = 0.0;        ///< largest F_T (segment 0, what the controller regulates)
+  double peak_tension_target_N = 0.0;      ///< largest tension of the segment at the target
+  /// When |delta v| last entered 1 % of |delta v(0)| (kSettlingFraction); unset if outside at the end.
+  std::optional<double> settling_time_s;
   std::optional<double> first_slack_s;
   std::optional<double> min_tension_after_first_peak_N;
   bool collision = false;
   std::optional<double> collision_time_s;
   bool rupture = false;
   std::optional<double> rupture_time_s;
+  double initial_delta_v_mps = 0.0;        ///< delta v at t = 0
   double final_delta_v_mps = 0.0;
   double final_target_velocity_mps = 0.0;   ///< x component
   double deployed_length_final_m = 0.0;     ///< paid out since t = 0
@@ -74,6 +79,9 @@ struct RunMetrics {
   double max_motor_current_A = 0.0;         ///< max |I_a|
   double t_final_s = 0.0;
 };
+
+/// Band of |delta v| / |delta v(0)| that counts as settled.
+inline constexpr double kSettlingFraction = 0.01;
 
 struct RunResult {
   TimeSeries series;
@@ -101,6 +109,19 @@ struct RunOptions {
 /// the solver fails, the step budget, the wall-time limit or the output
 /// limit is exceeded; the message says where the run stood.
 RunResult simulate(const Case& c, const RunOptions& opt = {});
+
+/// How a run ended, for loops that must not throw (campaigns).
+enum class RunStatus : int { Ok = 0, InvalidInput = 1, SolverFailure = 2, BudgetExceeded = 3, Interrupted = 4 };
+const char* run_status_name(RunStatus s);
+
+struct RunAttempt {
+  RunStatus status = RunStatus::Ok;
+  std::string message;  ///< empty when ok; else what failed and where the run stood
+  RunResult result;     ///< valid when ok
+};
+
+/// simulate() without exceptions: every failure becomes a status and a message.
+RunAttempt try_simulate(const Case& c, const RunOptions& opt = {}) noexcept;
 
 /// Everything simulate() does before its first step: the plant, the initial
 /// state, ruptures at t = 0 and IDA's consistent initial conditions. Throws

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "support/test_cases.hpp"
 #include "tethersim/case_reader.hpp"
@@ -117,11 +118,13 @@ TEST(LumpedTether, BeadsOfASlackStretchPassThroughEachOther) {
   // through bead 2 at x = 100/3 m, and t_end puts IDA exactly there: the
   // slack segment between them has zero length and must not stop the run.
   const double t_cross = 100.0 / 3.0;
+  char t_end[64];
+  std::snprintf(t_end, sizeof t_end, "simulation.t_end=%.17g", t_cross);
   const RunResult r = simulate(from("paper_open_loop.toml",
                                     {"platform.fixed=true", "tether.segments=3", "tether.beads_start_at_rest=true",
                                      "target.velocity=[1,0,0]", "platform.position=[100,0,0]",
-                                     "simulation.max_steps=20000", "simulation.t_end=" + std::to_string(t_cross)}));
-  EXPECT_DOUBLE_EQ(r.metrics.t_final_s, std::stod(std::to_string(t_cross)));
+                                     "simulation.max_steps=20000", t_end}));
+  EXPECT_DOUBLE_EQ(r.metrics.t_final_s, t_cross);
   EXPECT_FALSE(r.metrics.collision);
 }
 

@@ -1,0 +1,147 @@
+#pragma once
+/// @file campaign.hpp
+/// Monte Carlo and grid campaigns (`tethersim sweep`): a campaign file names a
+/// base case, dispersions and grid keys; every sample runs each listed model
+/// (the single spring, N = 1, and the lumped tether) on the same draw.
+///
+/// Sample i's draws depend only on (seed, i, key) through Philox 4x32, so one
+/// thread, two threads or a resumed campaign give bit-identical datasets.
+/// Every run is a pure function of its case: threads share nothing but the
+/// read-only campaign.
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "tethersim/simulation.hpp"
+
+namespace tethersim {
+
+enum class Distribution { Normal, TruncatedNormal, Uniform, Lognormal, Choice };
+
+struct Dispersion {
+  std::string key;        ///< a case key, or "key[i]" for one component of a vector key
+  std::string case_key;   ///< the case key itself
+  int component = -1;     ///< 0..2 for a vector component, -1 otherwise
+  bool integer = false;   ///< the case key takes integers (values are rounded draws of choice only)
+  Distribution distribution = Distribution::Normal;
+  double mean = 0.0, std = 0.0;      ///< normal, truncated_normal
+  double min = 0.0, max = 0.0;       ///< uniform, truncated_normal
+  double mu = 0.0, sigma = 0.0;      ///< lognormal: ln X ~ N(mu, sigma)
+  std::vector<double> values;        ///< choice
+};
+
+struct GridAxis {
+  std::string key, case_key;
+  int component = -1;
+  bool integer = false;
+  std::vector<double> values;
+};
+
+enum class TetherModel { SingleSpring, Lumped };
+const char* model_name(TetherModel m);
+
+/// Outcome of one run of a sample (stored as its integer value).
+enum class Outcome : int {
+  Captured = 0,
+  SlackAfterCapture = 1,
+  Collision = 2,
+  Rupture = 3,
+  NotSettled = 4,
+  Failed = 5,
+  InvalidDraw = 6
+};
+inline constexpr int kOutcomes = 7;
+const char* outcome_name(Outcome o);
+
+struct Campaign {
+  std::string path;          ///< the campaign file
+  std::string toml;          ///< its text
+  std::string case_path;     ///< the base case, resolved against the campaign's directory
+  std::string case_text;     ///< its text
+  std::vector<std::string> case_set;  ///< [campaign] set: overrides of the base case
+  long long samples = 1;     ///< Monte Carlo repeats per grid point
+  uint64_t seed = 1;
+  std::vector<TetherModel> models;
+  int lumped_segments = 50;
+  long long keep_runs = 0;   ///< time series of the first K samples
+  /// |delta v(t_end)| above this fraction of |delta v(0)| is not settled.
+  double settle_fraction = kSettlingFraction;
+  std::vector<Dispersion> dispersions;
+  std::vector<GridAxis> grid;
+  std::map<std::string, Vec3> base_vectors;  ///< base-case values of the vector keys with a dispersed component
+
+  long long grid_points() const;           ///< product of the axis sizes (1 without a grid)
+  long long total_samples() const { return grid_points() * samples; }
+  /// The inputs of every sample, in order: dispersed keys, then grid keys.
+  std::vector<std::string> input_names() const;
+  /// Hash of what decides the datasets (campaign text, base case, samples, version), as hex.
+  std::string hash() const;
+};
+
+/// Reads and validates a campaign file; InputError (exit 2) names the file,
+/// the key and what was expected. `samples_override` > 0 replaces [campaign] samples.
+Campaign read_campaign(const std::string& path, long long samples_override = 0);
+/// Whether a TOML file is a campaign (has a [campaign] table).
+bool is_campaign_file(const std::string& path);
+
+/// The inputs of sample i (input_names() order) and its overrides of the base case.
+struct Draw {
+  long long grid_point = 0;
+  std::vector<double> inputs;
+  std::vector<std::string> overrides;  ///< "key=value", numbers at full precision
+};
+Draw draw_sample(const Campaign& c, long long i);
+
+/// Per-sample, per-model scalar results, by name (see metric_fields()).
+struct MetricField {
+  const char* name;
+  const char* unit;
+  double (*get)(const RunResult&);
+};
+/// Metrics a campaign stores for every run: the `run --json` numbers and the
+/// solver counters. One line each: JSON, HDF5 and statistics use this table.
+const std::vector<MetricField>& metric_fields();
+
+struct SampleResult {
+  RunStatus status = RunStatus::Ok;
+  Outcome outcome = Outcome::Failed;
+  std::string message;
+  std::vector<double> metrics;  ///< metric_fields() order; NaN when absent
+};
+
+/// Runs model m on sample i: builds the case from the draw and classifies
+/// the run. Never throws. `series` keeps the time series when asked.
+SampleResult run_sample(const Campaign& c, long long i, TetherModel m, const std::atomic<bool>* cancel,
+                        RunResult* series = nullptr, Case* case_out = nullptr);
+
+/// Outcome of a finished run: rupture, collision, slack after capture (a
+/// slack event, or all tether paid out), not settled, captured.
+Outcome classify(const RunResult& r, double settle_fraction);
+
+struct SweepOptions {
+  std::string output;              ///< OUT.h5; the checkpoint is OUT.h5.partial
+  int threads = 1;
+  bool resume = false;
+  long long range_begin = 0, range_end = -1;  ///< samples [begin, end); end -1 = all
+  double checkpoint_interval_s = 5.0;
+  const std::atomic<bool>* cancel = nullptr;
+  /// Progress: (done, total, failures so far, elapsed s); may be empty.
+  std::function<void(long long, long long, long long, double)> progress;
+};
+
+struct SweepSummary {
+  long long total = 0, done = 0, run_now = 0;
+  double wall_time_s = 0.0;
+  bool interrupted = false;
+  std::vector<std::vector<long long>> counts;  ///< [model][outcome]
+};
+
+/// Runs (or resumes) the campaign with OpenMP over samples and writes the
+/// campaign file. Interrupted: keeps a resumable checkpoint and says so.
+SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt);
+
+}  // namespace tethersim

@@ -1,0 +1,553 @@
+// Campaign files, sample draws and single sample runs (the sweep itself and
+// its file are in campaign_sweep.cpp).
+#include "tethersim/campaign.hpp"
+
+#include <Random123/boxmuller.hpp>
+#include <Random123/philox.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+
+#define TOML_EXCEPTIONS 1
+#include <toml++/toml.h>
+
+#include "tethersim/case_reader.hpp"
+#include "tethersim/case_schema.hpp"
+#include "tethersim/errors.hpp"
+#include "tethersim/text.hpp"
+
+namespace fs = std::filesystem;
+
+namespace tethersim {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+/// Most samples a campaign may hold (grid points x repeats).
+constexpr long long kMaxCampaignSamples = 10'000'000;
+/// Draws of a truncated normal before the sample counts as an invalid draw.
+constexpr int kMaxTruncationAttempts = 10000;
+/// Largest campaign file read.
+constexpr size_t kMaxCampaignBytes = 1u << 20;
+
+uint64_t fnv1a(const std::string& s) {
+  uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : s) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+/// Two independent 64-bit words for (seed, sample, key, attempt).
+std::pair<uint64_t, uint64_t> philox(uint64_t seed, uint64_t sample, uint64_t key_hash, uint32_t attempt) {
+  r123::Philox4x32 gen;
+  const r123::Philox4x32::key_type key = {{static_cast<uint32_t>(seed), static_cast<uint32_t>(seed >> 32)}};
+  const r123::Philox4x32::ctr_type ctr = {{static_cast<uint32_t>(sample), static_cast<uint32_t>(sample >> 32),
+                                           static_cast<uint32_t>(key_hash) ^ attempt,
+                                           static_cast<uint32_t>(key_hash >> 32)}};
+  const auto r = gen(ctr, key);
+  return {(static_cast<uint64_t>(r[0]) << 32) | r[1], (static_cast<uint64_t>(r[2]) << 32) | r[3]};
+}
+
+double uniform01(uint64_t u) { return (static_cast<double>(u >> 11) + 0.5) * 0x1.0p-53; }  // in (0, 1)
+
+std::string num(double x) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.17g", x);
+  return b;
+}
+
+[[noreturn]] void fail(const std::string& origin, const std::string& key, const std::string& what) {
+  throw InputError(origin + ": key '" + printable(key) + "': " + what);
+}
+
+/// Splits "target.velocity[1]" into the case key and the component.
+std::pair<std::string, int> split_component(const std::string& key) {
+  const auto b = key.find('[');
+  if (b == std::string::npos) return {key, -1};
+  if (key.size() != b + 3 || key[b + 2] != ']' || key[b + 1] < '0' || key[b + 1] > '2') return {key, -2};
+  return {key.substr(0, b), key[b + 1] - '0'};
+}
+
+/// Validates a dispersed or gridded key against the case schema.
+const KeySpec& check_key(const std::string& origin, const std::string& where, const std::string& key,
+                         std::string& case_key, int& component) {
+  auto [ck, comp] = split_component(key);
+  if (comp == -2) fail(origin, where, "'" + printable(key) + "': a component is written key[0], key[1] or key[2]");
+  const KeySpec* spec = find_key(ck);
+  if (!spec) fail(origin, where, "'" + printable(ck) + "' is not a case key (see tethersim keys)");
+  if (spec->kind == KeyKind::Bool) fail(origin, where, "'" + ck + "' is a boolean: it cannot be dispersed");
+  if (spec->kind == KeyKind::Vector3 && comp < 0)
+    fail(origin, where, "'" + ck + "' is a vector: disperse one component, e.g. " + ck + "[0]");
+  if (spec->kind != KeyKind::Vector3 && comp >= 0) fail(origin, where, "'" + ck + "' is not a vector key");
+  case_key = ck;
+  component = comp;
+  return *spec;
+}
+
+double get_number(const toml::table& t, const std::string& origin, const std::string& where, const char* name) {
+  const toml::node* n = t.get(name);
+  if (!n) fail(origin, where + "." + name, "missing; expected a finite number");
+  double v = kNaN;
+  if (auto f = n->as_floating_point()) v = f->get();
+  if (auto i = n->as_integer()) v = static_cast<double>(i->get());
+  if (!std::isfinite(v)) fail(origin, where + "." + name, "expected a finite number");
+  return v;
+}
+
+std::vector<double> get_numbers(const toml::table& t, const std::string& origin, const std::string& where,
+                                const char* name) {
+  const toml::array* a = t.get_as<toml::array>(name);
+  if (!a) fail(origin, where + "." + name, "expected an array of finite numbers");
+  std::vector<double> v;
+  for (const toml::node& n : *a) {
+    double x = kNaN;
+    if (auto f = n.as_floating_point()) x = f->get();
+    if (auto i = n.as_integer()) x = static_cast<double>(i->get());
+    if (!std::isfinite(x)) fail(origin, where + "." + name, "expected an array of finite numbers");
+    v.push_back(x);
+  }
+  return v;
+}
+
+void only_keys(const toml::table& t, const std::string& origin, const std::string& where,
+               const std::set<std::string>& allowed) {
+  for (auto&& [k, v] : t) {
+    (void)v;
+    if (!allowed.count(std::string(k.str()))) {
+      std::string list;
+      for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
+      throw InputError(origin + ": unknown key '" + printable(where + "." + std::string(k.str())) + "'; keys are " + list);
+    }
+  }
+}
+
+std::string read_text(const std::string& path, const std::string& what) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) throw InputError(printable(path) + ": no such " + what + " (expected a TOML file)");
+  if (fs::file_size(path, ec) > kMaxCampaignBytes * 16)
+    throw InputError(printable(path) + ": " + what + " larger than 16 MiB");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(printable(path) + ": cannot open the " + what);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// The base value of a vector key in the base case.
+Vec3 base_vector(const Campaign& c, const std::string& case_key) {
+  const Case base = parse_case(c.case_text, c.case_path, c.case_set);
+  const toml::table t = toml::parse(base.toml);
+  const auto dot = case_key.find('.');
+  const toml::array* a = nullptr;
+  if (const toml::table* s = t.get_as<toml::table>(case_key.substr(0, dot))) a = s->get_as<toml::array>(case_key.substr(dot + 1));
+  Vec3 v = Vec3::Zero();
+  if (a && a->size() == 3)
+    for (int j = 0; j < 3; ++j) {
+      const toml::node& n = *a->get(static_cast<size_t>(j));
+      v[j] = n.is_integer() ? static_cast<double>(n.as_integer()->get()) : n.as_floating_point()->get();
+    }
+  else if (const KeySpec* k = find_key(case_key); k && k->default_value)
+    v = std::get<Vec3>(*k->default_value);
+  return v;
+}
+
+}  // namespace
+
+const char* model_name(TetherModel m) { return m == TetherModel::SingleSpring ? "single_spring" : "lumped"; }
+
+const char* outcome_name(Outcome o) {
+  switch (o) {
+    case Outcome::Captured: return "captured";
+    case Outcome::SlackAfterCapture: return "slack_after_capture";
+    case Outcome::Collision: return "collision";
+    case Outcome::Rupture: return "rupture";
+    case Outcome::NotSettled: return "not_settled";
+    case Outcome::Failed: return "failed";
+    case Outcome::InvalidDraw: return "invalid_draw";
+  }
+  return "unknown";
+}
+
+long long Campaign::grid_points() const {
+  long long n = 1;
+  for (const GridAxis& g : grid) n *= static_cast<long long>(g.values.size());
+  return n;
+}
+
+std::vector<std::string> Campaign::input_names() const {
+  std::vector<std::string> v;
+  for (const Dispersion& d : dispersions) v.push_back(d.key);
+  for (const GridAxis& g : grid) v.push_back(g.key);
+  return v;
+}
+
+std::string Campaign::hash() const {
+  std::string s = toml + '\x1f' + case_text + '\x1f' + std::to_string(samples) + '\x1f' + TETHERSIM_VERSION;
+  for (const std::string& o : case_set) s += '\x1f' + o;
+  char b[24];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(fnv1a(s)));
+  return b;
+}
+
+bool is_campaign_file(const std::string& path) {
+  try {
+    const toml::table t = toml::parse(read_text(path, "file"), std::string_view{path});
+    return t.contains("campaign");
+  } catch (...) {
+    return false;
+  }
+}
+
+Campaign read_campaign(const std::string& path, long long samples_override) {
+  Campaign c;
+  c.path = path;
+  c.toml = read_text(path, "campaign file");
+  const std::string origin = printable(path);
+  toml::table root;
+  try {
+    root = toml::parse(c.toml, std::string_view{path});
+  } catch (const toml::parse_error& e) {
+    const auto& w = e.source().begin;
+    throw InputError(origin + ":" + std::to_string(w.line) + ":" + std::to_string(w.column) +
+                     ": TOML syntax error: " + printable(e.description()));
+  }
+  only_keys(root, origin, "", {"campaign", "dispersion", "grid"});
+  const toml::table* cam = root.get_as<toml::table>("campaign");
+  if (!cam) throw InputError(origin + ": missing [campaign] table");
+  only_keys(*cam, origin, "campaign",
+            {"case", "samples", "seed", "models", "lumped_segments", "keep_runs", "settle_fraction", "set"});
+  auto integer = [&](const char* name, long long lo, long long hi, long long def) {
+    const toml::node* n = cam->get(name);
+    if (!n) return def;
+    const auto* i = n->as_integer();
+    if (!i || i->get() < lo || i->get() > hi)
+      fail(origin, std::string("campaign.") + name,
+           "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return static_cast<long long>(i->get());
+  };
+  const auto* case_node = cam->get_as<std::string>("case");
+  if (!case_node) fail(origin, "campaign.case", "missing; expected the base case file, relative to this file");
+  const fs::path cp = fs::path(case_node->get()).is_absolute() ? fs::path(case_node->get())
+                                                               : fs::path(path).parent_path() / case_node->get();
+  c.case_path = cp.lexically_normal().string();
+  c.samples = samples_override > 0 ? samples_override : integer("samples", 1, kMaxCampaignSamples, 1);
+  c.seed = static_cast<uint64_t>(integer("seed", 0, std::numeric_limits<long long>::max(), 1));
+  c.lumped_segments = static_cast<int>(integer("lumped_segments", 2, kMaxSegments, 50));
+  c.keep_runs = integer("keep_runs", 0, 1000, 0);
+  if (const toml::node* n = cam->get("settle_fraction")) {
+    const double v = n->is_number() ? n->value<double>().value_or(kNaN) : kNaN;
+    if (!(v > 0.0 && v <= 1.0)) fail(origin, "campaign.settle_fraction", "expected a number in (0, 1]");
+    c.settle_fraction = v;
+  }
+  if (const toml::node* n = cam->get("set")) {
+    const toml::array* a = n->as_array();
+    if (!a) fail(origin, "campaign.set", "expected an array of \"KEY=VALUE\" strings");
+    for (const toml::node& e : *a) {
+      if (!e.is_string()) fail(origin, "campaign.set", "expected an array of \"KEY=VALUE\" strings");
+      c.case_set.push_back(e.as_string()->get());
+    }
+  }
+  if (const toml::node* n = cam->get("models")) {
+    const toml::array* a = n->as_array();
+    if (!a || a->empty()) fail(origin, "campaign.models", "expected a non-empty array of \"single_spring\", \"lumped\"");
+    for (const toml::node& e : *a) {
+      const std::string m = e.is_string() ? e.as_string()->get() : "";
+      TetherModel mm;
+      if (m == "single_spring") mm = TetherModel::SingleSpring;
+      else if (m == "lumped") mm = TetherModel::Lumped;
+      else fail(origin, "campaign.models", "expected \"single_spring\" or \"lumped\", got '" + printable(m) + "'");
+      for (TetherModel x : c.models)
+        if (x == mm) fail(origin, "campaign.models", "'" + m + "' listed twice");
+      c.models.push_back(mm);
+    }
+  } else {
+    c.models = {TetherModel::SingleSpring, TetherModel::Lumped};
+  }
+  try {
+    c.case_text = read_text(c.case_path, "case file");
+    parse_case(c.case_text, c.case_path, c.case_set);  // the base case itself must be valid
+  } catch (const InputError& e) {
+    throw InputError(origin + ": key 'campaign.case': " + e.what());
+  }
+
+  std::set<std::string> seen;
+  auto claim = [&](const std::string& where, const std::string& key) {
+    if (!seen.insert(key).second) fail(origin, where, "'" + printable(key) + "' is dispersed or gridded twice");
+  };
+  if (const toml::node* n = root.get("dispersion")) {
+    const toml::array* a = n->as_array();
+    if (!a) fail(origin, "dispersion", "expected [[dispersion]] tables");
+    int idx = 0;
+    for (const toml::node& e : *a) {
+      const std::string where = "dispersion[" + std::to_string(idx++) + "]";
+      const toml::table* t = e.as_table();
+      if (!t) fail(origin, where, "expected a table");
+      only_keys(*t, origin, where, {"key", "distribution", "mean", "std", "min", "max", "mu", "sigma", "values"});
+      Dispersion d;
+      const auto* k = t->get_as<std::string>("key");
+      if (!k) fail(origin, where + ".key", "missing; expected a case key such as \"target.mass\"");
+      d.key = k->get();
+      const KeySpec& spec = check_key(origin, where + ".key", d.key, d.case_key, d.component);
+      d.integer = spec.kind == KeyKind::Integer;
+      claim(where + ".key", d.key);
+      const auto* dist = t->get_as<std::string>("distribution");
+      const std::string dn = dist ? dist->get() : "";
+      if (dn == "normal" || dn == "truncated_normal") {
+        d.distribution = dn == "normal" ? Distribution::Normal : Distribution::TruncatedNormal;
+        d.mean = get_number(*t, origin, where, "mean");
+        d.std = get_number(*t, origin, where, "std");
+        if (!(d.std > 0.0)) fail(origin, where + ".std", "expected a number > 0");
+        if (d.distribution == Distribution::TruncatedNormal) {
+          d.min = get_number(*t, origin, where, "min");
+          d.max = get_number(*t, origin, where, "max");
+          if (!(d.min < d.max)) fail(origin, where + ".max", "expected max > min");
+          // Resampling must accept often enough: at least 1e-3 of the mass inside.
+          const double pin = 0.5 * (std::erf((d.max - d.mean) / (d.std * std::sqrt(2.0))) -
+                                    std::erf((d.min - d.mean) / (d.std * std::sqrt(2.0))));
+          if (!(pin >= 1e-3))
+            fail(origin, where, "[min, max] holds " + num(pin) + " of the normal's mass (at least 1e-3 needed)");
+        }
+      } else if (dn == "uniform") {
+        d.distribution = Distribution::Uniform;
+        d.min = get_number(*t, origin, where, "min");
+        d.max = get_number(*t, origin, where, "max");
+        if (!(d.min < d.max)) fail(origin, where + ".max", "expected max > min");
+      } else if (dn == "lognormal") {
+        d.distribution = Distribution::Lognormal;
+        d.mu = get_number(*t, origin, where, "mu");
+        d.sigma = get_number(*t, origin, where, "sigma");
+        if (!(d.sigma > 0.0)) fail(origin, where + ".sigma", "expected a number > 0 (std of ln X)");
+      } else if (dn == "choice") {
+        d.distribution = Distribution::Choice;
+        d.values = get_numbers(*t, origin, where, "values");
+        if (d.values.empty()) fail(origin, where + ".values", "expected a non-empty array");
+      } else {
+        fail(origin, where + ".distribution",
+             "expected normal, truncated_normal, uniform, lognormal or choice, got '" + printable(dn) + "'");
+      }
+      c.dispersions.push_back(d);
+    }
+  }
+  if (const toml::node* n = root.get("grid")) {
+    const toml::array* a = n->as_array();
+    if (!a) fail(origin, "grid", "expected [[grid]] tables");
+    int idx = 0;
+    for (const toml::node& e : *a) {
+      const std::string where = "grid[" + std::to_string(idx++) + "]";
+      const toml::table* t = e.as_table();
+      if (!t) fail(origin, where, "expected a table");
+      only_keys(*t, origin, where, {"key", "values", "linspace", "logspace"});
+      GridAxis g;
+      const auto* k = t->get_as<std::string>("key");
+      if (!k) fail(origin, where + ".key", "missing; expected a case key");
+      g.key = k->get();
+      const KeySpec& spec = check_key(origin, where + ".key", g.key, g.case_key, g.component);
+      g.integer = spec.kind == KeyKind::Integer;
+      claim(where + ".key", g.key);
+      const int given = t->contains("values") + t->contains("linspace") + t->contains("logspace");
+      if (given != 1) fail(origin, where, "expected exactly one of values, linspace = [a, b, n], logspace = [a, b, n]");
+      if (t->contains("values")) {
+        g.values = get_numbers(*t, origin, where, "values");
+      } else {
+        const bool lg = t->contains("logspace");
+        const std::vector<double> p = get_numbers(*t, origin, where, lg ? "logspace" : "linspace");
+        const std::string w = where + (lg ? ".logspace" : ".linspace");
+        if (p.size() != 3 || p[2] < 1 || p[2] != std::floor(p[2]) || p[2] > 100000)
+          fail(origin, w, "expected [first, last, n] with n a whole number in [1, 100000]");
+        if (lg && !(p[0] > 0.0 && p[1] > 0.0)) fail(origin, w, "expected positive first and last values");
+        const int m = static_cast<int>(p[2]);
+        for (int j = 0; j < m; ++j) {
+          const double f = m == 1 ? 0.0 : static_cast<double>(j) / (m - 1);
+          g.values.push_back(lg ? std::exp(std::log(p[0]) + f * (std::log(p[1]) - std::log(p[0])))
+                                : p[0] + f * (p[1] - p[0]));
+        }
+      }
+      if (g.values.empty()) fail(origin, where + ".values", "expected a non-empty array");
+      c.grid.push_back(g);
+    }
+  }
+  for (const Dispersion& d : c.dispersions)
+    if (d.component >= 0) c.base_vectors[d.case_key] = base_vector(c, d.case_key);
+  for (const GridAxis& g : c.grid)
+    if (g.component >= 0) c.base_vectors[g.case_key] = base_vector(c, g.case_key);
+  // Keys the models set themselves.
+  if (seen.count("tether.segments")) fail(origin, "dispersion", "tether.segments is set by the models");
+  const double total = static_cast<double>(c.grid_points()) * static_cast<double>(c.samples);
+  if (total > static_cast<double>(kMaxCampaignSamples))
+    fail(origin, "campaign.samples", "grid points x samples = " + num(total) + " exceeds the limit of " +
+                                         std::to_string(kMaxCampaignSamples));
+  return c;
+}
+
+Draw draw_sample(const Campaign& c, long long i) {
+  Draw d;
+  const uint64_t ui = static_cast<uint64_t>(i);
+  d.grid_point = i / c.samples;
+  std::map<std::string, Vec3> vectors;        // vector keys with one or more components set
+  std::map<std::string, double> scalars;
+  std::map<std::string, bool> integer_key;
+  auto put = [&](const std::string& case_key, int comp, bool integer, double v) {
+    if (comp >= 0) {
+      auto it = vectors.find(case_key);
+      if (it == vectors.end()) it = vectors.emplace(case_key, c.base_vectors.at(case_key)).first;
+      it->second[comp] = v;
+    } else {
+      scalars[case_key] = integer ? std::round(v) : v;
+      integer_key[case_key] = integer;
+    }
+  };
+  for (const Dispersion& ds : c.dispersions) {
+    const uint64_t kh = fnv1a(ds.key);
+    double v = kNaN;
+    switch (ds.distribution) {
+      case Distribution::Normal: {
+        const auto [a, b] = philox(c.seed, ui, kh, 0);
+        v = ds.mean + ds.std * r123::boxmuller(a, b).x;
+        break;
+      }
+      case Distribution::TruncatedNormal:
+        // Resampled, never clamped: the next attempt is a fresh counter.
+        for (uint32_t k = 0; k < static_cast<uint32_t>(kMaxTruncationAttempts); ++k) {
+          const auto [a, b] = philox(c.seed, ui, kh, k);
+          const double x = ds.mean + ds.std * r123::boxmuller(a, b).x;
+          if (x >= ds.min && x <= ds.max) {
+            v = x;
+            break;
+          }
+        }
+        break;
+      case Distribution::Uniform:
+        v = ds.min + (ds.max - ds.min) * uniform01(philox(c.seed, ui, kh, 0).first);
+        break;
+      case Distribution::Lognormal: {
+        const auto [a, b] = philox(c.seed, ui, kh, 0);
+        v = std::exp(ds.mu + ds.sigma * r123::boxmuller(a, b).x);
+        break;
+      }
+      case Distribution::Choice: {
+        const double u = uniform01(philox(c.seed, ui, kh, 0).first);
+        v = ds.values[std::min(ds.values.size() - 1, static_cast<size_t>(u * static_cast<double>(ds.values.size())))];
+        break;
+      }
+    }
+    if (ds.integer) v = std::round(v);
+    d.inputs.push_back(v);
+    put(ds.case_key, ds.component, ds.integer, v);
+  }
+  long long g = d.grid_point;
+  std::vector<double> grid_values(c.grid.size());
+  for (size_t a = c.grid.size(); a-- > 0;) {  // the last axis varies fastest
+    const long long n = static_cast<long long>(c.grid[a].values.size());
+    grid_values[a] = c.grid[a].values[static_cast<size_t>(g % n)];
+    g /= n;
+  }
+  for (size_t a = 0; a < c.grid.size(); ++a) {
+    const double v = c.grid[a].integer ? std::round(grid_values[a]) : grid_values[a];
+    d.inputs.push_back(v);
+    put(c.grid[a].case_key, c.grid[a].component, c.grid[a].integer, v);
+  }
+  // A sample's sensor noise: its own seed from (seed, i), unless dispersed.
+  if (!scalars.count("sensors.seed")) {
+    const uint64_t s = philox(c.seed, ui, fnv1a("sensors.seed"), 0).first >> 2;  // < 2^62 < 9e18
+    d.overrides.push_back("sensors.seed=" + std::to_string(s));
+  }
+  for (const auto& [k, v] : scalars) {
+    if (integer_key[k] && std::isfinite(v))
+      d.overrides.push_back(k + "=" + std::to_string(static_cast<long long>(v)));
+    else
+      d.overrides.push_back(k + "=" + num(v));  // nan: the case reader refuses it (an invalid draw)
+  }
+  for (const auto& [k, v] : vectors) d.overrides.push_back(k + "=[" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + "]");
+  return d;
+}
+
+const std::vector<MetricField>& metric_fields() {
+  static const std::vector<MetricField> fields = {
+      {"peak_tension_N", "N", [](const RunResult& r) { return r.metrics.peak_tension_N; }},
+      {"t_peak_tension_s", "s", [](const RunResult& r) { return r.metrics.t_peak_tension_s; }},
+      {"peak_tension_drum_N", "N", [](const RunResult& r) { return r.metrics.peak_tension_drum_N; }},
+      {"peak_tension_target_N", "N", [](const RunResult& r) { return r.metrics.peak_tension_target_N; }},
+      {"settling_time_s", "s", [](const RunResult& r) { return r.metrics.settling_time_s.value_or(kNaN); }},
+      {"first_slack_s", "s", [](const RunResult& r) { return r.metrics.first_slack_s.value_or(kNaN); }},
+      {"min_tension_after_first_peak_N", "N",
+       [](const RunResult& r) { return r.metrics.min_tension_after_first_peak_N.value_or(kNaN); }},
+      {"collision_time_s", "s", [](const RunResult& r) { return r.metrics.collision_time_s.value_or(kNaN); }},
+      {"rupture_time_s", "s", [](const RunResult& r) { return r.metrics.rupture_time_s.value_or(kNaN); }},
+      {"initial_delta_v_mps", "m/s", [](const RunResult& r) { return r.metrics.initial_delta_v_mps; }},
+      {"final_delta_v_mps", "m/s", [](const RunResult& r) { return r.metrics.final_delta_v_mps; }},
+      {"final_target_velocity_mps", "m/s", [](const RunResult& r) { return r.metrics.final_target_velocity_mps; }},
+      {"deployed_length_final_m", "m", [](const RunResult& r) { return r.metrics.deployed_length_final_m; }},
+      {"max_motor_voltage_V", "V", [](const RunResult& r) { return r.metrics.max_motor_voltage_V; }},
+      {"max_motor_current_A", "A", [](const RunResult& r) { return r.metrics.max_motor_current_A; }},
+      {"t_final_s", "s", [](const RunResult& r) { return r.metrics.t_final_s; }},
+      {"events", "-", [](const RunResult& r) { return static_cast<double>(r.events.size()); }},
+      {"steps", "-", [](const RunResult& r) { return static_cast<double>(r.counters.steps); }},
+      {"residual_evals", "-", [](const RunResult& r) { return static_cast<double>(r.counters.residual_evals); }},
+      {"jacobian_evals", "-", [](const RunResult& r) { return static_cast<double>(r.counters.jacobian_evals); }},
+      {"nonlinear_iters", "-", [](const RunResult& r) { return static_cast<double>(r.counters.nonlinear_iters); }},
+      {"error_test_fails", "-", [](const RunResult& r) { return static_cast<double>(r.counters.error_test_fails); }},
+      {"nonlinear_conv_fails", "-",
+       [](const RunResult& r) { return static_cast<double>(r.counters.nonlinear_conv_fails); }},
+      {"reinits", "-", [](const RunResult& r) { return static_cast<double>(r.counters.reinits); }},
+  };
+  return fields;
+}
+
+Outcome classify(const RunResult& r, double settle_fraction) {
+  const RunMetrics& m = r.metrics;
+  if (m.rupture) return Outcome::Rupture;
+  if (m.collision) return Outcome::Collision;
+  bool all_paid_out = false;
+  for (const Event& e : r.events) all_paid_out |= e.kind == "tether_end";
+  if (m.first_slack_s || all_paid_out) return Outcome::SlackAfterCapture;
+  if (std::abs(m.final_delta_v_mps) > settle_fraction * std::abs(m.initial_delta_v_mps)) return Outcome::NotSettled;
+  return Outcome::Captured;
+}
+
+SampleResult run_sample(const Campaign& c, long long i, TetherModel model, const std::atomic<bool>* cancel,
+                        RunResult* series, Case* case_out) {
+  SampleResult s;
+  s.metrics.assign(metric_fields().size(), kNaN);
+  std::vector<std::string> set = c.case_set;
+  const Draw d = draw_sample(c, i);
+  set.insert(set.end(), d.overrides.begin(), d.overrides.end());
+  set.push_back("tether.segments=" + std::to_string(model == TetherModel::Lumped ? c.lumped_segments : 1));
+  Case kase;
+  try {
+    kase = parse_case(c.case_text, c.case_path, set);
+  } catch (const InputError& e) {
+    s.status = RunStatus::InvalidInput;
+    s.outcome = Outcome::InvalidDraw;
+    s.message = e.what();
+    return s;
+  } catch (const std::exception& e) {
+    s.status = RunStatus::InvalidInput;
+    s.outcome = Outcome::InvalidDraw;
+    s.message = e.what();
+    return s;
+  }
+  RunOptions opt;
+  opt.cancel = cancel;
+  opt.store_series = series != nullptr;
+  RunAttempt a = try_simulate(kase, opt);
+  s.status = a.status;
+  s.message = a.message;
+  if (a.status != RunStatus::Ok) {
+    s.outcome = a.status == RunStatus::InvalidInput ? Outcome::InvalidDraw : Outcome::Failed;
+    return s;
+  }
+  s.outcome = classify(a.result, c.settle_fraction);
+  for (size_t k = 0; k < metric_fields().size(); ++k) s.metrics[k] = metric_fields()[k].get(a.result);
+  if (series) *series = std::move(a.result);
+  if (case_out) *case_out = std::move(kase);
+  return s;
+}
+
+}  // namespace tethersim

@@ -1,0 +1,345 @@
+// The sweep: OpenMP over samples, checkpoints, resume, statistics and the
+// campaign HDF5 file.
+#include <omp.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <map>
+
+#include "hdf5_io.hpp"
+#include "tethersim/campaign.hpp"
+#include "tethersim/errors.hpp"
+#include "tethersim/run_writer.hpp"
+#include "tethersim/statistics.hpp"
+#include "tethersim/text.hpp"
+
+namespace fs = std::filesystem;
+
+namespace tethersim {
+namespace {
+
+using namespace h5;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// Everything the sweep has for its range: rows per (sample, model).
+struct Table {
+  long long begin = 0, end = 0;
+  std::vector<std::vector<SampleResult>> rows;  ///< [sample - begin][model]
+  std::vector<unsigned char> done;
+  size_t size() const { return done.size(); }
+};
+
+std::string outcome_names() {
+  std::string s;
+  for (int k = 0; k < kOutcomes; ++k) s += std::string(k ? "," : "") + outcome_name(static_cast<Outcome>(k));
+  return s;
+}
+
+void write_samples(hid_t file, const Campaign& c, const Table& t) {
+  const size_t n = t.size();
+  Handle g = group(file, "samples");
+  std::vector<long long> index(n), done(n);
+  for (size_t i = 0; i < n; ++i) {
+    index[i] = t.begin + static_cast<long long>(i);
+    done[i] = t.done[i];
+  }
+  int_dataset(g.get(), "index", index, "-");
+  int_dataset(g.get(), "done", done, "1: finished");
+  const std::vector<std::string> names = c.input_names();
+  std::vector<std::vector<double>> inputs(names.size(), std::vector<double>(n));
+  std::vector<long long> grid_point(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Draw d = draw_sample(c, index[i]);
+    grid_point[i] = d.grid_point;
+    for (size_t k = 0; k < names.size(); ++k) inputs[k][i] = d.inputs[k];
+  }
+  if (!c.grid.empty()) int_dataset(g.get(), "grid_point", grid_point, "-");
+  {
+    Handle in = group(g.get(), "inputs");
+    for (size_t k = 0; k < names.size(); ++k) {
+      std::string unit = "-";
+      const std::string key = names[k].substr(0, names[k].find('['));
+      if (const KeySpec* spec = find_key(key)) unit = spec->unit;
+      dataset(in.get(), names[k].c_str(), {n}, inputs[k], unit);
+    }
+  }
+  for (size_t m = 0; m < c.models.size(); ++m) {
+    Handle mg = group(g.get(), model_name(c.models[m]));
+    std::vector<long long> status(n), outcome(n);
+    std::vector<std::string> message(n);
+    for (size_t i = 0; i < n; ++i) {
+      const SampleResult& r = t.rows[i][m];
+      status[i] = t.done[i] ? static_cast<long long>(r.status) : -1;
+      outcome[i] = t.done[i] ? static_cast<long long>(r.outcome) : -1;
+      message[i] = t.done[i] ? r.message : "";
+    }
+    int_dataset(mg.get(), "status", status, "0 ok, 1 invalid input, 2 solver failure, 3 budget exceeded, -1 not run");
+    string_dataset(mg.get(), "message", message);
+    int_dataset(mg.get(), "outcome", outcome, "-");
+    {
+      Handle ds(H5Dopen2(mg.get(), "outcome", H5P_DEFAULT), H5Dclose, "opening outcome");
+      string_attribute(ds.get(), "names", outcome_names());
+    }
+    const auto& fields = metric_fields();
+    for (size_t k = 0; k < fields.size(); ++k) {
+      std::vector<double> v(n, kNaN);
+      for (size_t i = 0; i < n; ++i)
+        if (t.done[i]) v[i] = t.rows[i][m].metrics[k];
+      dataset(mg.get(), fields[k].name, {n}, v, fields[k].unit);
+    }
+  }
+}
+
+void write_root(hid_t file, const Campaign& c, const Table& t, bool complete) {
+  string_attribute(file, "tethersim_version", TETHERSIM_VERSION);
+  string_attribute(file, "campaign", c.toml);
+  string_attribute(file, "campaign_hash", c.hash());
+  string_attribute(file, "case", c.case_text);
+  number_attribute(file, "seed", static_cast<long long>(c.seed));
+  number_attribute(file, "samples_total", c.total_samples());
+  number_attribute(file, "range_begin", t.begin);
+  number_attribute(file, "range_end", t.end);
+  number_attribute(file, "complete", static_cast<long long>(complete));
+  std::string models;
+  for (TetherModel m : c.models) models += std::string(models.empty() ? "" : ",") + model_name(m);
+  string_attribute(file, "models", models);
+}
+
+void write_statistics(hid_t file, const Campaign& c, const Table& t) {
+  const auto& fields = metric_fields();
+  const size_t n = t.size();
+  Handle st = group(file, "statistics");
+  auto metric = [&](size_t m, size_t k) {
+    std::vector<double> v(n, kNaN);
+    for (size_t i = 0; i < n; ++i)
+      if (t.rows[i][m].status == RunStatus::Ok) v[i] = t.rows[i][m].metrics[k];
+    return v;
+  };
+  for (size_t m = 0; m < c.models.size(); ++m) {
+    Handle mg = group(st.get(), model_name(c.models[m]));
+    for (size_t k = 0; k < fields.size(); ++k) {
+      const Summary s = summarize(metric(m, k));
+      Handle g = group(mg.get(), fields[k].name);
+      number_attribute(g.get(), "count", static_cast<long long>(s.count));
+      for (auto [name, v] : {std::pair{"mean", s.mean}, {"std", s.std}, {"min", s.min}, {"max", s.max},
+                             {"p01", s.p01}, {"p50", s.p50}, {"p99", s.p99}})
+        number_attribute(g.get(), name, v);
+      string_attribute(g.get(), "units", fields[k].unit);
+    }
+    std::vector<long long> counts(kOutcomes, 0);
+    for (size_t i = 0; i < n; ++i) ++counts[static_cast<size_t>(t.rows[i][m].outcome)];
+    std::vector<double> table;
+    for (int o = 0; o < kOutcomes; ++o) {
+      const Interval w = wilson(static_cast<size_t>(counts[static_cast<size_t>(o)]), n);
+      table.insert(table.end(), {w.p, w.lo, w.hi});
+    }
+    dataset(mg.get(), "outcomes", {static_cast<hsize_t>(kOutcomes), 3}, table,
+            "probability, 95 % Wilson interval low, high");
+    Handle ds(H5Dopen2(mg.get(), "outcomes", H5P_DEFAULT), H5Dclose, "opening outcomes");
+    string_attribute(ds.get(), "rows", outcome_names());
+    int_dataset(mg.get(), "outcome_counts", counts, "samples");
+  }
+  // Paired differences lumped - single_spring on the same draws.
+  const auto ss = std::find(c.models.begin(), c.models.end(), TetherModel::SingleSpring);
+  const auto lu = std::find(c.models.begin(), c.models.end(), TetherModel::Lumped);
+  if (ss != c.models.end() && lu != c.models.end()) {
+    const size_t a = static_cast<size_t>(ss - c.models.begin()), b = static_cast<size_t>(lu - c.models.begin());
+    Handle pg = group(st.get(), "paired");
+    size_t disagree = 0;
+    for (size_t i = 0; i < n; ++i) disagree += t.rows[i][a].outcome != t.rows[i][b].outcome;
+    number_attribute(pg.get(), "outcome_disagreement", n ? static_cast<double>(disagree) / static_cast<double>(n) : kNaN);
+    string_attribute(pg.get(), "definition", "lumped - single_spring per sample; outcome_disagreement: fraction of samples whose outcomes differ");
+    for (size_t k = 0; k < fields.size(); ++k) {
+      const std::vector<double> x = metric(a, k), y = metric(b, k);
+      std::vector<double> d(n);
+      for (size_t i = 0; i < n; ++i) d[i] = y[i] - x[i];
+      const Summary s = summarize(d);
+      Handle g = group(pg.get(), fields[k].name);
+      number_attribute(g.get(), "count", static_cast<long long>(s.count));
+      number_attribute(g.get(), "mean", s.mean);
+      number_attribute(g.get(), "p01", s.p01);
+      number_attribute(g.get(), "p99", s.p99);
+      string_attribute(g.get(), "units", fields[k].unit);
+    }
+  }
+  // Spearman rank correlation of every input with every metric.
+  const std::vector<std::string> names = c.input_names();
+  if (!names.empty()) {
+    std::vector<std::vector<double>> inputs(names.size(), std::vector<double>(n));
+    for (size_t i = 0; i < n; ++i) {
+      const Draw d = draw_sample(c, t.begin + static_cast<long long>(i));
+      for (size_t k = 0; k < names.size(); ++k) inputs[k][i] = d.inputs[k];
+    }
+    Handle sg = group(st.get(), "sensitivity");
+    std::string metric_list, input_list;
+    for (const auto& f : fields) metric_list += std::string(metric_list.empty() ? "" : ",") + f.name;
+    for (const auto& s : names) input_list += std::string(input_list.empty() ? "" : ",") + s;
+    string_attribute(sg.get(), "inputs", input_list);
+    string_attribute(sg.get(), "metrics", metric_list);
+    for (size_t m = 0; m < c.models.size(); ++m) {
+      std::vector<double> rho;
+      for (size_t q = 0; q < names.size(); ++q)
+        for (size_t k = 0; k < fields.size(); ++k) rho.push_back(spearman(inputs[q], metric(m, k)));
+      dataset(sg.get(), model_name(c.models[m]), {names.size(), fields.size()}, rho,
+              "Spearman rank correlation, rows: inputs, columns: metrics");
+    }
+  }
+}
+
+std::string partial_path(const std::string& out) { return out + ".partial"; }
+
+void load_checkpoint(const std::string& path, const Campaign& c, Table& t) {
+  Handle f = open_read(path);
+  if (read_string_attribute(f.get(), ".", "campaign_hash") != c.hash())
+    throw InputError(printable(path) + ": checkpoint of a different campaign (campaign_hash differs); "
+                     "remove it or run without --resume");
+  const std::vector<long long> index = read_ints(f.get(), "samples/index");
+  const std::vector<long long> done = read_ints(f.get(), "samples/done");
+  if (index.size() != done.size()) throw InputError(printable(path) + ": damaged checkpoint (index and done differ)");
+  const auto& fields = metric_fields();
+  for (size_t m = 0; m < c.models.size(); ++m) {
+    const std::string g = std::string("samples/") + model_name(c.models[m]) + "/";
+    const auto status = read_ints(f.get(), g + "status");
+    const auto outcome = read_ints(f.get(), g + "outcome");
+    const auto message = read_strings(f.get(), g + "message");
+    std::vector<std::vector<double>> metrics;
+    for (const auto& fd : fields) metrics.push_back(read_doubles(f.get(), g + fd.name));
+    for (size_t j = 0; j < index.size(); ++j) {
+      if (!done[j] || index[j] < t.begin || index[j] >= t.end) continue;
+      SampleResult& r = t.rows[static_cast<size_t>(index[j] - t.begin)][m];
+      r.status = static_cast<RunStatus>(status.at(j));
+      r.outcome = static_cast<Outcome>(outcome.at(j));
+      r.message = message.at(j);
+      r.metrics.resize(fields.size());
+      for (size_t k = 0; k < fields.size(); ++k) r.metrics[k] = metrics[k].at(j);
+    }
+  }
+  for (size_t j = 0; j < index.size(); ++j)
+    if (done[j] && index[j] >= t.begin && index[j] < t.end) t.done[static_cast<size_t>(index[j] - t.begin)] = 1;
+}
+
+}  // namespace
+
+SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
+  const long long total = c.total_samples();
+  Table t;
+  t.begin = std::clamp(opt.range_begin, 0LL, total);
+  t.end = opt.range_end < 0 ? total : std::clamp(opt.range_end, t.begin, total);
+  const size_t n = static_cast<size_t>(t.end - t.begin);
+  t.rows.assign(n, std::vector<SampleResult>(c.models.size()));
+  t.done.assign(n, 0);
+  const std::string partial = partial_path(opt.output);
+  if (opt.resume) {
+    std::error_code ec;
+    if (!fs::exists(partial, ec))
+      throw InputError("--resume: no checkpoint '" + printable(partial) + "' to resume (it is removed when a campaign completes)");
+    load_checkpoint(partial, c, t);
+  }
+  SweepSummary sum;
+  sum.total = static_cast<long long>(n);
+  std::vector<long long> todo;
+  for (size_t i = 0; i < n; ++i)
+    if (!t.done[i]) todo.push_back(t.begin + static_cast<long long>(i));
+  long long done = static_cast<long long>(n - todo.size()), failures = 0;
+  for (size_t i = 0; i < n; ++i)
+    if (t.done[i])
+      for (const SampleResult& r : t.rows[i]) failures += r.status != RunStatus::Ok;
+
+  // Kept time series: the first keep_runs samples, run in this process.
+  std::map<std::pair<long long, size_t>, std::pair<Case, RunResult>> kept;
+  double last_checkpoint = 0.0;
+  std::atomic<bool> interrupted{false};
+  auto checkpoint = [&] {
+    write_atomically(partial, nullptr, [&](hid_t f) {
+      write_root(f, c, t, false);
+      write_samples(f, c, t);
+    });
+  };
+  if (!todo.empty()) checkpoint();  // a resumable file from the start
+
+  const int threads = std::max(1, opt.threads);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
+  for (long long j = 0; j < static_cast<long long>(todo.size()); ++j) {
+    if (interrupted.load() || (opt.cancel && opt.cancel->load())) continue;
+    const long long i = todo[static_cast<size_t>(j)];
+    std::vector<SampleResult> row(c.models.size());
+    std::vector<std::pair<Case, RunResult>> series(c.models.size());
+    bool cancelled = false;
+    const bool keep = i < c.keep_runs;
+    for (size_t m = 0; m < c.models.size() && !cancelled; ++m) {
+      row[m] = run_sample(c, i, c.models[m], opt.cancel, keep ? &series[m].second : nullptr,
+                          keep ? &series[m].first : nullptr);
+      cancelled = row[m].status == RunStatus::Interrupted;
+    }
+#pragma omp critical(tethersim_sweep_results)
+    {
+      if (cancelled) {
+        interrupted = true;
+      } else {
+        const size_t k = static_cast<size_t>(i - t.begin);
+        t.rows[k] = std::move(row);
+        t.done[k] = 1;
+        ++done;
+        for (size_t m = 0; m < c.models.size(); ++m) {
+          failures += t.rows[k][m].status != RunStatus::Ok;
+          if (keep && t.rows[k][m].status == RunStatus::Ok) kept[{i, m}] = std::move(series[m]);
+        }
+        const double now = elapsed();
+        if (opt.progress) opt.progress(done, static_cast<long long>(n), failures, now);
+        if (now - last_checkpoint >= opt.checkpoint_interval_s) {
+          checkpoint();
+          last_checkpoint = now;
+        }
+      }
+    }
+  }
+  if (opt.cancel && opt.cancel->load()) interrupted = true;
+  sum.done = done;
+  sum.run_now = done - static_cast<long long>(n - todo.size());
+  sum.interrupted = interrupted;
+  sum.counts.assign(c.models.size(), std::vector<long long>(kOutcomes, 0));
+  if (interrupted) {
+    checkpoint();
+    sum.wall_time_s = elapsed();
+    return sum;
+  }
+  for (size_t i = 0; i < n; ++i)
+    for (size_t m = 0; m < c.models.size(); ++m) ++sum.counts[m][static_cast<size_t>(t.rows[i][m].outcome)];
+  // Kept runs of samples finished before a resume are run again (a run is a
+  // pure function of its case: the same series).
+  for (long long i = t.begin; i < std::min(t.end, c.keep_runs); ++i)
+    for (size_t m = 0; m < c.models.size(); ++m)
+      if (!kept.count({i, m}) && t.rows[static_cast<size_t>(i - t.begin)][m].status == RunStatus::Ok) {
+        std::pair<Case, RunResult> s;
+        run_sample(c, i, c.models[m], opt.cancel, &s.second, &s.first);
+        kept[{i, m}] = std::move(s);
+      }
+  write_atomically(opt.output, opt.cancel, [&](hid_t f) {
+    write_root(f, c, t, true);
+    write_samples(f, c, t);
+    write_statistics(f, c, t);
+    Handle runs = group(f, "runs");
+    for (const auto& [key, s] : kept) {
+      const std::string idx = std::to_string(key.first);
+      if (!exists(runs.get(), idx)) {
+        Handle created = group(runs.get(), idx.c_str());
+      }
+      Handle ig(H5Gopen2(runs.get(), idx.c_str(), H5P_DEFAULT), H5Gclose, "opening runs/" + idx);
+      Handle mg = group(ig.get(), model_name(c.models[key.second]));
+      write_run_group(mg.get(), s.first, s.second);
+    }
+  });
+  std::error_code ec;
+  fs::remove(partial, ec);
+  sum.wall_time_s = elapsed();
+  return sum;
+}
+
+}  // namespace tethersim

@@ -1,0 +1,319 @@
+#include "hdf5_io.hpp"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <climits>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+
+#include "tethersim/run_writer.hpp"
+#include "tethersim/text.hpp"
+
+namespace fs = std::filesystem;
+
+namespace tethersim {
+namespace h5 {
+
+void check(herr_t e, const std::string& what) {
+  if (e < 0) throw RunError("HDF5: " + what + " failed");
+}
+
+void string_attribute(hid_t obj, const char* name, const std::string& value) {
+  Handle type(H5Tcopy(H5T_C_S1), H5Tclose, "H5Tcopy");
+  check(H5Tset_size(type.get(), std::max<size_t>(1, value.size())), "H5Tset_size");
+  check(H5Tset_cset(type.get(), H5T_CSET_UTF8), "H5Tset_cset");
+  Handle space(H5Screate(H5S_SCALAR), H5Sclose, "H5Screate");
+  Handle attr(H5Acreate2(obj, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+              std::string("creating attribute ") + name);
+  check(H5Awrite(attr.get(), type.get(), value.empty() ? "" : value.data()), "H5Awrite");
+}
+
+namespace {
+template <typename T>
+void scalar_attribute(hid_t obj, const char* name, hid_t type, T v) {
+  Handle space(H5Screate(H5S_SCALAR), H5Sclose, "H5Screate");
+  Handle attr(H5Acreate2(obj, name, type, space.get(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+              std::string("creating attribute ") + name);
+  check(H5Awrite(attr.get(), type, &v), "H5Awrite");
+}
+}  // namespace
+
+void number_attribute(hid_t obj, const char* name, long long value) {
+  scalar_attribute(obj, name, H5T_NATIVE_LLONG, value);
+}
+void number_attribute(hid_t obj, const char* name, double value) {
+  scalar_attribute(obj, name, H5T_NATIVE_DOUBLE, value);
+}
+
+Handle group(hid_t parent, const char* name) {
+  return Handle(H5Gcreate2(parent, name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose,
+                std::string("creating group ") + name);
+}
+
+/// A double dataset of shape dims with its units attribute.
+void dataset(hid_t parent, const char* name, const std::vector<hsize_t>& dims, const std::vector<double>& data,
+             const std::string& units) {
+  hsize_t n = 1;
+  for (hsize_t d : dims) n *= d;
+  if (n != data.size()) throw RunError(std::string("HDF5: dataset ") + name + " has the wrong size");
+  Handle space(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), H5Sclose, "H5Screate_simple");
+  Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "H5Pcreate");
+  if (n > 4096 && dims[0] > 1) {
+    std::vector<hsize_t> chunk = dims;
+    chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(dims[0], (1u << 16) / std::max<hsize_t>(1, n / dims[0])));
+    check(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()), "H5Pset_chunk");
+    check(H5Pset_deflate(dcpl.get(), 4), "H5Pset_deflate");
+  }
+  Handle ds(H5Dcreate2(parent, name, H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+            H5Dclose, std::string("creating dataset ") + name);
+  if (n > 0) check(H5Dwrite(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()), "H5Dwrite");
+  string_attribute(ds.get(), "units", units);
+}
+
+void int_dataset(hid_t parent, const char* name, const std::vector<long long>& data, const std::string& units) {
+  const hsize_t n = data.size();
+  Handle space(H5Screate_simple(1, &n, nullptr), H5Sclose, "H5Screate_simple");
+  Handle ds(H5Dcreate2(parent, name, H5T_NATIVE_LLONG, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+            H5Dclose, std::string("creating dataset ") + name);
+  if (n > 0) check(H5Dwrite(ds.get(), H5T_NATIVE_LLONG, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()), "H5Dwrite");
+  string_attribute(ds.get(), "units", units);
+}
+
+void string_dataset(hid_t parent, const char* name, const std::vector<std::string>& data) {
+  size_t width = 1;
+  for (const std::string& s : data) width = std::max(width, s.size());
+  std::vector<char> buf(data.size() * width, '\0');
+  for (size_t i = 0; i < data.size(); ++i) std::memcpy(buf.data() + i * width, data[i].data(), data[i].size());
+  Handle type(H5Tcopy(H5T_C_S1), H5Tclose, "H5Tcopy");
+  check(H5Tset_size(type.get(), width), "H5Tset_size");
+  check(H5Tset_cset(type.get(), H5T_CSET_UTF8), "H5Tset_cset");
+  const hsize_t n = data.size();
+  Handle space(H5Screate_simple(1, &n, nullptr), H5Sclose, "H5Screate_simple");
+  Handle ds(H5Dcreate2(parent, name, type.get(), space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Dclose,
+            std::string("creating dataset ") + name);
+  if (n > 0) check(H5Dwrite(ds.get(), type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), "H5Dwrite");
+}
+
+Handle open_read(const std::string& path) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  return Handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose,
+                "opening '" + printable(path) + "' (not an HDF5 file?)");
+}
+
+bool exists(hid_t loc, const std::string& path) {
+  // Each link of the path must exist before the next is asked about.
+  size_t pos = 0;
+  while (true) {
+    pos = path.find('/', pos + 1);
+    const std::string part = path.substr(0, pos);
+    if (H5Lexists(loc, part.c_str(), H5P_DEFAULT) <= 0) return false;
+    if (pos == std::string::npos) return true;
+  }
+}
+
+namespace {
+template <typename T>
+std::vector<T> read_1d(hid_t loc, const std::string& path, hid_t type) {
+  Handle ds(H5Dopen2(loc, path.c_str(), H5P_DEFAULT), H5Dclose, "opening dataset " + path);
+  Handle space(H5Dget_space(ds.get()), H5Sclose, "H5Dget_space");
+  const hssize_t n = H5Sget_simple_extent_npoints(space.get());
+  if (n < 0) throw RunError("HDF5: the size of " + path + " is unreadable");
+  std::vector<T> v(static_cast<size_t>(n));
+  if (n > 0) check(H5Dread(ds.get(), type, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), "reading " + path);
+  return v;
+}
+}  // namespace
+
+std::vector<double> read_doubles(hid_t loc, const std::string& path) {
+  return read_1d<double>(loc, path, H5T_NATIVE_DOUBLE);
+}
+
+std::vector<long long> read_ints(hid_t loc, const std::string& path) {
+  return read_1d<long long>(loc, path, H5T_NATIVE_LLONG);
+}
+
+std::vector<std::string> read_strings(hid_t loc, const std::string& path) {
+  Handle ds(H5Dopen2(loc, path.c_str(), H5P_DEFAULT), H5Dclose, "opening dataset " + path);
+  Handle ftype(H5Dget_type(ds.get()), H5Tclose, "H5Dget_type");
+  if (H5Tget_class(ftype.get()) != H5T_STRING || H5Tis_variable_str(ftype.get()) > 0)
+    throw RunError("HDF5: " + path + " is not a fixed-length string dataset");
+  const size_t width = H5Tget_size(ftype.get());
+  Handle space(H5Dget_space(ds.get()), H5Sclose, "H5Dget_space");
+  const hssize_t n = H5Sget_simple_extent_npoints(space.get());
+  if (n < 0) throw RunError("HDF5: the size of " + path + " is unreadable");
+  std::vector<char> buf(static_cast<size_t>(n) * width);
+  Handle mtype(H5Tcopy(H5T_C_S1), H5Tclose, "H5Tcopy");
+  check(H5Tset_size(mtype.get(), width), "H5Tset_size");
+  if (n > 0) check(H5Dread(ds.get(), mtype.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), "reading " + path);
+  std::vector<std::string> out(static_cast<size_t>(n));
+  for (size_t i = 0; i < out.size(); ++i) {
+    const char* p = buf.data() + i * width;
+    out[i].assign(p, strnlen(p, width));
+  }
+  return out;
+}
+
+std::string read_string_attribute(hid_t loc, const std::string& obj, const char* name) {
+  Handle attr(H5Aopen_by_name(loc, obj.c_str(), name, H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+              std::string("opening attribute ") + name);
+  Handle ftype(H5Aget_type(attr.get()), H5Tclose, "H5Aget_type");
+  const size_t width = H5Tget_size(ftype.get());
+  std::vector<char> buf(width + 1, '\0');
+  Handle mtype(H5Tcopy(H5T_C_S1), H5Tclose, "H5Tcopy");
+  check(H5Tset_size(mtype.get(), width), "H5Tset_size");
+  check(H5Aread(attr.get(), mtype.get(), buf.data()), std::string("reading attribute ") + name);
+  return std::string(buf.data(), strnlen(buf.data(), width));
+}
+
+namespace {
+
+/// Longest file name the directory's file system takes.
+size_t name_max(const fs::path& dir) {
+  errno = 0;
+  const long n = ::pathconf(dir.c_str(), _PC_NAME_MAX);
+  return n > 0 ? static_cast<size_t>(n) : static_cast<size_t>(NAME_MAX);
+}
+
+fs::path directory_of(const fs::path& p) { return p.has_parent_path() ? p.parent_path() : fs::path("."); }
+
+/// ".NAME.tmp-XXXXXX" beside the target, the name cut so the whole fits the
+/// file system's name limit.
+std::string temp_template(const fs::path& target) {
+  constexpr size_t kSuffix = 12;  // "." + ".tmp-XXXXXX"
+  const std::string name = target.filename().string();
+  const size_t room = name_max(directory_of(target)) - kSuffix;
+  return (directory_of(target) / ("." + name.substr(0, std::min(name.size(), room)) + ".tmp-XXXXXX")).string();
+}
+
+}  // namespace
+}  // namespace h5
+
+void check_output_path(const std::string& path, const std::vector<std::string>& inputs) {
+  using namespace h5;
+  if (path.empty()) throw InputError("-o: empty output path (expected a file path ending in .h5)");
+  const std::string shown = "-o '" + printable(path) + "'";
+  if (path.size() >= PATH_MAX)
+    throw InputError(shown + ": the path is " + std::to_string(path.size()) + " bytes, longer than the limit of " +
+                     std::to_string(PATH_MAX - 1));
+  const fs::path p(path);
+  const std::string name = p.filename().string();
+  if (name.empty() || name == "." || name == "..") throw InputError(shown + ": is a directory (expected a file path)");
+  const fs::path dir = directory_of(p);
+  struct stat ds {};
+  if (::stat(dir.c_str(), &ds) != 0) {
+    if (errno == ENOENT) throw InputError(shown + ": directory '" + printable(dir.string()) + "' does not exist");
+    if (errno == ENOTDIR)
+      throw InputError(shown + ": '" + printable(dir.string()) + "' is not a directory (a part of it is a file)");
+    throw InputError(shown + ": directory '" + printable(dir.string()) + "': " + std::strerror(errno));
+  }
+  if (!S_ISDIR(ds.st_mode)) throw InputError(shown + ": '" + printable(dir.string()) + "' is not a directory");
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw InputError(shown + ": directory '" + printable(dir.string()) + "' is not writable");
+  const size_t limit = name_max(dir);
+  if (name.size() > limit)
+    throw InputError(shown + ": the file name is " + std::to_string(name.size()) +
+                     " bytes, longer than the file system's limit of " + std::to_string(limit));
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) == 0) {
+    if (S_ISDIR(st.st_mode)) throw InputError(shown + ": is a directory (expected a file path)");
+    // Only a regular file is ever replaced: never a device node, a FIFO, a
+    // socket, or what a symbolic link points to.
+    if (!S_ISREG(st.st_mode))
+      throw InputError(shown + ": exists and is not a regular file (" +
+                       (S_ISLNK(st.st_mode) ? "a symbolic link" : S_ISFIFO(st.st_mode) ? "a FIFO"
+                        : S_ISSOCK(st.st_mode) ? "a socket" : "a device node") +
+                       "); refusing to replace it");
+    for (const std::string& in : inputs) {
+      struct stat si {};
+      if (::stat(in.c_str(), &si) == 0 && si.st_dev == st.st_dev && si.st_ino == st.st_ino)
+        throw InputError(shown + ": is the input file '" + printable(in) + "' itself; refusing to overwrite it");
+    }
+  } else if (errno != ENOENT) {
+    throw InputError(shown + ": " + std::strerror(errno));
+  }
+}
+
+namespace h5 {
+namespace {
+
+/// Writes all of `data` to fd, or throws with the system's reason.
+void write_all(int fd, const char* data, size_t n, const std::string& what) {
+  while (n > 0) {
+    const ssize_t w = ::write(fd, data, n);
+    if (w < 0 && errno == EINTR) continue;
+    if (w < 0) throw RunError("writing " + what + ": " + std::strerror(errno));
+    data += w;
+    n -= static_cast<size_t>(w);
+  }
+}
+
+/// Removes a temporary file when it goes out of scope unless released.
+struct TempFile {
+  std::string path;
+  int fd = -1;
+  ~TempFile() {
+    if (fd >= 0) ::close(fd);
+    if (!path.empty()) ::unlink(path.c_str());
+  }
+};
+
+}  // namespace
+
+/// Builds an HDF5 file through `contents` in memory (HDF5's core driver:
+/// HDF5 itself never touches the disk, so a full disk cannot leave it with an
+/// open file it fails to close at exit), writes the image to a temporary file
+/// beside `path`, syncs it and renames it over `path`, unless `cancel` became
+/// true meanwhile. Every failure removes the temporary file and leaves `path`
+/// as it was.
+void write_atomically(const std::string& path, const std::atomic<bool>* cancel,
+                      const std::function<void(hid_t)>& contents) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become exceptions, not stderr noise
+  std::vector<char> image;
+  {
+    constexpr size_t kIncrement = 4u << 20;  // the in-memory file grows 4 MiB at a time
+    Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "H5Pcreate");
+    check(H5Pset_fapl_core(fapl.get(), kIncrement, 0), "H5Pset_fapl_core");
+    const std::string mem_name = "tethersim-" + std::to_string(::getpid()) + "-" +
+                                 std::to_string(reinterpret_cast<uintptr_t>(&image));
+    Handle file(H5Fcreate(mem_name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose,
+                "creating the in-memory file");
+    contents(file.get());
+    check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "H5Fflush");
+    const ssize_t n = H5Fget_file_image(file.get(), nullptr, 0);
+    if (n < 0) throw RunError("HDF5: H5Fget_file_image failed");
+    image.resize(static_cast<size_t>(n));
+    if (H5Fget_file_image(file.get(), image.data(), image.size()) != n)
+      throw RunError("HDF5: H5Fget_file_image failed");
+    file.close();
+  }
+  const fs::path target(path);
+  TempFile tmp;
+  std::string tmpl = temp_template(target);
+  std::vector<char> name(tmpl.begin(), tmpl.end());
+  name.push_back('\0');
+  tmp.fd = ::mkstemp(name.data());
+  if (tmp.fd < 0)
+    throw RunError("cannot create a temporary file in '" + directory_of(target).string() + "': " +
+                   std::strerror(errno));
+  tmp.path = name.data();
+  // mkstemp creates the file 0600; give it the mode a plain create would.
+  ::fchmod(tmp.fd, 0666 & ~process_umask());
+  const std::string what = "'" + printable(tmp.path) + "' for '" + printable(path) + "'";
+  write_all(tmp.fd, image.data(), image.size(), what);
+  if (::fsync(tmp.fd) != 0) throw RunError("writing " + what + ": " + std::strerror(errno));
+  const int fd = tmp.fd;
+  tmp.fd = -1;
+  if (::close(fd) != 0) throw RunError("writing " + what + ": " + std::strerror(errno));
+  if (cancel && cancel->load()) throw RunError("interrupted while writing '" + printable(path) + "'; nothing written");
+  if (::rename(tmp.path.c_str(), path.c_str()) != 0)
+    throw RunError("cannot rename '" + printable(tmp.path) + "' to '" + printable(path) + "': " + std::strerror(errno));
+  tmp.path.clear();
+}
+
+}  // namespace h5
+
+}  // namespace tethersim

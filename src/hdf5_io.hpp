@@ -1,0 +1,72 @@
+#pragma once
+/// @file hdf5_io.hpp
+/// HDF5 helpers shared by the run, Bode and campaign writers (private to
+/// src/: only the writers include HDF5). Every failure is a RunError.
+#include <hdf5.h>
+
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "tethersim/errors.hpp"
+
+namespace tethersim::h5 {
+
+/// Closes an HDF5 handle when it goes out of scope.
+class Handle {
+ public:
+  Handle(hid_t id, herr_t (*close)(hid_t), const std::string& what) : id_(id), close_(close) {
+    if (id_ < 0) throw RunError("HDF5: " + what + " failed");
+  }
+  ~Handle() {
+    if (id_ >= 0) close_(id_);
+  }
+  Handle(const Handle&) = delete;
+  Handle& operator=(const Handle&) = delete;
+  hid_t get() const { return id_; }
+  void close() {
+    if (id_ >= 0 && close_(id_) < 0) {
+      id_ = -1;
+      throw RunError("HDF5: closing a handle failed");
+    }
+    id_ = -1;
+  }
+
+ private:
+  hid_t id_;
+  herr_t (*close_)(hid_t);
+};
+
+void check(herr_t e, const std::string& what);
+void string_attribute(hid_t obj, const char* name, const std::string& value);
+void number_attribute(hid_t obj, const char* name, long long value);
+void number_attribute(hid_t obj, const char* name, double value);
+Handle group(hid_t parent, const char* name);
+/// A double dataset of shape dims with its units attribute (chunked and
+/// deflated when large).
+void dataset(hid_t parent, const char* name, const std::vector<hsize_t>& dims, const std::vector<double>& data,
+             const std::string& units);
+/// A 1-D 64-bit integer dataset with its units attribute.
+void int_dataset(hid_t parent, const char* name, const std::vector<long long>& data, const std::string& units);
+/// A 1-D dataset of fixed-length UTF-8 strings (as long as the longest, at least 1).
+void string_dataset(hid_t parent, const char* name, const std::vector<std::string>& data);
+
+/// Builds an HDF5 file through `contents` in memory (HDF5's core driver:
+/// HDF5 itself never touches the disk, so a full disk cannot leave it with an
+/// open file it fails to close at exit), writes the image to a temporary file
+/// beside `path`, syncs it and renames it over `path`, unless `cancel` became
+/// true meanwhile. Every failure removes the temporary file and leaves `path`
+/// as it was.
+void write_atomically(const std::string& path, const std::atomic<bool>* cancel,
+                      const std::function<void(hid_t)>& contents);
+
+/// An HDF5 file opened read-only, closed when it goes out of scope.
+Handle open_read(const std::string& path);
+bool exists(hid_t loc, const std::string& path);
+std::vector<double> read_doubles(hid_t loc, const std::string& path);
+std::vector<long long> read_ints(hid_t loc, const std::string& path);
+std::vector<std::string> read_strings(hid_t loc, const std::string& path);
+std::string read_string_attribute(hid_t loc, const std::string& obj, const char* name);
+
+}  // namespace tethersim::h5

@@ -1,0 +1,94 @@
+#include "tethersim/statistics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+namespace tethersim {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+/// Ranks 1..n with ties averaged.
+std::vector<double> ranks(const std::vector<double>& v) {
+  std::vector<size_t> order(v.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return v[a] < v[b]; });
+  std::vector<double> r(v.size());
+  for (size_t i = 0; i < order.size();) {
+    size_t j = i;
+    while (j + 1 < order.size() && v[order[j + 1]] == v[order[i]]) ++j;
+    const double avg = 0.5 * static_cast<double>(i + j) + 1.0;
+    for (size_t k = i; k <= j; ++k) r[order[k]] = avg;
+    i = j + 1;
+  }
+  return r;
+}
+
+}  // namespace
+
+double percentile_sorted(const std::vector<double>& s, double q) {
+  if (s.empty()) return kNaN;
+  const double h = q * static_cast<double>(s.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(h));
+  const size_t hi = std::min(lo + 1, s.size() - 1);
+  return s[lo] + (h - static_cast<double>(lo)) * (s[hi] - s[lo]);
+}
+
+Summary summarize(const std::vector<double>& x) {
+  std::vector<double> v;
+  v.reserve(x.size());
+  for (double a : x)
+    if (std::isfinite(a)) v.push_back(a);
+  Summary s;
+  s.count = v.size();
+  if (v.empty()) {
+    s.mean = s.std = s.min = s.max = s.p01 = s.p50 = s.p99 = kNaN;
+    return s;
+  }
+  double sum = 0.0;
+  for (double a : v) sum += a;
+  s.mean = sum / static_cast<double>(v.size());
+  double ss = 0.0;
+  for (double a : v) ss += (a - s.mean) * (a - s.mean);
+  s.std = v.size() > 1 ? std::sqrt(ss / static_cast<double>(v.size() - 1)) : 0.0;
+  std::sort(v.begin(), v.end());
+  s.min = v.front();
+  s.max = v.back();
+  s.p01 = percentile_sorted(v, 0.01);
+  s.p50 = percentile_sorted(v, 0.50);
+  s.p99 = percentile_sorted(v, 0.99);
+  return s;
+}
+
+Interval wilson(size_t k, size_t n, double z) {
+  if (n == 0) return {kNaN, kNaN, kNaN};
+  const double N = static_cast<double>(n), p = static_cast<double>(k) / N, z2 = z * z;
+  const double centre = (p + z2 / (2.0 * N)) / (1.0 + z2 / N);
+  const double half = z * std::sqrt(p * (1.0 - p) / N + z2 / (4.0 * N * N)) / (1.0 + z2 / N);
+  return {p, std::max(0.0, centre - half), std::min(1.0, centre + half)};
+}
+
+double spearman(const std::vector<double>& x, const std::vector<double>& y) {
+  std::vector<double> a, b;
+  for (size_t i = 0; i < std::min(x.size(), y.size()); ++i)
+    if (std::isfinite(x[i]) && std::isfinite(y[i])) {
+      a.push_back(x[i]);
+      b.push_back(y[i]);
+    }
+  if (a.size() < 3) return kNaN;
+  const std::vector<double> ra = ranks(a), rb = ranks(b);
+  const double n = static_cast<double>(ra.size());
+  const double ma = std::accumulate(ra.begin(), ra.end(), 0.0) / n, mb = std::accumulate(rb.begin(), rb.end(), 0.0) / n;
+  double sab = 0.0, saa = 0.0, sbb = 0.0;
+  for (size_t i = 0; i < ra.size(); ++i) {
+    sab += (ra[i] - ma) * (rb[i] - mb);
+    saa += (ra[i] - ma) * (ra[i] - ma);
+    sbb += (rb[i] - mb) * (rb[i] - mb);
+  }
+  if (saa == 0.0 || sbb == 0.0) return kNaN;
+  return sab / std::sqrt(saa * sbb);
+}
+
+}  // namespace tethersim
