@@ -148,6 +148,7 @@ std::vector<std::string> read_strings(hid_t loc, const std::string& path) {
   std::vector<char> buf(static_cast<size_t>(n) * width);
   Handle mtype(H5Tcopy(H5T_C_S1), H5Tclose, "H5Tcopy");
   check(H5Tset_size(mtype.get(), width), "H5Tset_size");
+  check(H5Tset_cset(mtype.get(), H5Tget_cset(ftype.get())), "H5Tset_cset");
   if (n > 0) check(H5Dread(ds.get(), mtype.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), "reading " + path);
   std::vector<std::string> out(static_cast<size_t>(n));
   for (size_t i = 0; i < out.size(); ++i) {
@@ -165,6 +166,7 @@ std::string read_string_attribute(hid_t loc, const std::string& obj, const char*
   std::vector<char> buf(width + 1, '\0');
   Handle mtype(H5Tcopy(H5T_C_S1), H5Tclose, "H5Tcopy");
   check(H5Tset_size(mtype.get(), width), "H5Tset_size");
+  check(H5Tset_cset(mtype.get(), H5Tget_cset(ftype.get())), "H5Tset_cset");
   check(H5Aread(attr.get(), mtype.get(), buf.data()), std::string("reading attribute ") + name);
   return std::string(buf.data(), strnlen(buf.data(), width));
 }

@@ -100,6 +100,7 @@ struct SweepArgs {
   long long samples = 0;
   int threads = 0;
   bool resume = false, quiet = false, json = false;
+  double checkpoint_s = 5.0;
 };
 
 int cmd_sweep(const SweepArgs& a) {
@@ -111,6 +112,7 @@ int cmd_sweep(const SweepArgs& a) {
   opt.threads = a.threads > 0 ? a.threads : omp_get_max_threads();
   opt.resume = a.resume;
   opt.cancel = &g_cancel;
+  opt.checkpoint_interval_s = a.checkpoint_s;
   if (!a.range.empty()) {
     const auto colon = a.range.find(':');
     try {
@@ -254,6 +256,8 @@ int main(int argc, char** argv) {
   sweep->add_flag("--quiet", sw.quiet, "no progress or summary on stderr");
   sweep->add_flag("--json", sw.json, "print outcome counts and probabilities as one JSON object on stdout");
   sweep->add_option("--range", sw.range, "run samples START:END only (a shard)");
+  sweep->add_option("--checkpoint-interval", sw.checkpoint_s, "seconds between checkpoints to OUT.h5.partial (default 5)")
+      ->check(CLI::Range(0.0, 86400.0));
 
   try {
     app.parse(argc, argv);

@@ -67,7 +67,8 @@ Interval wilson(size_t k, size_t n, double z) {
   const double N = static_cast<double>(n), p = static_cast<double>(k) / N, z2 = z * z;
   const double centre = (p + z2 / (2.0 * N)) / (1.0 + z2 / N);
   const double half = z * std::sqrt(p * (1.0 - p) / N + z2 / (4.0 * N * N)) / (1.0 + z2 / N);
-  return {p, std::max(0.0, centre - half), std::min(1.0, centre + half)};
+  // The bounds are exactly 0 and 1 at k = 0 and k = n (rounding would leave 1e-17).
+  return {p, k == 0 ? 0.0 : std::max(0.0, centre - half), k == n ? 1.0 : std::min(1.0, centre + half)};
 }
 
 double spearman(const std::vector<double>& x, const std::vector<double>& y) {

@@ -1,6 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 add_executable(tethersim_tests
+  campaign/campaign_test.cpp
   cli/cli_test.cpp
   cli/hostile_cli_test.cpp
   unit/case_reader_test.cpp
@@ -18,7 +19,7 @@ add_executable(tethersim_tests
   validation/paper_open_loop_test.cpp
   validation/spring_mass_test.cpp
 )
-target_include_directories(tethersim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${HDF5_C_INCLUDE_DIRS})
+target_include_directories(tethersim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src ${HDF5_C_INCLUDE_DIRS})
 target_link_libraries(tethersim_tests PRIVATE tethersim_core GTest::gtest_main ${HDF5_C_LIBRARIES})
 target_compile_definitions(tethersim_tests PRIVATE
   TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -1,0 +1,361 @@
+// Campaigns: draws that depend only on (seed, sample, key), bit-identical
+// files for 1 and 2 threads and after a kill -9 and --resume, failures
+// recorded while the campaign goes on, bad campaign files refused, and the
+// statistics against closed forms.
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "hdf5_io.hpp"
+#include "support/test_cases.hpp"
+#include "tethersim/campaign.hpp"
+#include "tethersim/errors.hpp"
+#include "tethersim/statistics.hpp"
+
+namespace fs = std::filesystem;
+
+namespace tethersim {
+namespace {
+
+fs::path work_dir() {
+  fs::path d = fs::temp_directory_path() / ("tethersim_campaign_" + std::to_string(::getpid()));
+  fs::create_directories(d);
+  return d;
+}
+
+/// Writes a campaign file on the shipped closed-loop case.
+std::string campaign_file(const std::string& name, const std::string& body) {
+  const fs::path p = work_dir() / name;
+  std::ofstream(p) << "[campaign]\ncase = \"" << testing::source_path("cases/paper_closed_loop.toml") << "\"\n"
+                   << body;
+  return p.string();
+}
+
+/// Every dataset and attribute of an HDF5 file, as raw bytes by path, except
+/// the ones that hold wall-clock times.
+using Dump = std::map<std::string, std::string>;
+
+herr_t dump_attr(hid_t loc, const char* name, const H5A_info_t*, void* data) {
+  auto* d = static_cast<std::pair<Dump*, std::string>*>(data);
+  if (std::strstr(name, "wall_time")) return 0;
+  const hid_t a = H5Aopen(loc, name, H5P_DEFAULT);
+  const hid_t t = H5Aget_type(a), s = H5Aget_space(a);
+  std::string bytes(H5Tget_size(t) * static_cast<size_t>(H5Sget_simple_extent_npoints(s)), '\0');
+  H5Aread(a, t, bytes.data());
+  (*d->first)[d->second + "@" + name] = bytes;
+  H5Sclose(s);
+  H5Tclose(t);
+  H5Aclose(a);
+  return 0;
+}
+
+herr_t dump_object(hid_t root, const char* name, const H5O_info_t* info, void* data) {
+  auto* d = static_cast<Dump*>(data);
+  const hid_t o = H5Oopen(root, name, H5P_DEFAULT);
+  std::pair<Dump*, std::string> ctx{d, name};
+  H5Aiterate2(o, H5_INDEX_NAME, H5_ITER_INC, nullptr, dump_attr, &ctx);
+  if (info->type == H5O_TYPE_DATASET && !std::strstr(name, "wall_time")) {
+    const hid_t t = H5Dget_type(o), s = H5Dget_space(o);
+    std::string bytes(H5Tget_size(t) * static_cast<size_t>(H5Sget_simple_extent_npoints(s)), '\0');
+    if (!bytes.empty()) H5Dread(o, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, bytes.data());
+    (*d)[name] = bytes;
+    H5Sclose(s);
+    H5Tclose(t);
+  }
+  H5Oclose(o);
+  return 0;
+}
+
+Dump dump(const std::string& path) {
+  Dump d;
+  h5::Handle f = h5::open_read(path);
+  H5Ovisit2(f.get(), H5_INDEX_NAME, H5_ITER_INC, dump_object, &d, H5O_INFO_BASIC);
+  return d;
+}
+
+SweepOptions options(const std::string& out, int threads) {
+  SweepOptions o;
+  o.output = out;
+  o.threads = threads;
+  return o;
+}
+
+const std::string kDispersed = R"(samples = 8
+seed = 20261215
+models = ["single_spring", "lumped"]
+lumped_segments = 4
+keep_runs = 2
+set = ["simulation.t_end=4"]
+[[dispersion]]
+key = "target.mass"
+distribution = "lognormal"
+mu = 4.6
+sigma = 0.1
+[[dispersion]]
+key = "target.velocity[0]"
+distribution = "uniform"
+min = -2.5
+max = -1.5
+[[dispersion]]
+key = "target.velocity[2]"
+distribution = "truncated_normal"
+mean = 0.0
+std = 0.2
+min = -0.1
+max = 0.1
+[[dispersion]]
+key = "controller.outer_gain"
+distribution = "choice"
+values = [10.0, 20.0, 40.0]
+)";
+
+TEST(Campaign, OneAndTwoThreadsGiveBitIdenticalFiles) {
+  const Campaign c = read_campaign(campaign_file("threads.toml", kDispersed));
+  const std::string a = (work_dir() / "t1.h5").string(), b = (work_dir() / "t2.h5").string();
+  run_sweep(c, options(a, 1));
+  run_sweep(c, options(b, 2));
+  const Dump da = dump(a), db = dump(b);
+  ASSERT_GT(da.size(), 100u);
+  EXPECT_EQ(da, db);
+  EXPECT_TRUE(da.count("runs/1/lumped/tether/tension_drum"));  // keep_runs = 2
+  EXPECT_FALSE(fs::exists(a + ".partial"));
+}
+
+TEST(Campaign, DrawsDependOnlyOnSeedSampleAndKey) {
+  const Campaign c = read_campaign(campaign_file("draws.toml", kDispersed));
+  // Adding a dispersion of another key leaves the first draws as they were.
+  const Campaign more = read_campaign(campaign_file("draws_more.toml", kDispersed + R"(
+[[dispersion]]
+key = "platform.mass"
+distribution = "normal"
+mean = 2000.0
+std = 100.0
+)"));
+  for (long long i = 0; i < 8; ++i) {
+    const Draw a = draw_sample(c, i), b = draw_sample(more, i);
+    for (size_t k = 0; k < a.inputs.size(); ++k) EXPECT_EQ(a.inputs[k], b.inputs[k]) << i << " " << k;
+  }
+  EXPECT_NE(draw_sample(c, 0).inputs[0], draw_sample(c, 1).inputs[0]);
+}
+
+TEST(Campaign, TruncatedNormalIsResampledInsideItsBoundsNeverClamped) {
+  const Campaign c = read_campaign(campaign_file("trunc.toml", R"(samples = 20000
+[[dispersion]]
+key = "target.mass"
+distribution = "truncated_normal"
+mean = 100.0
+std = 10.0
+min = 95.0
+max = 120.0
+)"));
+  double sum = 0.0;
+  long long at_bound = 0;
+  for (long long i = 0; i < c.samples; ++i) {
+    const double x = draw_sample(c, i).inputs[0];
+    ASSERT_GE(x, 95.0);
+    ASSERT_LE(x, 120.0);
+    at_bound += x == 95.0 || x == 120.0;
+    sum += x;
+  }
+  EXPECT_EQ(at_bound, 0);  // clamping would pile draws on the bounds
+  // Mean of N(100, 10) truncated to [a, b]: mu + s (phi(alpha) - phi(beta)) / (Phi(beta) - Phi(alpha)).
+  const double alpha = -0.5, beta = 2.0;
+  auto phi = [](double z) { return std::exp(-0.5 * z * z) / std::sqrt(2.0 * M_PI); };
+  auto Phi = [](double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); };
+  const double mean = 100.0 + 10.0 * (phi(alpha) - phi(beta)) / (Phi(beta) - Phi(alpha));
+  // Standard error of the mean: sigma_trunc / sqrt(n) < 10 / sqrt(20000) = 0.071; 5 standard errors.
+  EXPECT_NEAR(sum / static_cast<double>(c.samples), mean, 5.0 * 10.0 / std::sqrt(20000.0));
+}
+
+TEST(Campaign, InvalidDrawsAndSolverFailuresAreRecordedAndTheCampaignFinishes) {
+  // Normal masses around 5 kg with std 10 kg: about 31 % are negative (an
+  // invalid draw); a step budget of 100 for some samples: a solver failure.
+  const Campaign c = read_campaign(campaign_file("failures.toml", R"(samples = 16
+seed = 3
+models = ["single_spring"]
+set = ["simulation.t_end=2"]
+[[dispersion]]
+key = "target.mass"
+distribution = "normal"
+mean = 5.0
+std = 10.0
+[[dispersion]]
+key = "simulation.max_steps"
+distribution = "choice"
+values = [100, 5000000]
+)"));
+  const std::string out = (work_dir() / "failures.h5").string();
+  const SweepSummary s = run_sweep(c, options(out, 2));
+  EXPECT_EQ(s.done, 16);
+  const long long invalid = s.counts[0][static_cast<size_t>(Outcome::InvalidDraw)];
+  const long long failed = s.counts[0][static_cast<size_t>(Outcome::Failed)];
+  EXPECT_GT(invalid, 0);
+  EXPECT_GT(failed, 0);
+  h5::Handle f = h5::open_read(out);
+  const auto status = h5::read_ints(f.get(), "samples/single_spring/status");
+  const auto message = h5::read_strings(f.get(), "samples/single_spring/message");
+  const auto mass = h5::read_doubles(f.get(), "samples/inputs/target.mass");
+  for (size_t i = 0; i < status.size(); ++i) {
+    if (mass[i] <= 0.0) {
+      EXPECT_EQ(status[i], static_cast<long long>(RunStatus::InvalidInput)) << i;
+      EXPECT_NE(message[i].find("target.mass"), std::string::npos) << message[i];
+    }
+    if (status[i] == static_cast<long long>(RunStatus::BudgetExceeded))
+      EXPECT_NE(message[i].find("max_steps"), std::string::npos) << message[i];
+    if (status[i] == 0) EXPECT_TRUE(message[i].empty());
+  }
+}
+
+TEST(Campaign, BadCampaignFilesAreInputErrorsNamingTheKey) {
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"samples = 0\n", "campaign.samples"},
+      {"samples = 2\nbogus = 1\n", "campaign.bogus"},
+      {"models = [\"spring\"]\n", "campaign.models"},
+      {"[[dispersion]]\nkey = \"target.mas\"\ndistribution = \"normal\"\nmean = 1.0\nstd = 1.0\n", "target.mas"},
+      {"[[dispersion]]\nkey = \"target.mass\"\ndistribution = \"gauss\"\n", "distribution"},
+      {"[[dispersion]]\nkey = \"target.mass\"\ndistribution = \"normal\"\nmean = 1.0\nstd = -1.0\n", "std"},
+      {"[[dispersion]]\nkey = \"target.mass\"\ndistribution = \"uniform\"\nmin = 2.0\nmax = 1.0\n", "max"},
+      {"[[dispersion]]\nkey = \"target.velocity\"\ndistribution = \"normal\"\nmean = 1.0\nstd = 1.0\n", "vector"},
+      {"[[dispersion]]\nkey = \"target.velocity[3]\"\ndistribution = \"normal\"\nmean = 1.0\nstd = 1.0\n", "component"},
+      {"[[dispersion]]\nkey = \"drum.brake\"\ndistribution = \"choice\"\nvalues = [0, 1]\n", "boolean"},
+      {"[[grid]]\nkey = \"target.mass\"\nlogspace = [0.0, 10.0, 3]\n", "logspace"},
+      {"[[grid]]\nkey = \"target.mass\"\nvalues = [1.0]\nlinspace = [1.0, 2.0, 2]\n", "exactly one"},
+      {"[[grid]]\nkey = \"target.mass\"\nvalues = [1.0]\n[[dispersion]]\nkey = \"target.mass\"\ndistribution = "
+       "\"uniform\"\nmin = 1.0\nmax = 2.0\n",
+       "twice"},
+      {"set = [\"tether.segmnts=3\"]\n", "campaign.case"},
+  };
+  for (const auto& [body, key] : bad) {
+    try {
+      read_campaign(campaign_file("bad.toml", body));
+      ADD_FAILURE() << "accepted:\n" << body;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(Campaign, StatisticsOfAGridMatchTheClosedForms) {
+  // Undamped spring, drum braked: peak tension = |v0| sqrt(k mu) exactly, so
+  // a linspace of v0 gives a linspace of peaks, whose statistics are closed
+  // forms: mean (a + b)/2, sample std h sqrt(n (n + 1) / 12), percentile q at
+  // a + q (b - a), Spearman -1 (peak falls as v0 rises toward 0).
+  const int n = 21;
+  const Campaign c = read_campaign(campaign_file("grid.toml", R"(models = ["single_spring"]
+set = ["tether.damping=0", "simulation.rtol=1e-10", "simulation.atol=1e-11", "simulation.t_end=2.0",
+       "simulation.output_dt=0.001", "controller.enabled=false", "drum.brake=true"]
+[[grid]]
+key = "target.velocity[0]"
+linspace = [-3.0, -1.0, 21]
+)"));
+  const std::string out = (work_dir() / "grid.h5").string();
+  run_sweep(c, options(out, 2));
+  const Case base = parse_case(c.case_text, c.case_path, c.case_set);
+  const double m1 = base.model.platform.mass, m2 = base.model.target.mass;
+  const double k = base.model.tether.EA() / base.model.tether.deployed_length;
+  const double g = std::sqrt(k * m1 * m2 / (m1 + m2));  // peak per m/s
+  const double lo = 1.0 * g, hi = 3.0 * g, h = (hi - lo) / (n - 1);
+  h5::Handle f = h5::open_read(out);
+  auto attr = [&](const char* name) {
+    double v = 0.0;
+    h5::Handle a(H5Aopen_by_name(f.get(), "statistics/single_spring/peak_tension_N", name, H5P_DEFAULT, H5P_DEFAULT),
+                 H5Aclose, name);
+    H5Aread(a.get(), H5T_NATIVE_DOUBLE, &v);
+    return v;
+  };
+  // The peaks themselves are the closed form to 1e-5 (the spring-mass test's
+  // tolerance: the peak is sampled at the solver's steps and 1 ms outputs).
+  constexpr double kPeakRel = 1e-5;
+  EXPECT_NEAR(attr("mean"), 0.5 * (lo + hi), kPeakRel * hi);
+  EXPECT_NEAR(attr("std"), h * std::sqrt(n * (n + 1) / 12.0), kPeakRel * hi);
+  EXPECT_NEAR(attr("min"), lo, kPeakRel * hi);
+  EXPECT_NEAR(attr("max"), hi, kPeakRel * hi);
+  EXPECT_NEAR(attr("p01"), lo + 0.01 * (hi - lo), kPeakRel * hi);
+  EXPECT_NEAR(attr("p50"), lo + 0.50 * (hi - lo), kPeakRel * hi);
+  EXPECT_NEAR(attr("p99"), lo + 0.99 * (hi - lo), kPeakRel * hi);
+  // Spearman: inputs x metrics; peak_tension_N is metric 0.
+  const std::vector<double> rho = h5::read_doubles(f.get(), "statistics/sensitivity/single_spring");
+  EXPECT_DOUBLE_EQ(rho[0], -1.0);
+  // Every run slackens (open loop): P(slack_after_capture) = 1, Wilson [n/(n + z^2), 1].
+  const std::vector<double> outcomes = h5::read_doubles(f.get(), "statistics/single_spring/outcomes");
+  const double z2 = 1.959963984540054 * 1.959963984540054;
+  const size_t row = static_cast<size_t>(Outcome::SlackAfterCapture) * 3;
+  EXPECT_EQ(outcomes[row], 1.0);
+  EXPECT_NEAR(outcomes[row + 1], n / (n + z2), 1e-12);
+  EXPECT_EQ(outcomes[row + 2], 1.0);
+}
+
+TEST(Statistics, ClosedForms) {
+  const Summary s = summarize({1.0, 2.0, 3.0, 4.0, NAN});
+  EXPECT_EQ(s.count, 4u);
+  EXPECT_DOUBLE_EQ(s.mean, 2.5);
+  EXPECT_DOUBLE_EQ(s.std, std::sqrt(5.0 / 3.0));
+  EXPECT_DOUBLE_EQ(s.p50, 2.5);
+  EXPECT_DOUBLE_EQ(s.p01, 1.03);
+  // Wilson for 3 of 10 at z = 1.96: centre (0.3 + z^2/20)/(1 + z^2/10).
+  const double z = 1.959963984540054, z2 = z * z;
+  const Interval w = wilson(3, 10);
+  const double centre = (0.3 + z2 / 20.0) / (1.0 + z2 / 10.0);
+  const double half = z * std::sqrt(0.3 * 0.7 / 10.0 + z2 / 400.0) / (1.0 + z2 / 10.0);
+  EXPECT_NEAR(w.lo, centre - half, 1e-15);
+  EXPECT_NEAR(w.hi, centre + half, 1e-15);
+  // Spearman with ties: x = [1, 2, 2, 3], y = [1, 3, 2, 4]: ranks [1, 2.5, 2.5, 4] and [1, 3, 2, 4].
+  EXPECT_NEAR(spearman({1, 2, 2, 3}, {1, 3, 2, 4}), 4.5 / std::sqrt(4.5 * 5.0), 1e-15);
+  EXPECT_TRUE(std::isnan(spearman({1, 1, 1}, {1, 2, 3})));
+}
+
+/// Runs the CLI; returns the exit code.
+int cli(const std::string& args) {
+  const std::string cmd = std::string(TETHERSIM_BINARY) + " " + args + " >/dev/null 2>&1 </dev/null";
+  const int st = std::system(cmd.c_str());
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+TEST(Campaign, KillNineThenResumeGivesTheUninterruptedFile) {
+  const std::string file = campaign_file("resume.toml", R"(samples = 400
+seed = 11
+models = ["single_spring", "lumped"]
+lumped_segments = 8
+keep_runs = 3
+set = ["simulation.t_end=6"]
+[[dispersion]]
+key = "target.mass"
+distribution = "uniform"
+min = 80.0
+max = 120.0
+)");
+  const std::string full = (work_dir() / "full.h5").string(), cut = (work_dir() / "cut.h5").string();
+  ASSERT_EQ(cli("sweep " + file + " -o " + full + " --threads 2 --quiet"), 0);
+  fs::remove(cut);
+  fs::remove(cut + ".partial");
+  // Killed without warning after a second, checkpointing every 0.2 s.
+  const std::string cmd = "( " + std::string(TETHERSIM_BINARY) + " sweep " + file + " -o " + cut +
+                          " --threads 2 --quiet --checkpoint-interval 0.2 & pid=$!; sleep 1; kill -KILL $pid; wait $pid ) "
+                          ">/dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()) == -1, false);
+  ASSERT_FALSE(fs::exists(cut)) << "the campaign finished before it was killed: lengthen it";
+  ASSERT_TRUE(fs::exists(cut + ".partial"));
+  {
+    h5::Handle f = h5::open_read(cut + ".partial");  // readable after kill -9
+    const auto done = h5::read_ints(f.get(), "samples/done");
+    long long n = 0;
+    for (long long d : done) n += d;
+    EXPECT_LT(n, 400);
+  }
+  ASSERT_EQ(cli("sweep " + file + " -o " + cut + " --threads 1 --quiet --resume"), 0);
+  EXPECT_FALSE(fs::exists(cut + ".partial"));
+  EXPECT_EQ(dump(full), dump(cut));
+  // Nothing left to resume now.
+  EXPECT_EQ(cli("sweep " + file + " -o " + cut + " --resume --quiet"), 2);
+}
+
+}  // namespace
+}  // namespace tethersim
