@@ -73,6 +73,14 @@ if(TETHERSIM_FUZZ)
   target_link_libraries(case_parser_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus)
   target_compile_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  add_executable(campaign_parser_fuzz tests/fuzz/campaign_parser_fuzz.cpp src/campaign.cpp src/case_reader.cpp
+                                      src/case_schema.cpp src/text.cpp)
+  target_include_directories(campaign_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${RANDOM123_INCLUDE_DIR})
+  target_compile_definitions(campaign_parser_fuzz PRIVATE TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             TETHERSIM_VERSION="${PROJECT_VERSION}")
+  target_link_libraries(campaign_parser_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus)
+  target_compile_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
+  target_link_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
 endif()
 
 if(TETHERSIM_BUILD_TESTS)

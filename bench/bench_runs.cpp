@@ -3,7 +3,10 @@
 // and quote medians. IDA's counters are reported beside each run.
 #include <benchmark/benchmark.h>
 
+#include <filesystem>
+
 #include "support/test_cases.hpp"
+#include "tethersim/campaign.hpp"
 #include "tethersim/case_reader.hpp"
 #include "tethersim/plant.hpp"
 #include "tethersim/simulation.hpp"
@@ -48,11 +51,47 @@ void BM_LumpedRelease(benchmark::State& state) {
 // Args: N, t_end [ms]. 3 s is the case (every segment goes slack near
 // 0.87 s, one event each); 0.8 s stops before, with the tether taut throughout.
 BENCHMARK(BM_LumpedRelease)
+    ->Args({10, 3000})
     ->Args({100, 3000})
     ->Args({400, 3000})
+    ->Args({1600, 3000})
     ->Args({100, 800})
     ->Args({400, 800})
     ->Unit(benchmark::kMillisecond);
+
+// Fig. 4 (40 s, continuous control), N segments.
+void BM_PaperClosedLoop(benchmark::State& state) {
+  run_case(state, read_case(testing::source_path("cases/paper_closed_loop.toml"),
+                            {"tether.segments=" + std::to_string(state.range(0))}));
+}
+BENCHMARK(BM_PaperClosedLoop)->Arg(1)->Arg(50)->Unit(benchmark::kMillisecond);
+
+// Fig. 4 (40 s) with the controller sampled at 200 Hz (zero-order hold).
+void BM_PaperClosedLoop200Hz(benchmark::State& state) {
+  run_case(state, read_case(testing::source_path("cases/paper_closed_loop.toml"),
+                            {"tether.segments=" + std::to_string(state.range(0)), "controller.sample_rate_hz=200"}));
+}
+BENCHMARK(BM_PaperClosedLoop200Hz)->Arg(1)->Arg(50)->Unit(benchmark::kMillisecond)->Iterations(1);
+
+// A campaign on `threads` threads: cases/mc_robustness.toml cut to 8 samples
+// of 5 s (both models); reports samples per second.
+void BM_Sweep(benchmark::State& state) {
+  Campaign c = read_campaign(testing::source_path("cases/mc_robustness.toml"), 8);
+  c.case_set.push_back("simulation.t_end=5");
+  SweepOptions opt;
+  opt.threads = static_cast<int>(state.range(0));
+  opt.output = (std::filesystem::temp_directory_path() / ("tethersim_bench_sweep_" + std::to_string(opt.threads) + ".h5")).string();
+  double wall = 0.0;
+  long long samples = 0;
+  for (auto _ : state) {
+    const SweepSummary s = run_sweep(c, opt);
+    wall += s.wall_time_s;
+    samples += s.run_now;
+  }
+  std::filesystem::remove(opt.output);
+  state.counters["samples_per_s"] = wall > 0.0 ? static_cast<double>(samples) / wall : 0.0;
+}
+BENCHMARK(BM_Sweep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 // One residual and one Jacobian evaluation for N segments: cost per step is O(N).
 void BM_Jacobian(benchmark::State& state) {
@@ -70,7 +109,24 @@ void BM_Jacobian(benchmark::State& state) {
   }
   state.SetComplexityN(N);
 }
-BENCHMARK(BM_Jacobian)->RangeMultiplier(4)->Range(16, 1024)->Complexity(benchmark::oN);
+BENCHMARK(BM_Jacobian)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->Complexity(benchmark::oN);
+
+// One residual evaluation for N segments.
+void BM_Residual(benchmark::State& state) {
+  const int N = static_cast<int>(state.range(0));
+  const Case c = testing::table1_case({"tether.segments=" + std::to_string(N), "drum.brake=false"});
+  const Plant p(c.model);
+  std::vector<double> y, yp, F(static_cast<size_t>(p.size()));
+  DiscreteState ds;
+  p.initial_state(y, yp, ds);
+  for (auto& m : ds.segment) m = SegmentMode::Taut;
+  for (auto _ : state) {
+    p.residual(0.0, y.data(), yp.data(), ds, F.data());
+    benchmark::DoNotOptimize(F.data());
+  }
+  state.SetComplexityN(N);
+}
+BENCHMARK(BM_Residual)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->Complexity(benchmark::oN);
 
 }  // namespace
 }  // namespace tethersim

@@ -9,9 +9,13 @@ build="${TETHERSIM_FUZZ_BUILD_DIR:-$root/build-fuzz}"
 TETHERSIM_SANITIZE_DEPS=1 "$root/scripts/install-deps.sh"
 CC=clang-14 CXX=clang++-14 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DTETHERSIM_FUZZ=ON \
       -DTETHERSIM_BUILD_TESTS=OFF -DTETHERSIM_BUILD_BENCH=OFF >/dev/null
-cmake --build "$build" -j "$(nproc)" --target case_parser_fuzz
+cmake --build "$build" -j "$(nproc)" --target case_parser_fuzz campaign_parser_fuzz
 scratch="$(mktemp -d)"; trap 'rm -rf "$scratch"' EXIT
-mkdir -p "$build/artifacts"
-"$build/case_parser_fuzz" -max_total_time="${FUZZ_SECONDS:-60}" -print_final_stats=1 \
-  -artifact_prefix="$build/artifacts/" "$scratch" "$root/tests/fuzz/corpus"
+mkdir -p "$build/artifacts" "$scratch/case" "$scratch/campaign"
+# The time is shared: half to the case parser, half to the campaign parser.
+half=$(( (${FUZZ_SECONDS:-60} + 1) / 2 ))
+"$build/case_parser_fuzz" -max_total_time="$half" -print_final_stats=1 \
+  -artifact_prefix="$build/artifacts/" "$scratch/case" "$root/tests/fuzz/corpus"
+"$build/campaign_parser_fuzz" -max_total_time="$half" -print_final_stats=1 \
+  -artifact_prefix="$build/artifacts/" "$scratch/campaign" "$root/tests/fuzz/campaign_corpus"
 echo "fuzz: no crash in ${FUZZ_SECONDS:-60} s"

@@ -206,9 +206,13 @@ bool is_campaign_file(const std::string& path) {
 }
 
 Campaign read_campaign(const std::string& path, long long samples_override) {
+  return parse_campaign(read_text(path, "campaign file"), path, samples_override);
+}
+
+Campaign parse_campaign(const std::string& text, const std::string& path, long long samples_override) {
   Campaign c;
   c.path = path;
-  c.toml = read_text(path, "campaign file");
+  c.toml = text;
   const std::string origin = printable(path);
   toml::table root;
   try {
@@ -343,7 +347,7 @@ Campaign read_campaign(const std::string& path, long long samples_override) {
       const std::string where = "grid[" + std::to_string(idx++) + "]";
       const toml::table* t = e.as_table();
       if (!t) fail(origin, where, "expected a table");
-      only_keys(*t, origin, where, {"key", "values", "linspace", "logspace"});
+      only_keys(*t, origin, where, {"key", "values", "linspace", "logspace", "link"});
       GridAxis g;
       const auto* k = t->get_as<std::string>("key");
       if (!k) fail(origin, where + ".key", "missing; expected a case key");
@@ -370,16 +374,33 @@ Campaign read_campaign(const std::string& path, long long samples_override) {
         }
       }
       if (g.values.empty()) fail(origin, where + ".values", "expected a non-empty array");
+      if (const toml::node* ln = t->get("link")) {
+        const toml::array* la = ln->as_array();
+        if (!la) fail(origin, where + ".link", "expected an array of case keys");
+        for (const toml::node& e : *la) {
+          if (!e.is_string()) fail(origin, where + ".link", "expected an array of case keys");
+          LinkedKey lk;
+          lk.key = e.as_string()->get();
+          const KeySpec& ls = check_key(origin, where + ".link", lk.key, lk.case_key, lk.component);
+          lk.integer = ls.kind == KeyKind::Integer;
+          claim(where + ".link", lk.key);
+          g.links.push_back(lk);
+        }
+      }
       c.grid.push_back(g);
     }
   }
   for (const Dispersion& d : c.dispersions)
     if (d.component >= 0) c.base_vectors[d.case_key] = base_vector(c, d.case_key);
-  for (const GridAxis& g : c.grid)
+  for (const GridAxis& g : c.grid) {
     if (g.component >= 0) c.base_vectors[g.case_key] = base_vector(c, g.case_key);
+    for (const LinkedKey& l : g.links)
+      if (l.component >= 0) c.base_vectors[l.case_key] = base_vector(c, l.case_key);
+  }
   // Keys the models set themselves.
   if (seen.count("tether.segments")) fail(origin, "dispersion", "tether.segments is set by the models");
-  const double total = static_cast<double>(c.grid_points()) * static_cast<double>(c.samples);
+  double total = static_cast<double>(c.samples);  // in double: the product of the axes may overflow an integer
+  for (const GridAxis& g : c.grid) total *= static_cast<double>(g.values.size());
   if (total > static_cast<double>(kMaxCampaignSamples))
     fail(origin, "campaign.samples", "grid points x samples = " + num(total) + " exceeds the limit of " +
                                          std::to_string(kMaxCampaignSamples));
@@ -452,6 +473,7 @@ Draw draw_sample(const Campaign& c, long long i) {
     const double v = c.grid[a].integer ? std::round(grid_values[a]) : grid_values[a];
     d.inputs.push_back(v);
     put(c.grid[a].case_key, c.grid[a].component, c.grid[a].integer, v);
+    for (const LinkedKey& l : c.grid[a].links) put(l.case_key, l.component, l.integer, v);
   }
   // A sample's sensor noise: its own seed from (seed, i), unless dispersed.
   if (!scalars.count("sensors.seed")) {
@@ -498,56 +520,6 @@ const std::vector<MetricField>& metric_fields() {
       {"reinits", "-", [](const RunResult& r) { return static_cast<double>(r.counters.reinits); }},
   };
   return fields;
-}
-
-Outcome classify(const RunResult& r, double settle_fraction) {
-  const RunMetrics& m = r.metrics;
-  if (m.rupture) return Outcome::Rupture;
-  if (m.collision) return Outcome::Collision;
-  bool all_paid_out = false;
-  for (const Event& e : r.events) all_paid_out |= e.kind == "tether_end";
-  if (m.first_slack_s || all_paid_out) return Outcome::SlackAfterCapture;
-  if (std::abs(m.final_delta_v_mps) > settle_fraction * std::abs(m.initial_delta_v_mps)) return Outcome::NotSettled;
-  return Outcome::Captured;
-}
-
-SampleResult run_sample(const Campaign& c, long long i, TetherModel model, const std::atomic<bool>* cancel,
-                        RunResult* series, Case* case_out) {
-  SampleResult s;
-  s.metrics.assign(metric_fields().size(), kNaN);
-  std::vector<std::string> set = c.case_set;
-  const Draw d = draw_sample(c, i);
-  set.insert(set.end(), d.overrides.begin(), d.overrides.end());
-  set.push_back("tether.segments=" + std::to_string(model == TetherModel::Lumped ? c.lumped_segments : 1));
-  Case kase;
-  try {
-    kase = parse_case(c.case_text, c.case_path, set);
-  } catch (const InputError& e) {
-    s.status = RunStatus::InvalidInput;
-    s.outcome = Outcome::InvalidDraw;
-    s.message = e.what();
-    return s;
-  } catch (const std::exception& e) {
-    s.status = RunStatus::InvalidInput;
-    s.outcome = Outcome::InvalidDraw;
-    s.message = e.what();
-    return s;
-  }
-  RunOptions opt;
-  opt.cancel = cancel;
-  opt.store_series = series != nullptr;
-  RunAttempt a = try_simulate(kase, opt);
-  s.status = a.status;
-  s.message = a.message;
-  if (a.status != RunStatus::Ok) {
-    s.outcome = a.status == RunStatus::InvalidInput ? Outcome::InvalidDraw : Outcome::Failed;
-    return s;
-  }
-  s.outcome = classify(a.result, c.settle_fraction);
-  for (size_t k = 0; k < metric_fields().size(); ++k) s.metrics[k] = metric_fields()[k].get(a.result);
-  if (series) *series = std::move(a.result);
-  if (case_out) *case_out = std::move(kase);
-  return s;
 }
 
 }  // namespace tethersim

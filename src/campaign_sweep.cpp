@@ -13,6 +13,7 @@
 
 #include "hdf5_io.hpp"
 #include "tethersim/campaign.hpp"
+#include "tethersim/case_reader.hpp"
 #include "tethersim/errors.hpp"
 #include "tethersim/run_writer.hpp"
 #include "tethersim/statistics.hpp"
@@ -224,6 +225,56 @@ void load_checkpoint(const std::string& path, const Campaign& c, Table& t) {
 }
 
 }  // namespace
+
+Outcome classify(const RunResult& r, double settle_fraction) {
+  const RunMetrics& m = r.metrics;
+  if (m.rupture) return Outcome::Rupture;
+  if (m.collision) return Outcome::Collision;
+  bool all_paid_out = false;
+  for (const Event& e : r.events) all_paid_out |= e.kind == "tether_end";
+  if (m.first_slack_s || all_paid_out) return Outcome::SlackAfterCapture;
+  if (std::abs(m.final_delta_v_mps) > settle_fraction * std::abs(m.initial_delta_v_mps)) return Outcome::NotSettled;
+  return Outcome::Captured;
+}
+
+SampleResult run_sample(const Campaign& c, long long i, TetherModel model, const std::atomic<bool>* cancel,
+                        RunResult* series, Case* case_out) {
+  SampleResult s;
+  s.metrics.assign(metric_fields().size(), kNaN);
+  std::vector<std::string> set = c.case_set;
+  const Draw d = draw_sample(c, i);
+  set.insert(set.end(), d.overrides.begin(), d.overrides.end());
+  set.push_back("tether.segments=" + std::to_string(model == TetherModel::Lumped ? c.lumped_segments : 1));
+  Case kase;
+  try {
+    kase = parse_case(c.case_text, c.case_path, set);
+  } catch (const InputError& e) {
+    s.status = RunStatus::InvalidInput;
+    s.outcome = Outcome::InvalidDraw;
+    s.message = e.what();
+    return s;
+  } catch (const std::exception& e) {
+    s.status = RunStatus::InvalidInput;
+    s.outcome = Outcome::InvalidDraw;
+    s.message = e.what();
+    return s;
+  }
+  RunOptions opt;
+  opt.cancel = cancel;
+  opt.store_series = series != nullptr;
+  RunAttempt a = try_simulate(kase, opt);
+  s.status = a.status;
+  s.message = a.message;
+  if (a.status != RunStatus::Ok) {
+    s.outcome = a.status == RunStatus::InvalidInput ? Outcome::InvalidDraw : Outcome::Failed;
+    return s;
+  }
+  s.outcome = classify(a.result, c.settle_fraction);
+  for (size_t k = 0; k < metric_fields().size(); ++k) s.metrics[k] = metric_fields()[k].get(a.result);
+  if (series) *series = std::move(a.result);
+  if (case_out) *case_out = std::move(kase);
+  return s;
+}
 
 SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();

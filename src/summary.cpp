@@ -1,5 +1,6 @@
 #include "tethersim/summary.hpp"
 
+#include <set>
 #include <sstream>
 
 namespace tethersim {
@@ -35,7 +36,17 @@ nlohmann::json run_summary_json(const Case& c, const RunResult& r) {
   j["t_final_s"] = m.t_final_s;
   j["end_reason"] = r.end_reason;
   j["segments"] = r.segments;
-  j["events"] = r.events.size();
+  // One physical event (every segment going slack within nanoseconds) can be
+  // hundreds of mode switches: count the instants and the switches apart.
+  std::set<double> instants;
+  size_t switches = 0;
+  for (const Event& e : r.events) {
+    instants.insert(e.time);
+    switches += e.kind == "slack" || e.kind == "taut";
+  }
+  j["events"] = instants.size();
+  j["mode_switches"] = switches;
+  j["event_records"] = r.events.size();
   j["wall_time_s"] = r.wall_time_s;
   const SolverCounters& k = r.counters;
   j["solver"] = {{"steps", k.steps},

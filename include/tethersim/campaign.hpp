@@ -34,11 +34,20 @@ struct Dispersion {
   std::vector<double> values;        ///< choice
 };
 
+/// A key set to this axis's value as well (e.g. the platform's position
+/// with the deployed length, so the tether starts at its rest length).
+struct LinkedKey {
+  std::string key, case_key;
+  int component = -1;
+  bool integer = false;
+};
+
 struct GridAxis {
   std::string key, case_key;
   int component = -1;
   bool integer = false;
   std::vector<double> values;
+  std::vector<LinkedKey> links;  ///< [[grid]] link = ["platform.position[0]"]
 };
 
 enum class TetherModel { SingleSpring, Lumped };
@@ -85,6 +94,8 @@ struct Campaign {
 /// Reads and validates a campaign file; InputError (exit 2) names the file,
 /// the key and what was expected. `samples_override` > 0 replaces [campaign] samples.
 Campaign read_campaign(const std::string& path, long long samples_override = 0);
+/// As read_campaign, from the campaign's text; `path` places its relative case path.
+Campaign parse_campaign(const std::string& text, const std::string& path, long long samples_override = 0);
 /// Whether a TOML file is a campaign (has a [campaign] table).
 bool is_campaign_file(const std::string& path);
 

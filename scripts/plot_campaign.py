@@ -1,0 +1,174 @@
+#!/usr/bin/python3
+"""Plots of a tethersim campaign file (tethersim sweep).
+
+    /usr/bin/python3 scripts/plot_campaign.py CAMPAIGN.h5 -o DIR
+
+Writes into DIR:
+  histograms.png   per metric, one histogram per model
+  outcomes.png     outcome probabilities per model with 95 % Wilson intervals
+  scatter.png      each input against the peak tension, coloured by outcome
+  breakdown.png    (grids with lumped and single_spring) relative difference
+                   lumped vs single spring of peak tension (anywhere, at the
+                   target), settling time and paid-out length over the first
+                   two grid axes, outcome disagreement outlined
+"""
+import argparse
+import os
+import sys
+
+import h5py
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+METRICS = [
+    ("peak_tension_N", "peak tension, any segment [N]"),
+    ("peak_tension_drum_N", "peak drum-end tension F_T [N]"),
+    ("peak_tension_target_N", "peak target-end tension [N]"),
+    ("settling_time_s", "settling time (|dv| < 1 % of dv0) [s]"),
+    ("deployed_length_final_m", "tether paid out [m]"),
+    ("max_motor_voltage_V", "max |U| [V]"),
+]
+COLOURS = ["tab:green", "tab:orange", "tab:red", "tab:purple", "tab:olive", "tab:gray", "black"]
+
+
+def text(v):
+    return v.decode() if isinstance(v, bytes) else str(v)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("campaign", help="campaign HDF5 file")
+    ap.add_argument("-o", "--output", required=True, help="directory for the PNG files")
+    a = ap.parse_args()
+    try:
+        f = h5py.File(a.campaign, "r")
+    except OSError as e:
+        sys.exit(f"plot_campaign: cannot read {a.campaign}: {e}")
+    if "samples" not in f or "statistics" not in f:
+        sys.exit(f"plot_campaign: {a.campaign} is not a complete campaign file (no /samples or /statistics)")
+    os.makedirs(a.output, exist_ok=True)
+    models = text(f.attrs["models"]).split(",")
+    s = f["samples"]
+    names = text(s[models[0]]["outcome"].attrs["names"]).split(",")
+    inputs = list(s["inputs"].keys()) if "inputs" in s else []
+    title = os.path.basename(a.campaign)
+
+    # Histograms.
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    for ax, (m, label) in zip(axes.flat, METRICS):
+        for model in models:
+            v = s[model][m][:]
+            v = v[np.isfinite(v)]
+            if v.size:
+                ax.hist(v, bins=min(40, max(5, v.size // 5)), alpha=0.55, label=f"{model} (n = {v.size})")
+        ax.set_xlabel(label)
+        ax.set_ylabel("samples")
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=7)
+    fig.suptitle(f"{title}: metrics per model")
+    fig.tight_layout()
+    fig.savefig(os.path.join(a.output, "histograms.png"), dpi=110)
+    plt.close(fig)
+
+    # Outcome probabilities with Wilson intervals.
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    width = 0.8 / len(models)
+    x = np.arange(len(names))
+    for j, model in enumerate(models):
+        t = f["statistics"][model]["outcomes"][:]
+        p, lo, hi = t[:, 0], t[:, 1], t[:, 2]
+        ax.bar(x + (j - (len(models) - 1) / 2) * width, p, width, yerr=[np.clip(p - lo, 0, None), np.clip(hi - p, 0, None)], capsize=3, label=model)
+    ax.set_xticks(x)
+    ax.set_xticklabels(names, rotation=20)
+    ax.set_ylabel("probability (95 % Wilson interval)")
+    ax.set_ylim(0, 1)
+    ax.legend()
+    ax.set_title(f"{title}: outcomes of {s['index'].shape[0]} samples")
+    fig.tight_layout()
+    fig.savefig(os.path.join(a.output, "outcomes.png"), dpi=110)
+    plt.close(fig)
+
+    # Inputs against the peak tension, coloured by outcome.
+    if inputs:
+        n = len(inputs)
+        cols = min(4, n)
+        rows = (n + cols - 1) // cols
+        fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.0 * rows), squeeze=False)
+        model = models[-1]
+        oc = s[model]["outcome"][:]
+        peak = s[model]["peak_tension_N"][:]
+        for ax, key in zip(axes.flat, inputs):
+            xv = s["inputs"][key][:]
+            for k, name in enumerate(names):
+                sel = oc == k
+                if sel.any():
+                    ax.scatter(xv[sel], peak[sel], s=9, color=COLOURS[k % len(COLOURS)], label=name)
+            unit = text(s["inputs"][key].attrs.get("units", "-"))
+            ax.set_xlabel(f"{key} [{unit}]")
+            ax.set_ylabel(f"peak tension [N] ({model})")
+        for ax in list(axes.flat)[n:]:
+            ax.axis("off")
+        axes.flat[0].legend(fontsize=7)
+        fig.suptitle(f"{title}: inputs against the peak tension, coloured by outcome")
+        fig.tight_layout()
+        fig.savefig(os.path.join(a.output, "scatter.png"), dpi=110)
+        plt.close(fig)
+
+    # Breakdown map over the first two grid axes (later axes: one row each value).
+    if "grid_point" in s and "lumped" in models and "single_spring" in models and len(inputs) >= 2:
+        grid_keys = [k for k in inputs if np.unique(s["inputs"][k][:]).size > 1][-3:]
+        if len(grid_keys) >= 2:
+            kx, ky = grid_keys[0], grid_keys[1]
+            kz = grid_keys[2] if len(grid_keys) > 2 else None
+            X, Y = s["inputs"][kx][:], s["inputs"][ky][:]
+            Z = s["inputs"][kz][:] if kz else np.zeros_like(X)
+            xs, ys, zs = np.unique(X), np.unique(Y), np.unique(Z)
+            panels = [("peak_tension_N", "peak tension"), ("peak_tension_target_N", "target-end peak"),
+                      ("settling_time_s", "settling time"), ("deployed_length_final_m", "paid out")]
+            fig, axes = plt.subplots(len(zs), len(panels), figsize=(4.2 * len(panels), 3.6 * len(zs)),
+                                     squeeze=False)
+            disagree = s["lumped"]["outcome"][:] != s["single_spring"]["outcome"][:]
+            for r, zv in enumerate(zs):
+                for cidx, (m, label) in enumerate(panels):
+                    ax = axes[r, cidx]
+                    lum, one = s["lumped"][m][:], s["single_spring"][m][:]
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        rel = (lum - one) / np.abs(one)
+                    img = np.full((ys.size, xs.size), np.nan)
+                    dis = np.zeros((ys.size, xs.size))
+                    for i in range(X.size):
+                        if Z[i] != zv:
+                            continue
+                        ix, iy = np.searchsorted(xs, X[i]), np.searchsorted(ys, Y[i])
+                        img[iy, ix] = rel[i]
+                        dis[iy, ix] = disagree[i]
+                    im = ax.pcolormesh(np.arange(xs.size + 1), np.arange(ys.size + 1), img, cmap="RdBu_r",
+                                       vmin=-0.5, vmax=0.5, shading="flat")
+                    for iy in range(ys.size):
+                        for ix in range(xs.size):
+                            if dis[iy, ix]:
+                                ax.add_patch(plt.Rectangle((ix, iy), 1, 1, fill=False, ec="black", lw=2))
+                            if np.isfinite(img[iy, ix]):
+                                ax.text(ix + 0.5, iy + 0.5, f"{100 * img[iy, ix]:.0f}", ha="center",
+                                        va="center", fontsize=6)
+                    ax.set_xticks(np.arange(xs.size) + 0.5)
+                    ax.set_xticklabels([f"{v:.3g}" for v in xs], fontsize=7, rotation=45)
+                    ax.set_yticks(np.arange(ys.size) + 0.5)
+                    ax.set_yticklabels([f"{v:.3g}" for v in ys], fontsize=7)
+                    ax.set_xlabel(kx)
+                    ax.set_ylabel(ky)
+                    ax.set_title(f"{label}: (lumped - single)/single [%]" + (f"\n{kz} = {zv:.3g}" if kz else ""),
+                                 fontsize=8)
+                    fig.colorbar(im, ax=ax, fraction=0.046)
+            fig.suptitle(f"{title}: where the single spring breaks down (outlined: the models disagree on the outcome)")
+            fig.tight_layout()
+            fig.savefig(os.path.join(a.output, "breakdown.png"), dpi=110)
+            plt.close(fig)
+    print(f"plot_campaign: wrote {a.output}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# The campaign plot script draws every figure of a small grid + Monte Carlo
+# campaign with both models.
+set -euo pipefail
+bin="$1"; root="$2"
+work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
+cat > "$work/c.toml" <<TOML
+[campaign]
+case = "$root/cases/paper_closed_loop.toml"
+samples = 2
+seed = 5
+models = ["single_spring", "lumped"]
+lumped_segments = 4
+set = ["simulation.t_end=3"]
+[[dispersion]]
+key = "target.velocity[1]"
+distribution = "normal"
+mean = 0.0
+std = 0.1
+[[grid]]
+key = "target.mass"
+values = [50.0, 100.0, 200.0]
+[[grid]]
+key = "controller.outer_gain"
+values = [10.0, 20.0]
+TOML
+"$bin" sweep "$work/c.toml" -o "$work/c.h5" --threads 2 --quiet
+/usr/bin/python3 "$root/scripts/plot_campaign.py" "$work/c.h5" -o "$work/plots"
+for f in histograms outcomes scatter breakdown; do
+  p="$work/plots/$f.png"
+  [[ "$(head -c 8 "$p" | od -An -tx1 | tr -d ' \n')" == "89504e470d0a1a0a" ]] || { echo "not a PNG: $p"; exit 1; }
+  (( $(stat -c %s "$p") > 20000 )) || { echo "PNG too small: $p"; exit 1; }
+done
+if /usr/bin/python3 "$root/scripts/plot_campaign.py" "$work/missing.h5" -o "$work/x" 2>/dev/null; then
+  echo "missing input accepted"; exit 1
+fi
+echo "plot_campaign_test: ok"
