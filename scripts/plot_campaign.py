@@ -54,6 +54,8 @@ def main():
     s = f["samples"]
     names = text(s[models[0]]["outcome"].attrs["names"]).split(",")
     inputs = list(s["inputs"].keys()) if "inputs" in s else []
+    if "sensitivity" in f["statistics"]:  # the campaign's own order: grid axes slowest first
+        inputs = text(f["statistics/sensitivity"].attrs["inputs"]).split(",")
     title = os.path.basename(a.campaign)
 
     # Histograms.
@@ -145,15 +147,17 @@ def main():
                         ix, iy = np.searchsorted(xs, X[i]), np.searchsorted(ys, Y[i])
                         img[iy, ix] = rel[i]
                         dis[iy, ix] = disagree[i]
-                    im = ax.pcolormesh(np.arange(xs.size + 1), np.arange(ys.size + 1), img, cmap="RdBu_r",
-                                       vmin=-0.5, vmax=0.5, shading="flat")
+                    cmap = matplotlib.colormaps["RdBu_r"].copy()
+                    cmap.set_bad("0.8")  # no value: a run failed
+                    im = ax.pcolormesh(np.arange(xs.size + 1), np.arange(ys.size + 1), np.ma.masked_invalid(img),
+                                       cmap=cmap, vmin=-1.0, vmax=1.0, shading="flat")
                     for iy in range(ys.size):
                         for ix in range(xs.size):
                             if dis[iy, ix]:
                                 ax.add_patch(plt.Rectangle((ix, iy), 1, 1, fill=False, ec="black", lw=2))
                             if np.isfinite(img[iy, ix]):
                                 ax.text(ix + 0.5, iy + 0.5, f"{100 * img[iy, ix]:.0f}", ha="center",
-                                        va="center", fontsize=6)
+                                        va="center", fontsize=7)
                     ax.set_xticks(np.arange(xs.size) + 0.5)
                     ax.set_xticklabels([f"{v:.3g}" for v in xs], fontsize=7, rotation=45)
                     ax.set_yticks(np.arange(ys.size) + 0.5)

@@ -231,7 +231,7 @@ Outcome classify(const RunResult& r, double settle_fraction) {
   if (m.rupture) return Outcome::Rupture;
   if (m.collision) return Outcome::Collision;
   bool all_paid_out = false;
-  for (const Event& e : r.events) all_paid_out |= e.kind == "tether_end";
+  for (const Event& e : r.events) all_paid_out |= e.kind == EventKind::TetherEnd;
   if (m.first_slack_s || all_paid_out) return Outcome::SlackAfterCapture;
   if (std::abs(m.final_delta_v_mps) > settle_fraction * std::abs(m.initial_delta_v_mps)) return Outcome::NotSettled;
   return Outcome::Captured;

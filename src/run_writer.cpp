@@ -23,7 +23,7 @@ void write_events(hid_t file, const std::vector<Event>& events) {
   for (size_t i = 0; i < events.size(); ++i) {
     std::memset(&rows[i], 0, sizeof(Row));
     rows[i].time = events[i].time;
-    std::strncpy(rows[i].kind, events[i].kind.c_str(), sizeof(rows[i].kind) - 1);
+    std::strncpy(rows[i].kind, event_kind_name(events[i].kind), sizeof(rows[i].kind) - 1);
     std::strncpy(rows[i].detail, events[i].detail.c_str(), sizeof(rows[i].detail) - 1);
   }
   Handle kind_t(H5Tcopy(H5T_C_S1), H5Tclose, "H5Tcopy");
@@ -48,7 +48,7 @@ void write_contents(hid_t file, const Case& c, const RunResult& r) {
   string_attribute(file, "tethersim_version", TETHERSIM_VERSION);
   string_attribute(file, "case", c.toml);
   string_attribute(file, "case_name", c.name);
-  string_attribute(file, "end_reason", r.end_reason);
+  string_attribute(file, "end_reason", end_reason_name(r.end_reason));
   number_attribute(file, "segments", static_cast<long long>(r.segments));
 
   dataset(file, "time", {nt}, s.time, "s");

@@ -281,7 +281,7 @@ class Run {
   /// stopped at the tether end) above it. Returns whether one broke.
   bool break_overloaded(double t, const double* y, DiscreteState& ds, const Plant& p);
   void toggle_segment(double t, int s, const std::string& note);
-  void event(double t, std::string kind, std::string detail);
+  void event(double t, EventKind kind, std::string detail);
   void record_outputs(double t);
   void sample(double t, const double* y);
   void observe(double t, const double* y) { metrics_.observe(*st_.plant, t, y, st_.ds); }
@@ -331,8 +331,8 @@ SolverCounters Run::counters() const {
   return k;
 }
 
-void Run::event(double t, std::string kind, std::string detail) {
-  result_.events.push_back({t, std::move(kind), std::move(detail)});
+void Run::event(double t, EventKind kind, std::string detail) {
+  result_.events.push_back({t, kind, std::move(detail)});
   if (result_.events.size() > kMaxEvents)
     throw RunError("more than " + std::to_string(kMaxEvents) + " events: a mode switch is chattering");
 }
@@ -342,10 +342,10 @@ void Run::toggle_segment(double t, int s, const std::string& note) {
   if (mode == SegmentMode::Taut) {
     mode = SegmentMode::Slack;
     if (!metrics_.m.first_slack_s) metrics_.m.first_slack_s = t;
-    event(t, "slack", "segment " + std::to_string(s) + note);
+    event(t, EventKind::Slack, "segment " + std::to_string(s) + note);
   } else {
     mode = SegmentMode::Taut;
-    event(t, "taut", "segment " + std::to_string(s) + note);
+    event(t, EventKind::Taut, "segment " + std::to_string(s) + note);
   }
 }
 
@@ -367,7 +367,7 @@ bool Run::break_overloaded(double t, const double* y, DiscreteState& ds, const P
     ds.segment[static_cast<size_t>(s)] = SegmentMode::Broken;
     metrics_.m.rupture = true;
     if (!metrics_.m.rupture_time_s) metrics_.m.rupture_time_s = t;
-    event(t, "rupture", "segment " + std::to_string(s) + " at " + fmt(T) + " N (fracture tension " + fmt(Tf) +
+    event(t, EventKind::Rupture, "segment " + std::to_string(s) + " at " + fmt(T) + " N (fracture tension " + fmt(Tf) +
                             " N reached " + (t == 0.0 ? "at the start" : "as the mode began") + ")");
     broke = true;
   }
@@ -407,7 +407,7 @@ void Run::start() {
   L_dep0_ = st_.plant->deployed_length(y0.data());
   for (int s = 0; s < st_.plant->layout().segments(); ++s)
     if (st_.ds.segment[static_cast<size_t>(s)] == SegmentMode::Slack)
-      result_.events.push_back({0.0, "initially_slack", "segment " + std::to_string(s)});
+      result_.events.push_back({0.0, EventKind::InitiallySlack, "segment " + std::to_string(s)});
   metrics_.observe(*st_.plant, 0.0, y0.data(), st_.ds);
   break_overloaded(0.0, y0.data(), st_.ds, *st_.plant);
 
@@ -425,7 +425,7 @@ void Run::start() {
   n_out_ = static_cast<long>(std::floor(so_.t_end / so_.output_dt * (1.0 + 1e-12)));
   final_on_grid_ = std::abs(static_cast<double>(n_out_) * so_.output_dt - so_.t_end) <= kOutputTimeSlack * so_.output_dt;
   last_out_ = final_on_grid_ ? n_out_ : n_out_ + 1;
-  result_.end_reason = "t_end";
+  result_.end_reason = EndReason::TEnd;
   sample(0.0, st_.ida->y());
   observe(0.0, st_.ida->y());
 }
@@ -473,9 +473,9 @@ Run::Roots Run::handle_roots(double t) {
         if (!plant.in_contact(y)) break;
         metrics_.m.collision = true;
         metrics_.m.collision_time_s = t;
-        event(t, "collision", "relative speed " + fmt(std::abs(plant.delta_v(y))) + " m/s, distance " +
+        event(t, EventKind::Collision, "relative speed " + fmt(std::abs(plant.delta_v(y))) + " m/s, distance " +
                                   fmt(plant.distance(y)) + " m");
-        result_.end_reason = "collision";
+        result_.end_reason = EndReason::Collision;
         stop_ = true;
         break;
       case RootKind::ClosestApproach:
@@ -486,7 +486,7 @@ Run::Roots Run::handle_roots(double t) {
         break;
       case RootKind::TetherEnd:
         if (!ds.drum_locked) {
-          event(t, "tether_end",
+          event(t, EventKind::TetherEnd,
                 "all tether off the drum; end fixed, drum stopped from " + fmt(y[L.drum_rate()]) + " rad/s");
           ds.drum_locked = true;
           y[L.drum_rate()] = 0.0;
@@ -494,8 +494,8 @@ Run::Roots Run::handle_roots(double t) {
         }
         break;
       case RootKind::ReelInLimit:
-        event(t, "reel_in_limit", "first segment reeled in to its minimum length");
-        result_.end_reason = "reel_in_limit";
+        event(t, EventKind::ReelInLimit, "first segment reeled in to its minimum length");
+        result_.end_reason = EndReason::ReelInLimit;
         stop_ = true;
         break;
       case RootKind::SegmentSplit:
@@ -510,11 +510,11 @@ Run::Roots Run::handle_roots(double t) {
         if (ds.voltage_mode == 0) {
           ds.voltage_mode = side;
           r.changed = true;
-          event(t, "voltage_limit", side > 0 ? "U = +U_max" : "U = -U_max");
+          event(t, EventKind::VoltageLimit, side > 0 ? "U = +U_max" : "U = -U_max");
         } else if (ds.voltage_mode == side) {
           ds.voltage_mode = 0;
           r.changed = true;
-          event(t, "voltage_linear", "U back inside the limit");
+          event(t, EventKind::VoltageLinear, "U back inside the limit");
         }
         break;
       }
@@ -538,7 +538,7 @@ void Run::change_topology(double t, int delta) {
     next.ds.segment.erase(next.ds.segment.begin() + 1);
     if (next.ds.segment[0] != SegmentMode::Broken) next.ds.segment[0] = next.plant->mode_from_state(z.data(), 0);
   }
-  event(t, delta > 0 ? "bead_released" : "bead_absorbed", std::to_string(next.plant->layout().segments()) + " segments");
+  event(t, delta > 0 ? EventKind::BeadReleased : EventKind::BeadAbsorbed, std::to_string(next.plant->layout().segments()) + " segments");
   break_overloaded(t, z.data(), next.ds, *next.plant);
   finished_ += st_.ida->counters();
   finished_.reinits += 1;  // the integrator replaced at a topology change
@@ -682,6 +682,32 @@ RunResult simulate(const Case& c, const RunOptions& opt) {
     run.integrate();
   });
   return run.finish();
+}
+
+const char* event_kind_name(EventKind k) {
+  switch (k) {
+    case EventKind::InitiallySlack: return "initially_slack";
+    case EventKind::Slack: return "slack";
+    case EventKind::Taut: return "taut";
+    case EventKind::Rupture: return "rupture";
+    case EventKind::Collision: return "collision";
+    case EventKind::TetherEnd: return "tether_end";
+    case EventKind::BeadReleased: return "bead_released";
+    case EventKind::BeadAbsorbed: return "bead_absorbed";
+    case EventKind::VoltageLimit: return "voltage_limit";
+    case EventKind::VoltageLinear: return "voltage_linear";
+    case EventKind::ReelInLimit: return "reel_in_limit";
+  }
+  return "unknown";
+}
+
+const char* end_reason_name(EndReason r) {
+  switch (r) {
+    case EndReason::TEnd: return "t_end";
+    case EndReason::Collision: return "collision";
+    case EndReason::ReelInLimit: return "reel_in_limit";
+  }
+  return "unknown";
 }
 
 const char* run_status_name(RunStatus s) {

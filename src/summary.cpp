@@ -34,7 +34,7 @@ nlohmann::json run_summary_json(const Case& c, const RunResult& r) {
   j["max_motor_voltage_V"] = m.max_motor_voltage_V;
   j["max_motor_current_A"] = m.max_motor_current_A;
   j["t_final_s"] = m.t_final_s;
-  j["end_reason"] = r.end_reason;
+  j["end_reason"] = end_reason_name(r.end_reason);
   j["segments"] = r.segments;
   // One physical event (every segment going slack within nanoseconds) can be
   // hundreds of mode switches: count the instants and the switches apart.
@@ -42,7 +42,7 @@ nlohmann::json run_summary_json(const Case& c, const RunResult& r) {
   size_t switches = 0;
   for (const Event& e : r.events) {
     instants.insert(e.time);
-    switches += e.kind == "slack" || e.kind == "taut";
+    switches += e.kind == EventKind::Slack || e.kind == EventKind::Taut;
   }
   j["events"] = instants.size();
   j["mode_switches"] = switches;
@@ -64,7 +64,7 @@ std::string run_summary_text(const Case& c, const RunResult& r) {
   std::ostringstream o;
   o.precision(6);
   o << "case " << c.name << ": " << r.segments << " segment(s), ended at t = " << m.t_final_s << " s ("
-    << r.end_reason << ")\n";
+    << end_reason_name(r.end_reason) << ")\n";
   o << "  peak tension        " << m.peak_tension_N << " N at " << m.t_peak_tension_s << " s\n";
   if (m.first_slack_s) o << "  first slack         " << *m.first_slack_s << " s\n";
   if (m.min_tension_after_first_peak_N)

@@ -3,6 +3,7 @@
 /// One run of a case: a pure function of the case. It owns its integrator
 /// and workspace, so runs on different threads share nothing but the case.
 #include <atomic>
+#include <cstdint>
 #include <functional>
 #include <optional>
 #include <string>
@@ -51,9 +52,29 @@ struct TimeSeries {
   size_t samples() const { return time.size(); }
 };
 
+/// What happened at an event; the names (event_kind_name) are the /events table's.
+enum class EventKind : uint8_t {
+  InitiallySlack,
+  Slack,
+  Taut,
+  Rupture,
+  Collision,
+  TetherEnd,
+  BeadReleased,
+  BeadAbsorbed,
+  VoltageLimit,
+  VoltageLinear,
+  ReelInLimit
+};
+const char* event_kind_name(EventKind k);
+
+/// Why a run ended.
+enum class EndReason : uint8_t { TEnd, Collision, ReelInLimit };
+const char* end_reason_name(EndReason r);
+
 struct Event {
   double time;          ///< [s]
-  std::string kind;     ///< slack, taut, rupture, collision, tether_end, reel_in_limit
+  EventKind kind;
   std::string detail;
 };
 
@@ -89,7 +110,7 @@ struct RunResult {
   std::vector<Event> events;
   RunMetrics metrics;
   SolverCounters counters;
-  std::string end_reason;   ///< t_end, collision, reel_in_limit
+  EndReason end_reason = EndReason::TEnd;
   int segments = 1;
   double wall_time_s = 0.0;
 };

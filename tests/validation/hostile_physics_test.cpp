@@ -23,7 +23,7 @@ Case from(const char* file, const std::vector<std::string>& set) {
   return read_case(testing::source_path(std::string("cases/") + file), set);
 }
 
-bool has_event(const RunResult& r, const std::string& kind, double t, double tol) {
+bool has_event(const RunResult& r, EventKind kind, double t, double tol) {
   for (const Event& e : r.events)
     if (e.kind == kind && std::abs(e.time - t) <= tol) return true;
   return false;
@@ -35,7 +35,7 @@ TEST(Rupture, SegmentAboveTheFractureTensionAtTheStartBreaksAtTheStart) {
   EXPECT_TRUE(r.metrics.rupture);
   ASSERT_TRUE(r.metrics.rupture_time_s.has_value());
   EXPECT_EQ(*r.metrics.rupture_time_s, 0.0);
-  EXPECT_TRUE(has_event(r, "rupture", 0.0, 0.0));
+  EXPECT_TRUE(has_event(r, EventKind::Rupture, 0.0, 0.0));
   // Nothing holds the target afterwards: the tension record is zero after t = 0.
   for (size_t i = 1; i < r.series.samples(); ++i) ASSERT_EQ(r.series.tension_drum[i], 0.0) << i;
   EXPECT_GE(r.metrics.peak_tension_N, 100.0);
@@ -68,7 +68,7 @@ TEST(Collision, ThreeDimensionalPassAtADistanceIsNoCollision) {
   // exceeds 2 m/s (energy only decreases), so the distance never falls below 150 m.
   const RunResult r = simulate(from("paper_open_loop.toml", {"target.velocity=[0,2,0]", "simulation.t_end=300"}));
   EXPECT_FALSE(r.metrics.collision);
-  EXPECT_EQ(r.end_reason, "t_end");
+  EXPECT_EQ(r.end_reason, EndReason::TEnd);
   double dmin = 1e300;
   for (size_t i = 0; i < r.series.samples(); ++i) {
     double d2 = 0.0;

@@ -182,7 +182,7 @@ TEST(LumpedTether, UndampedEnergyAndMomentumAreConserved) {
   };
   const double E0 = kinetic(0) + elastic_energy(s, 0, c.model.tether.EA());
   bool any_slack = false;
-  for (const Event& e : r.events) any_slack = any_slack || e.kind == "slack";
+  for (const Event& e : r.events) any_slack = any_slack || e.kind == EventKind::Slack;
   EXPECT_TRUE(any_slack);  // the test crosses mode switches
   for (size_t i = 0; i < s.samples(); ++i) {
     const double E = kinetic(i) + elastic_energy(s, i, c.model.tether.EA());
@@ -200,7 +200,7 @@ TEST(LumpedTether, PayOutConservesMassAndMomentumAndReleasesBeads) {
   const TimeSeries& s = r.series;
   EXPECT_GT(r.segments_final, 20);
   int released = 0;
-  for (const Event& e : r.events) released += e.kind == "bead_released";
+  for (const Event& e : r.events) released += e.kind == EventKind::BeadReleased;
   EXPECT_EQ(released, r.segments_final - 20);
   size_t seg0 = 0;
   for (size_t i = 0; i < s.samples(); ++i) {
@@ -226,7 +226,7 @@ TEST(LumpedTether, ReelInAbsorbsBeadsConservingMassAndMomentum) {
   const RunResult r = simulate(c);
   EXPECT_LT(r.segments_final, 20);
   int absorbed = 0;
-  for (const Event& e : r.events) absorbed += e.kind == "bead_absorbed";
+  for (const Event& e : r.events) absorbed += e.kind == EventKind::BeadAbsorbed;
   EXPECT_EQ(absorbed, 20 - r.segments_final);
   const TimeSeries& s = r.series;
   for (size_t i = 0; i < s.samples(); ++i) {

@@ -117,7 +117,7 @@ TEST(PaperClosedLoop12V, AntiWindupSavesTheCapture) {
   EXPECT_TRUE(without.metrics.first_slack_s.has_value());
   EXPECT_LT(without.metrics.final_delta_v_mps, -5 * kFinalDeltaVMps);
   bool tether_end = false;
-  for (const Event& e : without.events) tether_end = tether_end || e.kind == "tether_end";
+  for (const Event& e : without.events) tether_end = tether_end || e.kind == EventKind::TetherEnd;
   EXPECT_TRUE(tether_end);
 }
 

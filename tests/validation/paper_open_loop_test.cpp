@@ -39,7 +39,7 @@ TEST(PaperOpenLoop, ReproducesFigure3) {
   EXPECT_TRUE(m.collision);
   ASSERT_TRUE(m.collision_time_s.has_value());
   EXPECT_NEAR(*m.collision_time_s, kCollisionS, kCollisionTolS);
-  EXPECT_EQ(r.end_reason, "collision");
+  EXPECT_EQ(r.end_reason, EndReason::Collision);
   EXPECT_DOUBLE_EQ(m.t_final_s, *m.collision_time_s);
   EXPECT_FALSE(m.rupture);
 
