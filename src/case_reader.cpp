@@ -249,11 +249,13 @@ Case read_case(const std::string& path, const std::vector<std::string>& override
     throw InputError(shown + ": case file of " + std::to_string(st.st_size) + " bytes, larger than 16 MiB");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(shown + ": cannot open the case file for reading: " + std::strerror(errno));
-  // Read at most the limit and one byte more (a file may grow after the stat).
-  std::string text(kMaxCaseBytes + 1, '\0');
-  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  // Read in chunks, at most the limit and one byte more (the file may grow after the stat).
+  std::string text;
+  text.reserve(static_cast<size_t>(st.st_size));
+  char chunk[1 << 16];
+  while (text.size() <= kMaxCaseBytes && in.read(chunk, sizeof chunk).gcount() > 0)
+    text.append(chunk, static_cast<size_t>(in.gcount()));
   if (in.bad()) throw InputError(shown + ": reading the case file failed");
-  text.resize(static_cast<size_t>(in.gcount()));
   if (text.size() > kMaxCaseBytes) throw InputError(shown + ": case file larger than 16 MiB");
   return parse_case(text, path, overrides);
 }
