@@ -31,28 +31,28 @@ if(TETHERSIM_SANITIZE)
 endif()
 
 add_library(tethersim_core
-  src/campaign.cpp
-  src/campaign_sweep.cpp
-  src/case_reader.cpp
-  src/case_schema.cpp
-  src/controller.cpp
-  src/sensors.cpp
-  src/ida_integrator.cpp
-  src/kelvin.cpp
-  src/linearize.cpp
-  src/linearize_report.cpp
-  src/plant.cpp
-  src/hdf5_io.cpp
-  src/run_writer.cpp
-  src/simulation.cpp
-  src/sparse_pattern.cpp
-  src/state_layout.cpp
-  src/statistics.cpp
-  src/summary.cpp
   src/text.cpp
+  src/control/controller.cpp
+  src/control/sensors.cpp
+  src/model/kelvin.cpp
+  src/model/plant.cpp
+  src/model/sparse_pattern.cpp
+  src/model/state_layout.cpp
+  src/numerics/ida_integrator.cpp
+  src/numerics/simulation.cpp
+  src/analysis/linearize.cpp
+  src/analysis/statistics.cpp
+  src/io/case_reader.cpp
+  src/io/case_schema.cpp
+  src/io/hdf5_io.cpp
+  src/io/linearize_report.cpp
+  src/io/run_writer.cpp
+  src/io/summary.cpp
+  src/campaign/campaign.cpp
+  src/campaign/campaign_sweep.cpp
 )
 target_include_directories(tethersim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-                                          PRIVATE ${KLU_INCLUDE_DIR} ${HDF5_C_INCLUDE_DIRS} ${RANDOM123_INCLUDE_DIR})
+                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${KLU_INCLUDE_DIR} ${HDF5_C_INCLUDE_DIRS} ${RANDOM123_INCLUDE_DIR})
 target_compile_definitions(tethersim_core PUBLIC TETHERSIM_VERSION="${PROJECT_VERSION}")
 target_compile_options(tethersim_core PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(tethersim_core
@@ -67,14 +67,14 @@ target_compile_options(tethersim PRIVATE -Wall -Wextra -Wpedantic)
 # libFuzzer targets on the input parsers (clang only): tests/fuzz.
 option(TETHERSIM_FUZZ "Build the libFuzzer targets (needs clang with libclang-rt)" OFF)
 if(TETHERSIM_FUZZ)
-  add_executable(case_parser_fuzz tests/fuzz/case_parser_fuzz.cpp src/case_reader.cpp src/case_schema.cpp
+  add_executable(case_parser_fuzz tests/fuzz/case_parser_fuzz.cpp src/io/case_reader.cpp src/io/case_schema.cpp
                                   src/text.cpp)
   target_include_directories(case_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(case_parser_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus)
   target_compile_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-  add_executable(campaign_parser_fuzz tests/fuzz/campaign_parser_fuzz.cpp src/campaign.cpp src/case_reader.cpp
-                                      src/case_schema.cpp src/text.cpp)
+  add_executable(campaign_parser_fuzz tests/fuzz/campaign_parser_fuzz.cpp src/campaign/campaign.cpp
+                                      src/io/case_reader.cpp src/io/case_schema.cpp src/text.cpp)
   target_include_directories(campaign_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${RANDOM123_INCLUDE_DIR})
   target_compile_definitions(campaign_parser_fuzz PRIVATE TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              TETHERSIM_VERSION="${PROJECT_VERSION}")

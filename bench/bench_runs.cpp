@@ -6,10 +6,10 @@
 #include <filesystem>
 
 #include "support/test_cases.hpp"
-#include "tethersim/campaign.hpp"
-#include "tethersim/case_reader.hpp"
-#include "tethersim/plant.hpp"
-#include "tethersim/simulation.hpp"
+#include "tethersim/campaign/campaign.hpp"
+#include "tethersim/io/case_reader.hpp"
+#include "tethersim/model/plant.hpp"
+#include "tethersim/numerics/simulation.hpp"
 
 namespace tethersim {
 namespace {

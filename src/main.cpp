@@ -11,16 +11,16 @@
 #include <omp.h>
 #include <unistd.h>
 #include <filesystem>
-#include "tethersim/statistics.hpp"
+#include "tethersim/analysis/statistics.hpp"
 
-#include "tethersim/campaign.hpp"
-#include "tethersim/case_reader.hpp"
-#include "tethersim/case_schema.hpp"
+#include "tethersim/campaign/campaign.hpp"
+#include "tethersim/io/case_reader.hpp"
+#include "tethersim/io/case_schema.hpp"
 #include "tethersim/errors.hpp"
-#include "tethersim/linearize.hpp"
-#include "tethersim/run_writer.hpp"
-#include "tethersim/simulation.hpp"
-#include "tethersim/summary.hpp"
+#include "tethersim/analysis/linearize.hpp"
+#include "tethersim/io/run_writer.hpp"
+#include "tethersim/numerics/simulation.hpp"
+#include "tethersim/io/summary.hpp"
 #include "tethersim/text.hpp"
 
 namespace {

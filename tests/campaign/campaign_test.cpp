@@ -14,11 +14,11 @@
 #include <map>
 #include <sstream>
 
-#include "hdf5_io.hpp"
+#include "io/hdf5_io.hpp"
 #include "support/test_cases.hpp"
-#include "tethersim/campaign.hpp"
+#include "tethersim/campaign/campaign.hpp"
 #include "tethersim/errors.hpp"
-#include "tethersim/statistics.hpp"
+#include "tethersim/analysis/statistics.hpp"
 
 namespace fs = std::filesystem;
 

@@ -15,8 +15,8 @@
 
 #include "support/test_cases.hpp"
 #include "tethersim/errors.hpp"
-#include "tethersim/run_writer.hpp"
-#include "tethersim/simulation.hpp"
+#include "tethersim/io/run_writer.hpp"
+#include "tethersim/numerics/simulation.hpp"
 
 namespace fs = std::filesystem;
 

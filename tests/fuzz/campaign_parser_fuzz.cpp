@@ -9,8 +9,8 @@
 #include <cstdlib>
 #include <string>
 
-#include "tethersim/campaign.hpp"
-#include "tethersim/case_reader.hpp"
+#include "tethersim/campaign/campaign.hpp"
+#include "tethersim/io/case_reader.hpp"
 #include "tethersim/errors.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

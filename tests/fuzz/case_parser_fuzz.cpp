@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "tethersim/case_reader.hpp"
+#include "tethersim/io/case_reader.hpp"
 #include "tethersim/errors.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

@@ -3,7 +3,7 @@
 // so a unit test does not depend on a file's contents.
 #include <string>
 
-#include "tethersim/case_reader.hpp"
+#include "tethersim/io/case_reader.hpp"
 
 namespace tethersim::testing {
 

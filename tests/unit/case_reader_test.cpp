@@ -1,6 +1,6 @@
 // Strict case validation: every class of bad input is an InputError whose
 // message names the origin, the key and what was expected.
-#include "tethersim/case_reader.hpp"
+#include "tethersim/io/case_reader.hpp"
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,7 @@
 #include <regex>
 
 #include "support/test_cases.hpp"
-#include "tethersim/case_schema.hpp"
+#include "tethersim/io/case_schema.hpp"
 #include "tethersim/errors.hpp"
 
 namespace tethersim {

@@ -1,6 +1,6 @@
 // The sampled-data PID: proportional, integral, filtered derivative,
 // saturation and back-calculation anti-windup; and the outer loop of eq. 16.
-#include "tethersim/controller.hpp"
+#include "tethersim/control/controller.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,5 +1,5 @@
 // The IDA + KLU wrapper on systems with known answers, and its failures.
-#include "tethersim/ida_integrator.hpp"
+#include "tethersim/numerics/ida_integrator.hpp"
 
 #include <gtest/gtest.h>
 

@@ -7,7 +7,7 @@
 #include <random>
 
 #include "support/test_cases.hpp"
-#include "tethersim/plant.hpp"
+#include "tethersim/model/plant.hpp"
 
 namespace tethersim {
 namespace {

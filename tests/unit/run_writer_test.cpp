@@ -1,6 +1,6 @@
 // HDF5 round trip: what the writer stores is what the run computed, every
 // dataset carries units, and the stored case re-reads to the same model.
-#include "tethersim/run_writer.hpp"
+#include "tethersim/io/run_writer.hpp"
 
 #include <gtest/gtest.h>
 #include <hdf5.h>
@@ -12,7 +12,7 @@
 #include <set>
 
 #include "support/test_cases.hpp"
-#include "tethersim/case_reader.hpp"
+#include "tethersim/io/case_reader.hpp"
 #include "tethersim/errors.hpp"
 
 namespace fs = std::filesystem;

@@ -1,6 +1,6 @@
 // Sensor models of paper §6: roller tension (eq. 18), encoder length
 // (eq. 19), vision delta v; and the counter-based noise.
-#include "tethersim/sensors.hpp"
+#include "tethersim/control/sensors.hpp"
 
 #include <gtest/gtest.h>
 

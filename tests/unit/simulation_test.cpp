@@ -1,12 +1,12 @@
 // Runs are pure functions of their case: repeatable, independent of threads,
 // and seeded noise repeats with its seed.
-#include "tethersim/simulation.hpp"
+#include "tethersim/numerics/simulation.hpp"
 
 #include <gtest/gtest.h>
 #include <omp.h>
 
 #include "support/test_cases.hpp"
-#include "tethersim/case_reader.hpp"
+#include "tethersim/io/case_reader.hpp"
 
 namespace tethersim {
 namespace {

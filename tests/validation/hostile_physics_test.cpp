@@ -8,9 +8,9 @@
 #include <cstdio>
 
 #include "support/test_cases.hpp"
-#include "tethersim/case_reader.hpp"
+#include "tethersim/io/case_reader.hpp"
 #include "tethersim/errors.hpp"
-#include "tethersim/simulation.hpp"
+#include "tethersim/numerics/simulation.hpp"
 
 namespace tethersim {
 namespace {

@@ -1,5 +1,5 @@
 // Paper §3: the linearised model (eq. 10-14) for paper_closed_loop.toml.
-#include "tethersim/linearize.hpp"
+#include "tethersim/analysis/linearize.hpp"
 
 #include <gtest/gtest.h>
 
@@ -8,9 +8,9 @@
 #include <complex>
 
 #include "support/test_cases.hpp"
-#include "tethersim/case_reader.hpp"
-#include "tethersim/plant.hpp"
-#include "tethersim/summary.hpp"
+#include "tethersim/io/case_reader.hpp"
+#include "tethersim/model/plant.hpp"
+#include "tethersim/io/summary.hpp"
 
 namespace tethersim {
 namespace {

@@ -6,10 +6,10 @@
 #include <cmath>
 
 #include "support/test_cases.hpp"
-#include "tethersim/case_reader.hpp"
-#include "tethersim/case_schema.hpp"
-#include "tethersim/plant.hpp"
-#include "tethersim/simulation.hpp"
+#include "tethersim/io/case_reader.hpp"
+#include "tethersim/io/case_schema.hpp"
+#include "tethersim/model/plant.hpp"
+#include "tethersim/numerics/simulation.hpp"
 
 namespace tethersim {
 namespace {

@@ -5,8 +5,8 @@
 #include <cmath>
 
 #include "support/test_cases.hpp"
-#include "tethersim/case_reader.hpp"
-#include "tethersim/simulation.hpp"
+#include "tethersim/io/case_reader.hpp"
+#include "tethersim/numerics/simulation.hpp"
 
 namespace tethersim {
 namespace {

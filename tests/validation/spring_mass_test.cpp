@@ -8,7 +8,7 @@
 #include <cmath>
 
 #include "support/test_cases.hpp"
-#include "tethersim/simulation.hpp"
+#include "tethersim/numerics/simulation.hpp"
 
 namespace tethersim {
 namespace {

@@ -1,4 +1,4 @@
-#include "tethersim/statistics.hpp"
+#include "tethersim/analysis/statistics.hpp"
 
 #include <algorithm>
 #include <cmath>

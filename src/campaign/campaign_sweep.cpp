@@ -11,12 +11,13 @@
 #include <limits>
 #include <map>
 
-#include "hdf5_io.hpp"
-#include "tethersim/campaign.hpp"
-#include "tethersim/case_reader.hpp"
+#include "io/hdf5_io.hpp"
+#include "tethersim/campaign/campaign.hpp"
+#include "tethersim/io/case_reader.hpp"
+#include "tethersim/io/case_schema.hpp"
 #include "tethersim/errors.hpp"
-#include "tethersim/run_writer.hpp"
-#include "tethersim/statistics.hpp"
+#include "tethersim/io/run_writer.hpp"
+#include "tethersim/analysis/statistics.hpp"
 #include "tethersim/text.hpp"
 
 namespace fs = std::filesystem;

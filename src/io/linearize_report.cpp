@@ -2,8 +2,8 @@
 #include <iomanip>
 #include <sstream>
 
-#include "tethersim/linearize.hpp"
-#include "tethersim/summary.hpp"
+#include "tethersim/analysis/linearize.hpp"
+#include "tethersim/io/summary.hpp"
 
 namespace tethersim {
 namespace {

@@ -1,4 +1,4 @@
-#include "tethersim/case_reader.hpp"
+#include "tethersim/io/case_reader.hpp"
 
 #include <cmath>
 #include <filesystem>
@@ -12,7 +12,8 @@
 #define TOML_EXCEPTIONS 1
 #include <toml++/toml.h>
 
-#include "tethersim/case_schema.hpp"
+#include "tethersim/io/case_schema.hpp"
+#include "tethersim/numerics/simulation.hpp"
 #include "tethersim/errors.hpp"
 #include "tethersim/text.hpp"
 

@@ -1,4 +1,4 @@
-#include "hdf5_io.hpp"
+#include "io/hdf5_io.hpp"
 
 #include <sys/stat.h>
 #include <unistd.h>
@@ -10,7 +10,7 @@
 #include <cstring>
 #include <filesystem>
 
-#include "tethersim/run_writer.hpp"
+#include "tethersim/io/run_writer.hpp"
 #include "tethersim/text.hpp"
 
 namespace fs = std::filesystem;

@@ -1,4 +1,4 @@
-#include "tethersim/case_schema.hpp"
+#include "tethersim/io/case_schema.hpp"
 
 #include <cmath>
 #include <set>

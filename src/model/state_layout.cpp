@@ -1,4 +1,4 @@
-#include "tethersim/state_layout.hpp"
+#include "tethersim/model/state_layout.hpp"
 
 #include <stdexcept>
 

@@ -1,4 +1,4 @@
-#include "tethersim/ida_integrator.hpp"
+#include "tethersim/numerics/ida_integrator.hpp"
 
 #include <ida/ida.h>
 #include <nvector/nvector_serial.h>

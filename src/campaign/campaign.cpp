@@ -1,6 +1,6 @@
 // Campaign files, sample draws and single sample runs (the sweep itself and
 // its file are in campaign_sweep.cpp).
-#include "tethersim/campaign.hpp"
+#include "tethersim/campaign/campaign.hpp"
 
 #include <Random123/boxmuller.hpp>
 #include <Random123/philox.h>
@@ -17,8 +17,8 @@
 #define TOML_EXCEPTIONS 1
 #include <toml++/toml.h>
 
-#include "tethersim/case_reader.hpp"
-#include "tethersim/case_schema.hpp"
+#include "tethersim/io/case_reader.hpp"
+#include "tethersim/io/case_schema.hpp"
 #include "tethersim/errors.hpp"
 #include "tethersim/text.hpp"
 

@@ -1,6 +1,7 @@
 #pragma once
 /// @file run_writer.hpp
-/// The HDF5 run file of SPEC.md. Only run_writer.cpp includes HDF5.
+/// The HDF5 run file (README, "HDF5 run file"). Only the writers in src/io
+/// include HDF5 (through src/io/hdf5_io.hpp).
 ///
 /// The file is written to a temporary file beside the target and renamed
 /// over it only when complete: a failed or killed run never leaves a partial
@@ -11,8 +12,8 @@
 #include <vector>
 
 #include "tethersim/model.hpp"
-#include "tethersim/simulation.hpp"
-#include "tethersim/linearize.hpp"
+#include "tethersim/numerics/simulation.hpp"
+#include "tethersim/analysis/linearize.hpp"
 
 namespace tethersim {
 

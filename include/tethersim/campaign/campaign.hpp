@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "tethersim/simulation.hpp"
+#include "tethersim/numerics/simulation.hpp"
 
 namespace tethersim {
 

@@ -1,4 +1,4 @@
-#include "tethersim/kelvin.hpp"
+#include "tethersim/model/kelvin.hpp"
 
 namespace tethersim {
 

@@ -1,4 +1,4 @@
-#include "tethersim/simulation.hpp"
+#include "tethersim/numerics/simulation.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -7,10 +7,10 @@
 #include <memory>
 #include <sstream>
 
-#include "tethersim/controller.hpp"
+#include "tethersim/control/controller.hpp"
 #include "tethersim/errors.hpp"
-#include "tethersim/plant.hpp"
-#include "tethersim/sensors.hpp"
+#include "tethersim/model/plant.hpp"
+#include "tethersim/control/sensors.hpp"
 
 namespace tethersim {
 namespace {

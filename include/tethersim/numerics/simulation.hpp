@@ -9,11 +9,16 @@
 #include <string>
 #include <vector>
 
-#include "tethersim/case_schema.hpp"
-#include "tethersim/ida_integrator.hpp"
+#include "tethersim/numerics/ida_integrator.hpp"
 #include "tethersim/model.hpp"
 
 namespace tethersim {
+
+/// Largest number of output samples a run may store.
+inline constexpr double kMaxOutputSamples = 2.0e7;
+/// Largest number of stored output values (samples x per-sample values).
+inline constexpr double kMaxOutputValues = 2.0e8;
+
 
 /// Stored time series (row-major; nt samples). Node and segment data are
 /// ragged where beads are activated at the drum: sample i holds
@@ -78,7 +83,7 @@ struct Event {
   std::string detail;
 };
 
-/// The run summary of SPEC.md (`run --json`).
+/// The run summary (`run --json`, README "Command line").
 struct RunMetrics {
   double peak_tension_N = 0.0;             ///< largest tension in any segment
   double t_peak_tension_s = 0.0;

@@ -1,4 +1,4 @@
-#include "tethersim/sensors.hpp"
+#include "tethersim/control/sensors.hpp"
 
 #include <Random123/boxmuller.hpp>
 #include <Random123/philox.h>

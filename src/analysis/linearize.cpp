@@ -1,11 +1,11 @@
-#include "tethersim/linearize.hpp"
+#include "tethersim/analysis/linearize.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <limits>
 
 #include "tethersim/errors.hpp"
-#include "tethersim/plant.hpp"
+#include "tethersim/model/plant.hpp"
 
 namespace tethersim {
 

@@ -1,4 +1,4 @@
-#include "tethersim/sparse_pattern.hpp"
+#include "tethersim/model/sparse_pattern.hpp"
 
 #include <algorithm>
 #include <stdexcept>

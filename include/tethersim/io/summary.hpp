@@ -1,12 +1,12 @@
 #pragma once
 /// @file summary.hpp
-/// The run summary as JSON (keys of SPEC.md, SI units in the names) and as
+/// The run summary as JSON (the README's keys, SI units in the names) and as
 /// human-readable text.
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "tethersim/model.hpp"
-#include "tethersim/simulation.hpp"
+#include "tethersim/numerics/simulation.hpp"
 
 namespace tethersim {
 
@@ -17,7 +17,7 @@ std::string run_summary_text(const Case& c, const RunResult& r);
 
 namespace tethersim {
 
-/// Everything `tethersim linearize` reports (SPEC.md keys A, B, C, poles,
+/// Everything `tethersim linearize` reports (the README's keys A, B, C, poles,
 /// controllability_rank, observability_rank, transfer_function, decoupler, and more).
 nlohmann::json linearize_json(const Case& c);
 std::string linearize_text(const nlohmann::json& j);

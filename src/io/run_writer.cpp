@@ -1,11 +1,11 @@
-#include "tethersim/run_writer.hpp"
+#include "tethersim/io/run_writer.hpp"
 
 #include <cmath>
 #include <complex>
 #include <cstring>
 #include <vector>
 
-#include "hdf5_io.hpp"
+#include "io/hdf5_io.hpp"
 #include "tethersim/errors.hpp"
 
 namespace tethersim {

@@ -1,4 +1,4 @@
-#include "tethersim/plant.hpp"
+#include "tethersim/model/plant.hpp"
 
 #include <algorithm>
 #include <array>
@@ -6,8 +6,8 @@
 #include <limits>
 #include <stdexcept>
 
-#include "tethersim/controller.hpp"
-#include "tethersim/sensors.hpp"
+#include "tethersim/control/controller.hpp"
+#include "tethersim/control/sensors.hpp"
 
 namespace tethersim {
 namespace {

@@ -1,4 +1,4 @@
-#include "tethersim/controller.hpp"
+#include "tethersim/control/controller.hpp"
 
 #include <cmath>
 

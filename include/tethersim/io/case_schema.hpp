@@ -53,9 +53,5 @@ std::string schema_markdown();
 
 /// Largest accepted tether.segments: refuses absurd sizes up front.
 inline constexpr long long kMaxSegments = 20000;
-/// Largest number of output samples a run may store.
-inline constexpr double kMaxOutputSamples = 2.0e7;
-/// Largest number of stored output values (samples x per-sample values).
-inline constexpr double kMaxOutputValues = 2.0e8;
 
 }  // namespace tethersim

@@ -26,10 +26,10 @@
 #include <utility>
 #include <vector>
 
-#include "tethersim/kelvin.hpp"
+#include "tethersim/model/kelvin.hpp"
 #include "tethersim/model.hpp"
-#include "tethersim/sparse_pattern.hpp"
-#include "tethersim/state_layout.hpp"
+#include "tethersim/model/sparse_pattern.hpp"
+#include "tethersim/model/state_layout.hpp"
 
 namespace tethersim {
 

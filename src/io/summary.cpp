@@ -1,4 +1,4 @@
-#include "tethersim/summary.hpp"
+#include "tethersim/io/summary.hpp"
 
 #include <set>
 #include <sstream>
