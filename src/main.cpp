@@ -185,6 +185,19 @@ int cmd_sweep(const SweepArgs& a) {
   return 0;
 }
 
+int cmd_merge(const std::vector<std::string>& shards, const std::string& out, bool quiet, bool json) {
+  using namespace tethersim;
+  if (out.empty()) throw InputError("merge: -o OUT.h5 is required");
+  check_output_path(out, shards);
+  const SweepSummary s = merge_shards(shards, out, &g_cancel);
+  if (!quiet)
+    std::fprintf(stderr, "tethersim merge: %zu shards, %lld samples in %.1f s; wrote %s\n", shards.size(), s.total,
+                 s.wall_time_s, printable(out).c_str());
+  if (json) emit(nlohmann::json{{"output", out}, {"shards", shards.size()}, {"samples", s.total},
+                                {"wall_time_s", s.wall_time_s}}.dump(2) + "\n");
+  return 0;
+}
+
 int cmd_check(const std::string& case_path, const std::vector<std::string>& sets, bool json) {
   using namespace tethersim;
   if (is_campaign_file(case_path)) {
@@ -245,6 +258,15 @@ int main(int argc, char** argv) {
 
   auto* keys = app.add_subcommand("keys", "print the case-key reference as a Markdown table");
 
+  std::vector<std::string> shards;
+  std::string merge_out;
+  bool merge_quiet = false;
+  auto* merge = app.add_subcommand("merge", "join sweep --range shards of one campaign into one campaign file");
+  merge->add_option("shards", shards, "shard files (any order)")->required();
+  merge->add_option("-o,--output", merge_out, "campaign HDF5 file to write")->required();
+  merge->add_flag("--quiet", merge_quiet, "no summary on stderr");
+  merge->add_flag("--json", json, "print a JSON summary on stdout");
+
   SweepArgs sw;
   auto* sweep = app.add_subcommand("sweep", "run a Monte Carlo / grid campaign over OpenMP threads into HDF5");
   sweep->add_option("campaign", sw.campaign, "campaign file (TOML)")->required();
@@ -279,6 +301,7 @@ int main(int argc, char** argv) {
     if (*run) return cmd_run(case_path, sets, out, json);
     if (*check) return cmd_check(case_path, sets, json);
     if (*sweep) return cmd_sweep(sw);
+    if (*merge) return cmd_merge(shards, merge_out, merge_quiet, json);
     if (*lin) return cmd_linearize(case_path, sets, out, json);
     if (*keys) {
       emit(tethersim::schema_markdown());

@@ -209,7 +209,8 @@ Campaign read_campaign(const std::string& path, long long samples_override) {
   return parse_campaign(read_text(path, "campaign file"), path, samples_override);
 }
 
-Campaign parse_campaign(const std::string& text, const std::string& path, long long samples_override) {
+Campaign parse_campaign(const std::string& text, const std::string& path, long long samples_override,
+                        const std::string* case_text) {
   Campaign c;
   c.path = path;
   c.toml = text;
@@ -275,7 +276,7 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
     c.models = {TetherModel::SingleSpring, TetherModel::Lumped};
   }
   try {
-    c.case_text = read_text(c.case_path, "case file");
+    c.case_text = case_text ? *case_text : read_text(c.case_path, "case file");
     parse_case(c.case_text, c.case_path, c.case_set);  // the base case itself must be valid
   } catch (const InputError& e) {
     throw InputError(origin + ": key 'campaign.case': " + e.what());

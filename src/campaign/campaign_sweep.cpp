@@ -102,6 +102,8 @@ void write_root(hid_t file, const Campaign& c, const Table& t, bool complete) {
   string_attribute(file, "campaign", c.toml);
   string_attribute(file, "campaign_hash", c.hash());
   string_attribute(file, "case", c.case_text);
+  string_attribute(file, "campaign_path", c.path);
+  number_attribute(file, "samples", c.samples);
   number_attribute(file, "seed", static_cast<long long>(c.seed));
   number_attribute(file, "samples_total", c.total_samples());
   number_attribute(file, "range_begin", t.begin);
@@ -225,6 +227,37 @@ void load_checkpoint(const std::string& path, const Campaign& c, Table& t) {
     if (done[j] && index[j] >= t.begin && index[j] < t.end) t.done[static_cast<size_t>(index[j] - t.begin)] = 1;
 }
 
+using KeptRuns = std::map<std::pair<long long, size_t>, std::pair<Case, RunResult>>;
+
+/// The complete campaign file of table t. Kept runs of samples finished
+/// elsewhere (before a resume, in another shard) are run again: a run is a
+/// pure function of its case, so the series are the same.
+void write_final(const Campaign& c, const Table& t, KeptRuns& kept, const std::string& output,
+                 const std::atomic<bool>* cancel) {
+  for (long long i = t.begin; i < std::min(t.end, c.keep_runs); ++i)
+    for (size_t m = 0; m < c.models.size(); ++m)
+      if (!kept.count({i, m}) && t.rows[static_cast<size_t>(i - t.begin)][m].status == RunStatus::Ok) {
+        std::pair<Case, RunResult> s;
+        run_sample(c, i, c.models[m], cancel, &s.second, &s.first);
+        kept[{i, m}] = std::move(s);
+      }
+  write_atomically(output, cancel, [&](hid_t f) {
+    write_root(f, c, t, true);
+    write_samples(f, c, t);
+    write_statistics(f, c, t);
+    Handle runs = group(f, "runs");
+    for (const auto& [key, s] : kept) {
+      const std::string idx = std::to_string(key.first);
+      if (!exists(runs.get(), idx)) {
+        Handle created = group(runs.get(), idx.c_str());
+      }
+      Handle ig(H5Gopen2(runs.get(), idx.c_str(), H5P_DEFAULT), H5Gclose, "opening runs/" + idx);
+      Handle mg = group(ig.get(), model_name(c.models[key.second]));
+      write_run_group(mg.get(), s.first, s.second);
+    }
+  });
+}
+
 }  // namespace
 
 Outcome classify(const RunResult& r, double settle_fraction) {
@@ -305,7 +338,7 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
       for (const SampleResult& r : t.rows[i]) failures += r.status != RunStatus::Ok;
 
   // Kept time series: the first keep_runs samples, run in this process.
-  std::map<std::pair<long long, size_t>, std::pair<Case, RunResult>> kept;
+  KeptRuns kept;
   double last_checkpoint = 0.0;
   std::atomic<bool> interrupted{false};
   auto checkpoint = [&] {
@@ -364,33 +397,81 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   }
   for (size_t i = 0; i < n; ++i)
     for (size_t m = 0; m < c.models.size(); ++m) ++sum.counts[m][static_cast<size_t>(t.rows[i][m].outcome)];
-  // Kept runs of samples finished before a resume are run again (a run is a
-  // pure function of its case: the same series).
-  for (long long i = t.begin; i < std::min(t.end, c.keep_runs); ++i)
-    for (size_t m = 0; m < c.models.size(); ++m)
-      if (!kept.count({i, m}) && t.rows[static_cast<size_t>(i - t.begin)][m].status == RunStatus::Ok) {
-        std::pair<Case, RunResult> s;
-        run_sample(c, i, c.models[m], opt.cancel, &s.second, &s.first);
-        kept[{i, m}] = std::move(s);
-      }
-  write_atomically(opt.output, opt.cancel, [&](hid_t f) {
-    write_root(f, c, t, true);
-    write_samples(f, c, t);
-    write_statistics(f, c, t);
-    Handle runs = group(f, "runs");
-    for (const auto& [key, s] : kept) {
-      const std::string idx = std::to_string(key.first);
-      if (!exists(runs.get(), idx)) {
-        Handle created = group(runs.get(), idx.c_str());
-      }
-      Handle ig(H5Gopen2(runs.get(), idx.c_str(), H5P_DEFAULT), H5Gclose, "opening runs/" + idx);
-      Handle mg = group(ig.get(), model_name(c.models[key.second]));
-      write_run_group(mg.get(), s.first, s.second);
-    }
-  });
+  write_final(c, t, kept, opt.output, opt.cancel);
   std::error_code ec;
   fs::remove(partial, ec);
   sum.wall_time_s = elapsed();
+  return sum;
+}
+
+SweepSummary merge_shards(const std::vector<std::string>& shards, const std::string& output,
+                          const std::atomic<bool>* cancel) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  if (shards.empty()) throw InputError("merge: no shard files given");
+  struct Shard {
+    std::string path, hash;
+    long long begin, end;
+  };
+  std::vector<Shard> list;
+  std::string campaign_text, case_text, campaign_path;
+  long long total = 0, samples = 0;
+  for (const std::string& p : shards) {
+    Shard s{p, "", 0, 0};
+    try {
+      Handle f = open_read(p);
+      s.hash = read_string_attribute(f.get(), ".", "campaign_hash");
+      if (read_int_attribute(f.get(), ".", "complete") != 1)
+        throw InputError(printable(p) + ": not a complete shard (a checkpoint? finish it with sweep --resume)");
+      s.begin = read_int_attribute(f.get(), ".", "range_begin");
+      s.end = read_int_attribute(f.get(), ".", "range_end");
+      if (list.empty()) {
+        campaign_text = read_string_attribute(f.get(), ".", "campaign");
+        case_text = read_string_attribute(f.get(), ".", "case");
+        campaign_path = read_string_attribute(f.get(), ".", "campaign_path");
+        total = read_int_attribute(f.get(), ".", "samples_total");
+        samples = read_int_attribute(f.get(), ".", "samples");
+      }
+    } catch (const RunError& e) {
+      throw InputError(printable(p) + ": not a campaign shard (" + e.what() + ")");
+    }
+    if (!list.empty() && s.hash != list.front().hash)
+      throw InputError("merge: '" + printable(p) + "' belongs to another campaign than '" + printable(list.front().path) +
+                       "' (campaign_hash " + s.hash + " against " + list.front().hash + ")");
+    list.push_back(s);
+  }
+  std::sort(list.begin(), list.end(), [](const Shard& a, const Shard& b) { return a.begin < b.begin; });
+  long long next = 0;
+  for (size_t k = 0; k < list.size(); ++k) {
+    const Shard& s = list[k];
+    if (s.begin < next)
+      throw InputError("merge: '" + printable(s.path) + "' (samples " + std::to_string(s.begin) + ":" +
+                       std::to_string(s.end) + ") overlaps '" + printable(list[k - 1].path) + "' (samples " +
+                       std::to_string(list[k - 1].begin) + ":" + std::to_string(list[k - 1].end) + ")");
+    if (s.begin > next)
+      throw InputError("merge: samples " + std::to_string(next) + ":" + std::to_string(s.begin) +
+                       " are in no shard");
+    next = s.end;
+  }
+  if (next != total) throw InputError("merge: samples " + std::to_string(next) + ":" + std::to_string(total) + " are in no shard");
+  const Campaign c = parse_campaign(campaign_text, campaign_path, samples, &case_text);
+  if (c.hash() != list.front().hash)
+    throw InputError("merge: the campaign stored in the shards does not reproduce their campaign_hash (another version?)");
+  Table t;
+  t.begin = 0;
+  t.end = total;
+  t.rows.assign(static_cast<size_t>(total), std::vector<SampleResult>(c.models.size()));
+  t.done.assign(static_cast<size_t>(total), 0);
+  for (const Shard& s : list) load_checkpoint(s.path, c, t);
+  for (size_t i = 0; i < t.size(); ++i)
+    if (!t.done[i]) throw InputError("merge: sample " + std::to_string(i) + " is not finished in its shard");
+  KeptRuns kept;
+  write_final(c, t, kept, output, cancel);
+  SweepSummary sum;
+  sum.total = sum.done = total;
+  sum.counts.assign(c.models.size(), std::vector<long long>(kOutcomes, 0));
+  for (size_t i = 0; i < t.size(); ++i)
+    for (size_t m = 0; m < c.models.size(); ++m) ++sum.counts[m][static_cast<size_t>(t.rows[i][m].outcome)];
+  sum.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return sum;
 }
 

@@ -158,6 +158,14 @@ std::vector<std::string> read_strings(hid_t loc, const std::string& path) {
   return out;
 }
 
+long long read_int_attribute(hid_t loc, const std::string& obj, const char* name) {
+  Handle attr(H5Aopen_by_name(loc, obj.c_str(), name, H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
+              std::string("opening attribute ") + name);
+  long long v = 0;
+  check(H5Aread(attr.get(), H5T_NATIVE_LLONG, &v), std::string("reading attribute ") + name);
+  return v;
+}
+
 std::string read_string_attribute(hid_t loc, const std::string& obj, const char* name) {
   Handle attr(H5Aopen_by_name(loc, obj.c_str(), name, H5P_DEFAULT, H5P_DEFAULT), H5Aclose,
               std::string("opening attribute ") + name);

@@ -68,5 +68,6 @@ std::vector<double> read_doubles(hid_t loc, const std::string& path);
 std::vector<long long> read_ints(hid_t loc, const std::string& path);
 std::vector<std::string> read_strings(hid_t loc, const std::string& path);
 std::string read_string_attribute(hid_t loc, const std::string& obj, const char* name);
+long long read_int_attribute(hid_t loc, const std::string& obj, const char* name);
 
 }  // namespace tethersim::h5

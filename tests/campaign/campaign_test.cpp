@@ -359,3 +359,52 @@ max = 120.0
 
 }  // namespace
 }  // namespace tethersim
+
+namespace tethersim {
+namespace {
+
+TEST(Campaign, ShardsMergeInAnyOrderToTheSingleRunFileAndBadSetsAreRefused) {
+  const std::string body = R"(samples = 5
+seed = 9
+models = ["single_spring", "lumped"]
+lumped_segments = 4
+keep_runs = 3
+set = ["simulation.t_end=3"]
+[[dispersion]]
+key = "target.mass"
+distribution = "uniform"
+min = 80.0
+max = 120.0
+[[grid]]
+key = "controller.outer_gain"
+values = [10.0, 20.0]
+)";
+  const std::string file = campaign_file("shards.toml", body);
+  const std::string other = campaign_file("shards_other.toml", std::string(body).replace(body.find("seed = 9"), 8, "seed = 8"));
+  const fs::path d = work_dir();
+  auto path = [&](const char* n) { return (d / n).string(); };
+  ASSERT_EQ(cli("sweep " + file + " -o " + path("single.h5") + " --quiet"), 0);
+  ASSERT_EQ(cli("sweep " + file + " -o " + path("a.h5") + " --range 0:3 --quiet"), 0);
+  ASSERT_EQ(cli("sweep " + file + " -o " + path("b.h5") + " --range 3:7 --quiet --threads 1"), 0);
+  ASSERT_EQ(cli("sweep " + file + " -o " + path("c.h5") + " --range 7:10 --quiet"), 0);
+  ASSERT_EQ(cli("sweep " + other + " -o " + path("o.h5") + " --range 7:10 --quiet"), 0);
+  ASSERT_EQ(cli("merge " + path("c.h5") + " " + path("a.h5") + " " + path("b.h5") + " -o " + path("merged.h5") + " --quiet"), 0);
+  EXPECT_EQ(dump(path("single.h5")), dump(path("merged.h5")));
+  // Refusals, each exit 2 and no output: another campaign, an overlap, a gap.
+  fs::remove(path("bad.h5"));
+  EXPECT_EQ(cli("merge " + path("a.h5") + " " + path("b.h5") + " " + path("o.h5") + " -o " + path("bad.h5")), 2);
+  EXPECT_EQ(cli("merge " + path("a.h5") + " " + path("b.h5") + " " + path("b.h5") + " " + path("c.h5") + " -o " +
+                path("bad.h5")),
+            2);
+  EXPECT_EQ(cli("merge " + path("a.h5") + " " + path("c.h5") + " -o " + path("bad.h5")), 2);
+  EXPECT_FALSE(fs::exists(path("bad.h5")));
+  try {
+    merge_shards({path("a.h5"), path("c.h5")}, path("bad.h5"));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("samples 3:7 are in no shard"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace tethersim

@@ -95,7 +95,9 @@ struct Campaign {
 /// the key and what was expected. `samples_override` > 0 replaces [campaign] samples.
 Campaign read_campaign(const std::string& path, long long samples_override = 0);
 /// As read_campaign, from the campaign's text; `path` places its relative case path.
-Campaign parse_campaign(const std::string& text, const std::string& path, long long samples_override = 0);
+/// `case_text`, when given, is the base case's text (a merge rebuilds the campaign from its shards).
+Campaign parse_campaign(const std::string& text, const std::string& path, long long samples_override = 0,
+                        const std::string* case_text = nullptr);
 /// Whether a TOML file is a campaign (has a [campaign] table).
 bool is_campaign_file(const std::string& path);
 
@@ -154,5 +156,11 @@ struct SweepSummary {
 /// Runs (or resumes) the campaign with OpenMP over samples and writes the
 /// campaign file. Interrupted: keeps a resumable checkpoint and says so.
 SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt);
+
+/// Joins shard files (`sweep --range`) of one campaign into the file a single
+/// run writes: InputError when they belong to different campaigns, overlap,
+/// leave samples out, or are not complete (each named). Any order.
+SweepSummary merge_shards(const std::vector<std::string>& shards, const std::string& output,
+                          const std::atomic<bool>* cancel = nullptr);
 
 }  // namespace tethersim
