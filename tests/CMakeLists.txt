@@ -17,6 +17,7 @@ add_executable(tethersim_tests
   validation/lumped_tether_test.cpp
   validation/paper_closed_loop_test.cpp
   validation/paper_open_loop_test.cpp
+  validation/sampled_control_tolerance_test.cpp
   validation/spring_mass_test.cpp
 )
 target_include_directories(tethersim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src ${HDF5_C_INCLUDE_DIRS})

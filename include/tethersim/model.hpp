@@ -108,6 +108,11 @@ struct SolverOptions {
   double output_dt = 0.01;            ///< output interval [s]
   double rtol = 1e-8;                 ///< IDA relative tolerance [-]
   double atol = 1e-9;                 ///< IDA absolute tolerance [state units]
+  /// Absolute tolerance of the armature current [A]; NaN: atol.
+  double atol_current = std::numeric_limits<double>::quiet_NaN();
+  /// Absolute tolerance of the drum rate [rad/s]; NaN: atol. (The angle keeps atol:
+  /// it sets the stretch of the first segment.)
+  double atol_drum = std::numeric_limits<double>::quiet_NaN();
   long max_steps = 5'000'000;         ///< total internal steps allowed in one run [-]
   double max_wall_s = 3600.0;         ///< wall-clock limit of one run [s]
 };

@@ -105,6 +105,20 @@ std::vector<KeySpec> build_schema() {
   s.push_back(real("simulation.atol", "state units", 1e-16, 1.0, false, false, 1e-9,
                    "IDA absolute tolerance (m, m/s, rad, rad/s, A)",
                    [](Case& c, double v) { c.solver.atol = v; }));
+  {
+    KeySpec k = real("simulation.atol_current", "A", 1e-16, 1e3, false, false, std::nullopt,
+                     "absolute tolerance of the armature current I_a (absent: simulation.atol)",
+                     [](Case& c, double v) { c.solver.atol_current = v; });
+    k.optional_unset = true;
+    s.push_back(k);
+  }
+  {
+    KeySpec k = real("simulation.atol_drum", "rad/s", 1e-16, 1e3, false, false, std::nullopt,
+                     "absolute tolerance of the drum rate omega (absent: simulation.atol)",
+                     [](Case& c, double v) { c.solver.atol_drum = v; });
+    k.optional_unset = true;
+    s.push_back(k);
+  }
   s.push_back(integer("simulation.max_steps", 100, 1'000'000'000, 5'000'000,
                       "internal IDA steps allowed in one run",
                       [](Case& c, long long v) { c.solver.max_steps = static_cast<long>(v); }));

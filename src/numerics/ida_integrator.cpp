@@ -116,7 +116,8 @@ void error_cb(int, const char* module, const char* function, char* msg, void* da
 }  // namespace
 
 IdaIntegrator::IdaIntegrator(DaeSystem& sys, const SolverOptions& opt, double t0, const std::vector<double>& y0,
-                             const std::vector<double>& yp0, const std::vector<double>& differential_id)
+                             const std::vector<double>& yp0, const std::vector<double>& differential_id,
+                             const std::vector<double>& abs_tol)
     : impl_(std::make_unique<Impl>()), t_(t0) {
   Impl& m = *impl_;
   m.sys = &sys;
@@ -136,7 +137,17 @@ IdaIntegrator::IdaIntegrator(DaeSystem& sys, const SolverOptions& opt, double t0
   if (!m.mem) throw RunError("IDACreate failed");
   m.check(IDASetErrHandlerFn(m.mem, error_cb, &m), "IDASetErrHandlerFn");
   m.check(IDAInit(m.mem, residual_cb, t0, m.yy, m.yp), "IDAInit");
-  m.check(IDASStolerances(m.mem, opt.rtol, opt.atol), "IDASStolerances");
+  if (abs_tol.empty()) {
+    m.check(IDASStolerances(m.mem, opt.rtol, opt.atol), "IDASStolerances");
+  } else {
+    if (static_cast<sunindextype>(abs_tol.size()) != n) throw RunError("IdaIntegrator: abs_tol does not match the system size");
+    N_Vector av = N_VNew_Serial(n, m.ctx);
+    if (!av) throw RunError("N_VNew_Serial failed (out of memory?)");
+    std::copy(abs_tol.begin(), abs_tol.end(), N_VGetArrayPointer(av));
+    const int flag = IDASVtolerances(m.mem, opt.rtol, av);  // IDA keeps its own copy
+    N_VDestroy(av);
+    m.check(flag, "IDASVtolerances");
+  }
   m.check(IDASetUserData(m.mem, &m), "IDASetUserData");
   m.check(IDASetId(m.mem, m.id), "IDASetId");
   m.check(IDASetMaxNumSteps(m.mem, 100000), "IDASetMaxNumSteps");

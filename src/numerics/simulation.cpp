@@ -377,7 +377,16 @@ bool Run::break_overloaded(double t, const double* y, DiscreteState& ds, const P
 void Run::start_stage(Stage& s, double t, const std::vector<double>& y, const std::vector<double>& yp,
                       bool yp_consistent) {
   s.dae = std::make_unique<PlantDae>(*s.plant, s.ds);
-  s.ida = std::make_unique<IdaIntegrator>(*s.dae, so_, t, y, yp, s.plant->layout().differential_id());
+  // Per-component absolute tolerances when the case sets them: the drum and
+  // the armature are not in the units of the bodies' metres.
+  std::vector<double> abs_tol;
+  if (!std::isnan(so_.atol_current) || !std::isnan(so_.atol_drum)) {
+    const StateLayout& L = s.plant->layout();
+    abs_tol.assign(static_cast<size_t>(L.size()), so_.atol);
+    if (!std::isnan(so_.atol_drum)) abs_tol[static_cast<size_t>(L.drum_rate())] = so_.atol_drum;
+    if (!std::isnan(so_.atol_current)) abs_tol[static_cast<size_t>(L.current())] = so_.atol_current;
+  }
+  s.ida = std::make_unique<IdaIntegrator>(*s.dae, so_, t, y, yp, s.plant->layout().differential_id(), abs_tol);
   // At t = 0 IDACalcIC makes y' consistent; after an event the plant gives it
   // directly (Plant::consistent_derivatives): the same y' without a Newton
   // iteration and its Jacobian.

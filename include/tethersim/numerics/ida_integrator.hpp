@@ -62,8 +62,11 @@ enum class StepStatus { Ok, StopTime, Root };
 
 class IdaIntegrator {
  public:
+  /// `abs_tol`, when not empty, holds one absolute tolerance per component
+  /// (IDASVtolerances); otherwise opt.atol applies to all.
   IdaIntegrator(DaeSystem& sys, const SolverOptions& opt, double t0, const std::vector<double>& y0,
-                const std::vector<double>& yp0, const std::vector<double>& differential_id);
+                const std::vector<double>& yp0, const std::vector<double>& differential_id,
+                const std::vector<double>& abs_tol = {});
   ~IdaIntegrator();
   IdaIntegrator(const IdaIntegrator&) = delete;
   IdaIntegrator& operator=(const IdaIntegrator&) = delete;
