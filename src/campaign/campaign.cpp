@@ -123,7 +123,8 @@ void only_keys(const toml::table& t, const std::string& origin, const std::strin
     if (!allowed.count(std::string(k.str()))) {
       std::string list;
       for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
-      throw InputError(origin + ": unknown key '" + printable(where + "." + std::string(k.str())) + "'; keys are " + list);
+      throw InputError(origin + ": unknown key '" + printable((where.empty() ? "" : where + ".") + std::string(k.str())) +
+                       "'; keys are " + list);
     }
   }
 }
@@ -223,9 +224,10 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
     throw InputError(origin + ":" + std::to_string(w.line) + ":" + std::to_string(w.column) +
                      ": TOML syntax error: " + printable(e.description()));
   }
-  only_keys(root, origin, "", {"campaign", "dispersion", "grid"});
   const toml::table* cam = root.get_as<toml::table>("campaign");
-  if (!cam) throw InputError(origin + ": missing [campaign] table");
+  if (!cam)
+    throw InputError(origin + ": not a campaign file: no [campaign] table (a case file runs with tethersim run)");
+  only_keys(root, origin, "", {"campaign", "dispersion", "grid"});
   only_keys(*cam, origin, "campaign",
             {"case", "samples", "seed", "models", "lumped_segments", "keep_runs", "settle_fraction", "set"});
   auto integer = [&](const char* name, long long lo, long long hi, long long def) {
