@@ -25,6 +25,25 @@ find_path(KLU_INCLUDE_DIR klu.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(KLU_LIBRARY klu REQUIRED)
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 
+# Debian's shared libhdf5 links libcurl and its TLS and Kerberos stack (for
+# the S3 driver): 35 of the 49 libraries the binary would load, most of its
+# 27 ms start-up. The static archive of the same package needs only libsz and
+# libz. Everything that calls HDF5 links TETHERSIM_HDF5_LIBRARIES, so one
+# process never holds two copies of the library.
+option(TETHERSIM_STATIC_HDF5 "Link HDF5 from its static archive when the package ships one" ON)
+set(TETHERSIM_HDF5_LIBRARIES ${HDF5_C_LIBRARIES})
+if(TETHERSIM_STATIC_HDF5 AND NOT TETHERSIM_SANITIZE)
+  list(GET HDF5_C_LIBRARIES 0 _hdf5_first)
+  get_filename_component(_hdf5_dir "${_hdf5_first}" DIRECTORY)
+  find_library(HDF5_STATIC_ARCHIVE NAMES libhdf5.a PATHS "${_hdf5_dir}" NO_DEFAULT_PATH)
+  find_library(SZ_LIBRARY sz)
+  find_library(Z_LIBRARY z)
+  if(HDF5_STATIC_ARCHIVE AND SZ_LIBRARY AND Z_LIBRARY)
+    set(TETHERSIM_HDF5_LIBRARIES ${HDF5_STATIC_ARCHIVE} ${SZ_LIBRARY} ${Z_LIBRARY} ${CMAKE_DL_LIBS} m)
+    message(STATUS "tethersim: HDF5 linked statically from ${HDF5_STATIC_ARCHIVE}")
+  endif()
+endif()
+
 if(TETHERSIM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -58,7 +77,7 @@ target_compile_options(tethersim_core PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(tethersim_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX
   PRIVATE SUNDIALS::ida SUNDIALS::sunlinsolklu SUNDIALS::sunmatrixsparse SUNDIALS::nvecserial
-          ${KLU_LIBRARY} ${HDF5_C_LIBRARIES})
+          ${KLU_LIBRARY} ${TETHERSIM_HDF5_LIBRARIES})
 
 add_executable(tethersim src/main.cpp)
 target_link_libraries(tethersim PRIVATE tethersim_core CLI11::CLI11)

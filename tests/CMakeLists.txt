@@ -21,7 +21,7 @@ add_executable(tethersim_tests
   validation/spring_mass_test.cpp
 )
 target_include_directories(tethersim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src ${HDF5_C_INCLUDE_DIRS})
-target_link_libraries(tethersim_tests PRIVATE tethersim_core GTest::gtest_main ${HDF5_C_LIBRARIES})
+target_link_libraries(tethersim_tests PRIVATE tethersim_core GTest::gtest_main ${TETHERSIM_HDF5_LIBRARIES})
 target_compile_definitions(tethersim_tests PRIVATE
   TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   TETHERSIM_BINARY="$<TARGET_FILE:tethersim>")
