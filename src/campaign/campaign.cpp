@@ -8,11 +8,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <map>
 #include <set>
-#include <sstream>
 
 #define TOML_EXCEPTIONS 1
 #include <toml++/toml.h>
@@ -32,8 +30,6 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr long long kMaxCampaignSamples = 10'000'000;
 /// Draws of a truncated normal before the sample counts as an invalid draw.
 constexpr int kMaxTruncationAttempts = 10000;
-/// Largest campaign file read.
-constexpr size_t kMaxCampaignBytes = 1u << 20;
 
 uint64_t fnv1a(const std::string& s) {
   uint64_t h = 1469598103934665603ull;
@@ -129,18 +125,6 @@ void only_keys(const toml::table& t, const std::string& origin, const std::strin
   }
 }
 
-std::string read_text(const std::string& path, const std::string& what) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) throw InputError(printable(path) + ": no such " + what + " (expected a TOML file)");
-  if (fs::file_size(path, ec) > kMaxCampaignBytes * 16)
-    throw InputError(printable(path) + ": " + what + " larger than 16 MiB");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(printable(path) + ": cannot open the " + what);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 /// The base value of a vector key in the base case.
 Vec3 base_vector(const Campaign& c, const std::string& case_key) {
   const Case base = parse_case(c.case_text, c.case_path, c.case_set);
@@ -199,7 +183,7 @@ std::string Campaign::hash() const {
 
 bool is_campaign_file(const std::string& path) {
   try {
-    const toml::table t = toml::parse(read_text(path, "file"), std::string_view{path});
+    const toml::table t = toml::parse(read_input_file(path, "file"), std::string_view{path});
     return t.contains("campaign");
   } catch (...) {
     return false;
@@ -207,7 +191,7 @@ bool is_campaign_file(const std::string& path) {
 }
 
 Campaign read_campaign(const std::string& path, long long samples_override) {
-  return parse_campaign(read_text(path, "campaign file"), path, samples_override);
+  return parse_campaign(read_input_file(path, "campaign file"), path, samples_override);
 }
 
 Campaign parse_campaign(const std::string& text, const std::string& path, long long samples_override,
@@ -278,7 +262,7 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
     c.models = {TetherModel::SingleSpring, TetherModel::Lumped};
   }
   try {
-    c.case_text = case_text ? *case_text : read_text(c.case_path, "case file");
+    c.case_text = case_text ? *case_text : read_input_file(c.case_path, "case file");
     parse_case(c.case_text, c.case_path, c.case_set);  // the base case itself must be valid
   } catch (const InputError& e) {
     throw InputError(origin + ": key 'campaign.case': " + e.what());

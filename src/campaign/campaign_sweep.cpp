@@ -30,11 +30,41 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 /// Everything the sweep has for its range: rows per (sample, model).
 struct Table {
-  long long begin = 0, end = 0;
+  Table(const Campaign& c, long long b, long long e)
+      : begin(b), end(e), rows(static_cast<size_t>(e - b), std::vector<SampleResult>(c.models.size())),
+        done(static_cast<size_t>(e - b), 0) {}
+  long long begin, end;
   std::vector<std::vector<SampleResult>> rows;  ///< [sample - begin][model]
   std::vector<unsigned char> done;
   size_t size() const { return done.size(); }
+  /// Samples per outcome, [model][outcome].
+  std::vector<std::vector<long long>> outcome_counts() const {
+    std::vector<std::vector<long long>> k(rows.empty() ? 0 : rows.front().size(), std::vector<long long>(kOutcomes, 0));
+    for (const auto& row : rows)
+      for (size_t m = 0; m < row.size(); ++m) ++k[m][static_cast<size_t>(row[m].outcome)];
+    return k;
+  }
 };
+
+/// The dispersed and gridded inputs of a table's samples (input_names()
+/// order), drawn once for the checkpoints, the file and its statistics.
+struct Inputs {
+  std::vector<long long> grid_point;        ///< (n)
+  std::vector<std::vector<double>> values;  ///< [input][sample]
+};
+
+Inputs draw_inputs(const Campaign& c, const Table& t) {
+  const size_t n = t.size();
+  Inputs in;
+  in.grid_point.resize(n);
+  in.values.assign(c.input_names().size(), std::vector<double>(n));
+  for (size_t i = 0; i < n; ++i) {
+    const Draw d = draw_sample(c, t.begin + static_cast<long long>(i));
+    in.grid_point[i] = d.grid_point;
+    for (size_t k = 0; k < in.values.size(); ++k) in.values[k][i] = d.inputs[k];
+  }
+  return in;
+}
 
 std::string outcome_names() {
   std::string s;
@@ -42,7 +72,7 @@ std::string outcome_names() {
   return s;
 }
 
-void write_samples(hid_t file, const Campaign& c, const Table& t) {
+void write_samples(hid_t file, const Campaign& c, const Table& t, const Inputs& inputs) {
   const size_t n = t.size();
   Handle g = group(file, "samples");
   std::vector<long long> index(n), done(n);
@@ -53,21 +83,14 @@ void write_samples(hid_t file, const Campaign& c, const Table& t) {
   int_dataset(g.get(), "index", index, "-");
   int_dataset(g.get(), "done", done, "1: finished");
   const std::vector<std::string> names = c.input_names();
-  std::vector<std::vector<double>> inputs(names.size(), std::vector<double>(n));
-  std::vector<long long> grid_point(n);
-  for (size_t i = 0; i < n; ++i) {
-    const Draw d = draw_sample(c, index[i]);
-    grid_point[i] = d.grid_point;
-    for (size_t k = 0; k < names.size(); ++k) inputs[k][i] = d.inputs[k];
-  }
-  if (!c.grid.empty()) int_dataset(g.get(), "grid_point", grid_point, "-");
+  if (!c.grid.empty()) int_dataset(g.get(), "grid_point", inputs.grid_point, "-");
   {
     Handle in = group(g.get(), "inputs");
     for (size_t k = 0; k < names.size(); ++k) {
       std::string unit = "-";
       const std::string key = names[k].substr(0, names[k].find('['));
       if (const KeySpec* spec = find_key(key)) unit = spec->unit;
-      dataset(in.get(), names[k].c_str(), {n}, inputs[k], unit);
+      dataset(in.get(), names[k].c_str(), {n}, inputs.values[k], unit);
     }
   }
   for (size_t m = 0; m < c.models.size(); ++m) {
@@ -114,7 +137,7 @@ void write_root(hid_t file, const Campaign& c, const Table& t, bool complete) {
   string_attribute(file, "models", models);
 }
 
-void write_statistics(hid_t file, const Campaign& c, const Table& t) {
+void write_statistics(hid_t file, const Campaign& c, const Table& t, const Inputs& inputs) {
   const auto& fields = metric_fields();
   const size_t n = t.size();
   Handle st = group(file, "statistics");
@@ -124,6 +147,7 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t) {
       if (t.rows[i][m].status == RunStatus::Ok) v[i] = t.rows[i][m].metrics[k];
     return v;
   };
+  const std::vector<std::vector<long long>> counts_all = t.outcome_counts();
   for (size_t m = 0; m < c.models.size(); ++m) {
     Handle mg = group(st.get(), model_name(c.models[m]));
     for (size_t k = 0; k < fields.size(); ++k) {
@@ -135,8 +159,7 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t) {
         number_attribute(g.get(), name, v);
       string_attribute(g.get(), "units", fields[k].unit);
     }
-    std::vector<long long> counts(kOutcomes, 0);
-    for (size_t i = 0; i < n; ++i) ++counts[static_cast<size_t>(t.rows[i][m].outcome)];
+    const std::vector<long long>& counts = counts_all[m];
     std::vector<double> table;
     for (int o = 0; o < kOutcomes; ++o) {
       const Interval w = wilson(static_cast<size_t>(counts[static_cast<size_t>(o)]), n);
@@ -174,11 +197,6 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t) {
   // Spearman rank correlation of every input with every metric.
   const std::vector<std::string> names = c.input_names();
   if (!names.empty()) {
-    std::vector<std::vector<double>> inputs(names.size(), std::vector<double>(n));
-    for (size_t i = 0; i < n; ++i) {
-      const Draw d = draw_sample(c, t.begin + static_cast<long long>(i));
-      for (size_t k = 0; k < names.size(); ++k) inputs[k][i] = d.inputs[k];
-    }
     Handle sg = group(st.get(), "sensitivity");
     std::string metric_list, input_list;
     for (const auto& f : fields) metric_list += std::string(metric_list.empty() ? "" : ",") + f.name;
@@ -188,7 +206,7 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t) {
     for (size_t m = 0; m < c.models.size(); ++m) {
       std::vector<double> rho;
       for (size_t q = 0; q < names.size(); ++q)
-        for (size_t k = 0; k < fields.size(); ++k) rho.push_back(spearman(inputs[q], metric(m, k)));
+        for (size_t k = 0; k < fields.size(); ++k) rho.push_back(spearman(inputs.values[q], metric(m, k)));
       dataset(sg.get(), model_name(c.models[m]), {names.size(), fields.size()}, rho,
               "Spearman rank correlation, rows: inputs, columns: metrics");
     }
@@ -232,7 +250,7 @@ using KeptRuns = std::map<std::pair<long long, size_t>, std::pair<Case, RunResul
 /// The complete campaign file of table t. Kept runs of samples finished
 /// elsewhere (before a resume, in another shard) are run again: a run is a
 /// pure function of its case, so the series are the same.
-void write_final(const Campaign& c, const Table& t, KeptRuns& kept, const std::string& output,
+void write_final(const Campaign& c, const Table& t, const Inputs& inputs, KeptRuns& kept, const std::string& output,
                  const std::atomic<bool>* cancel) {
   for (long long i = t.begin; i < std::min(t.end, c.keep_runs); ++i)
     for (size_t m = 0; m < c.models.size(); ++m)
@@ -243,8 +261,8 @@ void write_final(const Campaign& c, const Table& t, KeptRuns& kept, const std::s
       }
   write_atomically(output, cancel, [&](hid_t f) {
     write_root(f, c, t, true);
-    write_samples(f, c, t);
-    write_statistics(f, c, t);
+    write_samples(f, c, t, inputs);
+    write_statistics(f, c, t, inputs);
     Handle runs = group(f, "runs");
     for (const auto& [key, s] : kept) {
       const std::string idx = std::to_string(key.first);
@@ -314,12 +332,10 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
   const long long total = c.total_samples();
-  Table t;
-  t.begin = std::clamp(opt.range_begin, 0LL, total);
-  t.end = opt.range_end < 0 ? total : std::clamp(opt.range_end, t.begin, total);
-  const size_t n = static_cast<size_t>(t.end - t.begin);
-  t.rows.assign(n, std::vector<SampleResult>(c.models.size()));
-  t.done.assign(n, 0);
+  const long long begin = std::clamp(opt.range_begin, 0LL, total);
+  Table t(c, begin, opt.range_end < 0 ? total : std::clamp(opt.range_end, begin, total));
+  const size_t n = t.size();
+  const Inputs inputs = draw_inputs(c, t);
   const std::string partial = partial_path(opt.output);
   if (opt.resume) {
     std::error_code ec;
@@ -344,7 +360,7 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   auto checkpoint = [&] {
     write_atomically(partial, nullptr, [&](hid_t f) {
       write_root(f, c, t, false);
-      write_samples(f, c, t);
+      write_samples(f, c, t, inputs);
     });
   };
   if (!todo.empty()) checkpoint();  // a resumable file from the start
@@ -395,9 +411,8 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
     sum.wall_time_s = elapsed();
     return sum;
   }
-  for (size_t i = 0; i < n; ++i)
-    for (size_t m = 0; m < c.models.size(); ++m) ++sum.counts[m][static_cast<size_t>(t.rows[i][m].outcome)];
-  write_final(c, t, kept, opt.output, opt.cancel);
+  sum.counts = t.outcome_counts();
+  write_final(c, t, inputs, kept, opt.output, opt.cancel);
   std::error_code ec;
   fs::remove(partial, ec);
   sum.wall_time_s = elapsed();
@@ -456,21 +471,15 @@ SweepSummary merge_shards(const std::vector<std::string>& shards, const std::str
   const Campaign c = parse_campaign(campaign_text, campaign_path, samples, &case_text);
   if (c.hash() != list.front().hash)
     throw InputError("merge: the campaign stored in the shards does not reproduce their campaign_hash (another version?)");
-  Table t;
-  t.begin = 0;
-  t.end = total;
-  t.rows.assign(static_cast<size_t>(total), std::vector<SampleResult>(c.models.size()));
-  t.done.assign(static_cast<size_t>(total), 0);
+  Table t(c, 0, total);
   for (const Shard& s : list) load_checkpoint(s.path, c, t);
   for (size_t i = 0; i < t.size(); ++i)
     if (!t.done[i]) throw InputError("merge: sample " + std::to_string(i) + " is not finished in its shard");
   KeptRuns kept;
-  write_final(c, t, kept, output, cancel);
+  write_final(c, t, draw_inputs(c, t), kept, output, cancel);
   SweepSummary sum;
   sum.total = sum.done = total;
-  sum.counts.assign(c.models.size(), std::vector<long long>(kOutcomes, 0));
-  for (size_t i = 0; i < t.size(); ++i)
-    for (size_t m = 0; m < c.models.size(); ++m) ++sum.counts[m][static_cast<size_t>(t.rows[i][m].outcome)];
+  sum.counts = t.outcome_counts();
   sum.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return sum;
 }

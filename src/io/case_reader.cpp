@@ -153,10 +153,9 @@ void cross_check(const Case& c, const Origins& o) {
     fail("simulation.output_dt",
          "t_end/output_dt = " + std::to_string(samples) + " samples exceeds the limit of " +
              std::to_string(static_cast<long long>(kMaxOutputSamples)));
-  // What the run stores per sample: 31 values, and 7 per bead and 2 per
-  // segment of a lumped tether (the run checks again as pay-out adds segments).
-  const double N = m.tether.segments;
-  const double values = samples * (31.0 + (N > 1 ? 7.0 * (N - 1) + 2.0 * N : 0.0));
+  // The run checks again as pay-out adds segments.
+  const double values =
+      samples * stored_values_per_sample(m.tether.segments > 1, static_cast<int>(m.tether.segments));
   if (values > kMaxOutputValues)
     fail("simulation.output_dt",
          "the time series would hold " + std::to_string(values) + " values (limit " +
@@ -236,29 +235,33 @@ Case parse_case(const std::string& toml_text, const std::string& origin,
   return c;
 }
 
-Case read_case(const std::string& path, const std::vector<std::string>& overrides) {
-  constexpr size_t kMaxCaseBytes = 16u << 20;
+std::string read_input_file(const std::string& path, const std::string& what) {
+  constexpr size_t kMaxInputBytes = 16u << 20;
   const std::string shown = printable(path);
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) {
-    if (errno == ENOENT) throw InputError(shown + ": no such case file (expected a readable TOML file)");
-    throw InputError(shown + ": cannot open the case file: " + std::strerror(errno));
+    if (errno == ENOENT) throw InputError(shown + ": no such " + what + " (expected a readable TOML file)");
+    throw InputError(shown + ": cannot open the " + what + ": " + std::strerror(errno));
   }
   if (!S_ISREG(st.st_mode)) throw InputError(shown + ": not a regular file (expected a readable TOML file)");
   // The size first: a huge file is refused before any of it is read.
-  if (static_cast<unsigned long long>(st.st_size) > kMaxCaseBytes)
-    throw InputError(shown + ": case file of " + std::to_string(st.st_size) + " bytes, larger than 16 MiB");
+  if (static_cast<unsigned long long>(st.st_size) > kMaxInputBytes)
+    throw InputError(shown + ": " + what + " of " + std::to_string(st.st_size) + " bytes, larger than 16 MiB");
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(shown + ": cannot open the case file for reading: " + std::strerror(errno));
+  if (!in) throw InputError(shown + ": cannot open the " + what + " for reading: " + std::strerror(errno));
   // Read in chunks, at most the limit and one byte more (the file may grow after the stat).
   std::string text;
   text.reserve(static_cast<size_t>(st.st_size));
   char chunk[1 << 16];
-  while (text.size() <= kMaxCaseBytes && in.read(chunk, sizeof chunk).gcount() > 0)
+  while (text.size() <= kMaxInputBytes && in.read(chunk, sizeof chunk).gcount() > 0)
     text.append(chunk, static_cast<size_t>(in.gcount()));
-  if (in.bad()) throw InputError(shown + ": reading the case file failed");
-  if (text.size() > kMaxCaseBytes) throw InputError(shown + ": case file larger than 16 MiB");
-  return parse_case(text, path, overrides);
+  if (in.bad()) throw InputError(shown + ": reading the " + what + " failed");
+  if (text.size() > kMaxInputBytes) throw InputError(shown + ": " + what + " larger than 16 MiB");
+  return text;
+}
+
+Case read_case(const std::string& path, const std::vector<std::string>& overrides) {
+  return parse_case(read_input_file(path, "case file"), path, overrides);
 }
 
 }  // namespace tethersim

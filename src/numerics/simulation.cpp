@@ -115,11 +115,14 @@ void record_sample(const Plant& p, double t, const double* y, const DiscreteStat
 class MetricsTracker {
  public:
   void observe(const Plant& p, double t, const double* y, const DiscreteState& ds) {
-    double T = 0.0, Tmin = std::numeric_limits<double>::infinity();
-    for (int s = 0; s < p.layout().segments(); ++s) {
+    const int N = p.layout().segments();
+    double T = 0.0, Tmin = std::numeric_limits<double>::infinity(), T_drum = 0.0, T_target = 0.0;
+    for (int s = 0; s < N; ++s) {
       const double Ts = p.tension(y, ds, s);
       T = std::max(T, Ts);
       Tmin = std::min(Tmin, Ts);
+      if (s == 0) T_drum = Ts;
+      if (s == N - 1) T_target = Ts;
     }
     if (T > m.peak_tension_N) {
       m.peak_tension_N = T;
@@ -140,13 +143,13 @@ class MetricsTracker {
     } else {
       m.min_tension_after_first_peak_N = std::min(*m.min_tension_after_first_peak_N, Tmin);
     }
-    m.peak_tension_drum_N = std::max(m.peak_tension_drum_N, p.tension(y, ds, 0));
-    m.peak_tension_target_N = std::max(m.peak_tension_target_N, p.tension(y, ds, p.layout().segments() - 1));
+    m.peak_tension_drum_N = std::max(m.peak_tension_drum_N, T_drum);
+    m.peak_tension_target_N = std::max(m.peak_tension_target_N, T_target);
     // Settling: the first observation after the last one outside the band.
-    const double dv = std::abs(p.delta_v(y));
+    const double dv_signed = p.delta_v(y), dv = std::abs(dv_signed);
     if (!dv0_) {
       dv0_ = dv;
-      m.initial_delta_v_mps = p.delta_v(y);
+      m.initial_delta_v_mps = dv_signed;
     }
     if (dv > kSettlingFraction * *dv0_) {
       m.settling_time_s.reset();
@@ -397,8 +400,7 @@ void Run::start_stage(Stage& s, double t, const std::vector<double>& y, const st
 void Run::sample(double t, const double* y) {
   if (!opt_.store_series) return;
   const StateLayout& L = st_.plant->layout();
-  // What record_sample stores: 31 values per sample, 7 per bead, 2 per segment.
-  const double values = 31.0 + (st_.plant->massive() ? 7.0 * L.beads() + 2.0 * L.segments() : 0.0);
+  const double values = stored_values_per_sample(st_.plant->massive(), L.segments());
   if (stored_values_ + values > opt_.max_output_values)
     throw RunError("the stored time series would exceed " + fmt(opt_.max_output_values) + " values (" +
                    std::to_string(result_.series.samples()) + " samples of up to " + fmt(values) +

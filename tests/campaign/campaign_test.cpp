@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "io/hdf5_io.hpp"
+#include "support/cli.hpp"
 #include "support/test_cases.hpp"
 #include "tethersim/campaign/campaign.hpp"
 #include "tethersim/errors.hpp"
@@ -25,11 +26,7 @@ namespace fs = std::filesystem;
 namespace tethersim {
 namespace {
 
-fs::path work_dir() {
-  fs::path d = fs::temp_directory_path() / ("tethersim_campaign_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
+fs::path work_dir() { return testing::scratch_dir("campaign"); }
 
 /// Writes a campaign file on the shipped closed-loop case.
 std::string campaign_file(const std::string& name, const std::string& body) {
@@ -313,11 +310,7 @@ TEST(Statistics, ClosedForms) {
 }
 
 /// Runs the CLI; returns the exit code.
-int cli(const std::string& args) {
-  const std::string cmd = std::string(TETHERSIM_BINARY) + " " + args + " >/dev/null 2>&1 </dev/null";
-  const int st = std::system(cmd.c_str());
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+int cli(const std::string& args) { return testing::run_cli(args, work_dir(), "/dev/null").code; }
 
 TEST(Campaign, KillNineThenResumeGivesTheUninterruptedFile) {
   const std::string file = campaign_file("resume.toml", R"(samples = 400

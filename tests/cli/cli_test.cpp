@@ -8,37 +8,19 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "support/cli.hpp"
 #include "support/test_cases.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct CliResult {
-  int code;
-  std::string out, err;
-};
+using tethersim::testing::CliResult;
+using tethersim::testing::slurp;
 
-fs::path work_dir() {
-  fs::path d = fs::temp_directory_path() / ("tethersim_cli_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
+fs::path work_dir() { return tethersim::testing::scratch_dir("cli"); }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-CliResult cli(const std::string& args) {
-  const fs::path d = work_dir();
-  const std::string cmd = std::string(TETHERSIM_BINARY) + " " + args + " >" + (d / "out").string() + " 2>" +
-                          (d / "err").string() + " </dev/null";
-  const int st = std::system(cmd.c_str());
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(d / "out"), slurp(d / "err")};
-}
+CliResult cli(const std::string& args) { return tethersim::testing::run_cli(args, work_dir()); }
 
 const std::string kOpenLoop = tethersim::testing::source_path("cases/paper_open_loop.toml");
 

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "support/cli.hpp"
 #include "support/test_cases.hpp"
 #include "tethersim/errors.hpp"
 #include "tethersim/io/run_writer.hpp"
@@ -22,32 +23,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct CliResult {
-  int code;
-  std::string out, err;
-};
+using tethersim::testing::CliResult;
+using tethersim::testing::slurp;
 
-fs::path work_dir() {
-  fs::path d = fs::temp_directory_path() / ("tethersim_hostile_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+fs::path work_dir() { return tethersim::testing::scratch_dir("hostile"); }
 
 /// Runs the binary with `args`; stdout goes to `stdout_to` unless empty.
 CliResult cli(const std::string& args, const std::string& stdout_to = "") {
-  const fs::path d = work_dir();
-  const std::string out = stdout_to.empty() ? (d / "out").string() : stdout_to;
-  const std::string cmd = std::string(TETHERSIM_BINARY) + " " + args + " >" + out + " 2>" + (d / "err").string() +
-                          " </dev/null";
-  const int st = std::system(cmd.c_str());
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, stdout_to.empty() ? slurp(d / "out") : "", slurp(d / "err")};
+  return tethersim::testing::run_cli(args, work_dir(), stdout_to);
 }
 
 bool no_temp_files(const fs::path& dir) {

@@ -14,6 +14,11 @@ namespace tethersim {
 /// VALUE is a TOML value ("64", "[-2.0, 0, 0]", "true").
 Case read_case(const std::string& path, const std::vector<std::string>& overrides = {});
 
+/// The text of an input file (`what` names it in messages: "case file"):
+/// stat first, a regular file of at most 16 MiB, read in chunks; otherwise an
+/// InputError with the system's reason.
+std::string read_input_file(const std::string& path, const std::string& what);
+
 /// As read_case, from TOML text; `origin` names the source in messages.
 Case parse_case(const std::string& toml_text, const std::string& origin,
                 const std::vector<std::string>& overrides = {});
