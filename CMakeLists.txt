@@ -12,6 +12,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(TETHERSIM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(TETHERSIM_BUILD_BENCH "Build the Google Benchmark suite" ON)
 option(TETHERSIM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(TETHERSIM_MPI "Campaigns over MPI ranks (mpirun -np R tethersim sweep); needs Open MPI" OFF)
 
 # Every dependency comes from Debian's packages; nothing is downloaded.
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -69,6 +70,7 @@ add_library(tethersim_core
   src/io/summary.cpp
   src/campaign/campaign.cpp
   src/campaign/campaign_sweep.cpp
+  src/campaign/mpi_sweep.cpp
 )
 target_include_directories(tethersim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                           PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${KLU_INCLUDE_DIR} ${HDF5_C_INCLUDE_DIRS} ${RANDOM123_INCLUDE_DIR})
@@ -78,6 +80,12 @@ target_link_libraries(tethersim_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX
   PRIVATE SUNDIALS::ida SUNDIALS::sunlinsolklu SUNDIALS::sunmatrixsparse SUNDIALS::nvecserial
           ${KLU_LIBRARY} ${TETHERSIM_HDF5_LIBRARIES})
+if(TETHERSIM_MPI)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  target_link_libraries(tethersim_core PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(tethersim_core PRIVATE TETHERSIM_HAVE_MPI=1)
+  message(STATUS "tethersim: MPI campaigns on (${MPI_CXX_LIBRARY_VERSION_STRING})")
+endif()
 
 add_executable(tethersim src/main.cpp)
 target_link_libraries(tethersim PRIVATE tethersim_core CLI11::CLI11)

@@ -14,6 +14,7 @@
 #include "tethersim/analysis/statistics.hpp"
 
 #include "tethersim/campaign/campaign.hpp"
+#include "tethersim/campaign/mpi_sweep.hpp"
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/io/case_schema.hpp"
 #include "tethersim/errors.hpp"
@@ -103,12 +104,15 @@ struct SweepArgs {
   double checkpoint_s = 5.0;
 };
 
-int cmd_sweep(const SweepArgs& a) {
+/// `mpi`: this process is one rank of an MPI job; rank 0 alone checks and
+/// writes files and speaks on stderr and stdout.
+int cmd_sweep(const SweepArgs& a, const tethersim::MpiSession* mpi) {
   using namespace tethersim;
   const Campaign c = read_campaign(a.campaign, a.samples);
+  const bool worker = mpi && mpi->rank() != 0;
   SweepOptions opt;
   opt.output = a.out.empty() ? std::filesystem::path(a.campaign).stem().string() + ".h5" : a.out;
-  check_output_path(opt.output, {a.campaign, c.case_path});
+  if (!worker) check_output_path(opt.output, {a.campaign, c.case_path});
   opt.threads = a.threads > 0 ? a.threads : omp_get_max_threads();
   opt.resume = a.resume;
   opt.cancel = &g_cancel;
@@ -130,12 +134,14 @@ int cmd_sweep(const SweepArgs& a) {
   }
   const bool tty = ::isatty(2) == 1;
   double last = -1e300;
+  long long before = -1;  // samples finished before this process started (a resume)
   opt.progress = [&](long long done, long long total, long long failures, double el) {
+    if (before < 0) before = done - 1;
     if (a.quiet) return;
     const double every = tty ? 0.5 : 30.0;
     if (el - last < every && done < total) return;
     last = el;
-    const double rate = el > 0.0 ? done / el : 0.0;
+    const double rate = el > 0.0 ? (done - before) / el : 0.0;
     const double eta = rate > 0.0 ? (total - done) / rate : 0.0;
     if (tty) {
       const int width = 30, fill = total ? static_cast<int>(width * done / total) : width;
@@ -148,10 +154,23 @@ int cmd_sweep(const SweepArgs& a) {
                    total, rate, eta, failures);
     }
   };
-  const SweepSummary s = run_sweep(c, opt);
-  if (s.interrupted)
-    throw RunError("interrupted after " + std::to_string(s.done) + " of " + std::to_string(s.total) +
-                   " samples; the checkpoint '" + printable(opt.output) + ".partial' resumes with --resume");
+  if (worker) {
+    const SweepSummary s = run_sweep_mpi(c, opt, *mpi);
+    return s.peer_error ? s.peer_error : (s.interrupted ? 1 : 0);
+  }
+  const SweepSummary s = mpi ? run_sweep_mpi(c, opt, *mpi) : run_sweep(c, opt);
+  if (s.interrupted) {
+    const std::string why = s.interruption.empty() ? "interrupted" : "interrupted (" + s.interruption + ")";
+    const std::string msg = why + " after " + std::to_string(s.done) + " of " + std::to_string(s.total) +
+                            " samples; the checkpoint '" + printable(opt.output) + ".partial' resumes with --resume" +
+                            (mpi ? " (on any number of ranks)" : "");
+    if (mpi && !s.interruption.empty()) {
+      // A lost rank: MPI_Finalize would wait for it forever.
+      std::cerr << "tethersim: run failed: " << msg << "\n";
+      mpi->abort(1);
+    }
+    throw RunError(msg);
+  }
   nlohmann::json j;
   j["campaign"] = a.campaign;
   j["output"] = opt.output;
@@ -160,6 +179,7 @@ int cmd_sweep(const SweepArgs& a) {
   j["wall_time_s"] = s.wall_time_s;
   j["samples_per_s"] = s.wall_time_s > 0.0 ? s.run_now / s.wall_time_s : 0.0;
   j["threads"] = opt.threads;
+  j["ranks"] = mpi ? mpi->size() : 1;
   for (size_t m = 0; m < c.models.size(); ++m) {
     nlohmann::json mj;
     for (int o = 0; o < kOutcomes; ++o) {
@@ -170,9 +190,11 @@ int cmd_sweep(const SweepArgs& a) {
     j["models"][model_name(c.models[m])] = mj;
   }
   if (!a.quiet) {
-    std::fprintf(stderr, "tethersim sweep: %lld samples (%lld run now) in %.1f s, %.2f samples/s, %d threads; wrote %s\n",
-                 s.total, s.run_now, s.wall_time_s, j["samples_per_s"].get<double>(), opt.threads,
-                 printable(opt.output).c_str());
+    std::fprintf(stderr,
+                 "tethersim sweep: %lld samples (%lld run now) in %.1f s, %.2f samples/s, %d rank(s) x %d threads; "
+                 "wrote %s\n",
+                 s.total, s.run_now, s.wall_time_s, j["samples_per_s"].get<double>(), mpi ? mpi->size() : 1,
+                 opt.threads, printable(opt.output).c_str());
     for (size_t m = 0; m < c.models.size(); ++m) {
       std::fprintf(stderr, "  %-14s", model_name(c.models[m]));
       for (int o = 0; o < kOutcomes; ++o)
@@ -268,7 +290,7 @@ int main(int argc, char** argv) {
   merge->add_flag("--json", json, "print a JSON summary on stdout");
 
   SweepArgs sw;
-  auto* sweep = app.add_subcommand("sweep", "run a Monte Carlo / grid campaign over OpenMP threads into HDF5");
+  auto* sweep = app.add_subcommand("sweep", "run a Monte Carlo / grid campaign over OpenMP threads (and MPI ranks under mpirun, MPI build) into HDF5");
   sweep->add_option("campaign", sw.campaign, "campaign file (TOML)")->required();
   auto* sweep_out = sweep->add_option("-o,--output", sw.out, "campaign HDF5 file (default: CAMPAIGN stem .h5)");
   sweep->add_option("--samples", sw.samples, "Monte Carlo repeats per grid point (replaces [campaign] samples)")
@@ -300,7 +322,40 @@ int main(int argc, char** argv) {
       throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
     if (*run) return cmd_run(case_path, sets, out, json);
     if (*check) return cmd_check(case_path, sets, json);
-    if (*sweep) return cmd_sweep(sw);
+    if (*sweep) {
+      const tethersim::LaunchedAs job = tethersim::launched_as();
+      if (job.size == 1) return cmd_sweep(sw, nullptr);
+      if (!tethersim::mpi_built()) {
+        // Every copy would run the whole campaign into the same file.
+        if (job.rank == 0)
+          std::cerr << "tethersim: error: started as " << job.size << " MPI ranks, but this tethersim was built "
+                    << "without MPI; rebuild with cmake -DTETHERSIM_MPI=ON, or split the campaign with "
+                    << "sweep --range and merge\n";
+        return 2;
+      }
+      const tethersim::MpiSession mpi(&argc, &argv);
+      const bool quiet_worker = mpi.rank() != 0;
+      int code = 0;
+      try {
+        code = cmd_sweep(sw, &mpi);
+      } catch (const tethersim::InputError& e) {
+        if (!quiet_worker) std::cerr << "tethersim: error: " << tethersim::printable(e.what(), 4000) << "\n";
+        code = 2;
+      } catch (const std::exception& e) {
+        std::cerr << "tethersim: run failed" << (quiet_worker ? " on rank " + std::to_string(mpi.rank()) : "")
+                  << ": " << tethersim::printable(e.what(), 4000) << "\n";
+        code = 1;
+      }
+      if (code != 0) {
+        try {
+          mpi.release_peers(code);
+        } catch (const std::exception&) {
+          mpi.abort(code);
+        }
+        if (mpi.failed()) mpi.abort(code);  // a lost peer: MPI_Finalize would wait for it
+      }
+      return code;
+    }
     if (*merge) return cmd_merge(shards, merge_out, merge_quiet, json);
     if (*lin) return cmd_linearize(case_path, sets, out, json);
     if (*keys) {

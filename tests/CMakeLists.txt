@@ -33,3 +33,12 @@ add_test(NAME PlotScript.CampaignFiguresForAGridAndMonteCarloCampaign
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plot/plot_campaign_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
 add_test(NAME BenchCompare.FlagsASignificantSlowdownOnly
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_compare_test.sh ${PROJECT_SOURCE_DIR})
+if(TETHERSIM_MPI)
+  find_program(MPIRUN NAMES mpirun REQUIRED)
+  foreach(t two_ranks_equal_one_process resume_with_other_rank_counts lost_rank_keeps_checkpoint
+            rank0_error_ends_every_rank)
+    add_test(NAME Mpi.${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mpi/mpi_test.sh ${t} $<TARGET_FILE:tethersim>
+                                   ${PROJECT_SOURCE_DIR})
+    set_tests_properties(Mpi.${t} PROPERTIES LABELS mpi RUN_SERIAL TRUE TIMEOUT 600)
+  endforeach()
+endif()

@@ -4,11 +4,13 @@
 # slurm-wlm and munge, installed if missing; needs root). Submits a small
 # campaign as a 3-task array plus the merge job, waits, and compares the
 # merged file with a one-process run of the same campaign, dataset for
-# dataset. Takes about a minute; not part of .ci/run.
-#   scripts/slurm/prove_local.sh [TETHERSIM]
+# dataset. With a second binary built with -DTETHERSIM_MPI=ON it also runs
+# scripts/slurm/mpi.sbatch on 2 tasks and compares that file too.
+#   scripts/slurm/prove_local.sh [TETHERSIM] [TETHERSIM_MPI]
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 bin="$(realpath "${1:-$root/build/tethersim}")"
+mpi_bin="${2:+$(realpath "$2")}"
 [[ $(id -u) -eq 0 ]] || { echo "prove_local: needs root (munge and slurmd run as root here)" >&2; exit 2; }
 for p in slurm-wlm munge; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" ||
@@ -97,25 +99,18 @@ for _ in $(seq 120); do
 done
 [[ -f "$work/merged.h5" ]] || { echo "prove_local: no merged file"; cat "$work"/*.log 2>/dev/null | tail -20; exit 1; }
 ls "$work/merged.shards"
-/usr/bin/python3 - "$work/single.h5" "$work/merged.h5" <<'PY'
-import sys, h5py, numpy as np
-a, b = (h5py.File(p, "r") for p in sys.argv[1:3])
-def items(f):
-    out = {}
-    def visit(name, obj):
-        if "wall_time" in name:
-            return
-        for k, v in obj.attrs.items():
-            if "wall_time" not in k:
-                out[name + "@" + k] = v
-        if isinstance(obj, h5py.Dataset):
-            out[name] = obj[()]
-    f.visititems(visit)
-    return out
-x, y = items(a), items(b)
-bad = [k for k in x if k not in y or not np.array_equal(np.asarray(x[k]), np.asarray(y[k]), equal_nan=np.asarray(x[k]).dtype.kind == "f")]
-bad += [k for k in y if k not in x]
-if bad:
-    sys.exit(f"prove_local: {len(bad)} datasets differ, e.g. {bad[:5]}")
-print(f"prove_local: the Slurm array + merge file equals the one-process run ({len(x)} datasets and attributes)")
-PY
+"$root/scripts/h5_same.py" "$work/single.h5" "$work/merged.h5" --label "prove_local: the Slurm array + merge file against the one-process run"
+if [[ -n "$mpi_bin" ]]; then
+  # The MPI batch script: 2 tasks of 1 CPU, mpirun inside the allocation.
+  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+  mpi_id=$(sbatch --parsable --ntasks=2 --cpus-per-task=1 --output="$work/mpi-%j.log" \
+           "$root/scripts/slurm/mpi.sbatch" "$work/campaign.toml" "$work/mpi.h5" "$mpi_bin")
+  echo "prove_local: submitted MPI job $mpi_id"
+  for _ in $(seq 120); do
+    squeue -h -j "$mpi_id" 2>/dev/null | grep -q . || break
+    sleep 1
+  done
+  [[ -f "$work/mpi.h5" ]] || { echo "prove_local: the MPI job wrote no file"; cat "$work"/mpi-*.log; exit 1; }
+  grep -q "2 rank(s)" "$work"/mpi-*.log || { echo "prove_local: the MPI job did not run 2 ranks"; cat "$work"/mpi-*.log; exit 1; }
+  "$root/scripts/h5_same.py" "$work/single.h5" "$work/mpi.h5" --label "prove_local: the 2-rank MPI job against the one-process run"
+fi

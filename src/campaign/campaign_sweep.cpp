@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <filesystem>
 #include <limits>
 #include <map>
@@ -328,6 +329,43 @@ SampleResult run_sample(const Campaign& c, long long i, TetherModel model, const
   return s;
 }
 
+bool run_sample_row(const Campaign& c, long long i, const std::atomic<bool>* cancel, bool keep, FinishedSample& out) {
+  out.index = i;
+  out.row.assign(c.models.size(), SampleResult{});
+  out.series.clear();
+  if (keep) out.series.resize(c.models.size());
+  for (size_t m = 0; m < c.models.size(); ++m) {
+    out.row[m] = run_sample(c, i, c.models[m], cancel, keep ? &out.series[m].second : nullptr,
+                            keep ? &out.series[m].first : nullptr);
+    if (out.row[m].status == RunStatus::Interrupted) return false;
+  }
+  return true;
+}
+
+namespace {
+
+/// The default distributor: OpenMP threads of this process, one sample at a time.
+Distributed run_on_threads(const Campaign& c, const std::vector<long long>& todo, int threads,
+                           const std::atomic<bool>* cancel, const std::atomic<bool>& stop,
+                           const std::function<void(FinishedSample&&)>& finished) {
+  std::atomic<bool> interrupted{false};
+#pragma omp parallel for schedule(dynamic, 1) num_threads(std::max(1, threads))
+  for (long long j = 0; j < static_cast<long long>(todo.size()); ++j) {
+    if (interrupted.load() || stop.load() || (cancel && cancel->load())) continue;
+    const long long i = todo[static_cast<size_t>(j)];
+    FinishedSample f;
+    if (!run_sample_row(c, i, cancel, i < c.keep_runs, f)) {
+      interrupted = true;
+      continue;
+    }
+#pragma omp critical(tethersim_sweep_results)
+    finished(std::move(f));
+  }
+  return {interrupted.load(), ""};
+}
+
+}  // namespace
+
 SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
@@ -353,10 +391,9 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
     if (t.done[i])
       for (const SampleResult& r : t.rows[i]) failures += r.status != RunStatus::Ok;
 
-  // Kept time series: the first keep_runs samples, run in this process.
+  // Kept time series: the first keep_runs samples, when run in this process.
   KeptRuns kept;
   double last_checkpoint = 0.0;
-  std::atomic<bool> interrupted{false};
   auto checkpoint = [&] {
     write_atomically(partial, nullptr, [&](hid_t f) {
       write_root(f, c, t, false);
@@ -365,46 +402,52 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   };
   if (!todo.empty()) checkpoint();  // a resumable file from the start
 
-  const int threads = std::max(1, opt.threads);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (long long j = 0; j < static_cast<long long>(todo.size()); ++j) {
-    if (interrupted.load() || (opt.cancel && opt.cancel->load())) continue;
-    const long long i = todo[static_cast<size_t>(j)];
-    std::vector<SampleResult> row(c.models.size());
-    std::vector<std::pair<Case, RunResult>> series(c.models.size());
-    bool cancelled = false;
-    const bool keep = i < c.keep_runs;
-    for (size_t m = 0; m < c.models.size() && !cancelled; ++m) {
-      row[m] = run_sample(c, i, c.models[m], opt.cancel, keep ? &series[m].second : nullptr,
-                          keep ? &series[m].first : nullptr);
-      cancelled = row[m].status == RunStatus::Interrupted;
-    }
-#pragma omp critical(tethersim_sweep_results)
-    {
-      if (cancelled) {
-        interrupted = true;
-      } else {
-        const size_t k = static_cast<size_t>(i - t.begin);
-        t.rows[k] = std::move(row);
-        t.done[k] = 1;
-        ++done;
-        for (size_t m = 0; m < c.models.size(); ++m) {
-          failures += t.rows[k][m].status != RunStatus::Ok;
-          if (keep && t.rows[k][m].status == RunStatus::Ok) kept[{i, m}] = std::move(series[m]);
-        }
-        const double now = elapsed();
-        if (opt.progress) opt.progress(done, static_cast<long long>(n), failures, now);
-        if (now - last_checkpoint >= opt.checkpoint_interval_s) {
-          checkpoint();
-          last_checkpoint = now;
-        }
+  // A checkpoint that cannot be written (a full disk) stops the sweep: the
+  // samples running finish, no new ones start, and the error is reported.
+  std::atomic<bool> stop{false};
+  std::exception_ptr sink_error;
+  auto finished = [&](FinishedSample&& f) {
+    if (sink_error) return;
+    try {
+      const size_t k = static_cast<size_t>(f.index - t.begin);
+      t.rows[k] = std::move(f.row);
+      t.done[k] = 1;
+      ++done;
+      for (size_t m = 0; m < c.models.size(); ++m) {
+        failures += t.rows[k][m].status != RunStatus::Ok;
+        if (m < f.series.size() && t.rows[k][m].status == RunStatus::Ok) kept[{f.index, m}] = std::move(f.series[m]);
       }
+      const double now = elapsed();
+      if (opt.progress) opt.progress(done, static_cast<long long>(n), failures, now);
+      if (now - last_checkpoint >= opt.checkpoint_interval_s) {
+        checkpoint();
+        last_checkpoint = now;
+      }
+    } catch (...) {
+      sink_error = std::current_exception();
+      stop = true;
     }
+  };
+  Distributed d;
+  try {
+    d = opt.distribute ? opt.distribute(todo, stop, finished)
+                       : run_on_threads(c, todo, opt.threads, opt.cancel, stop, finished);
+  } catch (const std::exception& e) {
+    // A distributor that fails (a lost MPI rank) keeps what finished.
+    try {
+      checkpoint();
+    } catch (const std::exception&) {
+      throw RunError(std::string(e.what()) + "; the checkpoint could not be written either");
+    }
+    throw RunError(std::string(e.what()) + "; " + std::to_string(done) + " of " + std::to_string(n) +
+                   " samples are in the checkpoint '" + printable(partial) + "', which resumes with --resume");
   }
-  if (opt.cancel && opt.cancel->load()) interrupted = true;
+  if (sink_error) std::rethrow_exception(sink_error);
+  const bool interrupted = d.interrupted || (opt.cancel && opt.cancel->load());
   sum.done = done;
   sum.run_now = done - static_cast<long long>(n - todo.size());
   sum.interrupted = interrupted;
+  sum.interruption = d.note;
   sum.counts.assign(c.models.size(), std::vector<long long>(kOutcomes, 0));
   if (interrupted) {
     checkpoint();

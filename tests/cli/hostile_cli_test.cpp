@@ -15,6 +15,7 @@
 
 #include "support/cli.hpp"
 #include "support/test_cases.hpp"
+#include "tethersim/campaign/mpi_sweep.hpp"
 #include "tethersim/errors.hpp"
 #include "tethersim/io/run_writer.hpp"
 #include "tethersim/numerics/simulation.hpp"
@@ -202,3 +203,40 @@ TEST(HostileCli, LinearizeFailsOnNaNAndOnADisagreeingCheckAndNamesIgnoredSetting
 }
 
 }  // namespace
+
+namespace {
+
+/// Sets an environment variable for the life of the object.
+class ScopedEnv {
+ public:
+  ScopedEnv(const char* name, const char* value) : name_(name) { ::setenv(name, value, 1); }
+  ~ScopedEnv() { ::unsetenv(name_); }
+  ScopedEnv(const ScopedEnv&) = delete;
+  ScopedEnv& operator=(const ScopedEnv&) = delete;
+
+ private:
+  const char* name_;
+};
+
+}  // namespace
+
+// mpirun -np 2 of a build without MPI: two copies would each run the whole
+// campaign into the same file. Each refuses (rank 0 says why), nothing is written.
+TEST(HostileCli, SweepAsOneOfManyMpiRanksWithoutMpiIsRefused) {
+  if (tethersim::mpi_built()) GTEST_SKIP() << "an MPI build runs the ranks (tests/mpi)";
+  const fs::path out = work_dir() / "ranks.h5";
+  const std::string args =
+      "sweep " + tethersim::testing::source_path("cases/mc_robustness.toml") + " --samples 1 -o " + out.string();
+  const ScopedEnv size("OMPI_COMM_WORLD_SIZE", "2");
+  for (const char* rank : {"0", "1"}) {
+    const ScopedEnv r("OMPI_COMM_WORLD_RANK", rank);
+    const CliResult res = cli(args);
+    EXPECT_EQ(res.code, 2) << res.err;
+    if (std::string(rank) == "0")
+      EXPECT_NE(res.err.find("built without MPI"), std::string::npos) << res.err;
+    else
+      EXPECT_EQ(res.err, "") << "only rank 0 speaks";
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_FALSE(fs::exists(out.string() + ".partial"));
+  }
+}

@@ -14,6 +14,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tethersim/numerics/simulation.hpp"
@@ -135,6 +136,31 @@ SampleResult run_sample(const Campaign& c, long long i, TetherModel m, const std
 /// slack event, or all tether paid out), not settled, captured.
 Outcome classify(const RunResult& r, double settle_fraction);
 
+/// One finished sample: its results per model and, when kept, the time series.
+struct FinishedSample {
+  long long index = 0;
+  std::vector<SampleResult> row;                   ///< [model]
+  std::vector<std::pair<Case, RunResult>> series;  ///< [model] when kept, else empty
+};
+
+/// Runs every model of sample i into `out` (the series too when `keep`).
+/// Returns false when `cancel` interrupted a run (`out` is then incomplete).
+bool run_sample_row(const Campaign& c, long long i, const std::atomic<bool>* cancel, bool keep, FinishedSample& out);
+
+/// What a distributor reports: whether it stopped before every sample ran,
+/// and why when the reason is not the user's interrupt (a lost rank).
+struct Distributed {
+  bool interrupted = false;
+  std::string note;
+};
+
+/// Spreads a sweep's samples over workers: runs `todo` and calls `finished`
+/// once per finished sample, never two calls at a time; stops handing out
+/// samples when `stop` is set. The default runs OpenMP threads in this
+/// process; the MPI build adds one over ranks (campaign/mpi_sweep.hpp).
+using Distributor = std::function<Distributed(const std::vector<long long>& todo, const std::atomic<bool>& stop,
+                                              const std::function<void(FinishedSample&&)>& finished)>;
+
 struct SweepOptions {
   std::string output;              ///< OUT.h5; the checkpoint is OUT.h5.partial
   int threads = 1;
@@ -144,12 +170,16 @@ struct SweepOptions {
   const std::atomic<bool>* cancel = nullptr;
   /// Progress: (done, total, failures so far, elapsed s); may be empty.
   std::function<void(long long, long long, long long, double)> progress;
+  /// Where the samples run; empty: `threads` OpenMP threads of this process.
+  Distributor distribute;
 };
 
 struct SweepSummary {
   long long total = 0, done = 0, run_now = 0;
   double wall_time_s = 0.0;
   bool interrupted = false;
+  std::string interruption;  ///< why, when not the user's interrupt (a lost rank)
+  int peer_error = 0;        ///< MPI ranks > 0: rank 0's exit code when it failed before the samples started
   std::vector<std::vector<long long>> counts;  ///< [model][outcome]
 };
 
