@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.20)
-project(tethersim VERSION 0.1.0 LANGUAGES C CXX)
+project(tethersim VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "Anti-impact tension control of a space-tethered combination: simulator and Monte Carlo campaigns")
+include(GNUInstallDirs)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -50,8 +52,20 @@ if(TETHERSIM_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# The version with the commit that built it, written at every build
+# (cmake/tethersim_version.cmake); only src/version.cpp depends on it.
+set(TETHERSIM_GENERATED_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated)
+add_custom_target(tethersim_version_header
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}
+          -DOUTPUT=${TETHERSIM_GENERATED_DIR}/tethersim_build_version.hpp -DRELEASE=${PROJECT_VERSION}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/tethersim_version.cmake
+  BYPRODUCTS ${TETHERSIM_GENERATED_DIR}/tethersim_build_version.hpp
+  COMMENT "tethersim version from git"
+  VERBATIM)
+
 add_library(tethersim_core
   src/text.cpp
+  src/version.cpp
   src/control/controller.cpp
   src/control/sensors.cpp
   src/model/kelvin.cpp
@@ -72,8 +86,11 @@ add_library(tethersim_core
   src/campaign/campaign_sweep.cpp
   src/campaign/mpi_sweep.cpp
 )
-target_include_directories(tethersim_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
-                                          PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src ${KLU_INCLUDE_DIR} ${HDF5_C_INCLUDE_DIRS} ${RANDOM123_INCLUDE_DIR})
+add_dependencies(tethersim_core tethersim_version_header)
+set_target_properties(tethersim_core PROPERTIES EXPORT_NAME core POSITION_INDEPENDENT_CODE ON)
+target_include_directories(tethersim_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                 $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+                                          PRIVATE ${TETHERSIM_GENERATED_DIR} ${CMAKE_CURRENT_SOURCE_DIR}/src ${KLU_INCLUDE_DIR} ${HDF5_C_INCLUDE_DIRS} ${RANDOM123_INCLUDE_DIR})
 target_compile_definitions(tethersim_core PUBLIC TETHERSIM_VERSION="${PROJECT_VERSION}")
 target_compile_options(tethersim_core PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(tethersim_core
@@ -109,6 +126,8 @@ if(TETHERSIM_FUZZ)
   target_compile_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
 endif()
+
+include(cmake/install.cmake)
 
 if(TETHERSIM_BUILD_TESTS)
   enable_testing()

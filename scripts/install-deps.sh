@@ -13,6 +13,9 @@ packages=(
 if [[ "${TETHERSIM_SANITIZE_DEPS:-0}" == 1 ]]; then
   packages+=(clang-14 libclang-rt-14-dev)
 fi
+if [[ "${TETHERSIM_PACKAGE_DEPS:-0}" == 1 ]]; then
+  packages+=(dpkg-dev file man-db)
+fi
 if [[ "${TETHERSIM_MPI_DEPS:-0}" == 1 ]]; then
   packages+=(openmpi-bin libopenmpi-dev)
 fi

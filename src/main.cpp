@@ -23,6 +23,7 @@
 #include "tethersim/numerics/simulation.hpp"
 #include "tethersim/io/summary.hpp"
 #include "tethersim/text.hpp"
+#include "tethersim/version.hpp"
 
 namespace {
 
@@ -255,7 +256,12 @@ int main(int argc, char** argv) {
   tethersim::process_umask();  // read once, before anything could run in threads
   CLI::App app{"tethersim: anti-impact tension control of a space-tethered combination"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", TETHERSIM_VERSION);
+  app.set_version_flag("--version", tethersim::version());
+  app.footer(
+      "Exit status: 0 ok (a collision or a rupture is a result, not a failure); 2 bad input (the message names the "
+      "file or flag, the key and what was expected); 1 run failure (solver, I/O, step or wall-time budget, "
+      "interrupt).\nCase keys: tethersim keys. Examples of cases and campaigns: the cases folder "
+      "(/usr/share/tethersim/cases when installed).");
 
   std::string case_path, out;
   std::vector<std::string> sets;

@@ -42,3 +42,12 @@ if(TETHERSIM_MPI)
     set_tests_properties(Mpi.${t} PROPERTIES LABELS mpi RUN_SERIAL TRUE TIMEOUT 600)
   endforeach()
 endif()
+# A consumer of the installed library links it without the sanitizer
+# runtime, so the install test runs in the plain builds only.
+if(NOT TETHERSIM_SANITIZE)
+  add_test(NAME Install.MainJobManCompletionAndPackageConfigFromATemporaryPrefix
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_test.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(Install.MainJobManCompletionAndPackageConfigFromATemporaryPrefix PROPERTIES
+                       LABELS "install;long" TIMEOUT 600)
+endif()
+add_test(NAME Install.VersionFromGitOrArchive COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/version_test.sh ${PROJECT_SOURCE_DIR})

@@ -20,6 +20,7 @@
 #include "tethersim/io/run_writer.hpp"
 #include "tethersim/analysis/statistics.hpp"
 #include "tethersim/text.hpp"
+#include "tethersim/version.hpp"
 
 namespace fs = std::filesystem;
 
@@ -122,7 +123,7 @@ void write_samples(hid_t file, const Campaign& c, const Table& t, const Inputs& 
 }
 
 void write_root(hid_t file, const Campaign& c, const Table& t, bool complete) {
-  string_attribute(file, "tethersim_version", TETHERSIM_VERSION);
+  string_attribute(file, "tethersim_version", version());
   string_attribute(file, "campaign", c.toml);
   string_attribute(file, "campaign_hash", c.hash());
   string_attribute(file, "case", c.case_text);

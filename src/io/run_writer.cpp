@@ -7,6 +7,7 @@
 
 #include "io/hdf5_io.hpp"
 #include "tethersim/errors.hpp"
+#include "tethersim/version.hpp"
 
 namespace tethersim {
 namespace {
@@ -45,7 +46,7 @@ void write_events(hid_t file, const std::vector<Event>& events) {
 void write_contents(hid_t file, const Case& c, const RunResult& r) {
   const TimeSeries& s = r.series;
   const hsize_t nt = s.samples();
-  string_attribute(file, "tethersim_version", TETHERSIM_VERSION);
+  string_attribute(file, "tethersim_version", version());
   string_attribute(file, "case", c.toml);
   string_attribute(file, "case_name", c.name);
   string_attribute(file, "end_reason", end_reason_name(r.end_reason));
@@ -158,7 +159,7 @@ void write_bode_file(const std::string& path, const Case& c, const std::vector<s
   }
   h5::write_atomically(path, cancel, [&](hid_t file) {
     using namespace h5;
-    string_attribute(file, "tethersim_version", TETHERSIM_VERSION);
+    string_attribute(file, "tethersim_version", version());
     string_attribute(file, "case", c.toml);
     string_attribute(file, "case_name", c.name);
     string_attribute(file, "description", "W(s) = C (sI - A)^-1 B of paper eq. 11-12; u = [F, U_s], y = [delta_v, F_T]");

@@ -14,6 +14,7 @@
 #include "support/test_cases.hpp"
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/errors.hpp"
+#include "tethersim/version.hpp"
 
 namespace fs = std::filesystem;
 
@@ -71,7 +72,7 @@ TEST(RunWriter, RoundTrip) {
 
     const hid_t f = H5Fopen(out.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
     ASSERT_GE(f, 0);
-    EXPECT_EQ(read_string_attr(f, "tethersim_version"), TETHERSIM_VERSION);
+    EXPECT_EQ(read_string_attr(f, "tethersim_version"), tethersim::version());
     const Case back = parse_case(read_string_attr(f, "case"), "stored.toml");
     EXPECT_EQ(back.model.tether.segments, N);
     EXPECT_DOUBLE_EQ(back.model.target.velocity.x(), c.model.target.velocity.x());
