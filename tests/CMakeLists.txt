@@ -15,6 +15,7 @@ add_executable(tethersim_tests
   validation/hostile_physics_test.cpp
   validation/linearize_test.cpp
   validation/lumped_tether_test.cpp
+  validation/orbit_test.cpp
   validation/paper_closed_loop_test.cpp
   validation/paper_open_loop_test.cpp
   validation/sampled_control_tolerance_test.cpp

@@ -4,6 +4,7 @@
 /// built once from a case and never changed by a run, and the integrator
 /// options, kept apart from the physics.
 #include <Eigen/Core>
+#include <cmath>
 #include <limits>
 #include <string>
 
@@ -117,6 +118,26 @@ struct SolverOptions {
   double max_wall_s = 3600.0;         ///< wall-clock limit of one run [s]
 };
 
+/// The circular reference orbit of the Hill (Clohessy-Wiltshire) frame:
+/// origin on the orbit, x radial (away from the Earth), y along-track
+/// (the direction of motion), z along the orbit normal. Every node obeys
+/// @f[ \ddot x - 2n\dot y - 3n^2 x = f_x/m,\quad \ddot y + 2n\dot x = f_y/m,\quad
+///     \ddot z + n^2 z = f_z/m. @f]
+struct OrbitParams {
+  bool enabled = false;               ///< false: free space (the paper's assumption)
+  double mean_motion = std::numeric_limits<double>::quiet_NaN();  ///< n [rad/s], or NaN when altitude is given
+  double altitude = std::numeric_limits<double>::quiet_NaN();     ///< above the Earth's equatorial radius [m]
+  static constexpr double kEarthMu = 3.986004418e14;      ///< GM of the Earth [m^3/s^2] (WGS 84)
+  static constexpr double kEarthRadius = 6378137.0;        ///< equatorial radius [m] (WGS 84)
+  /// n [rad/s]: the given one, or sqrt(mu / (R + h)^3); 0 when disabled.
+  double n() const {
+    if (!enabled) return 0.0;
+    if (std::isfinite(mean_motion)) return mean_motion;
+    const double a = kEarthRadius + altitude;
+    return std::sqrt(kEarthMu / (a * a * a));
+  }
+};
+
 /// The physical model. Read-only once built: every thread may share one.
 struct Model {
   PlatformParams platform;
@@ -126,6 +147,7 @@ struct Model {
   MotorParams motor;
   ControllerParams controller;
   SensorParams sensors;
+  OrbitParams orbit;
 
   /// Thrust compensation K_m = m2/(m1 + m2) (eq. 15-16); 0 for a fixed platform.
   double K_m() const { return platform.fixed ? 0.0 : target.mass / (platform.mass + target.mass); }

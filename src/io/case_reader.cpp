@@ -175,6 +175,13 @@ void cross_check(const Case& c, const Origins& o) {
     fail("controller.kp", "the controller is enabled but kp, ki and kd are all zero");
   if (m.controller.enabled && m.drum.brake)
     fail("controller.enabled", "the controller cannot act with drum.brake = true");
+  const bool has_n = std::isfinite(m.orbit.mean_motion), has_h = std::isfinite(m.orbit.altitude);
+  if (m.orbit.enabled && has_n == has_h)
+    fail(has_n ? o.blame("orbit.mean_motion", "orbit.altitude") : "orbit.enabled",
+         has_n ? "give orbit.mean_motion or orbit.altitude, not both"
+               : "an orbit needs orbit.mean_motion [rad/s] or orbit.altitude [m]");
+  if (!m.orbit.enabled && (has_n || has_h))
+    fail(has_n ? "orbit.mean_motion" : "orbit.altitude", "the orbit is not enabled: set orbit.enabled = true");
 }
 
 }  // namespace

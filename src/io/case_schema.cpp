@@ -256,6 +256,26 @@ std::vector<KeySpec> build_schema() {
                           [](Case& c, double v) { c.model.sensors.delta_v_latency = v; }));
   s.push_back(integer("sensors.seed", 0, 9'000'000'000'000'000'000LL, 1, "noise seed (Philox key)",
                       [](Case& c, long long v) { c.model.sensors.seed = v; }));
+  // [orbit]
+  s.push_back(boolean("orbit.enabled", false,
+                      "Hill/Clohessy-Wiltshire frame of a circular orbit (x radial, y along-track, z normal); "
+                      "false: free space",
+                      [](Case& c, bool v) { c.model.orbit.enabled = v; }));
+  {
+    KeySpec k = positive("orbit.mean_motion", "rad/s", 1e-2, std::nullopt,
+                         "mean motion n of the reference orbit (or orbit.altitude, not both)",
+                         [](Case& c, double v) { c.model.orbit.mean_motion = v; });
+    k.optional_unset = true;
+    s.push_back(k);
+  }
+  {
+    KeySpec k = real("orbit.altitude", "m", 1e5, 1e9, false, false, std::nullopt,
+                     "altitude of the circular orbit above the Earth's equatorial radius 6378137 m, "
+                     "n = sqrt(mu/(R+h)^3) with mu = 3.986004418e14 m^3/s^2 (or orbit.mean_motion)",
+                     [](Case& c, double v) { c.model.orbit.altitude = v; });
+    k.optional_unset = true;
+    s.push_back(k);
+  }
   return s;
 }
 

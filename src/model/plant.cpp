@@ -41,6 +41,7 @@ Plant::Plant(const Model& model, int active_segments)
   const int N = layout_.segments();
   EA_ = tp.EA();
   sigma_ = tp.sigma();
+  orbit_n_ = model_.orbit.n();
   massive_ = tp.segments > 1;
   mu_ = massive_ ? tp.linear_density() : 0.0;
   fixed_rest_length_ = tp.deployed_length / tp.segments;
@@ -130,6 +131,14 @@ void Plant::build_pattern() {
       node_slots_[static_cast<size_t>(n)].pv[i] = pattern_.slot(L.pos(n, i), L.vel(n, i));
       node_slots_[static_cast<size_t>(n)].vv[i] = pattern_.slot(L.vel(n, i), L.vel(n, i));
     }
+  for (int n = 0; n < L.nodes(); ++n) {
+    // Every node is in a segment, whose (vel, pos) and (vel, vel) blocks are full.
+    int* h = node_slots_[static_cast<size_t>(n)].hill;
+    h[0] = pattern_.slot(L.vel(n, 0), L.pos(n, 0));
+    h[1] = pattern_.slot(L.vel(n, 0), L.vel(n, 1));
+    h[2] = pattern_.slot(L.vel(n, 1), L.vel(n, 0));
+    h[3] = pattern_.slot(L.vel(n, 2), L.pos(n, 2));
+  }
   seg_slots_.resize(static_cast<size_t>(L.segments()));
   for (int s = 0; s < L.segments(); ++s) {
     SegmentSlots& ss = seg_slots_[static_cast<size_t>(s)];
@@ -301,6 +310,30 @@ Vec3 Plant::total_momentum(const double* y) const {
 
 double Plant::platform_total_mass(const double* y) const { return node_mass(y, 0); }
 
+Vec3 Plant::orbit_acceleration(const Vec3& r, const Vec3& v) const {
+  const double w = orbit_n_;
+  return Vec3(2.0 * w * v[1] + 3.0 * w * w * r[0], -2.0 * w * v[0], -w * w * r[2]);
+}
+
+double Plant::jacobi_integral(const double* y, const DiscreteState& ds) const {
+  const double w2 = orbit_n_ * orbit_n_;
+  double E = 0.0;
+  for (int n = 0; n < layout_.nodes(); ++n) {
+    if (!node_free(n)) continue;
+    const double m = node_mass(y, n);
+    const Vec3 r = node_pos(y, n), v = node_vel(y, n);
+    E += 0.5 * m * v.squaredNorm() + 0.5 * m * w2 * (r[2] * r[2] - 3.0 * r[0] * r[0]);
+  }
+  for (int s = 0; s < layout_.segments(); ++s) {
+    if (ds.segment[static_cast<size_t>(s)] != SegmentMode::Taut) continue;
+    const double l = rest_length(y, s);
+    const double d = kinematics(y, s).length - l;
+    E += 0.5 * EA_ / l * d * d;
+  }
+  const double om = y[layout_.drum_rate()];
+  return E + 0.5 * model_.drum.inertia * om * om;
+}
+
 double Plant::distance(const double* y) const {
   return (node_pos(y, 0) - node_pos(y, layout_.target_node())).norm();
 }
@@ -352,6 +385,10 @@ int Plant::residual(double t, const double* y, const double* yp, const DiscreteS
     for (int i = 0; i < 3; ++i) {
       F[L.pos(n, i)] = yp[L.pos(n, i)] - y[L.vel(n, i)];
       F[L.vel(n, i)] = m * yp[L.vel(n, i)];
+    }
+    if (orbit_n_ > 0.0 && node_free(n)) {
+      const Vec3 a = orbit_acceleration(node_pos(y, n), node_vel(y, n));
+      for (int i = 0; i < 3; ++i) F[L.vel(n, i)] -= m * a[i];
     }
   }
   if (massive_) {
@@ -423,6 +460,18 @@ int Plant::jacobian(double /*t*/, double cj, const double* y, const double* yp, 
       J[ns.pp[i]] += cj;
       J[ns.pv[i]] -= 1.0;
       J[ns.vv[i]] += cj * m;
+    }
+    if (orbit_n_ > 0.0 && node_free(n)) {
+      // -m_n a(r_n, v_n), and the phi-dependence of m_n (wound and paid-out tether).
+      const double w = orbit_n_, mw = m * w;
+      J[ns.hill[0]] -= 3.0 * mw * w;
+      J[ns.hill[1]] -= 2.0 * mw;
+      J[ns.hill[2]] += 2.0 * mw;
+      J[ns.hill[3]] += mw * w;
+      if (massive_ && n <= 1) {
+        const Vec3 a = orbit_acceleration(node_pos(y, n), node_vel(y, n));
+        for (int i = 0; i < 3; ++i) J[seg_slots_[0].drum_col[n][0][i]] -= node_mass_rate_phi(n) * a[i];
+      }
     }
   }
   if (massive_) {

@@ -29,6 +29,7 @@ struct Scenario {
   double thrust;
   unsigned seed;
   bool controller = false;  ///< continuous PID with derivative filter and a voltage limit
+  double orbit_n = 0.0;     ///< Hill frame of this mean motion [rad/s]; 0: free space
 };
 
 class JacobianTest : public ::testing::TestWithParam<Scenario> {};
@@ -51,6 +52,7 @@ TEST_P(JacobianTest, MatchesCentralDifferencesAndPatternCoversThem) {
     set.insert(set.end(), {"controller.enabled=true", "controller.outer_gain=20", "controller.kp=0.5",
                            "controller.ki=100", "controller.kd=0.002", "controller.derivative_filter=0.01",
                            "motor.voltage_limit=12", "sensors.tension_bias=0.3"});
+  if (sc.orbit_n > 0.0) set.insert(set.end(), {"orbit.enabled=true", "orbit.mean_motion=" + std::to_string(sc.orbit_n)});
   const Case c = testing::table1_case(set);
   const Plant plant(c.model);
   const StateLayout& L = plant.layout();
@@ -117,12 +119,17 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, JacobianTest,
                                            Scenario{1, false, true, 0.0, 3}, Scenario{1, false, false, 25.0, 4},
                                            Scenario{2, false, false, 10.0, 5}, Scenario{5, false, false, 0.0, 6},
                                            Scenario{7, false, true, 5.0, 7}, Scenario{1, false, false, 10.0, 8, true},
-                                           Scenario{3, false, false, 0.0, 9, true}),
+                                           Scenario{3, false, false, 0.0, 9, true},
+                                           // The largest mean motion the schema takes, so the Hill terms
+                                           // weigh against the tether's (3 n^2 m = 0.6 N/m on the platform).
+                                           Scenario{1, false, false, 10.0, 10, false, 1e-2},
+                                           Scenario{5, false, false, 0.0, 11, false, 1e-2},
+                                           Scenario{4, false, true, 5.0, 12, true, 1e-2}),
                          [](const ::testing::TestParamInfo<Scenario>& i) {
                            const Scenario& s = i.param;
                            return "N" + std::to_string(s.segments) + (s.drum_locked ? "_locked" : "") +
                                   (s.fixed_platform ? "_fixed" : "") + (s.thrust != 0.0 ? "_thrust" : "") +
-                                  (s.controller ? "_pid" : "");
+                                  (s.controller ? "_pid" : "") + (s.orbit_n > 0.0 ? "_orbit" : "");
                          });
 
 TEST(JacobianPattern, HasOrderNNonZeros) {

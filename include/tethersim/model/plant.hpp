@@ -143,6 +143,16 @@ class Plant {
   double platform_total_mass(const double* y) const;
   double total_mass(const double* y) const;      ///< [kg]
   Vec3 total_momentum(const double* y) const;    ///< [kg m/s]
+  /// Hill-frame acceleration of a free node at (r, v) besides the tether's
+  /// force: (2n v_y + 3n^2 x, -2n v_x, -n^2 z); zero in free space [m/s^2].
+  Vec3 orbit_acceleration(const Vec3& r, const Vec3& v) const;
+  /// The Jacobi-type integral of the Hill problem for the whole system:
+  /// kinetic energy in the rotating frame, plus the effective potential
+  /// sum m_n (n^2 z^2 - 3 n^2 x^2)/2, plus the tether's elastic energy, plus
+  /// the drum's kinetic energy. Conserved without damping, friction, motor
+  /// and pay-out (drum braked); in free space the total energy [J].
+  double jacobi_integral(const double* y, const DiscreteState& ds) const;
+  double orbit_mean_motion() const { return orbit_n_; }  ///< n [rad/s], 0 in free space
   double nominal_segment_length() const { return fixed_rest_length_; }  ///< [m]
   bool massive() const { return massive_; }
   /// Unit vector of the initial line of sight, from the target to the platform.
@@ -194,7 +204,9 @@ class Plant {
     int pp[3];  ///< (pos, pos) diagonal
     int pv[3];  ///< (pos, vel) diagonal
     int vv[3];  ///< (vel, vel) diagonal
+    int hill[4];  ///< orbit: (v_x, x), (v_x, v_y), (v_y, v_x), (v_z, z)
   };
+  double orbit_n_ = 0.0;                 ///< mean motion of the Hill frame; 0 in free space [rad/s]
   std::vector<NodeSlots> node_slots_;
   bool continuous_control_ = false;
   bool has_filter_ = false;
