@@ -180,8 +180,8 @@ void cross_check(const Case& c, const Origins& o) {
     fail(has_n ? o.blame("orbit.mean_motion", "orbit.altitude") : "orbit.enabled",
          has_n ? "give orbit.mean_motion or orbit.altitude, not both"
                : "an orbit needs orbit.mean_motion [rad/s] or orbit.altitude [m]");
-  if (!m.orbit.enabled && (has_n || has_h))
-    fail(has_n ? "orbit.mean_motion" : "orbit.altitude", "the orbit is not enabled: set orbit.enabled = true");
+  // With orbit.enabled = false the other orbit keys are kept but unused, so
+  // --set orbit.enabled=false compares a case with free space.
 }
 
 }  // namespace

@@ -1,3 +1,4 @@
+#include <cstdio>
 #include <cmath>
 #include <iomanip>
 #include <sstream>
@@ -100,6 +101,20 @@ nlohmann::json linearize_json(const Case& c) {
     ignored.push_back("tether.segments = " + std::to_string(c.model.tether.segments) +
                       ": eq. 11 is the massless single spring (N = 1)");
   if (c.model.drum.brake) ignored.push_back("drum.brake = true: eq. 11 has a free drum");
+  if (c.model.orbit.enabled) {
+    // Along the line of sight the gravity gradient adds at most the stiffness
+    // 3 n^2 m_r (radial line of sight) to the tether's k = EA/l; Coriolis acts
+    // across the line, which eq. 11 does not have.
+    const Model& m = c.model;
+    const double n = m.orbit.n(), mr = m.platform.mass * m.target.mass / (m.platform.mass + m.target.mass);
+    const double ratio = 3.0 * n * n * mr / (m.tether.EA() / m.tether.deployed_length);
+    char text[320];
+    std::snprintf(text, sizeof text,
+                  "orbit.enabled = true: along the line of sight the gravity gradient adds at most 3 n^2 m_r = %.3g N/m "
+                  "to k = EA/l, %.2g of it; the Coriolis coupling is across the line, outside eq. 11",
+                  3.0 * n * n * mr, ratio);
+    ignored.push_back(text);
+  }
   j["ignored_settings"] = ignored;
   return j;
 }

@@ -62,7 +62,7 @@ void cw(double n, const Eigen::Vector3d& r0, const Eigen::Vector3d& v0, double t
 TEST(Orbit, DisabledIsFreeSpaceBitForBit) {
   const Case a = read_case(testing::source_path("cases/paper_closed_loop.toml"), {"simulation.t_end=5"});
   const Case b = read_case(testing::source_path("cases/paper_closed_loop.toml"),
-                           {"simulation.t_end=5", "orbit.enabled=false"});
+                           {"simulation.t_end=5", "orbit.enabled=false", "orbit.altitude=500e3"});
   const RunResult ra = simulate(a), rb = simulate(b);
   EXPECT_EQ(ra.series.tension_drum, rb.series.tension_drum);
   EXPECT_EQ(ra.series.target_position, rb.series.target_position);
@@ -279,9 +279,34 @@ TEST(Orbit, BadOrbitSettingsNameTheKey) {
   EXPECT_NE(input_error({"orbit.enabled=true"}).find("orbit.mean_motion [rad/s] or orbit.altitude"), std::string::npos);
   EXPECT_NE(input_error({"orbit.enabled=true", "orbit.mean_motion=1e-3", "orbit.altitude=5e5"}).find("not both"),
             std::string::npos);
-  EXPECT_NE(input_error({"orbit.mean_motion=1e-3"}).find("set orbit.enabled = true"), std::string::npos);
+  EXPECT_EQ(input_error({"orbit.mean_motion=1e-3"}), "") << "kept, unused, while the orbit is off";
   EXPECT_NE(input_error({"orbit.enabled=true", "orbit.altitude=-1"}).find("orbit.altitude"), std::string::npos);
   EXPECT_NE(input_error({"orbit.enabled=true", "orbit.mean_motion=0"}).find("orbit.mean_motion"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace tethersim
+
+namespace tethersim {
+namespace {
+
+// The README's towing result: after the capture the tether stays taut for the
+// 20 minutes of towing, and the controller sees the ends close (delta v < 0)
+// where free space settles at delta v = 0.
+TEST(Orbit, TowingCaseStaysTautAndTheControllerReelsIn) {
+  const Case c = read_case(testing::source_path("cases/orbit_towing.toml"));
+  ASSERT_TRUE(c.model.orbit.enabled);
+  const RunResult r = simulate(c);
+  EXPECT_FALSE(r.metrics.first_slack_s.has_value());
+  EXPECT_FALSE(r.metrics.collision);
+  ASSERT_TRUE(r.metrics.min_tension_after_first_peak_N.has_value());
+  const double KmF = c.model.K_m() * c.model.platform.thrust;
+  EXPECT_GT(*r.metrics.min_tension_after_first_peak_N, 0.9 * KmF);  // within 10 % of the towing tension
+  EXPECT_LT(r.metrics.final_delta_v_mps, -1e-4);                       // closing: the controller reels in
+  const Case f = read_case(testing::source_path("cases/orbit_towing.toml"), {"orbit.enabled=false"});
+  const RunResult rf = simulate(f);
+  EXPECT_NEAR(rf.metrics.final_delta_v_mps, 0.0, 1e-6);
+  EXPECT_LT(r.metrics.deployed_length_final_m, rf.metrics.deployed_length_final_m);
 }
 
 }  // namespace
