@@ -47,6 +47,15 @@ if(TETHERSIM_STATIC_HDF5 AND NOT TETHERSIM_SANITIZE)
   endif()
 endif()
 
+# Which HDF5 a target that links tethersim_core gets: the static archive
+# above, or (property TETHERSIM_SHARED_HDF5, for the Python module: the
+# archive is not position-independent) the shared library.
+add_library(tethersim_hdf5_static INTERFACE)
+target_link_libraries(tethersim_hdf5_static INTERFACE ${TETHERSIM_HDF5_LIBRARIES})
+set_target_properties(tethersim_hdf5_static PROPERTIES EXPORT_NAME hdf5)
+add_library(tethersim_hdf5_shared INTERFACE)
+target_link_libraries(tethersim_hdf5_shared INTERFACE ${HDF5_C_LIBRARIES})
+
 if(TETHERSIM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -96,7 +105,9 @@ target_compile_options(tethersim_core PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(tethersim_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX
   PRIVATE SUNDIALS::ida SUNDIALS::sunlinsolklu SUNDIALS::sunmatrixsparse SUNDIALS::nvecserial
-          ${KLU_LIBRARY} ${TETHERSIM_HDF5_LIBRARIES})
+          ${KLU_LIBRARY}
+          $<BUILD_INTERFACE:$<IF:$<BOOL:$<TARGET_PROPERTY:TETHERSIM_SHARED_HDF5>>,tethersim_hdf5_shared,tethersim_hdf5_static>>
+          $<INSTALL_INTERFACE:tethersim::hdf5>)
 if(TETHERSIM_MPI)
   find_package(MPI REQUIRED COMPONENTS CXX)
   target_link_libraries(tethersim_core PUBLIC MPI::MPI_CXX)
@@ -127,6 +138,31 @@ if(TETHERSIM_FUZZ)
   target_link_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
 endif()
 
+# The Python module `tethersim` (pybind11, for /usr/bin/python3) when pybind11 is found.
+option(TETHERSIM_PYTHON "Build the Python module (needs pybind11-dev)" ON)
+if(TETHERSIM_PYTHON AND NOT TETHERSIM_SANITIZE)
+  set(PYBIND11_FINDPYTHON ON)
+  # Debian's interpreter, the one python3-h5py and numpy are installed for.
+  if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python for the module")
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG QUIET)
+  if(pybind11_FOUND AND Python3_FOUND)
+    pybind11_add_module(tethersim_python MODULE python/tethersim_module.cpp)
+    set_target_properties(tethersim_python PROPERTIES OUTPUT_NAME tethersim LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/python)
+    set_target_properties(tethersim_python PROPERTIES TETHERSIM_SHARED_HDF5 ON)
+    target_link_libraries(tethersim_python PRIVATE tethersim_core)
+    message(STATUS "tethersim: Python module for ${Python3_EXECUTABLE}")
+    # Where Debian's /usr/bin/python3 looks, below the install prefix.
+    set(TETHERSIM_PYTHON_DIR lib/python3/dist-packages CACHE STRING "Python module directory below the prefix")
+    install(TARGETS tethersim_python LIBRARY DESTINATION ${TETHERSIM_PYTHON_DIR})
+    install(FILES python/tethersim.pyi DESTINATION ${TETHERSIM_PYTHON_DIR})
+  else()
+    message(STATUS "tethersim: no pybind11, no Python module")
+  endif()
+endif()
+
 include(cmake/install.cmake)
 
 if(TETHERSIM_BUILD_TESTS)
@@ -139,3 +175,4 @@ if(TETHERSIM_BUILD_BENCH)
     add_subdirectory(bench)
   endif()
 endif()
+

@@ -4,6 +4,7 @@
 include(CMakePackageConfigHelpers)
 
 install(TARGETS tethersim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS tethersim_hdf5_static EXPORT tethersimTargets)
 install(TARGETS tethersim_core EXPORT tethersimTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

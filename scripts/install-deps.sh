@@ -9,6 +9,7 @@ packages=(
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev librandom123-dev
   libgtest-dev libbenchmark-dev
   python3-h5py python3-numpy python3-matplotlib python3-scipy
+  python3-dev pybind11-dev python3-pybind11 python3-pytest
 )
 if [[ "${TETHERSIM_SANITIZE_DEPS:-0}" == 1 ]]; then
   packages+=(clang-14 libclang-rt-14-dev)

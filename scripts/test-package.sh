@@ -19,9 +19,14 @@ tethersim --version
 tethersim run /usr/share/tethersim/cases/paper_closed_loop.toml -o run.h5 --json > run.json
 /usr/share/tethersim/scripts/plot_run.py run.h5 -o run.png
 [[ -s run.h5 && -s run.png ]] || fail "the main job wrote no file"
+if dpkg -L tethersim | grep -q 'dist-packages/tethersim.*\.so$'; then
+  /usr/bin/python3 -c "import tethersim; tethersim.run(tethersim.read_case('/usr/share/tethersim/cases/paper_closed_loop.toml', {'simulation.t_end': 1.0}))" ||
+    fail "import tethersim from /usr/bin/python3"
+fi
 MANWIDTH=100 man tethersim 2>/dev/null | grep -q "tethersim sweep" || fail "man tethersim shows no page"
 [[ -f /usr/share/bash-completion/completions/tethersim ]] || fail "no bash completion"
 dpkg -r tethersim >/dev/null
-[[ ! -e /usr/bin/tethersim && ! -e /usr/share/tethersim && ! -e /usr/share/man/man1/tethersim.1.gz ]] ||
+[[ ! -e /usr/bin/tethersim && ! -e /usr/share/tethersim && ! -e /usr/share/man/man1/tethersim.1.gz ]] &&
+  ! compgen -G "/usr/lib/python3/dist-packages/tethersim*" > /dev/null ||
   fail "files left after dpkg -r"
 echo "test-package: installed, ran the main job from /usr/bin, read man tethersim, removed cleanly"

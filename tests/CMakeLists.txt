@@ -52,3 +52,10 @@ if(NOT TETHERSIM_SANITIZE)
                        LABELS "install;long" TIMEOUT 600)
 endif()
 add_test(NAME Install.VersionFromGitOrArchive COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/version_test.sh ${PROJECT_SOURCE_DIR})
+if(TARGET tethersim_python)
+  add_test(NAME Python.ModuleAgainstTheCliKeysInterruptAndSweep
+           COMMAND /usr/bin/python3 -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/python/tests)
+  set_tests_properties(Python.ModuleAgainstTheCliKeysInterruptAndSweep PROPERTIES
+                       ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:tethersim_python>;TETHERSIM_BINARY=$<TARGET_FILE:tethersim>;TETHERSIM_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+                       TIMEOUT 300)
+endif()

@@ -44,71 +44,29 @@ void write_events(hid_t file, const std::vector<Event>& events) {
 }
 
 void write_contents(hid_t file, const Case& c, const RunResult& r) {
-  const TimeSeries& s = r.series;
-  const hsize_t nt = s.samples();
   string_attribute(file, "tethersim_version", version());
   string_attribute(file, "case", c.toml);
   string_attribute(file, "case_name", c.name);
   string_attribute(file, "end_reason", end_reason_name(r.end_reason));
   number_attribute(file, "segments", static_cast<long long>(r.segments));
 
-  dataset(file, "time", {nt}, s.time, "s");
-  {
-    Handle g = group(file, "platform");
-    dataset(g.get(), "position", {nt, 3}, s.platform_position, "m");
-    dataset(g.get(), "velocity", {nt, 3}, s.platform_velocity, "m/s");
-    dataset(g.get(), "mass", {nt}, s.platform_mass, "kg");
+  // Groups first, in the order a reader expects them, then every series.
+  for (const char* g : {"platform", "target", "tether", "invariants", "drum", "motor", "controller", "sensors"}) {
+    Handle created = group(file, g);
   }
-  {
-    Handle g = group(file, "target");
-    dataset(g.get(), "position", {nt, 3}, s.target_position, "m");
-    dataset(g.get(), "velocity", {nt, 3}, s.target_velocity, "m/s");
-  }
-  {
-    Handle g = group(file, "tether");
-    dataset(g.get(), "tension_drum", {nt}, s.tension_drum, "N");
-    dataset(g.get(), "tension_target", {nt}, s.tension_target, "N");
-    dataset(g.get(), "deployed_length", {nt}, s.deployed_length, "m");
-    dataset(g.get(), "delta_v", {nt}, s.delta_v, "m/s");
-    if (!s.segment_rest_length.empty()) {
-      // Beads are released and absorbed at the drum: nb and ns are the largest
-      // counts, unused slots hold NaN, /tether/segments/count says how many live.
-      const hsize_t nb = static_cast<hsize_t>(s.beads), ns = static_cast<hsize_t>(s.segments);
-      Handle nodes = group(g.get(), "nodes");
-      dataset(nodes.get(), "position", {nt, nb, 3}, s.padded(s.node_position, s.beads, 3, -1), "m");
-      dataset(nodes.get(), "velocity", {nt, nb, 3}, s.padded(s.node_velocity, s.beads, 3, -1), "m/s");
-      dataset(nodes.get(), "mass", {nt, nb}, s.padded(s.node_mass, s.beads, 1, -1), "kg");
-      Handle seg = group(g.get(), "segments");
-      dataset(seg.get(), "rest_length", {nt, ns}, s.padded(s.segment_rest_length, s.segments, 1, 0), "m");
-      dataset(seg.get(), "tension", {nt, ns}, s.padded(s.segment_tension, s.segments, 1, 0), "N");
-      std::vector<double> count(s.segment_count.begin(), s.segment_count.end());
-      dataset(seg.get(), "count", {nt}, count, "-");
+  for (const SeriesDataset& d : series_datasets(r)) {
+    const size_t slash = d.path.rfind('/');
+    const std::vector<hsize_t> dims(d.shape.begin(), d.shape.end());
+    if (slash == std::string::npos) {
+      dataset(file, d.path.c_str(), dims, d.values(), d.unit);
+      continue;
     }
-  }
-  {
-    Handle g = group(file, "invariants");
-    dataset(g.get(), "total_mass", {nt}, s.total_mass, "kg");
-    dataset(g.get(), "momentum", {nt, 3}, s.momentum, "kg m/s");
-  }
-  {
-    Handle g = group(file, "drum");
-    dataset(g.get(), "angle", {nt}, s.drum_angle, "rad");
-    dataset(g.get(), "rate", {nt}, s.drum_rate, "rad/s");
-  }
-  {
-    Handle g = group(file, "motor");
-    dataset(g.get(), "current", {nt}, s.motor_current, "A");
-    dataset(g.get(), "voltage", {nt}, s.motor_voltage, "V");
-  }
-  {
-    Handle g = group(file, "controller");
-    dataset(g.get(), "tension_ref", {nt}, s.tension_ref, "N");
-  }
-  {
-    Handle g = group(file, "sensors");
-    dataset(g.get(), "tension", {nt}, s.measured_tension, "N");
-    dataset(g.get(), "delta_v", {nt}, s.measured_delta_v, "m/s");
-    dataset(g.get(), "paid_out", {nt}, s.measured_paid_out, "m");
+    const std::string dir = d.path.substr(0, slash);
+    if (!exists(file, dir)) {
+      Handle created = group(file, dir.c_str());
+    }
+    Handle parent(H5Gopen2(file, dir.c_str(), H5P_DEFAULT), H5Gclose, "opening " + dir);
+    dataset(parent.get(), d.path.substr(slash + 1).c_str(), dims, d.values(), d.unit);
   }
   write_events(file, r.events);
   {
@@ -129,6 +87,50 @@ void write_contents(hid_t file, const Case& c, const RunResult& r) {
 }
 
 }  // namespace
+
+std::vector<SeriesDataset> series_datasets(const RunResult& r) {
+  const TimeSeries& s = r.series;
+  const size_t nt = s.samples();
+  std::vector<SeriesDataset> v;
+  auto view = [&](const char* path, std::vector<size_t> shape, const std::vector<double>& data, const char* unit) {
+    v.push_back({path, std::move(shape), &data, {}, unit});
+  };
+  auto own = [&](const char* path, std::vector<size_t> shape, std::vector<double> data, const char* unit) {
+    v.push_back({path, std::move(shape), nullptr, std::move(data), unit});
+  };
+  view("time", {nt}, s.time, "s");
+  view("platform/position", {nt, 3}, s.platform_position, "m");
+  view("platform/velocity", {nt, 3}, s.platform_velocity, "m/s");
+  view("platform/mass", {nt}, s.platform_mass, "kg");
+  view("target/position", {nt, 3}, s.target_position, "m");
+  view("target/velocity", {nt, 3}, s.target_velocity, "m/s");
+  view("tether/tension_drum", {nt}, s.tension_drum, "N");
+  view("tether/tension_target", {nt}, s.tension_target, "N");
+  view("tether/deployed_length", {nt}, s.deployed_length, "m");
+  view("tether/delta_v", {nt}, s.delta_v, "m/s");
+  if (!s.segment_rest_length.empty()) {
+    // Beads are released and absorbed at the drum: nb and ns are the largest
+    // counts, unused slots hold NaN, tether/segments/count says how many live.
+    const size_t nb = static_cast<size_t>(s.beads), ns = static_cast<size_t>(s.segments);
+    own("tether/nodes/position", {nt, nb, 3}, s.padded(s.node_position, s.beads, 3, -1), "m");
+    own("tether/nodes/velocity", {nt, nb, 3}, s.padded(s.node_velocity, s.beads, 3, -1), "m/s");
+    own("tether/nodes/mass", {nt, nb}, s.padded(s.node_mass, s.beads, 1, -1), "kg");
+    own("tether/segments/rest_length", {nt, ns}, s.padded(s.segment_rest_length, s.segments, 1, 0), "m");
+    own("tether/segments/tension", {nt, ns}, s.padded(s.segment_tension, s.segments, 1, 0), "N");
+    own("tether/segments/count", {nt}, std::vector<double>(s.segment_count.begin(), s.segment_count.end()), "-");
+  }
+  view("invariants/total_mass", {nt}, s.total_mass, "kg");
+  view("invariants/momentum", {nt, 3}, s.momentum, "kg m/s");
+  view("drum/angle", {nt}, s.drum_angle, "rad");
+  view("drum/rate", {nt}, s.drum_rate, "rad/s");
+  view("motor/current", {nt}, s.motor_current, "A");
+  view("motor/voltage", {nt}, s.motor_voltage, "V");
+  view("controller/tension_ref", {nt}, s.tension_ref, "N");
+  view("sensors/tension", {nt}, s.measured_tension, "N");
+  view("sensors/delta_v", {nt}, s.measured_delta_v, "m/s");
+  view("sensors/paid_out", {nt}, s.measured_paid_out, "m");
+  return v;
+}
 
 void write_run_group(long long loc, const Case& c, const RunResult& r) { write_contents(static_cast<hid_t>(loc), c, r); }
 

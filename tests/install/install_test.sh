@@ -76,4 +76,14 @@ read -r cv cpeak < <(consumer/build/consumer "$share/cases/paper_closed_loop.tom
 [[ "$cv" == "$version" ]] || fail "the library says '$cv', the binary '$version'"
 /usr/bin/python3 -c "import json,sys; j=json.load(open('run.json')); sys.exit(0 if float(sys.argv[1]) == j['peak_tension_N'] else 1)" "$cpeak" ||
   fail "tethersim::core gives peak $cpeak, the CLI $(grep -o '"peak_tension_N": [^,]*' run.json)"
+# The Python module, when the build made one, from the prefix's dist-packages.
+if compgen -G "$prefix/lib/python3/dist-packages/tethersim*.so" > /dev/null; then
+  PYTHONPATH="$prefix/lib/python3/dist-packages" /usr/bin/python3 -c "
+import sys, tethersim
+r = tethersim.run(tethersim.read_case(sys.argv[1], {'simulation.t_end': 2.0}))
+assert tethersim.__version__ == sys.argv[2], tethersim.__version__
+assert r['series']['tether/tension_drum'].shape[0] == 201
+" "$share/cases/paper_closed_loop.toml" "$version" || fail "the installed Python module"
+  [[ -f "$prefix/lib/python3/dist-packages/tethersim.pyi" ]] || fail "no type stubs"
+fi
 echo "install_test: ok ($version; installed into a temporary prefix, run, plotted, man, completion, find_package)"

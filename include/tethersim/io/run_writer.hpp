@@ -23,6 +23,21 @@ namespace tethersim {
 /// socket or symbolic link). Call before a run so bad paths fail fast.
 void check_output_path(const std::string& path, const std::vector<std::string>& inputs = {});
 
+/// One time series of a run file: its path in the file ("tether/tension_drum"),
+/// its shape (time first), its values in row-major order and its unit. Views
+/// point into the RunResult (which must outlive them); the padded per-bead
+/// and per-segment arrays are owned. The run file and the Python module
+/// both take their series from here, under the same names.
+struct SeriesDataset {
+  std::string path;
+  std::vector<size_t> shape;
+  const std::vector<double>* view = nullptr;
+  std::vector<double> owned;
+  std::string unit;
+  const std::vector<double>& values() const { return view ? *view : owned; }
+};
+std::vector<SeriesDataset> series_datasets(const RunResult& r);
+
 /// Writes the run file; throws RunError on any HDF5 or file-system failure,
 /// and when `cancel` is set and true before the file is renamed into place.
 void write_run_file(const std::string& path, const Case& c, const RunResult& r,

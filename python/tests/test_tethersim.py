@@ -1,0 +1,111 @@
+"""The Python module against the CLI's HDF5 files, bad input, Ctrl-C, campaigns.
+
+Run from ctest with PYTHONPATH at the built module, TETHERSIM_BINARY and
+TETHERSIM_SOURCE_DIR set."""
+import os
+import signal
+import subprocess
+import threading
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+import tethersim
+
+SRC = os.environ["TETHERSIM_SOURCE_DIR"]
+BIN = os.environ["TETHERSIM_BINARY"]
+CLOSED = os.path.join(SRC, "cases", "paper_closed_loop.toml")
+
+
+def cli_file(tmp_path, case, sets):
+    out = tmp_path / "cli.h5"
+    args = [BIN, "run", case, "-o", str(out)]
+    for k, v in sets.items():
+        args += ["--set", f"{k}={str(v).lower() if isinstance(v, bool) else v}"]
+    subprocess.run(args, check=True, capture_output=True)
+    return out
+
+
+@pytest.mark.parametrize("sets", [
+    {"simulation.t_end": 10.0},                                    # the single spring, Fig. 4
+    {"simulation.t_end": 5.0, "tether.segments": 12},              # lumped, beads released at the drum
+])
+def test_run_equals_the_cli_file_bit_for_bit(tmp_path, sets):
+    r = tethersim.run(tethersim.read_case(CLOSED, sets))
+    with h5py.File(cli_file(tmp_path, CLOSED, sets), "r") as f:
+        names = []
+        f.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) and n != "events" else None)
+        assert sorted(names) == sorted(r["series"])
+        for n in names:
+            a, b = f[n][()], r["series"][n]
+            assert a.shape == b.shape, n
+            assert np.array_equal(a, b, equal_nan=True), n  # bit for bit, NaN padding included
+            unit = f[n].attrs["units"]
+            assert (unit.decode() if isinstance(unit, bytes) else unit) == r["units"][n], n
+        assert len(f["events"]) == len(r["events"])
+        assert f["solver"].attrs["steps"] == r["solver"]["steps"]
+    assert not r["series"]["time"].flags.writeable
+
+
+def test_case_keys_read_and_set_with_validation():
+    c = tethersim.read_case(CLOSED)
+    assert c["controller.outer_gain"] == 20.0
+    assert c["platform.position"] == [150.0, 0.0, 0.0]
+    c["controller.outer_gain"] = 10.0
+    assert c["controller.outer_gain"] == 10.0
+    assert tethersim.unit("controller.outer_gain") == "N/(m/s)"
+    with pytest.raises(ValueError, match="tether.segments.*integer in \\[1, 20000\\]"):
+        c["tether.segments"] = 0
+    with pytest.raises(ValueError, match="tether.segmnts"):
+        tethersim.read_case(CLOSED, {"tether.segmnts": 3})
+    with pytest.raises(ValueError, match="platform.mass"):
+        tethersim.read_case(CLOSED, {"platform.mass": "heavy"})
+    with pytest.raises(KeyError):
+        c["no.such_key"]
+    with pytest.raises(ValueError, match="no such case file|cannot"):
+        tethersim.read_case(os.path.join(SRC, "cases", "missing.toml"))
+
+
+def test_keyboard_interrupt_stops_a_run_and_the_interpreter_goes_on():
+    c = tethersim.read_case(CLOSED, {"controller.sample_rate_hz": 200.0, "simulation.t_end": 400.0})
+    timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        tethersim.run(c)
+    assert time.monotonic() - t0 < 5.0  # seen within 50 ms of wall time, not at the end of 400 s
+    timer.join()
+    r = tethersim.run(tethersim.read_case(CLOSED, {"simulation.t_end": 1.0}))
+    assert r["metrics"]["t_final_s"] == 1.0
+
+
+def test_linearize_gives_numpy_matrices():
+    lin = tethersim.linearize(tethersim.read_case(CLOSED))
+    assert lin["A"].shape == (4, 4) and lin["B"].shape == (4, 2) and lin["C"].shape == (2, 4)
+    assert lin["controllability_rank"] == 4 and lin["observability_rank"] == 4
+    assert np.all(lin["poles"].real < 0)
+
+
+def test_threads_run_concurrently_and_agree():
+    from concurrent.futures import ThreadPoolExecutor
+    cases = [tethersim.read_case(CLOSED, {"simulation.t_end": 3.0, "controller.outer_gain": g}) for g in (10.0, 20.0)]
+    serial = [tethersim.run(c)["metrics"]["peak_tension_N"] for c in cases]
+    with ThreadPoolExecutor(2) as pool:
+        parallel = [r["metrics"]["peak_tension_N"] for r in pool.map(tethersim.run, cases)]
+    assert serial == parallel
+
+
+def test_sweep_writes_the_campaign_file(tmp_path):
+    camp = tmp_path / "c.toml"
+    camp.write_text(f'[campaign]\ncase = "{CLOSED}"\nsamples = 2\nmodels = ["single_spring"]\n'
+                    'set = ["simulation.t_end=2"]\n[[dispersion]]\nkey = "target.mass"\n'
+                    'distribution = "uniform"\nmin = 90.0\nmax = 110.0\n')
+    s = tethersim.sweep(str(camp), str(tmp_path / "c.h5"), threads=2)
+    assert s["samples"] == 2
+    assert sum(s["outcomes"]["single_spring"].values()) == 2
+    with h5py.File(tmp_path / "c.h5", "r") as f:
+        assert f["samples/single_spring/outcome"].shape == (2,)
+    with pytest.raises(ValueError, match="/dev/null"):
+        tethersim.sweep(str(camp), "/dev/null")

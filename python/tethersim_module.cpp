@@ -1,0 +1,275 @@
+// The Python module `tethersim` over the C++ core (pybind11): cases read and
+// set with the schema's validation, runs with every time series as numpy
+// arrays named as in the HDF5 run file, the linearised model, campaigns.
+// The GIL is released while a run integrates; Ctrl-C interrupts it.
+#include <pybind11/complex.h>
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <atomic>
+#include <chrono>
+#include <complex>
+#include <memory>
+#include <sstream>
+#include <toml++/toml.h>
+
+#include "tethersim/analysis/linearize.hpp"
+#include "tethersim/campaign/campaign.hpp"
+#include "tethersim/errors.hpp"
+#include "tethersim/io/case_reader.hpp"
+#include "tethersim/io/case_schema.hpp"
+#include "tethersim/io/run_writer.hpp"
+#include "tethersim/io/summary.hpp"
+#include "tethersim/numerics/simulation.hpp"
+#include "tethersim/version.hpp"
+
+namespace py = pybind11;
+using namespace tethersim;
+
+namespace {
+
+/// A Python value as the TOML text of a --set override.
+std::string toml_text(const std::string& key, const py::handle& v) {
+  if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
+  if (py::isinstance<py::int_>(v)) return std::to_string(v.cast<long long>());
+  if (py::isinstance<py::float_>(v)) {
+    std::ostringstream s;
+    s.precision(17);
+    s << v.cast<double>();
+    std::string t = s.str();
+    if (t.find_first_of(".eEn") == std::string::npos) t += ".0";  // a float stays a float
+    return t;
+  }
+  if (py::isinstance<py::sequence>(v) && !py::isinstance<py::str>(v)) {
+    std::string t = "[";
+    for (const py::handle& x : v.cast<py::sequence>()) t += (t.size() > 1 ? ", " : "") + toml_text(key, x);
+    return t + "]";
+  }
+  throw py::value_error("case key '" + key + "': expected a number, a boolean or a list of 3 numbers, got " +
+                        py::str(py::type::of(v)).cast<std::string>());
+}
+
+/// A validated case. Setting a key re-reads the whole case with that
+/// override, so every check of the case reader applies.
+class PyCase {
+ public:
+  explicit PyCase(Case c) : c_(std::move(c)) {}
+  const Case& get() const { return c_; }
+
+  py::object item(const std::string& key) const {
+    if (!find_key(key)) throw py::key_error("unknown case key '" + key + "' (tethersim keys lists them)");
+    const toml::table t = toml::parse(c_.toml);
+    const toml::node_view<const toml::node> n = t.at_path(key);
+    if (!n) {
+      const KeySpec* k = find_key(key);
+      if (!k->default_value) return py::none();
+      return std::visit([](const auto& x) -> py::object { return py::cast(x); }, *k->default_value);
+    }
+    if (auto b = n.value<bool>(); n.is_boolean()) return py::bool_(*b);
+    if (n.is_integer()) return py::int_(*n.value<int64_t>());
+    if (n.is_floating_point()) return py::float_(*n.value<double>());
+    if (const toml::array* a = n.as_array()) {
+      py::list l;
+      for (const toml::node& x : *a) l.append(x.value<double>().value_or(0.0));
+      return std::move(l);
+    }
+    return py::none();
+  }
+
+  void set_item(const std::string& key, const py::handle& value) {
+    c_ = parse(c_.toml, c_.source_path, {key + "=" + toml_text(key, value)});
+  }
+
+  static Case parse(const std::string& text, const std::string& origin, const std::vector<std::string>& sets) {
+    try {
+      Case c = parse_case(text, origin, sets);
+      return c;
+    } catch (const InputError& e) {
+      throw py::value_error(e.what());
+    }
+  }
+
+ private:
+  Case c_;
+};
+
+std::vector<std::string> overrides_of(const py::dict& d) {
+  std::vector<std::string> sets;
+  for (const auto& [k, v] : d) {
+    const std::string key = py::str(k);
+    sets.push_back(key + "=" + toml_text(key, v));
+  }
+  return sets;
+}
+
+PyCase read_case_py(const std::string& path, const py::dict& overrides) {
+  try {
+    Case c = read_case(path, overrides_of(overrides));
+    return PyCase(std::move(c));
+  } catch (const InputError& e) {
+    throw py::value_error(e.what());
+  }
+}
+
+py::object json_to_py(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
+
+/// Runs with the GIL released. On the main thread a Ctrl-C (SIGINT) is seen
+/// every 50 ms of wall time, ends the run, and raises KeyboardInterrupt.
+RunResult run_released(const Case& c, bool store_series) {
+  const py::object threading = py::module_::import("threading");
+  const bool main_thread = threading.attr("current_thread")().is(threading.attr("main_thread")());
+  std::atomic<bool> cancel{false};
+  bool interrupted = false;
+  RunOptions opt;
+  opt.cancel = &cancel;
+  opt.store_series = store_series;
+  auto last = std::chrono::steady_clock::now();
+  if (main_thread)
+    opt.progress = [&](double, double) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last < std::chrono::milliseconds(50)) return;
+      last = now;
+      py::gil_scoped_acquire gil;
+      if (PyErr_CheckSignals() != 0) {
+        interrupted = true;
+        cancel = true;
+      }
+    };
+  RunResult r;
+  std::string failure;
+  bool input_error = false;
+  {
+    py::gil_scoped_release release;
+    try {
+      r = simulate(c, opt);
+    } catch (const InterruptedError& e) {
+      failure = e.what();
+    } catch (const InputError& e) {
+      input_error = true;
+      failure = e.what();
+    } catch (const std::exception& e) {
+      failure = e.what();
+    }
+  }
+  if (interrupted) throw py::error_already_set();  // the KeyboardInterrupt PyErr_CheckSignals set
+  if (input_error) throw py::value_error(failure);
+  if (!failure.empty()) throw std::runtime_error("run failed: " + failure);
+  return r;
+}
+
+/// What tethersim.run returns: the run --json metrics, the solver counters,
+/// the events, and every series as a read-only numpy array over the C++
+/// result (no copy), named as in the HDF5 run file.
+py::dict run_py(const PyCase& pc) {
+  auto result = std::make_shared<RunResult>(run_released(pc.get(), true));
+  auto datasets = std::make_shared<std::vector<SeriesDataset>>(series_datasets(*result));
+  // The capsule keeps the result and the owned (padded) arrays alive as long as any array.
+  auto* keep = new std::pair<std::shared_ptr<RunResult>, std::shared_ptr<std::vector<SeriesDataset>>>(result, datasets);
+  py::capsule owner(keep, [](void* p) {
+    delete static_cast<std::pair<std::shared_ptr<RunResult>, std::shared_ptr<std::vector<SeriesDataset>>>*>(p);
+  });
+  py::dict series, units;
+  for (const SeriesDataset& d : *datasets) {
+    std::vector<py::ssize_t> shape(d.shape.begin(), d.shape.end());
+    py::array_t<double> a(shape, d.values().data(), owner);
+    a.attr("flags").attr("writeable") = false;
+    series[py::str(d.path)] = a;
+    units[py::str(d.path)] = d.unit;
+  }
+  const nlohmann::json summary = run_summary_json(pc.get(), *result);
+  py::dict out;
+  out["metrics"] = json_to_py(summary);
+  out["solver"] = json_to_py(summary.at("solver"));
+  py::list events;
+  for (const Event& e : result->events)
+    events.append(py::dict(py::arg("time") = e.time, py::arg("kind") = event_kind_name(e.kind), py::arg("detail") = e.detail));
+  out["events"] = events;
+  out["series"] = series;
+  out["units"] = units;
+  return out;
+}
+
+py::dict linearize_py(const PyCase& pc) {
+  nlohmann::json j;
+  try {
+    j = linearize_json(pc.get());
+  } catch (const InputError& e) {
+    throw py::value_error(e.what());
+  }
+  py::dict d = json_to_py(j);
+  const py::object np = py::module_::import("numpy");
+  for (const char* k : {"A", "B", "C"}) d[k] = np.attr("array")(d[k]);
+  py::list poles;
+  for (const auto& p : j.at("poles")) poles.append(std::complex<double>(p.at(0).get<double>(), p.at(1).get<double>()));
+  d["poles"] = np.attr("array")(poles);
+  return d;
+}
+
+py::dict sweep_py(const std::string& campaign, const std::string& output, int threads, long long samples) {
+  Campaign c;
+  try {
+    c = read_campaign(campaign, samples);
+    check_output_path(output, {campaign, c.case_path});
+  } catch (const InputError& e) {
+    throw py::value_error(e.what());
+  }
+  SweepOptions opt;
+  opt.output = output;
+  opt.threads = threads;
+  SweepSummary s;
+  {
+    py::gil_scoped_release release;
+    s = run_sweep(c, opt);
+  }
+  py::dict counts;
+  for (size_t m = 0; m < c.models.size(); ++m) {
+    py::dict k;
+    for (int o = 0; o < kOutcomes; ++o) k[outcome_name(static_cast<Outcome>(o))] = s.counts[m][static_cast<size_t>(o)];
+    counts[model_name(c.models[m])] = k;
+  }
+  py::dict out;
+  out["output"] = output;
+  out["samples"] = s.total;
+  out["wall_time_s"] = s.wall_time_s;
+  out["outcomes"] = counts;
+  return out;
+}
+
+}  // namespace
+
+PYBIND11_MODULE(tethersim, m) {
+  m.doc() = "tethersim: anti-impact tension control of a space-tethered combination (SI units throughout)";
+  m.attr("__version__") = version();
+  py::class_<PyCase>(m, "Case", "A validated case; c[key] reads a case key, c[key] = value sets it with the "
+                                 "reader's validation (ValueError naming the key and the expected range).")
+      .def("__getitem__", &PyCase::item, py::arg("key"))
+      .def("__setitem__", &PyCase::set_item, py::arg("key"), py::arg("value"))
+      .def("keys", [](const PyCase&) {
+        std::vector<std::string> k;
+        for (const KeySpec& s : case_schema()) k.push_back(s.path);
+        return k;
+      }, "every case key, in the order of `tethersim keys`")
+      .def_property_readonly("name", [](const PyCase& c) { return c.get().name; })
+      .def_property_readonly("toml", [](const PyCase& c) { return c.get().toml; }, "the whole case as TOML")
+      .def("__repr__", [](const PyCase& c) { return "<tethersim.Case '" + c.get().name + "'>"; });
+  m.def("read_case", &read_case_py, py::arg("path"), py::arg("overrides") = py::dict(),
+        "Reads a case file; overrides maps case keys to values (numbers, booleans, lists of 3 numbers). "
+        "Raises ValueError naming the key for a bad key or value.");
+  m.def("unit", [](const std::string& key) {
+    const KeySpec* k = find_key(key);
+    if (!k) throw py::key_error("unknown case key '" + key + "'");
+    return k->unit;
+  }, py::arg("key"), "SI unit of a case key");
+  m.def("run", &run_py, py::arg("case"),
+        "Simulates a case. Returns a dict: metrics (the run --json summary, units in the names), solver "
+        "(IDA's counters), events (time [s], kind, detail), series (read-only numpy arrays named as in the "
+        "HDF5 run file, e.g. 'tether/tension_drum' [N], time first) and units (per series). The GIL is "
+        "released while it integrates; Ctrl-C raises KeyboardInterrupt.");
+  m.def("linearize", &linearize_py, py::arg("case"),
+        "The linearised model of eq. 11 (tethersim linearize --json): A, B, C and poles as numpy arrays, "
+        "with the transfer function W(s), ranks and the cross-check.");
+  m.def("sweep", &sweep_py, py::arg("campaign"), py::arg("output"), py::arg("threads") = 2, py::arg("samples") = 0,
+        "Runs a campaign file into the campaign HDF5 file `output` on `threads` OpenMP threads (samples > 0 "
+        "replaces [campaign] samples). Returns the outcome counts per model.");
+}
