@@ -91,6 +91,7 @@ add_library(tethersim_core
   src/io/linearize_report.cpp
   src/io/run_writer.cpp
   src/io/summary.cpp
+  src/io/xdmf.cpp
   src/campaign/campaign.cpp
   src/campaign/campaign_sweep.cpp
   src/campaign/mpi_sweep.cpp

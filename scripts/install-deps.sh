@@ -14,6 +14,10 @@ packages=(
 if [[ "${TETHERSIM_SANITIZE_DEPS:-0}" == 1 ]]; then
   packages+=(clang-14 libclang-rt-14-dev)
 fi
+if [[ "${TETHERSIM_VIEW_DEPS:-0}" == 1 ]]; then
+  # ParaView's pvbatch under a virtual X server, and ffmpeg for MP4 animations.
+  packages+=(paraview python3-paraview xvfb xauth ffmpeg)
+fi
 if [[ "${TETHERSIM_PACKAGE_DEPS:-0}" == 1 ]]; then
   packages+=(dpkg-dev file man-db)
 fi

@@ -22,6 +22,7 @@
 #include "tethersim/io/run_writer.hpp"
 #include "tethersim/numerics/simulation.hpp"
 #include "tethersim/io/summary.hpp"
+#include "tethersim/io/xdmf.hpp"
 #include "tethersim/text.hpp"
 #include "tethersim/version.hpp"
 
@@ -39,10 +40,26 @@ void emit(const std::string& text) {
     throw tethersim::RunError(std::string("cannot write to standard output: ") + std::strerror(errno));
 }
 
-int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, const std::string& out, bool json) {
+/// RUN.h5 -> RUN.xdmf beside it.
+std::string xdmf_beside(const std::string& h5) {
+  std::filesystem::path p(h5);
+  p.replace_extension(".xdmf");
+  return p.string();
+}
+
+int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, const std::string& out, bool json,
+            bool xdmf) {
   using namespace tethersim;
   const Case c = read_case(case_path, sets);
+  if (xdmf && out.empty()) throw InputError("--xdmf writes beside the run file: give -o RUN.h5");
+  if (xdmf && c.model.tether.segments < 2)
+    throw InputError("--xdmf: a single-spring run (tether.segments = 1) has no beads for ParaView to draw");
+  if (xdmf && out.empty()) throw InputError("--xdmf writes beside the run file: give -o RUN.h5");
+  if (xdmf && c.model.tether.segments < 2)
+    throw InputError("--xdmf: a single-spring run (tether.segments = 1) has no beads for ParaView to draw");
   if (!out.empty()) check_output_path(out, {case_path});
+  if (xdmf) check_output_path(xdmf_beside(out), {case_path, out});
+  if (xdmf) check_output_path(xdmf_beside(out), {case_path, out});
   RunOptions opt;
   opt.cancel = &g_cancel;
   auto last = std::chrono::steady_clock::now();
@@ -64,6 +81,10 @@ int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, 
                      " s, " + std::to_string(r.counters.steps) + " steps)");
     }
     std::cerr << "tethersim: wrote " << printable(out) << "\n";
+    if (xdmf) {
+      write_xdmf(out, xdmf_beside(out));
+      std::cerr << "tethersim: wrote " << printable(xdmf_beside(out)) << " (open it in ParaView)\n";
+    }
   }
   std::cerr << run_summary_text(c, r);
   if (json) emit(run_summary_json(c, r).dump(2) + "\n");
@@ -272,6 +293,15 @@ int main(int argc, char** argv) {
   auto* run_out = run->add_option("-o,--output", out, "HDF5 run file to write");
   run->add_option("--set", sets, "override a case key: KEY=VALUE (TOML value)")->take_all();
   run->add_flag("--json", json, "print the run summary as one JSON object on stdout");
+  bool run_xdmf = false;
+  run->add_flag("--xdmf", run_xdmf, "also write RUN.xdmf beside the run file, for ParaView (tether.segments > 1)");
+
+  std::string xdmf_in, xdmf_out;
+  int xdmf_stride = 1;
+  auto* xdmf = app.add_subcommand("xdmf", "write the XDMF sidecar of a run file, for ParaView (no copy of the data)");
+  xdmf->add_option("run", xdmf_in, "run file (HDF5, tether.segments > 1)")->required();
+  xdmf->add_option("-o,--output", xdmf_out, "XDMF file (default: RUN.xdmf beside the run file)");
+  xdmf->add_option("--stride", xdmf_stride, "every K-th stored sample (default 1)")->check(CLI::Range(1, 1000000));
 
   auto* lin = app.add_subcommand("linearize", "linearised model, controllability, observability, W(s) (paper §3)");
   lin->add_option("case", case_path, "case file (TOML)")->required();
@@ -326,7 +356,14 @@ int main(int argc, char** argv) {
       throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
     if (sweep_out->count() > 0 && sw.out.empty())
       throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
-    if (*run) return cmd_run(case_path, sets, out, json);
+    if (*run) return cmd_run(case_path, sets, out, json, run_xdmf);
+    if (*xdmf) {
+      const std::string target = xdmf_out.empty() ? xdmf_beside(xdmf_in) : xdmf_out;
+      tethersim::check_output_path(target, {xdmf_in});
+      tethersim::write_xdmf(xdmf_in, target, xdmf_stride);
+      std::cerr << "tethersim: wrote " << tethersim::printable(target) << " (open it in ParaView)\n";
+      return 0;
+    }
     if (*check) return cmd_check(case_path, sets, json);
     if (*sweep) {
       const tethersim::LaunchedAs job = tethersim::launched_as();

@@ -59,3 +59,9 @@ if(TARGET tethersim_python)
                        ENVIRONMENT "PYTHONPATH=$<TARGET_FILE_DIR:tethersim_python>;TETHERSIM_BINARY=$<TARGET_FILE:tethersim>;TETHERSIM_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
                        TIMEOUT 300)
 endif()
+add_test(NAME ParaView.XdmfSidecarOpensWithTheRunFilesTensions
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/paraview/xdmf_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
+set_tests_properties(ParaView.XdmfSidecarOpensWithTheRunFilesTensions PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 400)
+add_test(NAME PlotScript.AnimationMp4GifAndFallback
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plot/animate_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
+set_tests_properties(PlotScript.AnimationMp4GifAndFallback PROPERTIES TIMEOUT 300)

@@ -132,6 +132,16 @@ std::vector<double> read_doubles(hid_t loc, const std::string& path) {
   return read_1d<double>(loc, path, H5T_NATIVE_DOUBLE);
 }
 
+std::vector<hsize_t> dataset_dims(hid_t loc, const std::string& path) {
+  Handle ds(H5Dopen2(loc, path.c_str(), H5P_DEFAULT), H5Dclose, "opening dataset " + path);
+  Handle space(H5Dget_space(ds.get()), H5Sclose, "H5Dget_space");
+  const int rank = H5Sget_simple_extent_ndims(space.get());
+  if (rank < 0) throw RunError("HDF5: the shape of " + path + " is unreadable");
+  std::vector<hsize_t> d(static_cast<size_t>(rank));
+  if (rank > 0) H5Sget_simple_extent_dims(space.get(), d.data(), nullptr);
+  return d;
+}
+
 std::vector<long long> read_ints(hid_t loc, const std::string& path) {
   return read_1d<long long>(loc, path, H5T_NATIVE_LLONG);
 }

@@ -65,6 +65,8 @@ void write_atomically(const std::string& path, const std::atomic<bool>* cancel,
 Handle open_read(const std::string& path);
 bool exists(hid_t loc, const std::string& path);
 std::vector<double> read_doubles(hid_t loc, const std::string& path);
+/// The shape of a dataset.
+std::vector<hsize_t> dataset_dims(hid_t loc, const std::string& path);
 std::vector<long long> read_ints(hid_t loc, const std::string& path);
 std::vector<std::string> read_strings(hid_t loc, const std::string& path);
 std::string read_string_attribute(hid_t loc, const std::string& obj, const char* name);
