@@ -42,6 +42,9 @@ std::string slab(const std::string& file, const std::string& path, const std::ve
 
 void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int stride) {
   if (stride < 1) throw InputError("--stride: expected a positive integer");
+  std::error_code ec0;
+  if (!std::filesystem::is_regular_file(run_h5, ec0))
+    throw InputError(printable(run_h5) + ": no such run file (expected the HDF5 file of tethersim run -o)");
   std::vector<double> time, count;
   std::vector<hsize_t> node_dims, seg_dims, body_dims;
   try {

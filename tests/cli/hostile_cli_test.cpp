@@ -240,3 +240,27 @@ TEST(HostileCli, SweepAsOneOfManyMpiRanksWithoutMpiIsRefused) {
     EXPECT_FALSE(fs::exists(out.string() + ".partial"));
   }
 }
+
+// The XDMF sidecar refuses what it cannot describe, and never writes over its input.
+TEST(HostileCli, XdmfRefusesMissingAndSingleSpringFilesAndItsOwnInput) {
+  const fs::path dir = work_dir();
+  CliResult r = cli("xdmf " + (dir / "missing.h5").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("no such run file"), std::string::npos) << r.err;
+  const fs::path single = dir / "single.h5";
+  ASSERT_EQ(cli("run " + kClosedLoop + " --set simulation.t_end=0.5 -o " + single.string()).code, 0);
+  r = cli("xdmf " + single.string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("single-spring run"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "single.xdmf"));
+  const fs::path lumped = dir / "lumped.h5";
+  ASSERT_EQ(cli("run " + kClosedLoop + " --set simulation.t_end=0.5 --set tether.segments=4 -o " + lumped.string() +
+                " --xdmf").code, 0);
+  EXPECT_TRUE(fs::exists(dir / "lumped.xdmf"));
+  const auto size = fs::file_size(lumped);
+  r = cli("xdmf " + lumped.string() + " -o " + lumped.string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_EQ(fs::file_size(lumped), size);
+  EXPECT_EQ(cli("xdmf " + lumped.string() + " -o /dev/null").code, 2);
+  EXPECT_EQ(cli("run " + kClosedLoop + " --set simulation.t_end=0.5 --xdmf").code, 2);
+}
