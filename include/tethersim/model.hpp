@@ -80,6 +80,11 @@ struct ControllerParams {
   double derivative_filter = 1e-3;    ///< time constant tau_d of the filtered derivative [s]
   bool anti_windup = true;            ///< back-calculation anti-windup at the voltage limit
   double antiwindup_time = 0.0;       ///< tracking time T_t [s]; 0: T_t = kp/ki (or 1 s when kp = 0)
+  /// Slack guard (sampled control): the integral is held while the measured
+  /// tension is below this [N], and resumes above it plus slack_hysteresis;
+  /// 0: off (the paper's controller).
+  double slack_threshold = 0.0;
+  double slack_hysteresis = 0.0;      ///< [N]
 
   /// Tracking time actually used [s].
   double tracking_time() const {

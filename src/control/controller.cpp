@@ -10,9 +10,10 @@ DiscretePid::DiscretePid(const ControllerParams& c, double voltage_limit, double
 void DiscretePid::reset() {
   z_ = d_ = e_prev_ = u_cmd_ = 0.0;
   first_ = true;
+  slack_ = false;
 }
 
-double DiscretePid::update(double e) {
+double DiscretePid::update(double e, double measured_tension) {
   if (first_) {
     e_prev_ = e;  // no derivative kick at the first sample
     first_ = false;
@@ -24,7 +25,15 @@ double DiscretePid::update(double e) {
   const double u = saturate(u_cmd_, limit_);
   double dz = e;
   if (c_.anti_windup && c_.ki > 0.0) dz += (u - u_cmd_) / (c_.ki * c_.tracking_time());
-  z_ += Ts_ * dz;
+  // Slack guard: a slack tether transmits no force, so the tension loop is
+  // open and its plant gain zero; integrating e then only winds z up (the
+  // drum pays out under a voltage the tension cannot answer). Conditional
+  // integration holds z below the threshold, with hysteresis against noise.
+  if (c_.slack_threshold > 0.0) {
+    if (slack_ && measured_tension > c_.slack_threshold + c_.slack_hysteresis) slack_ = false;
+    if (!slack_ && measured_tension < c_.slack_threshold) slack_ = true;
+  }
+  if (!slack_) z_ += Ts_ * dz;
   return u;
 }
 

@@ -173,6 +173,8 @@ void cross_check(const Case& c, const Origins& o) {
     fail("controller.sample_rate_hz", "more than 1e9 samples in the run");
   if (m.controller.enabled && m.controller.kp == 0.0 && m.controller.ki == 0.0 && m.controller.kd == 0.0)
     fail("controller.kp", "the controller is enabled but kp, ki and kd are all zero");
+  if (m.controller.slack_threshold > 0.0 && !sampled)
+    fail("controller.slack_threshold", "the slack guard needs sampled control: set controller.sample_rate_hz > 0");
   if (m.controller.enabled && m.drum.brake)
     fail("controller.enabled", "the controller cannot act with drum.brake = true");
   const bool has_n = std::isfinite(m.orbit.mean_motion), has_h = std::isfinite(m.orbit.altitude);

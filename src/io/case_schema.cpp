@@ -233,6 +233,13 @@ std::vector<KeySpec> build_schema() {
   s.push_back(nonnegative("controller.antiwindup_time", "s", 1e3, 0.0,
                           "anti-windup tracking time T_t (0: kp/ki, or 1 s when kp = 0)",
                           [](Case& c, double v) { c.model.controller.antiwindup_time = v; }));
+  s.push_back(nonnegative("controller.slack_threshold", "N", 1e6, 0.0,
+                          "slack guard, sampled control: hold the integral while the measured tension is below "
+                          "this (0: off, the paper's controller)",
+                          [](Case& c, double v) { c.model.controller.slack_threshold = v; }));
+  s.push_back(nonnegative("controller.slack_hysteresis", "N", 1e6, 0.0,
+                          "slack guard: the integral resumes above slack_threshold plus this",
+                          [](Case& c, double v) { c.model.controller.slack_hysteresis = v; }));
   // [sensors]
   s.push_back(real("sensors.tension_wrap_angle", "rad", 0.0, 2.0 * 3.14159265358979323846, true, true,
                    3.14159265358979323846, "wrap angle alpha over the tension roller, F_N = 2T sin(alpha/2) (eq. 18)",

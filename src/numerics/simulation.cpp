@@ -190,7 +190,7 @@ class SampledController {
     ds.held_tension = measured_tension(m.sensors, p.tension(y, ds, 0), nT);
     ds.held_delta_v = vision_.sample(p.delta_v(y), nV);
     ds.held_reference = tension_reference(m, ds.held_delta_v);
-    ds.held_voltage = pid_.update(ds.held_reference - ds.held_tension);
+    ds.held_voltage = pid_.update(ds.held_reference - ds.held_tension, ds.held_tension);
     ++k_;
   }
 

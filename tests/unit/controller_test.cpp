@@ -68,6 +68,27 @@ TEST(DiscretePid, SaturatesAndAntiWindupLimitsTheIntegral) {
   EXPECT_GT(without_steps, 1000);
 }
 
+TEST(DiscretePid, SlackGuardHoldsTheIntegralWithHysteresis) {
+  ControllerParams c = gains(0.5, 100.0, 0.0);
+  c.slack_threshold = 1.0;
+  c.slack_hysteresis = 0.5;
+  DiscretePid pid(c, kInf, 0.005);
+  pid.update(2.0, 3.0);  // taut: z = 0.01
+  EXPECT_NEAR(pid.integral(), 0.01, kRounding);
+  pid.update(2.0, 0.9);  // below the threshold: held
+  pid.update(2.0, 1.2);  // inside the hysteresis band: still held
+  EXPECT_TRUE(pid.slack_held());
+  EXPECT_NEAR(pid.integral(), 0.01, kRounding);
+  EXPECT_NEAR(pid.update(2.0, 1.2), 1.0 + 100.0 * 0.01, kRounding);  // the proportional path still acts
+  pid.update(2.0, 1.6);  // above threshold + hysteresis: integrates again
+  EXPECT_FALSE(pid.slack_held());
+  EXPECT_NEAR(pid.integral(), 0.02, kRounding);
+  // Off (threshold 0): the paper's PID, whatever the measured tension.
+  DiscretePid paper(gains(0.5, 100.0, 0.0), kInf, 0.005);
+  paper.update(2.0, -5.0);
+  EXPECT_NEAR(paper.integral(), 0.01, kRounding);
+}
+
 TEST(OuterLoop, TensionReferenceOfEquation16) {
   Case c = testing::table1_case({"controller.enabled=true", "controller.outer_gain=20", "controller.kp=1",
                                  "platform.thrust=10", "drum.brake=false"});

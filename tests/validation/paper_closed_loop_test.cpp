@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "support/test_cases.hpp"
+#include "tethersim/errors.hpp"
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/numerics/simulation.hpp"
 
@@ -146,6 +147,42 @@ TEST(GroundExperiment, ClosedLoopPeakAndTautDuringCapture) {
     EXPECT_GT(s.tension_drum[i], 0.0) << "t = " << s.time[i];
   }
   EXPECT_LT(std::abs(r.metrics.final_delta_v_mps), 1e-3);
+}
+
+}  // namespace
+}  // namespace tethersim
+
+namespace tethersim {
+namespace {
+
+// The README's limitation: sampled at 200 Hz with noise and a tension-sensor
+// bias, the paper's PID winds its integral while the tether is slack near
+// zero tension and the drum pays out all 150 m. With the slack guard
+// (integral held below 0.75 N, about 3 sigma of the 0.25 N tension noise
+// above its 0.1 N bias, resuming above 1 N) the same draws keep the pay-out
+// near the 9.5 m of Fig. 4.
+TEST(SlackGuard, ASlackPeriodNoLongerWindsTheIntegral) {
+  const std::vector<std::string> faults = {"controller.sample_rate_hz=200", "sensors.tension_noise_std=0.5",
+                                           "sensors.delta_v_noise_std=0.01", "sensors.tension_bias=0.2"};
+  const std::string fig4 = testing::source_path("cases/paper_closed_loop.toml");
+  auto paid_out_all = [](const RunResult& r) {
+    for (const Event& e : r.events)
+      if (e.kind == EventKind::TetherEnd) return true;
+    return false;
+  };
+  const RunResult paper = simulate(read_case(fig4, faults));
+  EXPECT_TRUE(paid_out_all(paper)) << "the limitation the guard addresses";
+  auto guarded_set = faults;
+  guarded_set.insert(guarded_set.end(), {"controller.slack_threshold=0.75", "controller.slack_hysteresis=0.25"});
+  const RunResult guarded = simulate(read_case(fig4, guarded_set));
+  EXPECT_FALSE(paid_out_all(guarded));
+  EXPECT_LT(guarded.metrics.deployed_length_final_m, 15.0);
+  EXPECT_EQ(guarded.metrics.peak_tension_N, paper.metrics.peak_tension_N);  // the capture's peak is untouched
+}
+
+TEST(SlackGuard, NeedsSampledControl) {
+  EXPECT_THROW(read_case(testing::source_path("cases/paper_closed_loop.toml"), {"controller.slack_threshold=0.5"}),
+               InputError);
 }
 
 }  // namespace

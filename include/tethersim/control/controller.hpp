@@ -34,8 +34,10 @@ class DiscretePid {
  public:
   DiscretePid(const ControllerParams& c, double voltage_limit, double sample_period);
 
-  /// New held voltage from the tension error e_k [N] at this sample.
-  double update(double error);
+  /// New held voltage from the tension error e_k [N] at this sample and
+  /// the measured tension [N] (the slack guard's input).
+  double update(double error, double measured_tension = 0.0);
+  bool slack_held() const { return slack_; }      ///< the slack guard holds the integral
   void reset();
 
   double integral() const { return z_; }          ///< z [N s]
@@ -46,6 +48,7 @@ class DiscretePid {
   double limit_, Ts_;
   double z_ = 0.0, d_ = 0.0, e_prev_ = 0.0, u_cmd_ = 0.0;
   bool first_ = true;
+  bool slack_ = false;
 };
 
 }  // namespace tethersim
