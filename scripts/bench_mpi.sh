@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Campaign throughput on 1 and 2 MPI ranks against one process with 1 and 2
 # OpenMP threads, on the same campaign (a tethersim built with
-# -DTETHERSIM_MPI=ON). Medians of REPEATS runs of each, in one session so
+# -DTETHERSIM_MPI=ON). Medians of REPEATS runs of each, in one invocation so
 # the ratios share the machine's load:
 #   scripts/bench_mpi.sh [TETHERSIM] [SAMPLES] [REPEATS]
 # samples/s is the sweep's own (from the campaign's start to its file
