@@ -40,6 +40,13 @@ KeySpec real(std::string path, std::string unit, double lo, double hi, bool lo_o
   return k;
 }
 
+/// A key with no default that may be left out: its field keeps its "unset"
+/// value (no voltage limit, the shared absolute tolerance, no orbit radius).
+KeySpec may_be_absent(KeySpec k) {
+  k.optional_unset = true;
+  return k;
+}
+
 KeySpec positive(std::string path, std::string unit, double hi, std::optional<double> def,
                  std::string doc, std::function<void(Case&, double)> set) {
   return real(std::move(path), std::move(unit), 0.0, hi, true, false, def, std::move(doc),
@@ -105,20 +112,12 @@ std::vector<KeySpec> build_schema() {
   s.push_back(real("simulation.atol", "state units", 1e-16, 1.0, false, false, 1e-9,
                    "IDA absolute tolerance (m, m/s, rad, rad/s, A)",
                    [](Case& c, double v) { c.solver.atol = v; }));
-  {
-    KeySpec k = real("simulation.atol_current", "A", 1e-16, 1e3, false, false, std::nullopt,
-                     "absolute tolerance of the armature current I_a (absent: simulation.atol)",
-                     [](Case& c, double v) { c.solver.atol_current = v; });
-    k.optional_unset = true;
-    s.push_back(k);
-  }
-  {
-    KeySpec k = real("simulation.atol_drum", "rad/s", 1e-16, 1e3, false, false, std::nullopt,
-                     "absolute tolerance of the drum rate omega (absent: simulation.atol)",
-                     [](Case& c, double v) { c.solver.atol_drum = v; });
-    k.optional_unset = true;
-    s.push_back(k);
-  }
+  s.push_back(may_be_absent(real("simulation.atol_current", "A", 1e-16, 1e3, false, false, std::nullopt,
+                                 "absolute tolerance of the armature current I_a (absent: simulation.atol)",
+                                 [](Case& c, double v) { c.solver.atol_current = v; })));
+  s.push_back(may_be_absent(real("simulation.atol_drum", "rad/s", 1e-16, 1e3, false, false, std::nullopt,
+                                 "absolute tolerance of the drum rate omega (absent: simulation.atol)",
+                                 [](Case& c, double v) { c.solver.atol_drum = v; })));
   s.push_back(integer("simulation.max_steps", 100, 1'000'000'000, 5'000'000,
                       "internal IDA steps allowed in one run",
                       [](Case& c, long long v) { c.solver.max_steps = static_cast<long>(v); }));
@@ -203,13 +202,9 @@ std::vector<KeySpec> build_schema() {
                        [](Case& c, double v) { c.model.motor.reduction = v; }));
   s.push_back(real("motor.efficiency", "-", 0.0, 1.0, true, false, std::nullopt,
                    "reducer efficiency eta", [](Case& c, double v) { c.model.motor.efficiency = v; }));
-  {
-    KeySpec k = positive("motor.voltage_limit", "V", 1e6, std::nullopt,
-                         "limit on the magnitude of the armature voltage U (absent: unlimited)",
-                         [](Case& c, double v) { c.model.motor.voltage_limit = v; });
-    k.optional_unset = true;
-    s.push_back(std::move(k));
-  }
+  s.push_back(may_be_absent(positive("motor.voltage_limit", "V", 1e6, std::nullopt,
+                                     "limit on the magnitude of the armature voltage U (absent: unlimited)",
+                                     [](Case& c, double v) { c.model.motor.voltage_limit = v; })));
   // [controller]
   s.push_back(boolean("controller.enabled", false,
                       "double closed-loop tension control (false: U = 0, terminals shorted)",
@@ -268,21 +263,13 @@ std::vector<KeySpec> build_schema() {
                       "Hill/Clohessy-Wiltshire frame of a circular orbit (x radial, y along-track, z normal); "
                       "false: free space",
                       [](Case& c, bool v) { c.model.orbit.enabled = v; }));
-  {
-    KeySpec k = positive("orbit.mean_motion", "rad/s", 1e-2, std::nullopt,
-                         "mean motion n of the reference orbit (or orbit.altitude, not both)",
-                         [](Case& c, double v) { c.model.orbit.mean_motion = v; });
-    k.optional_unset = true;
-    s.push_back(k);
-  }
-  {
-    KeySpec k = real("orbit.altitude", "m", 1e5, 1e9, false, false, std::nullopt,
-                     "altitude of the circular orbit above the Earth's equatorial radius 6378137 m, "
-                     "n = sqrt(mu/(R+h)^3) with mu = 3.986004418e14 m^3/s^2 (or orbit.mean_motion)",
-                     [](Case& c, double v) { c.model.orbit.altitude = v; });
-    k.optional_unset = true;
-    s.push_back(k);
-  }
+  s.push_back(may_be_absent(positive("orbit.mean_motion", "rad/s", 1e-2, std::nullopt,
+                                     "mean motion n of the reference orbit (or orbit.altitude, not both)",
+                                     [](Case& c, double v) { c.model.orbit.mean_motion = v; })));
+  s.push_back(may_be_absent(real("orbit.altitude", "m", 1e5, 1e9, false, false, std::nullopt,
+                                 "altitude of the circular orbit above the Earth's equatorial radius 6378137 m, "
+                                 "n = sqrt(mu/(R+h)^3) with mu = 3.986004418e14 m^3/s^2 (or orbit.mean_motion)",
+                                 [](Case& c, double v) { c.model.orbit.altitude = v; })));
   return s;
 }
 

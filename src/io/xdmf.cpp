@@ -20,18 +20,25 @@ std::string num(double x) {
   return b;
 }
 
-/// Rows [i, i+1) of a (nt, 3) dataset, or of beads [0, n) of a (nt, nb, 3) one.
+/// Stored sample i of a dataset whose first axis is time: along its second
+/// axis the first `count` entries, all of any further axis. The item's shape
+/// is the slab's without the time axis: (count), or (count, 3).
 std::string slab(const std::string& file, const std::string& path, const std::vector<hsize_t>& dims, size_t i,
                  size_t count, const char* indent) {
+  std::string all, start = std::to_string(i), stride = "1", counts = "1", shape;
+  for (size_t k = 0; k < dims.size(); ++k) {
+    all += (k ? " " : "") + std::to_string(dims[k]);
+    if (k == 0) continue;
+    const std::string c = std::to_string(k == 1 ? count : dims[k]);
+    start += " 0";
+    stride += " 1";
+    counts += " " + c;
+    shape += (k > 1 ? " " : "") + c;
+  }
   std::ostringstream x;
-  const bool beads = dims.size() == 3;
-  std::string all;
-  for (size_t k = 0; k < dims.size(); ++k) all += (k ? " " : "") + std::to_string(dims[k]);
-  x << indent << "<DataItem ItemType=\"HyperSlab\" Dimensions=\"" << (beads ? count : 1) << " 3\">\n"
-    << indent << "  <DataItem Dimensions=\"3 " << dims.size() << "\" Format=\"XML\">"
-    << (beads ? std::to_string(i) + " 0 0  1 1 1  1 " + std::to_string(count) + " 3"
-              : std::to_string(i) + " 0  1 1  1 3")
-    << "</DataItem>\n"
+  x << indent << "<DataItem ItemType=\"HyperSlab\" Dimensions=\"" << shape << "\">\n"
+    << indent << "  <DataItem Dimensions=\"3 " << dims.size() << "\" Format=\"XML\">" << start << "  " << stride
+    << "  " << counts << "</DataItem>\n"
     << indent << "  <DataItem Dimensions=\"" << all << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">"
     << file << ":/" << path << "</DataItem>\n"
     << indent << "</DataItem>\n";
@@ -78,9 +85,9 @@ void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int str
     // All beads absorbed (one live segment): the platform and the target only.
     j << in << "<DataItem ItemType=\"Function\" Function=\"" << (n > 1 ? "JOIN($0; $1; $2)" : "JOIN($0; $1)")
       << "\" Dimensions=\"" << n + 1 << " 3\">\n";
-    j << slab(file, std::string("platform/") + body_path, body_dims, i, 1, (in + "  ").c_str());
+    j << slab(file, std::string("platform/") + body_path, body_dims, i, 3, (in + "  ").c_str());
     if (n > 1) j << slab(file, node_path, node_dims, i, static_cast<size_t>(n - 1), (in + "  ").c_str());
-    j << slab(file, std::string("target/") + body_path, body_dims, i, 1, (in + "  ").c_str());
+    j << slab(file, std::string("target/") + body_path, body_dims, i, 3, (in + "  ").c_str());
     j << in << "</DataItem>\n";
     return j.str();
   };
@@ -93,11 +100,7 @@ void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int str
       << "    </Topology>\n    <Geometry GeometryType=\"XYZ\">\n"
       << joined("position", "tether/nodes/position", i, n, "     ") << "    </Geometry>\n"
       << "    <Attribute Name=\"tension\" AttributeType=\"Scalar\" Center=\"Cell\">\n"
-      << "     <DataItem ItemType=\"HyperSlab\" Dimensions=\"" << n << "\">\n"
-      << "      <DataItem Dimensions=\"3 2\" Format=\"XML\">" << i << " 0  1 1  1 " << n << "</DataItem>\n"
-      << "      <DataItem Dimensions=\"" << seg_dims[0] << " " << seg_dims[1]
-      << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << file << ":/tether/segments/tension</DataItem>\n"
-      << "     </DataItem>\n    </Attribute>\n"
+      << slab(file, "tether/segments/tension", seg_dims, i, static_cast<size_t>(n), "     ") << "    </Attribute>\n"
       << "    <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n"
       << joined("velocity", "tether/nodes/velocity", i, n, "     ") << "    </Attribute>\n   </Grid>\n";
   }
@@ -107,8 +110,8 @@ void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int str
       << "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"2\" NodesPerElement=\"1\"/>\n"
       << "    <Geometry GeometryType=\"XYZ\">\n"
       << "     <DataItem ItemType=\"Function\" Function=\"JOIN($0; $1)\" Dimensions=\"2 3\">\n"
-      << slab(file, "platform/position", body_dims, i, 1, "      ")
-      << slab(file, "target/position", body_dims, i, 1, "      ") << "     </DataItem>\n    </Geometry>\n   </Grid>\n";
+      << slab(file, "platform/position", body_dims, i, 3, "      ")
+      << slab(file, "target/position", body_dims, i, 3, "      ") << "     </DataItem>\n    </Geometry>\n   </Grid>\n";
   }
   x << "  </Grid>\n </Domain>\n</Xdmf>\n";
   const std::string tmp = xdmf_path + ".tmp";
