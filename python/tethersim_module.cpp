@@ -223,10 +223,10 @@ py::dict sweep_py(const std::string& campaign, const std::string& output, int th
     s = run_sweep(c, opt);
   }
   py::dict counts;
-  for (size_t m = 0; m < c.models.size(); ++m) {
+  for (size_t m = 0; m < c.arms.size(); ++m) {
     py::dict k;
     for (int o = 0; o < kOutcomes; ++o) k[outcome_name(static_cast<Outcome>(o))] = s.counts[m][static_cast<size_t>(o)];
-    counts[model_name(c.models[m])] = k;
+    counts[c.arms[m].name.c_str()] = k;
   }
   py::dict out;
   out["output"] = output;

@@ -202,14 +202,26 @@ int cmd_sweep(const SweepArgs& a, const tethersim::MpiSession* mpi) {
   j["samples_per_s"] = s.wall_time_s > 0.0 ? s.run_now / s.wall_time_s : 0.0;
   j["threads"] = opt.threads;
   j["ranks"] = mpi ? mpi->size() : 1;
-  for (size_t m = 0; m < c.models.size(); ++m) {
+  for (size_t m = 0; m < c.arms.size(); ++m) {
     nlohmann::json mj;
     for (int o = 0; o < kOutcomes; ++o) {
       const long long k = s.counts[m][static_cast<size_t>(o)];
       const Interval w = wilson(static_cast<size_t>(k), static_cast<size_t>(s.total));
       mj[outcome_name(static_cast<Outcome>(o))] = {{"count", k}, {"probability", w.p}, {"ci95", {w.lo, w.hi}}};
     }
-    j["models"][model_name(c.models[m])] = mj;
+    j["models"][c.arms[m].name] = mj;
+  }
+  for (const VariantComparison& v : s.comparisons) {
+    const auto& f = metric_fields();
+    nlohmann::json vj = {{"pairs", v.loss.n},
+                         {"loss_reference", v.loss.pa},
+                         {"loss_variant", v.loss.pb},
+                         {"loss_difference", v.loss.difference},
+                         {"loss_difference_ci95", {v.loss.lo, v.loss.hi}},
+                         {"mcnemar_p", v.loss.mcnemar_p}};
+    for (size_t k = 0; k < f.size(); ++k)
+      vj["means"][f[k].name] = {{"reference", v.mean_a[k]}, {"variant", v.mean_b[k]}, {"units", f[k].unit}};
+    j["variants"][v.name] = vj;
   }
   if (!a.quiet) {
     std::fprintf(stderr,
@@ -217,13 +229,17 @@ int cmd_sweep(const SweepArgs& a, const tethersim::MpiSession* mpi) {
                  "wrote %s\n",
                  s.total, s.run_now, s.wall_time_s, j["samples_per_s"].get<double>(), mpi ? mpi->size() : 1,
                  opt.threads, printable(opt.output).c_str());
-    for (size_t m = 0; m < c.models.size(); ++m) {
-      std::fprintf(stderr, "  %-14s", model_name(c.models[m]));
+    for (size_t m = 0; m < c.arms.size(); ++m) {
+      std::fprintf(stderr, "  %-14s", c.arms[m].name.c_str());
       for (int o = 0; o < kOutcomes; ++o)
         if (s.counts[m][static_cast<size_t>(o)])
           std::fprintf(stderr, " %s %lld", outcome_name(static_cast<Outcome>(o)), s.counts[m][static_cast<size_t>(o)]);
       std::fprintf(stderr, "\n");
     }
+    for (const VariantComparison& v : s.comparisons)
+      std::fprintf(stderr, "  %s: loss %.3f -> %.3f, difference %+.3f [%+.3f, %+.3f] (95 %%), McNemar p = %.2g, %zu pairs\n",
+                   v.name.c_str(), v.loss.pa, v.loss.pb, v.loss.difference, v.loss.lo, v.loss.hi, v.loss.mcnemar_p,
+                   v.loss.n);
   }
   if (a.json) emit(j.dump(2) + "\n");
   return 0;

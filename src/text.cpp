@@ -2,11 +2,21 @@
 
 #include <sys/stat.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 namespace tethersim {
+
+std::string number_text(double x, int precision) {
+  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
+  std::ostringstream s;
+  s.precision(precision);
+  s << x;
+  return s.str();
+}
 
 std::string printable(std::string_view s, size_t max_bytes) {
   std::string out;

@@ -85,6 +85,18 @@ struct ControllerParams {
   /// 0: off (the paper's controller).
   double slack_threshold = 0.0;
   double slack_hysteresis = 0.0;      ///< [N]
+  /// Pretension floor of the tension reference [N]; 0: off. At most K_m F:
+  /// with only the tether and the thrust acting, a tension above K_m F
+  /// accelerates the bodies toward each other (eq. 17 with F_T > K_m F).
+  double tension_floor = 0.0;
+  /// Time constant of a first-order low-pass on the tension reference [s]; 0: off.
+  double reference_filter = 0.0;
+  /// Limit on the rate of the tension reference [N/s]; 0: off.
+  double reference_rate_limit = 0.0;
+  /// Gain scheduling: kp, ki, kd are the gains at this deployed length [m]
+  /// and scale with the measured deployed length l as l / schedule_length
+  /// (the tension loop's plant gain is k = EA/l); 0: off.
+  double schedule_length = 0.0;
 
   /// Tracking time actually used [s].
   double tracking_time() const {

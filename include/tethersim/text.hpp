@@ -14,6 +14,9 @@ namespace tethersim {
 /// note of its full length.
 std::string printable(std::string_view s, size_t max_bytes = 200);
 
+/// A number for a message: `precision` significant digits, "inf"/"-inf" spelled out.
+std::string number_text(double x, int precision = 6);
+
 /// The process's umask, read once (from /proc/self/status where it is given)
 /// without changing it, so threads never see a umask of 0.
 mode_t process_umask();

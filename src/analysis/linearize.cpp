@@ -1,6 +1,7 @@
 #include "tethersim/analysis/linearize.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -66,6 +67,29 @@ LinearModel linear_model(const Model& m) {
   lm.current_offset = lm.friction_sign * (d.coulomb_torque + R * d.roller_friction) / (eta * iKe);
   lm.voltage_offset = mo.resistance * lm.current_offset;
   return lm;
+}
+
+std::vector<std::complex<double>> tension_loop_poles(const LinearModel& lm, double kp, double ki, double kd,
+                                                     double tau) {
+  // x' = A x + b U_s, F_T = c x, e = -c x (reference held at 0):
+  // U_s = kp e + ki z + (kd/tau)(e - e_f).
+  const int n = kd > 0.0 ? 6 : 5;
+  const Eigen::Vector4d b = lm.B.col(1);
+  const Eigen::RowVector4d c = lm.C.row(1);
+  const double kde = kd > 0.0 ? kd / tau : 0.0;
+  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n, n);
+  M.topLeftCorner<4, 4>() = lm.A - (kp + kde) * b * c;
+  M.block<4, 1>(0, 4) = ki * b;
+  M.block<1, 4>(4, 0) = -c;
+  if (n == 6) {
+    M.block<4, 1>(0, 5) = -kde * b;
+    M.block<1, 4>(5, 0) = -c / tau;
+    M(5, 5) = -1.0 / tau;
+  }
+  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(M).eigenvalues();
+  std::vector<std::complex<double>> out(ev.data(), ev.data() + ev.size());
+  std::sort(out.begin(), out.end(), [](auto x, auto y) { return std::abs(x) < std::abs(y); });
+  return out;
 }
 
 Eigen::Matrix<double, 4, 8> controllability_matrix(const LinearModel& lm) {

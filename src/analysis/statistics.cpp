@@ -71,6 +71,46 @@ Interval wilson(size_t k, size_t n, double z) {
   return {p, k == 0 ? 0.0 : std::max(0.0, centre - half), k == n ? 1.0 : std::min(1.0, centre + half)};
 }
 
+PairedProportions paired_proportions(const std::vector<unsigned char>& a, const std::vector<unsigned char>& b,
+                                     double z) {
+  PairedProportions r;
+  r.n = std::min(a.size(), b.size());
+  size_t neither = 0;
+  for (size_t i = 0; i < r.n; ++i) {
+    if (a[i] && b[i]) ++r.both;
+    else if (a[i]) ++r.only_a;
+    else if (b[i]) ++r.only_b;
+    else ++neither;
+  }
+  if (r.n == 0) {
+    r.pa = r.pb = r.difference = r.lo = r.hi = r.mcnemar_p = kNaN;
+    return r;
+  }
+  const Interval A = wilson(r.both + r.only_a, r.n, z), B = wilson(r.both + r.only_b, r.n, z);
+  r.pa = A.p;
+  r.pb = B.p;
+  r.difference = B.p - A.p;
+  // Phi of the 2x2 table [[both, only_b], [only_a, neither]]; 0 when a margin is empty.
+  const double n11 = static_cast<double>(r.both), n10 = static_cast<double>(r.only_b),
+               n01 = static_cast<double>(r.only_a), n00 = static_cast<double>(neither);
+  const double den = (n11 + n10) * (n01 + n00) * (n11 + n01) * (n10 + n00);
+  const double phi = den > 0.0 ? (n11 * n00 - n10 * n01) / std::sqrt(den) : 0.0;
+  const double dl = std::sqrt(std::max(0.0, (B.p - B.lo) * (B.p - B.lo) - 2.0 * phi * (B.p - B.lo) * (A.hi - A.p) +
+                                                (A.hi - A.p) * (A.hi - A.p)));
+  const double du = std::sqrt(std::max(0.0, (B.hi - B.p) * (B.hi - B.p) - 2.0 * phi * (B.hi - B.p) * (A.p - A.lo) +
+                                                (A.p - A.lo) * (A.p - A.lo)));
+  r.lo = std::max(-1.0, r.difference - dl);
+  r.hi = std::min(1.0, r.difference + du);
+  // Exact McNemar: under H0 the discordant pairs split Binomial(m, 1/2).
+  const size_t m = r.only_a + r.only_b, k = std::min(r.only_a, r.only_b);
+  double tail = 0.0;
+  for (size_t j = 0; j <= k && m > 0; ++j)
+    tail += std::exp(std::lgamma(static_cast<double>(m) + 1.0) - std::lgamma(static_cast<double>(j) + 1.0) -
+                     std::lgamma(static_cast<double>(m - j) + 1.0) - static_cast<double>(m) * std::log(2.0));
+  r.mcnemar_p = m == 0 ? 1.0 : std::min(1.0, 2.0 * tail);
+  return r;
+}
+
 double spearman(const std::vector<double>& x, const std::vector<double>& y) {
   std::vector<double> a, b;
   for (size_t i = 0; i < std::min(x.size(), y.size()); ++i)

@@ -5,6 +5,8 @@
 #include <Random123/boxmuller.hpp>
 #include <Random123/philox.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -28,6 +30,7 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 /// Most samples a campaign may hold (grid points x repeats).
 constexpr long long kMaxCampaignSamples = 10'000'000;
+constexpr size_t kMaxVariants = 16;
 /// Draws of a truncated normal before the sample counts as an invalid draw.
 constexpr int kMaxTruncationAttempts = 10000;
 
@@ -194,6 +197,60 @@ Campaign read_campaign(const std::string& path, long long samples_override) {
   return parse_campaign(read_input_file(path, "campaign file"), path, samples_override);
 }
 
+/// [[variant]] tables: a name and overrides of the base case that neither
+/// a dispersion nor a grid axis sets (a variant must not change the draws).
+static void parse_variants(const toml::table& root, const std::string& origin, Campaign& c, const std::set<std::string>& drawn) {
+  const toml::node* n = root.get("variant");
+  if (!n) return;
+  const toml::array* a = n->as_array();
+  if (!a || a->empty()) fail(origin, "variant", "expected [[variant]] tables");
+  if (a->size() > kMaxVariants)
+    fail(origin, "variant", "at most " + std::to_string(kMaxVariants) + " variants, got " + std::to_string(a->size()));
+  int idx = 0;
+  for (const toml::node& e : *a) {
+    const std::string where = "variant[" + std::to_string(idx++) + "]";
+    const toml::table* t = e.as_table();
+    if (!t) fail(origin, where, "expected a table");
+    only_keys(*t, origin, where, {"name", "set"});
+    Variant v;
+    const auto* name = t->get_as<std::string>("name");
+    if (!name) fail(origin, where + ".name", "missing; expected a name such as \"paper\"");
+    v.name = name->get();
+    const bool ok = !v.name.empty() && v.name.size() <= 32 &&
+                    std::all_of(v.name.begin(), v.name.end(), [](unsigned char ch) {
+                      return std::isalnum(ch) || ch == '_' || ch == '-';
+                    });
+    if (!ok) fail(origin, where + ".name", "expected 1 to 32 letters, digits, '_' or '-', got '" + printable(v.name) + "'");
+    for (const Variant& w : c.variants)
+      if (w.name == v.name) fail(origin, where + ".name", "'" + v.name + "' names two variants");
+    if (const toml::node* sn = t->get("set")) {
+      const toml::array* sa = sn->as_array();
+      if (!sa) fail(origin, where + ".set", "expected an array of \"KEY=VALUE\" strings");
+      for (const toml::node& x : *sa) {
+        if (!x.is_string()) fail(origin, where + ".set", "expected an array of \"KEY=VALUE\" strings");
+        const std::string o = x.as_string()->get();
+        const std::string key = o.substr(0, o.find('='));
+        const std::string base = key.substr(0, key.find('['));
+        bool clash = key == "tether.segments";
+        for (const std::string& d : drawn) clash |= d == key || d.substr(0, d.find('[')) == base;
+        if (clash)
+          fail(origin, where + ".set",
+               "'" + printable(key) + "' is " + (key == "tether.segments" ? "set by the models" : "dispersed or gridded") +
+                   ": a variant must not change the draws");
+        v.set.push_back(o);
+      }
+    }
+    std::vector<std::string> all = c.case_set;
+    all.insert(all.end(), v.set.begin(), v.set.end());
+    try {
+      parse_case(c.case_text, c.case_path, all);  // the variant's base case must be valid
+    } catch (const InputError& err) {
+      throw InputError(origin + ": key '" + where + ".set': " + err.what());
+    }
+    c.variants.push_back(std::move(v));
+  }
+}
+
 Campaign parse_campaign(const std::string& text, const std::string& path, long long samples_override,
                         const std::string* case_text) {
   Campaign c;
@@ -211,7 +268,7 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
   const toml::table* cam = root.get_as<toml::table>("campaign");
   if (!cam)
     throw InputError(origin + ": not a campaign file: no [campaign] table (a case file runs with tethersim run)");
-  only_keys(root, origin, "", {"campaign", "dispersion", "grid"});
+  only_keys(root, origin, "", {"campaign", "dispersion", "grid", "variant"});
   only_keys(*cam, origin, "campaign",
             {"case", "samples", "seed", "models", "lumped_segments", "keep_runs", "settle_fraction", "set"});
   auto integer = [&](const char* name, long long lo, long long hi, long long def) {
@@ -386,6 +443,15 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
   }
   // Keys the models set themselves.
   if (seen.count("tether.segments")) fail(origin, "dispersion", "tether.segments is set by the models");
+  parse_variants(root, origin, c, seen);
+  for (int v = 0; v < std::max<int>(1, static_cast<int>(c.variants.size())); ++v)
+    for (TetherModel m : c.models) {
+      Arm a;
+      a.model = m;
+      a.variant = c.variants.empty() ? -1 : v;
+      a.name = c.variants.empty() ? model_name(m) : c.variants[static_cast<size_t>(v)].name + "." + model_name(m);
+      c.arms.push_back(a);
+    }
   double total = static_cast<double>(c.samples);  // in double: the product of the axes may overflow an integer
   for (const GridAxis& g : c.grid) total *= static_cast<double>(g.values.size());
   if (total > static_cast<double>(kMaxCampaignSamples))

@@ -33,13 +33,13 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 /// Everything the sweep has for its range: rows per (sample, model).
 struct Table {
   Table(const Campaign& c, long long b, long long e)
-      : begin(b), end(e), rows(static_cast<size_t>(e - b), std::vector<SampleResult>(c.models.size())),
+      : begin(b), end(e), rows(static_cast<size_t>(e - b), std::vector<SampleResult>(c.arms.size())),
         done(static_cast<size_t>(e - b), 0) {}
   long long begin, end;
-  std::vector<std::vector<SampleResult>> rows;  ///< [sample - begin][model]
+  std::vector<std::vector<SampleResult>> rows;  ///< [sample - begin][arm]
   std::vector<unsigned char> done;
   size_t size() const { return done.size(); }
-  /// Samples per outcome, [model][outcome].
+  /// Samples per outcome, [arm][outcome].
   std::vector<std::vector<long long>> outcome_counts() const {
     std::vector<std::vector<long long>> k(rows.empty() ? 0 : rows.front().size(), std::vector<long long>(kOutcomes, 0));
     for (const auto& row : rows)
@@ -95,8 +95,8 @@ void write_samples(hid_t file, const Campaign& c, const Table& t, const Inputs& 
       dataset(in.get(), names[k].c_str(), {n}, inputs.values[k], unit);
     }
   }
-  for (size_t m = 0; m < c.models.size(); ++m) {
-    Handle mg = group(g.get(), model_name(c.models[m]));
+  for (size_t m = 0; m < c.arms.size(); ++m) {
+    Handle mg = group(g.get(), c.arms[m].name.c_str());
     std::vector<long long> status(n), outcome(n);
     std::vector<std::string> message(n);
     for (size_t i = 0; i < n; ++i) {
@@ -137,6 +137,11 @@ void write_root(hid_t file, const Campaign& c, const Table& t, bool complete) {
   std::string models;
   for (TetherModel m : c.models) models += std::string(models.empty() ? "" : ",") + model_name(m);
   string_attribute(file, "models", models);
+  std::string arms, variants;
+  for (const Arm& a : c.arms) arms += std::string(arms.empty() ? "" : ",") + a.name;
+  string_attribute(file, "arms", arms);
+  for (const Variant& v : c.variants) variants += std::string(variants.empty() ? "" : ",") + v.name;
+  if (!variants.empty()) string_attribute(file, "variants", variants);
 }
 
 void write_statistics(hid_t file, const Campaign& c, const Table& t, const Inputs& inputs) {
@@ -150,8 +155,8 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t, const Input
     return v;
   };
   const std::vector<std::vector<long long>> counts_all = t.outcome_counts();
-  for (size_t m = 0; m < c.models.size(); ++m) {
-    Handle mg = group(st.get(), model_name(c.models[m]));
+  for (size_t m = 0; m < c.arms.size(); ++m) {
+    Handle mg = group(st.get(), c.arms[m].name.c_str());
     for (size_t k = 0; k < fields.size(); ++k) {
       const Summary s = summarize(metric(m, k));
       Handle g = group(mg.get(), fields[k].name);
@@ -172,6 +177,37 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t, const Input
     Handle ds(H5Dopen2(mg.get(), "outcomes", H5P_DEFAULT), H5Dclose, "opening outcomes");
     string_attribute(ds.get(), "rows", outcome_names());
     int_dataset(mg.get(), "outcome_counts", counts, "samples");
+    size_t lost = 0;
+    for (size_t i = 0; i < n; ++i) lost += capture_lost(t.rows[i][m].outcome);
+    const Interval w = wilson(lost, n);
+    dataset(mg.get(), "loss", {3}, {w.p, w.lo, w.hi}, "probability, 95 % Wilson interval low, high");
+    Handle ls(H5Dopen2(mg.get(), "loss", H5P_DEFAULT), H5Dclose, "opening loss");
+    string_attribute(ls.get(), "definition", "capture lost: slack_after_capture (all tether paid out included), collision or rupture");
+  }
+  if (c.variants.size() >= 2) {
+    Handle vg = group(st.get(), "variants");
+    string_attribute(vg.get(), "definition",
+                     "each variant against the first on the samples where both ran: loss = slack_after_capture, "
+                     "collision or rupture; difference = variant - reference, 95 % interval by Newcombe's method 10, "
+                     "exact McNemar p; per metric the means over the pairs where both values are finite");
+    for (const VariantComparison& v : compare_variants(c, t.rows)) {
+      Handle g = group(vg.get(), v.name.c_str());
+      number_attribute(g.get(), "pairs", static_cast<long long>(v.loss.n));
+      number_attribute(g.get(), "loss_reference", v.loss.pa);
+      number_attribute(g.get(), "loss_variant", v.loss.pb);
+      number_attribute(g.get(), "loss_difference", v.loss.difference);
+      number_attribute(g.get(), "loss_difference_lo", v.loss.lo);
+      number_attribute(g.get(), "loss_difference_hi", v.loss.hi);
+      number_attribute(g.get(), "lost_reference_only", static_cast<long long>(v.loss.only_a));
+      number_attribute(g.get(), "lost_variant_only", static_cast<long long>(v.loss.only_b));
+      number_attribute(g.get(), "mcnemar_p", v.loss.mcnemar_p);
+      for (size_t k = 0; k < fields.size(); ++k) {
+        Handle mg = group(g.get(), fields[k].name);
+        number_attribute(mg.get(), "mean_reference", v.mean_a[k]);
+        number_attribute(mg.get(), "mean_variant", v.mean_b[k]);
+        string_attribute(mg.get(), "units", fields[k].unit);
+      }
+    }
   }
   // Paired differences lumped - single_spring on the same draws.
   const auto ss = std::find(c.models.begin(), c.models.end(), TetherModel::SingleSpring);
@@ -205,11 +241,11 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t, const Input
     for (const auto& s : names) input_list += std::string(input_list.empty() ? "" : ",") + s;
     string_attribute(sg.get(), "inputs", input_list);
     string_attribute(sg.get(), "metrics", metric_list);
-    for (size_t m = 0; m < c.models.size(); ++m) {
+    for (size_t m = 0; m < c.arms.size(); ++m) {
       std::vector<double> rho;
       for (size_t q = 0; q < names.size(); ++q)
         for (size_t k = 0; k < fields.size(); ++k) rho.push_back(spearman(inputs.values[q], metric(m, k)));
-      dataset(sg.get(), model_name(c.models[m]), {names.size(), fields.size()}, rho,
+      dataset(sg.get(), c.arms[m].name.c_str(), {names.size(), fields.size()}, rho,
               "Spearman rank correlation, rows: inputs, columns: metrics");
     }
   }
@@ -226,8 +262,8 @@ void load_checkpoint(const std::string& path, const Campaign& c, Table& t) {
   const std::vector<long long> done = read_ints(f.get(), "samples/done");
   if (index.size() != done.size()) throw InputError(printable(path) + ": damaged checkpoint (index and done differ)");
   const auto& fields = metric_fields();
-  for (size_t m = 0; m < c.models.size(); ++m) {
-    const std::string g = std::string("samples/") + model_name(c.models[m]) + "/";
+  for (size_t m = 0; m < c.arms.size(); ++m) {
+    const std::string g = "samples/" + c.arms[m].name + "/";
     const auto status = read_ints(f.get(), g + "status");
     const auto outcome = read_ints(f.get(), g + "outcome");
     const auto message = read_strings(f.get(), g + "message");
@@ -255,10 +291,10 @@ using KeptRuns = std::map<std::pair<long long, size_t>, std::pair<Case, RunResul
 void write_final(const Campaign& c, const Table& t, const Inputs& inputs, KeptRuns& kept, const std::string& output,
                  const std::atomic<bool>* cancel) {
   for (long long i = t.begin; i < std::min(t.end, c.keep_runs); ++i)
-    for (size_t m = 0; m < c.models.size(); ++m)
+    for (size_t m = 0; m < c.arms.size(); ++m)
       if (!kept.count({i, m}) && t.rows[static_cast<size_t>(i - t.begin)][m].status == RunStatus::Ok) {
         std::pair<Case, RunResult> s;
-        run_sample(c, i, c.models[m], cancel, &s.second, &s.first);
+        run_sample(c, i, c.arms[m], cancel, &s.second, &s.first);
         kept[{i, m}] = std::move(s);
       }
   write_atomically(output, cancel, [&](hid_t f) {
@@ -272,7 +308,7 @@ void write_final(const Campaign& c, const Table& t, const Inputs& inputs, KeptRu
         Handle created = group(runs.get(), idx.c_str());
       }
       Handle ig(H5Gopen2(runs.get(), idx.c_str(), H5P_DEFAULT), H5Gclose, "opening runs/" + idx);
-      Handle mg = group(ig.get(), model_name(c.models[key.second]));
+      Handle mg = group(ig.get(), c.arms[key.second].name.c_str());
       write_run_group(mg.get(), s.first, s.second);
     }
   });
@@ -291,14 +327,56 @@ Outcome classify(const RunResult& r, double settle_fraction) {
   return Outcome::Captured;
 }
 
-SampleResult run_sample(const Campaign& c, long long i, TetherModel model, const std::atomic<bool>* cancel,
+std::vector<VariantComparison> compare_variants(const Campaign& c, const std::vector<std::vector<SampleResult>>& rows) {
+  std::vector<VariantComparison> out;
+  const size_t models = c.models.size(), fields = metric_fields().size();
+  for (size_t v = 1; v < c.variants.size(); ++v)
+    for (size_t m = 0; m < models; ++m) {
+      VariantComparison r;
+      r.arm_a = m;
+      r.arm_b = v * models + m;
+      r.name = c.variants[v].name + "_vs_" + c.variants[0].name + "." + model_name(c.models[m]);
+      std::vector<unsigned char> la, lb;
+      std::vector<double> sa(fields, 0.0), sb(fields, 0.0), count(fields, 0.0);
+      for (const auto& row : rows) {
+        const SampleResult &a = row[r.arm_a], &b = row[r.arm_b];
+        if (a.status != RunStatus::Ok || b.status != RunStatus::Ok) continue;
+        la.push_back(capture_lost(a.outcome));
+        lb.push_back(capture_lost(b.outcome));
+        for (size_t k = 0; k < fields; ++k)
+          if (std::isfinite(a.metrics[k]) && std::isfinite(b.metrics[k])) {
+            sa[k] += a.metrics[k];
+            sb[k] += b.metrics[k];
+            count[k] += 1.0;
+          }
+      }
+      r.loss = paired_proportions(la, lb);
+      for (size_t k = 0; k < fields; ++k) {
+        r.mean_a.push_back(count[k] > 0 ? sa[k] / count[k] : kNaN);
+        r.mean_b.push_back(count[k] > 0 ? sb[k] / count[k] : kNaN);
+      }
+      out.push_back(std::move(r));
+    }
+  return out;
+}
+
+std::vector<std::string> sample_overrides(const Campaign& c, long long i, const Arm& a) {
+  std::vector<std::string> set = c.case_set;
+  if (a.variant >= 0) {
+    const std::vector<std::string>& v = c.variants.at(static_cast<size_t>(a.variant)).set;
+    set.insert(set.end(), v.begin(), v.end());
+  }
+  const Draw d = draw_sample(c, i);
+  set.insert(set.end(), d.overrides.begin(), d.overrides.end());
+  set.push_back("tether.segments=" + std::to_string(a.model == TetherModel::Lumped ? c.lumped_segments : 1));
+  return set;
+}
+
+SampleResult run_sample(const Campaign& c, long long i, const Arm& arm, const std::atomic<bool>* cancel,
                         RunResult* series, Case* case_out) {
   SampleResult s;
   s.metrics.assign(metric_fields().size(), kNaN);
-  std::vector<std::string> set = c.case_set;
-  const Draw d = draw_sample(c, i);
-  set.insert(set.end(), d.overrides.begin(), d.overrides.end());
-  set.push_back("tether.segments=" + std::to_string(model == TetherModel::Lumped ? c.lumped_segments : 1));
+  const std::vector<std::string> set = sample_overrides(c, i, arm);
   Case kase;
   try {
     kase = parse_case(c.case_text, c.case_path, set);
@@ -332,11 +410,11 @@ SampleResult run_sample(const Campaign& c, long long i, TetherModel model, const
 
 bool run_sample_row(const Campaign& c, long long i, const std::atomic<bool>* cancel, bool keep, FinishedSample& out) {
   out.index = i;
-  out.row.assign(c.models.size(), SampleResult{});
+  out.row.assign(c.arms.size(), SampleResult{});
   out.series.clear();
-  if (keep) out.series.resize(c.models.size());
-  for (size_t m = 0; m < c.models.size(); ++m) {
-    out.row[m] = run_sample(c, i, c.models[m], cancel, keep ? &out.series[m].second : nullptr,
+  if (keep) out.series.resize(c.arms.size());
+  for (size_t m = 0; m < c.arms.size(); ++m) {
+    out.row[m] = run_sample(c, i, c.arms[m], cancel, keep ? &out.series[m].second : nullptr,
                             keep ? &out.series[m].first : nullptr);
     if (out.row[m].status == RunStatus::Interrupted) return false;
   }
@@ -414,7 +492,7 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
       t.rows[k] = std::move(f.row);
       t.done[k] = 1;
       ++done;
-      for (size_t m = 0; m < c.models.size(); ++m) {
+      for (size_t m = 0; m < c.arms.size(); ++m) {
         failures += t.rows[k][m].status != RunStatus::Ok;
         if (m < f.series.size() && t.rows[k][m].status == RunStatus::Ok) kept[{f.index, m}] = std::move(f.series[m]);
       }
@@ -449,13 +527,14 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   sum.run_now = done - static_cast<long long>(n - todo.size());
   sum.interrupted = interrupted;
   sum.interruption = d.note;
-  sum.counts.assign(c.models.size(), std::vector<long long>(kOutcomes, 0));
+  sum.counts.assign(c.arms.size(), std::vector<long long>(kOutcomes, 0));
   if (interrupted) {
     checkpoint();
     sum.wall_time_s = elapsed();
     return sum;
   }
   sum.counts = t.outcome_counts();
+  sum.comparisons = compare_variants(c, t.rows);
   write_final(c, t, inputs, kept, opt.output, opt.cancel);
   std::error_code ec;
   fs::remove(partial, ec);
@@ -524,6 +603,7 @@ SweepSummary merge_shards(const std::vector<std::string>& shards, const std::str
   SweepSummary sum;
   sum.total = sum.done = total;
   sum.counts = t.outcome_counts();
+  sum.comparisons = compare_variants(c, t.rows);
   sum.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return sum;
 }

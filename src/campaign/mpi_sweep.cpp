@@ -176,7 +176,7 @@ FinishedSample decode(const std::vector<char>& bytes, const Campaign& c) {
   FinishedSample f;
   f.index = u.get<long long>();
   const auto models = u.get<long long>();
-  if (f.index < 0 || f.index >= c.total_samples() || models != static_cast<long long>(c.models.size()))
+  if (f.index < 0 || f.index >= c.total_samples() || models != static_cast<long long>(c.arms.size()))
     throw RunError("MPI: a result message of another campaign or version");
   f.row.resize(static_cast<size_t>(models));
   for (SampleResult& r : f.row) {

@@ -1,5 +1,6 @@
 #include "tethersim/control/controller.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace tethersim {
@@ -14,6 +15,10 @@ void DiscretePid::reset() {
 }
 
 double DiscretePid::update(double e, double measured_tension) {
+  return update(e, measured_tension, PidGains{c_.kp, c_.ki, c_.kd});
+}
+
+double DiscretePid::update(double e, double measured_tension, const PidGains& g) {
   if (first_) {
     e_prev_ = e;  // no derivative kick at the first sample
     first_ = false;
@@ -21,10 +26,11 @@ double DiscretePid::update(double e, double measured_tension) {
   const double tau = c_.derivative_filter;
   d_ = (tau * d_ + (e - e_prev_)) / (tau + Ts_);
   e_prev_ = e;
-  u_cmd_ = c_.kp * e + c_.ki * z_ + c_.kd * d_;
+  u_cmd_ = g.kp * e + g.ki * z_ + g.kd * d_;
   const double u = saturate(u_cmd_, limit_);
   double dz = e;
-  if (c_.anti_windup && c_.ki > 0.0) dz += (u - u_cmd_) / (c_.ki * c_.tracking_time());
+  // The tracking time is the case's (kp/ki at the design length).
+  if (c_.anti_windup && g.ki > 0.0) dz += (u - u_cmd_) / (g.ki * c_.tracking_time());
   // Slack guard: a slack tether transmits no force, so the tension loop is
   // open and its plant gain zero; integrating e then only winds z up (the
   // drum pays out under a voltage the tension cannot answer). Conditional
@@ -35,6 +41,29 @@ double DiscretePid::update(double e, double measured_tension) {
   }
   if (!slack_) z_ += Ts_ * dz;
   return u;
+}
+
+PidGains scheduled_gains(const Model& m, double l) {
+  const ControllerParams& c = m.controller;
+  if (c.schedule_length <= 0.0) return {c.kp, c.ki, c.kd};
+  const double rho = l / c.schedule_length;
+  return {rho * c.kp, rho * c.ki, rho * c.kd};
+}
+
+double ReferenceShaper::update(double raw, double measured_tension) {
+  double r = raw;
+  if (c_.tension_floor > 0.0) r = std::max(r, c_.tension_floor);  // floor <= K_m F: checked with the case
+  if (first_) {
+    filtered_ = out_ = (c_.reference_filter > 0.0 || c_.reference_rate_limit > 0.0) ? measured_tension : r;
+    first_ = false;
+  }
+  // Backward Euler, as the derivative filter: stable for every tau and Ts.
+  if (c_.reference_filter > 0.0) r = filtered_ = (c_.reference_filter * filtered_ + Ts_ * r) / (c_.reference_filter + Ts_);
+  if (c_.reference_rate_limit > 0.0) {
+    const double step = c_.reference_rate_limit * Ts_;
+    r = out_ + std::clamp(r - out_, -step, step);
+  }
+  return out_ = r;
 }
 
 }  // namespace tethersim

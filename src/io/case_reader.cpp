@@ -173,8 +173,21 @@ void cross_check(const Case& c, const Origins& o) {
     fail("controller.sample_rate_hz", "more than 1e9 samples in the run");
   if (m.controller.enabled && m.controller.kp == 0.0 && m.controller.ki == 0.0 && m.controller.kd == 0.0)
     fail("controller.kp", "the controller is enabled but kp, ki and kd are all zero");
-  if (m.controller.slack_threshold > 0.0 && !sampled)
-    fail("controller.slack_threshold", "the slack guard needs sampled control: set controller.sample_rate_hz > 0");
+  for (auto [key, v] : {std::pair{"controller.slack_threshold", m.controller.slack_threshold},
+                        {"controller.tension_floor", m.controller.tension_floor},
+                        {"controller.reference_filter", m.controller.reference_filter},
+                        {"controller.reference_rate_limit", m.controller.reference_rate_limit},
+                        {"controller.schedule_length", m.controller.schedule_length}})
+    if (v > 0.0 && !sampled)
+      fail(key, "this controller extension needs sampled control: set controller.sample_rate_hz > 0");
+  // The floor's bound: m1 m2/(m1 + m2) d(delta v)/dt = K_m F - F_T (eq. 17
+  // before the outer loop), so a held tension above K_m F closes the bodies.
+  if (m.controller.tension_floor > m.K_m() * m.platform.thrust)
+    fail("controller.tension_floor",
+         "a pretension floor of " + number_text(m.controller.tension_floor) + " N exceeds K_m F = " +
+             number_text(m.K_m() * m.platform.thrust) +
+             " N (m2/(m1+m2) times platform.thrust): a held tension above K_m F accelerates the bodies toward "
+             "each other (eq. 17)");
   if (m.controller.enabled && m.drum.brake)
     fail("controller.enabled", "the controller cannot act with drum.brake = true");
   const bool has_n = std::isfinite(m.orbit.mean_motion), has_h = std::isfinite(m.orbit.altitude);

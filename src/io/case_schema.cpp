@@ -1,4 +1,5 @@
 #include "tethersim/io/case_schema.hpp"
+#include "tethersim/text.hpp"
 
 #include <cmath>
 #include <set>
@@ -8,12 +9,7 @@ namespace tethersim {
 namespace {
 
 
-std::string fmt(double x) {
-  if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
+std::string fmt(double x) { return number_text(x); }
 
 std::string value_text(const KeyValue& v) {
   if (auto d = std::get_if<double>(&v)) return fmt(*d);
@@ -235,6 +231,19 @@ std::vector<KeySpec> build_schema() {
   s.push_back(nonnegative("controller.slack_hysteresis", "N", 1e6, 0.0,
                           "slack guard: the integral resumes above slack_threshold plus this",
                           [](Case& c, double v) { c.model.controller.slack_hysteresis = v; }));
+  s.push_back(nonnegative("controller.tension_floor", "N", 1e6, 0.0,
+                          "sampled control: pretension floor of the tension reference, at most K_m F (0: off)",
+                          [](Case& c, double v) { c.model.controller.tension_floor = v; }));
+  s.push_back(nonnegative("controller.reference_filter", "s", 1e3, 0.0,
+                          "sampled control: time constant of a first-order low-pass on the tension reference (0: off)",
+                          [](Case& c, double v) { c.model.controller.reference_filter = v; }));
+  s.push_back(nonnegative("controller.reference_rate_limit", "N/s", 1e9, 0.0,
+                          "sampled control: limit on the rate of the tension reference (0: off)",
+                          [](Case& c, double v) { c.model.controller.reference_rate_limit = v; }));
+  s.push_back(nonnegative("controller.schedule_length", "m", 1e6, 0.0,
+                          "sampled control: the PID gains are those at this deployed length and scale with the "
+                          "measured deployed length l as l/schedule_length (0: off)",
+                          [](Case& c, double v) { c.model.controller.schedule_length = v; }));
   // [sensors]
   s.push_back(real("sensors.tension_wrap_angle", "rad", 0.0, 2.0 * 3.14159265358979323846, true, true,
                    3.14159265358979323846, "wrap angle alpha over the tension roller, F_N = 2T sin(alpha/2) (eq. 18)",

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "tethersim/analysis/linearize.hpp"
+#include "tethersim/control/controller.hpp"
 #include "tethersim/io/summary.hpp"
 
 namespace tethersim {
@@ -58,6 +59,14 @@ nlohmann::json linearize_json(const Case& c) {
   for (int i = 0; i < 4; ++i) poles.push_back(es.eigenvalues()[i]);
   j["poles"] = complex_list(poles);
   j["transmission_zeros"] = complex_list(transmission_zeros(lm));
+  if (c.model.controller.enabled) {
+    // The inner loop with the gains the sampled controller uses at this
+    // deployed length (the case's, unless controller.schedule_length is set).
+    const PidGains g = scheduled_gains(c.model, c.model.tether.deployed_length);
+    j["tension_loop"] = {{"kp_V_per_N", g.kp}, {"ki_V_per_N_s", g.ki}, {"kd_V_s_per_N", g.kd},
+                         {"poles", complex_list(tension_loop_poles(lm, g.kp, g.ki, g.kd,
+                                                                   c.model.controller.derivative_filter))}};
+  }
   const RankReport rc = numerical_rank(controllability_matrix(lm));
   const RankReport ro = numerical_rank(observability_matrix(lm));
   j["controllability_rank"] = rc.rank;
@@ -144,6 +153,12 @@ std::string linearize_text(const nlohmann::json& j) {
   for (const auto& p : j["poles"]) o << "  " << p[0].get<double>() << (p[1].get<double>() >= 0 ? "+" : "") << p[1].get<double>() << "j";
   o << "\ntransmission zeros:";
   for (const auto& p : j["transmission_zeros"]) o << "  " << p[0].get<double>() << (p[1].get<double>() >= 0 ? "+" : "") << p[1].get<double>() << "j";
+  if (j.contains("tension_loop")) {
+    const auto& tl = j["tension_loop"];
+    o << "\ntension-loop poles (PID kp " << tl["kp_V_per_N"].get<double>() << " V/N, ki " << tl["ki_V_per_N_s"].get<double>()
+      << " V/(N s), kd " << tl["kd_V_s_per_N"].get<double>() << " V s/N; outer loop open) [1/s]:";
+    for (const auto& p : tl["poles"]) o << "  " << p[0].get<double>() << (p[1].get<double>() >= 0 ? "+" : "") << p[1].get<double>() << "j";
+  }
   o << "\ncontrollability rank " << j["controllability_rank"].get<int>() << ", observability rank "
     << j["observability_rank"].get<int>() << " (SVD of the equilibrated matrices; tolerance "
     << j["controllability"]["tolerance"].get<double>() << ")\n";

@@ -11,6 +11,7 @@
 #include "tethersim/errors.hpp"
 #include "tethersim/model/plant.hpp"
 #include "tethersim/control/sensors.hpp"
+#include "tethersim/text.hpp"
 
 namespace tethersim {
 namespace {
@@ -54,12 +55,7 @@ constexpr double kEventBatchWindow = 1e-7;
 /// Events beyond this count mean a chattering mode switch: the run fails.
 constexpr size_t kMaxEvents = 100000;
 
-std::string fmt(double x) {
-  std::ostringstream s;
-  s.precision(9);
-  s << x;
-  return s.str();
-}
+std::string fmt(double x) { return number_text(x, 9); }
 
 /// One topology of the tether: its plant, discrete state and integrator.
 /// Replaced whole when a bead is released or absorbed at the drum.
@@ -176,7 +172,9 @@ class SampledController {
   explicit SampledController(const Model& m)
       : period_(1.0 / m.controller.sample_rate_hz),
         pid_(m.controller, m.motor.voltage_limit, period_),
-        vision_(m.sensors, period_) {}
+        shaper_(m.controller, period_),
+        vision_(m.sensors, period_),
+        L0_(m.tether.deployed_length) {}
 
   double period() const { return period_; }
   double next_time() const { return static_cast<double>(k_) * period_; }
@@ -189,15 +187,19 @@ class SampledController {
     const double nV = m.sensors.delta_v_noise_std > 0.0 ? standard_normal(seed, k_, NoiseChannel::DeltaV) : 0.0;
     ds.held_tension = measured_tension(m.sensors, p.tension(y, ds, 0), nT);
     ds.held_delta_v = vision_.sample(p.delta_v(y), nV);
-    ds.held_reference = tension_reference(m, ds.held_delta_v);
-    ds.held_voltage = pid_.update(ds.held_reference - ds.held_tension, ds.held_tension);
+    ds.held_reference = shaper_.update(tension_reference(m, ds.held_delta_v), ds.held_tension);
+    // The scheduled gains use the encoder's deployed length (eq. 19).
+    const double l = L0_ + measured_length(m.sensors, p.deployed_length(y) - L0_);
+    ds.held_voltage = pid_.update(ds.held_reference - ds.held_tension, ds.held_tension, scheduled_gains(m, l));
     ++k_;
   }
 
  private:
   double period_;
   DiscretePid pid_;
+  ReferenceShaper shaper_;
   VisionSensor vision_;
+  double L0_;  ///< deployed length at t = 0 [m]
   uint64_t k_ = 0;
 };
 

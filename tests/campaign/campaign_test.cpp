@@ -401,3 +401,119 @@ values = [10.0, 20.0]
 
 }  // namespace
 }  // namespace tethersim
+
+namespace tethersim {
+namespace {
+
+const std::string kVariantsBody = R"(samples = 4
+seed = 7
+models = ["single_spring"]
+set = ["simulation.t_end=4", "controller.sample_rate_hz=200"]
+[[dispersion]]
+key = "target.velocity[0]"
+distribution = "uniform"
+min = -2.5
+max = -1.5
+)";
+
+// Variants run on the same draws: the reference variant with no overrides
+// gives the numbers of the same campaign without variants, sample by sample.
+TEST(CampaignVariants, RunOnTheSameDrawsAndPairTheLossOfTheCapture) {
+  const std::string variants = R"([[variant]]
+name = "paper"
+[[variant]]
+name = "soft"
+set = ["controller.outer_gain=10"]
+)";
+  const Campaign plain = read_campaign(campaign_file("plain.toml", kVariantsBody));
+  const Campaign v = read_campaign(campaign_file("variants.toml", kVariantsBody + variants));
+  ASSERT_EQ(v.arms.size(), 2u);
+  EXPECT_EQ(v.arms[0].name, "paper.single_spring");
+  EXPECT_EQ(v.arms[1].name, "soft.single_spring");
+  EXPECT_NE(plain.hash(), v.hash());
+  const std::string a = (work_dir() / "plain.h5").string(), b = (work_dir() / "variants.h5").string();
+  run_sweep(plain, options(a, 2));
+  const SweepSummary s = run_sweep(v, options(b, 2));
+  const Dump da = dump(a), db = dump(b);
+  EXPECT_EQ(da.at("samples/inputs/target.velocity[0]"), db.at("samples/inputs/target.velocity[0]"));
+  for (const char* m : {"peak_tension_N", "deployed_length_final_m", "outcome"})
+    EXPECT_EQ(da.at(std::string("samples/single_spring/") + m), db.at(std::string("samples/paper.single_spring/") + m)) << m;
+  // The variant's override took effect: half the outer gain asks for half
+  // the tension (eq. 16, K_Tp delta_v0 at the start).
+  h5::Handle f = h5::open_read(b);
+  const auto pa = h5::read_doubles(f.get(), "samples/paper.single_spring/peak_tension_N");
+  const auto pb = h5::read_doubles(f.get(), "samples/soft.single_spring/peak_tension_N");
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_LT(pb[i], 0.75 * pa[i]) << i;
+  ASSERT_EQ(s.comparisons.size(), 1u);
+  EXPECT_EQ(s.comparisons[0].name, "soft_vs_paper.single_spring");
+  EXPECT_EQ(s.comparisons[0].loss.n, 4u);
+  EXPECT_EQ(h5::read_string_attribute(f.get(), ".", "arms"), "paper.single_spring,soft.single_spring");
+  EXPECT_TRUE(db.count("statistics/variants/soft_vs_paper.single_spring@loss_difference"));
+  EXPECT_TRUE(db.count("statistics/paper.single_spring/loss"));
+}
+
+TEST(CampaignVariants, BadVariantsAreInputErrorsNamingTheKey) {
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"[[variant]]\nset = []\n", "variant[0].name"},
+      {"[[variant]]\nname = \"a b\"\n", "variant[0].name"},
+      {"[[variant]]\nname = \"a\"\n[[variant]]\nname = \"a\"\n", "names two variants"},
+      {"[[variant]]\nname = \"a\"\nset = [\"target.velocity=[-2, 0, 0]\"]\n", "must not change the draws"},
+      {"[[variant]]\nname = \"a\"\nset = [\"tether.segments=3\"]\n", "set by the models"},
+      {"[[variant]]\nname = \"a\"\nset = [\"controller.kq=3\"]\n", "variant[0].set"},
+      {"[[variant]]\nname = \"a\"\nset = [\"controller.reference_filter=0.2\", \"controller.sample_rate_hz=0\"]\n",
+       "sampled control"},
+      {"[[variant]]\nname = \"a\"\nbogus = 1\n", "variant[0].bogus"},
+      {"variant = 3\n", "variant"},
+  };
+  for (const auto& [body, key] : bad) {
+    std::string text = kVariantsBody;
+    // A top-level key must come before the first table.
+    if (body.rfind("variant =", 0) == 0) text = body + kVariantsBody;
+    else text += body;
+    try {
+      read_campaign(campaign_file("bad_variant.toml", text));
+      ADD_FAILURE() << "accepted:\n" << body;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(Statistics, PairedProportionsDifferenceIntervalAndExactMcNemar) {
+  using V = std::vector<unsigned char>;
+  // Identical arms: no difference, p = 1 (with no discordant pair and
+  // phi = 1 the method's interval shrinks to the point: a known property).
+  const V x = {1, 0, 1, 1, 0, 0, 1, 0};
+  const PairedProportions same = paired_proportions(x, x);
+  EXPECT_EQ(same.difference, 0.0);
+  EXPECT_LE(same.lo, 0.0);
+  EXPECT_GE(same.hi, 0.0);
+  EXPECT_EQ(same.mcnemar_p, 1.0);
+  // 2 lost by a only, 8 by b only, 10 by neither: exact McNemar
+  // 2 P(X <= 2 | 10, 1/2) = 2 (1 + 10 + 45) / 1024.
+  V a(20, 0), b(20, 0);
+  for (int i = 0; i < 2; ++i) a[static_cast<size_t>(i)] = 1;
+  for (int i = 2; i < 10; ++i) b[static_cast<size_t>(i)] = 1;
+  const PairedProportions r = paired_proportions(a, b);
+  EXPECT_EQ(r.only_a, 2u);
+  EXPECT_EQ(r.only_b, 8u);
+  EXPECT_DOUBLE_EQ(r.difference, 0.3);
+  EXPECT_NEAR(r.mcnemar_p, 2.0 * 56.0 / 1024.0, 1e-14);
+  EXPECT_LT(r.lo, r.difference);
+  EXPECT_GT(r.hi, r.difference);
+  // With phi = 0 (one pair in each cell) Newcombe's method 10 is the
+  // square-and-add of the two Wilson intervals.
+  const V c = {1, 1, 0, 0}, d = {1, 0, 1, 0};
+  const PairedProportions q = paired_proportions(c, d);
+  const Interval w = wilson(2, 4);
+  EXPECT_NEAR(q.lo, -std::sqrt(2.0) * (w.p - w.lo), 1e-15);
+  EXPECT_NEAR(q.hi, std::sqrt(2.0) * (w.hi - w.p), 1e-15);
+  // Every pair lost by b alone: the interval excludes 0.
+  const PairedProportions all = paired_proportions(V(30, 0), V(30, 1));
+  EXPECT_DOUBLE_EQ(all.difference, 1.0);
+  EXPECT_GT(all.lo, 0.8);
+  EXPECT_NEAR(all.mcnemar_p, 2.0 * std::pow(0.5, 30), 1e-20);
+}
+
+}  // namespace
+}  // namespace tethersim

@@ -79,6 +79,13 @@ struct Decoupler {
 };
 Decoupler decoupler(const std::vector<std::vector<Rational>>& W);
 
+/// Poles of the inner tension loop closed around eq. 11 [1/s]: the
+/// continuous PID U_s = kp e + ki z + kd (e - e_f)/tau_d on e = F_T,ref - F_T,
+/// with z' = e and the derivative's filter state e_f' = (e - e_f)/tau_d;
+/// the outer loop open (F_T,ref and F held). Six poles with kd > 0, five without.
+std::vector<std::complex<double>> tension_loop_poles(const LinearModel& lm, double kp, double ki, double kd,
+                                                     double derivative_filter);
+
 /// A of the nonlinear N = 1 DAE at the operating point, by central
 /// differences, reduced to x = [delta_dot, phi_dot, delta, i_a].
 Eigen::Matrix4d numerical_state_matrix(const Model& m);

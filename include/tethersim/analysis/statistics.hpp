@@ -27,6 +27,20 @@ struct Interval {
 };
 Interval wilson(size_t k, size_t n, double z = 1.959963984540054);
 
+/// Two binary outcomes on the same n samples (a: arm A, b: arm B), e.g. the
+/// loss of the capture under two controllers on the same draws.
+struct PairedProportions {
+  size_t n = 0;
+  size_t both = 0, only_a = 0, only_b = 0;  ///< concordant positives and the two discordant counts
+  double pa = 0.0, pb = 0.0;                ///< marginal proportions
+  double difference = 0.0;                  ///< pb - pa
+  double lo = 0.0, hi = 0.0;                ///< interval of pb - pa (Newcombe 1998, method 10: Wilson score of each
+                                            ///< marginal, combined with the pairs' phi correlation)
+  double mcnemar_p = 1.0;                   ///< exact two-sided McNemar test (binomial on the discordant pairs)
+};
+PairedProportions paired_proportions(const std::vector<unsigned char>& a, const std::vector<unsigned char>& b,
+                                     double z = 1.959963984540054);
+
 /// Spearman rank correlation of the pairs where both are finite (ties get
 /// their average rank); NaN with fewer than 3 pairs or a constant side.
 double spearman(const std::vector<double>& x, const std::vector<double>& y);

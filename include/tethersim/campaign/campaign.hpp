@@ -17,6 +17,7 @@
 #include <utility>
 #include <vector>
 
+#include "tethersim/analysis/statistics.hpp"
 #include "tethersim/numerics/simulation.hpp"
 
 namespace tethersim {
@@ -54,6 +55,22 @@ struct GridAxis {
 enum class TetherModel { SingleSpring, Lumped };
 const char* model_name(TetherModel m);
 
+/// A named set of overrides run on every draw ([[variant]]): two controllers
+/// compared on the same samples, as the two models are.
+struct Variant {
+  std::string name;
+  std::vector<std::string> set;  ///< "key=value", applied after [campaign] set, before the draw
+};
+
+/// One run of every sample: a model under a variant. Without [[variant]]
+/// tables there is one arm per model, named after it; with them, arm
+/// "VARIANT.MODEL" for every variant and model, variants outermost.
+struct Arm {
+  TetherModel model = TetherModel::SingleSpring;
+  int variant = -1;  ///< index into Campaign::variants, -1 without variants
+  std::string name;
+};
+
 /// Outcome of one run of a sample (stored as its integer value).
 enum class Outcome : int {
   Captured = 0,
@@ -76,6 +93,8 @@ struct Campaign {
   long long samples = 1;     ///< Monte Carlo repeats per grid point
   uint64_t seed = 1;
   std::vector<TetherModel> models;
+  std::vector<Variant> variants;  ///< [[variant]]; empty: the case as given
+  std::vector<Arm> arms;          ///< what each sample runs, in this order (see Arm)
   int lumped_segments = 50;
   long long keep_runs = 0;   ///< time series of the first K samples
   /// |delta v(t_end)| above this fraction of |delta v(0)| is not settled.
@@ -127,23 +146,44 @@ struct SampleResult {
   std::vector<double> metrics;  ///< metric_fields() order; NaN when absent
 };
 
-/// Runs model m on sample i: builds the case from the draw and classifies
+/// The overrides of arm `a` on sample i, in the order they apply:
+/// [campaign] set, the variant's set, the draw, the model's tether.segments.
+std::vector<std::string> sample_overrides(const Campaign& c, long long i, const Arm& a);
+
+/// Runs arm a on sample i: builds the case from the draw and classifies
 /// the run. Never throws. `series` keeps the time series when asked.
-SampleResult run_sample(const Campaign& c, long long i, TetherModel m, const std::atomic<bool>* cancel,
+SampleResult run_sample(const Campaign& c, long long i, const Arm& a, const std::atomic<bool>* cancel,
                         RunResult* series = nullptr, Case* case_out = nullptr);
 
 /// Outcome of a finished run: rupture, collision, slack after capture (a
 /// slack event, or all tether paid out), not settled, captured.
 Outcome classify(const RunResult& r, double settle_fraction);
 
-/// One finished sample: its results per model and, when kept, the time series.
+/// Losing the capture: slack after capture (all tether paid out included), a
+/// collision or a rupture. Not settled, failed and invalid draws are not losses.
+inline bool capture_lost(Outcome o) {
+  return o == Outcome::SlackAfterCapture || o == Outcome::Collision || o == Outcome::Rupture;
+}
+
+/// Variant b against the first variant (the reference), one model, on the
+/// samples where both ran: the paired difference of the loss of the capture
+/// and, per metric (metric_fields() order), the paired means.
+struct VariantComparison {
+  std::string name;      ///< "B_vs_A.MODEL"
+  size_t arm_a = 0, arm_b = 0;
+  PairedProportions loss;
+  std::vector<double> mean_a, mean_b;  ///< over the pairs where both values are finite
+};
+std::vector<VariantComparison> compare_variants(const Campaign& c, const std::vector<std::vector<SampleResult>>& rows);
+
+/// One finished sample: its results per arm and, when kept, the time series.
 struct FinishedSample {
   long long index = 0;
-  std::vector<SampleResult> row;                   ///< [model]
-  std::vector<std::pair<Case, RunResult>> series;  ///< [model] when kept, else empty
+  std::vector<SampleResult> row;                   ///< [arm]
+  std::vector<std::pair<Case, RunResult>> series;  ///< [arm] when kept, else empty
 };
 
-/// Runs every model of sample i into `out` (the series too when `keep`).
+/// Runs every arm of sample i into `out` (the series too when `keep`).
 /// Returns false when `cancel` interrupted a run (`out` is then incomplete).
 bool run_sample_row(const Campaign& c, long long i, const std::atomic<bool>* cancel, bool keep, FinishedSample& out);
 
@@ -180,7 +220,8 @@ struct SweepSummary {
   bool interrupted = false;
   std::string interruption;  ///< why, when not the user's interrupt (a lost rank)
   int peer_error = 0;        ///< MPI ranks > 0: rank 0's exit code when it failed before the samples started
-  std::vector<std::vector<long long>> counts;  ///< [model][outcome]
+  std::vector<std::vector<long long>> counts;  ///< [arm][outcome]
+  std::vector<VariantComparison> comparisons;  ///< with two or more variants
 };
 
 /// Runs (or resumes) the campaign with OpenMP over samples and writes the

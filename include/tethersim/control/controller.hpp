@@ -27,6 +27,10 @@ inline double tension_reference(const Model& m, double delta_v) {
 /// Symmetric saturation at +-limit (limit may be infinite).
 inline double saturate(double u, double limit) { return u > limit ? limit : (u < -limit ? -limit : u); }
 
+struct PidGains {
+  double kp = 0.0, ki = 0.0, kd = 0.0;  ///< [V/N], [V/(N s)], [V s/N]
+};
+
 /// The sampled-data PID with zero-order hold: one update per sample.
 /// The integral uses forward Euler, the filtered derivative backward Euler,
 /// so a sample's output depends only on measurements up to that sample.
@@ -35,8 +39,10 @@ class DiscretePid {
   DiscretePid(const ControllerParams& c, double voltage_limit, double sample_period);
 
   /// New held voltage from the tension error e_k [N] at this sample and
-  /// the measured tension [N] (the slack guard's input).
+  /// the measured tension [N] (the slack guard's input), with the gains
+  /// `g` (gain scheduling; by default the case's).
   double update(double error, double measured_tension = 0.0);
+  double update(double error, double measured_tension, const PidGains& g);
   bool slack_held() const { return slack_; }      ///< the slack guard holds the integral
   void reset();
 
@@ -50,5 +56,32 @@ class DiscretePid {
   bool first_ = true;
   bool slack_ = false;
 };
+
+/// The tension reference of the sampled controller: eq. 16 on the measured
+/// delta v, then (each off at 0) the pretension floor, a first-order
+/// low-pass of time constant reference_filter and a rate limit. The filter
+/// and the limit start from the tension measured at the first sample, so the
+/// reference rises from where the tether is instead of stepping.
+class ReferenceShaper {
+ public:
+  ReferenceShaper(const ControllerParams& c, double sample_period) : c_(c), Ts_(sample_period) {}
+  /// The shaped reference [N] for eq. 16's value `raw` [N] at this sample.
+  double update(double raw, double measured_tension);
+
+ private:
+  ControllerParams c_;
+  double Ts_;
+  double filtered_ = 0.0, out_ = 0.0;
+  bool first_ = true;
+};
+
+/// The inner loop's gains at deployed length l [m]: the case's gains times
+/// rho = l / schedule_length (the case's gains when scheduling is off).
+/// The tension loop's plant gain is the tether's k = EA/l (paper eq. 9), so
+/// the loop gain k kp and the integral's k ki stay those of the design
+/// length: from 150 m to 5 km the loop's poles stay in the band that
+/// tests/validation/controller_extensions_test.cpp states, where fixed gains
+/// let the slowest pair fall to a third of its design value.
+PidGains scheduled_gains(const Model& m, double deployed_length);
 
 }  // namespace tethersim
