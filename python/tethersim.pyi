@@ -34,4 +34,5 @@ def linearize(case: Case) -> Dict[str, Any]:
 
 def sweep(campaign: str, output: str, threads: int = 2, samples: int = 0) -> Dict[str, Any]:
     """Runs a campaign file into the campaign HDF5 file `output`; returns the
-    outcome counts per model, the sample count and the wall time [s]."""
+    outcome counts per arm (MODEL, or VARIANT.MODEL with [[variant]] tables),
+    the sample count and the wall time [s]."""

@@ -50,7 +50,8 @@ def main():
     if "samples" not in f or "statistics" not in f:
         sys.exit(f"plot_campaign: {a.campaign} is not a complete campaign file (no /samples or /statistics)")
     os.makedirs(a.output, exist_ok=True)
-    models = text(f.attrs["models"]).split(",")
+    # The arms: MODEL, or VARIANT.MODEL in a campaign with [[variant]] tables.
+    models = text(f.attrs["arms"] if "arms" in f.attrs else f.attrs["models"]).split(",")
     s = f["samples"]
     names = text(s[models[0]]["outcome"].attrs["names"]).split(",")
     inputs = list(s["inputs"].keys()) if "inputs" in s else []

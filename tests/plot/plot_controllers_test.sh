@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# The controllers plot script draws the loss probabilities and the kept run
+# of a small two-variant campaign (faults and nominal), prints the table with
+# the paired difference, and refuses a campaign file without variants.
+set -euo pipefail
+bin="$1"; root="$2"
+work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
+for kind in faults nominal; do
+  noise=0.0; [[ $kind == faults ]] && noise=0.3
+  cat > "$work/$kind.toml" <<TOML
+[campaign]
+case = "$root/cases/paper_closed_loop.toml"
+samples = 3
+seed = 5
+models = ["single_spring", "lumped"]
+lumped_segments = 4
+keep_runs = 1
+set = ["simulation.t_end=3", "controller.sample_rate_hz=200", "sensors.tension_noise_std=$noise"]
+[[variant]]
+name = "paper"
+[[variant]]
+name = "extended"
+set = ["controller.kp=0.1", "controller.ki=20", "controller.reference_filter=0.2"]
+[[dispersion]]
+key = "target.velocity[0]"
+distribution = "uniform"
+min = -2.5
+max = -1.5
+TOML
+  "$bin" sweep "$work/$kind.toml" -o "$work/$kind.h5" --threads 2 --quiet
+done
+/usr/bin/python3 "$root/scripts/plot_controllers.py" "$work/faults.h5" "$work/nominal.h5" -o "$work/c.png" > "$work/table.md"
+p="$work/c.png"
+[[ "$(head -c 8 "$p" | od -An -tx1 | tr -d ' \n')" == "89504e470d0a1a0a" ]] || { echo "not a PNG: $p"; exit 1; }
+(( $(stat -c %s "$p") > 20000 )) || { echo "PNG too small: $p"; exit 1; }
+# Header, rule, and 2 files x 2 models x 2 variants.
+(( $(wc -l < "$work/table.md") == 10 )) || { cat "$work/table.md"; echo "table rows"; exit 1; }
+grep -q "| sensor faults | lumped | extended |" "$work/table.md" || { cat "$work/table.md"; exit 1; }
+grep -q "| nominal sensors | single_spring | paper |" "$work/table.md" || { cat "$work/table.md"; exit 1; }
+# A campaign without variants is refused with exit 2 and a message.
+sed -e '/^\[\[variant\]\]/,/^set = \["controller.kp/d' "$work/nominal.toml" > "$work/plain.toml"
+"$bin" sweep "$work/plain.toml" -o "$work/plain.h5" --threads 2 --quiet
+set +e
+/usr/bin/python3 "$root/scripts/plot_controllers.py" "$work/plain.h5" -o "$work/x.png" 2> "$work/err"
+code=$?
+set -e
+(( code == 2 )) && grep -q "without\|with \[\[variant\]\]" "$work/err" || { cat "$work/err"; echo "plain campaign: exit $code"; exit 1; }
+echo "plot_controllers_test: ok"
