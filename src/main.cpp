@@ -264,7 +264,9 @@ int cmd_check(const std::string& case_path, const std::vector<std::string>& sets
     if (!sets.empty()) throw InputError("--set applies to cases; a campaign sets its case with [campaign] set");
     const Campaign cam = read_campaign(case_path);
     std::cerr << printable(case_path) << ": valid campaign, " << cam.total_samples() << " samples ("
-              << cam.grid_points() << " grid points x " << cam.samples << "), " << cam.models.size() << " model(s)\n";
+              << cam.grid_points() << " grid points x " << cam.samples << "), " << cam.models.size() << " model(s)"
+              << (cam.variants.empty() ? std::string() : " x " + std::to_string(cam.variants.size()) + " variants")
+              << "\n";
     if (json) emit(nlohmann::json{{"valid", true}, {"campaign", case_path}, {"samples", cam.total_samples()}}.dump() + "\n");
     return 0;
   }
