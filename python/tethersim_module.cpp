@@ -82,12 +82,7 @@ class PyCase {
   }
 
   static Case parse(const std::string& text, const std::string& origin, const std::vector<std::string>& sets) {
-    try {
-      Case c = parse_case(text, origin, sets);
-      return c;
-    } catch (const InputError& e) {
-      throw py::value_error(e.what());
-    }
+    return parse_case(text, origin, sets);
   }
 
  private:
@@ -104,12 +99,7 @@ std::vector<std::string> overrides_of(const py::dict& d) {
 }
 
 PyCase read_case_py(const std::string& path, const py::dict& overrides) {
-  try {
-    Case c = read_case(path, overrides_of(overrides));
-    return PyCase(std::move(c));
-  } catch (const InputError& e) {
-    throw py::value_error(e.what());
-  }
+  return PyCase(read_case(path, overrides_of(overrides)));
 }
 
 py::object json_to_py(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
@@ -191,12 +181,7 @@ py::dict run_py(const PyCase& pc) {
 }
 
 py::dict linearize_py(const PyCase& pc) {
-  nlohmann::json j;
-  try {
-    j = linearize_json(pc.get());
-  } catch (const InputError& e) {
-    throw py::value_error(e.what());
-  }
+  const nlohmann::json j = linearize_json(pc.get());
   py::dict d = json_to_py(j);
   const py::object np = py::module_::import("numpy");
   for (const char* k : {"A", "B", "C"}) d[k] = np.attr("array")(d[k]);
@@ -207,13 +192,8 @@ py::dict linearize_py(const PyCase& pc) {
 }
 
 py::dict sweep_py(const std::string& campaign, const std::string& output, int threads, long long samples) {
-  Campaign c;
-  try {
-    c = read_campaign(campaign, samples);
-    check_output_path(output, {campaign, c.case_path});
-  } catch (const InputError& e) {
-    throw py::value_error(e.what());
-  }
+  const Campaign c = read_campaign(campaign, samples);
+  check_output_path(output, {campaign, c.case_path});
   SweepOptions opt;
   opt.output = output;
   opt.threads = threads;
@@ -241,6 +221,14 @@ py::dict sweep_py(const std::string& campaign, const std::string& output, int th
 PYBIND11_MODULE(tethersim, m) {
   m.doc() = "tethersim: anti-impact tension control of a space-tethered combination (SI units throughout)";
   m.attr("__version__") = version();
+  // Bad input (exit 2 on the command line) is a ValueError naming the key.
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const InputError& e) {
+      PyErr_SetString(PyExc_ValueError, e.what());
+    }
+  });
   py::class_<PyCase>(m, "Case", "A validated case; c[key] reads a case key, c[key] = value sets it with the "
                                  "reader's validation (ValueError naming the key and the expected range).")
       .def("__getitem__", &PyCase::item, py::arg("key"))
