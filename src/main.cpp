@@ -6,6 +6,7 @@
 #include <csignal>
 #include <cerrno>
 #include <cstdio>
+#include <exception>
 #include <cstring>
 #include <iostream>
 #include <omp.h>
@@ -286,6 +287,24 @@ int cmd_check(const std::string& case_path, const std::vector<std::string>& sets
 
 }  // namespace
 
+/// Prints what ended a command and returns the exit status: 2 for bad input,
+/// 1 for a run failure. On MPI rank r > 0 bad input is left to rank 0 (every
+/// rank reads the same files) and a failure names the rank.
+static int exit_status_of(std::exception_ptr p, int rank = 0) {
+  const std::string where = rank > 0 ? " on rank " + std::to_string(rank) : "";
+  try {
+    std::rethrow_exception(p);
+  } catch (const tethersim::InputError& e) {
+    if (rank == 0) std::cerr << "tethersim: error: " << tethersim::printable(e.what(), 4000) << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "tethersim: run failed" << where << ": " << tethersim::printable(e.what(), 4000) << "\n";
+  } catch (...) {
+    std::cerr << "tethersim: run failed" << where << ": an unknown error\n";
+  }
+  return 1;
+}
+
 int main(int argc, char** argv) {
   // From the start: an interrupt ends a run with exit 1 and no output file.
   // A closed terminal (SIGHUP) is an interrupt too.
@@ -395,17 +414,11 @@ int main(int argc, char** argv) {
         return 2;
       }
       const tethersim::MpiSession mpi(&argc, &argv);
-      const bool quiet_worker = mpi.rank() != 0;
       int code = 0;
       try {
         code = cmd_sweep(sw, &mpi);
-      } catch (const tethersim::InputError& e) {
-        if (!quiet_worker) std::cerr << "tethersim: error: " << tethersim::printable(e.what(), 4000) << "\n";
-        code = 2;
-      } catch (const std::exception& e) {
-        std::cerr << "tethersim: run failed" << (quiet_worker ? " on rank " + std::to_string(mpi.rank()) : "")
-                  << ": " << tethersim::printable(e.what(), 4000) << "\n";
-        code = 1;
+      } catch (...) {
+        code = exit_status_of(std::current_exception(), mpi.rank());
       }
       if (code != 0) {
         try {
@@ -423,15 +436,8 @@ int main(int argc, char** argv) {
       emit(tethersim::schema_markdown());
       return 0;
     }
-  } catch (const tethersim::InputError& e) {
-    std::cerr << "tethersim: error: " << tethersim::printable(e.what(), 4000) << "\n";
-    return 2;
-  } catch (const tethersim::RunError& e) {
-    std::cerr << "tethersim: run failed: " << tethersim::printable(e.what(), 4000) << "\n";
-    return 1;
-  } catch (const std::exception& e) {
-    std::cerr << "tethersim: run failed: " << tethersim::printable(e.what(), 4000) << "\n";
-    return 1;
+  } catch (...) {
+    return exit_status_of(std::current_exception());
   }
   return 2;
 }
