@@ -42,6 +42,17 @@ class CampaignFile:
     def mean(self, variant, model, metric):
         return float(self.f[f"statistics/{variant}.{model}/{metric}"].attrs["mean"])
 
+    def lost_after_settling(self, variant, model):
+        """Losses by a slack that began after Delta v had settled (the tension
+        then tends to K_m F, 0 without thrust), and all losses."""
+        g = self.f[f"samples/{variant}.{model}"]
+        o = g["outcome"][:]
+        names = text(g["outcome"].attrs["names"]).split(",")
+        lost = np.isin(o, [names.index(n) for n in ("slack_after_capture", "collision", "rupture")])
+        fs, st = g["first_slack_s"][:], g["settling_time_s"][:]
+        late = lost & (o == names.index("slack_after_capture")) & np.isfinite(fs) & np.isfinite(st) & (fs > st)
+        return int(late.sum()), int(lost.sum())
+
     def comparison(self, variant, model):
         return self.f[f"statistics/variants/{variant}_vs_{self.variants[0]}.{model}"].attrs
 
@@ -85,24 +96,29 @@ def main():
 
     # The kept run 0 of the faults file, lumped when there is one.
     model = "lumped" if "lumped" in F.models else F.models[0]
+    drawn = 0
     for v in F.variants:
         g = f"runs/0/{v}.{model}"
         if g not in F.f:
             continue
         t = F.f[g]["time"][:]
         ax2.plot(t, F.f[g]["tether/tension_target"][:], lw=0.8, label=f"{v}: target end")
+        drawn += 1
     ax2.set_xlabel("t [s]")
     ax2.set_ylabel("tension [N]")
-    ax2.set_yscale("symlog", linthresh=1.0)
-    ax2.set_title(f"sample 0 of the sensor-fault draws, {model}")
-    ax2.legend()
+    if drawn:
+        ax2.set_yscale("symlog", linthresh=1.0)
+        ax2.set_title(f"sample 0 of the sensor-fault draws, {model}")
+        ax2.legend()
+    else:
+        ax2.set_title("no kept runs (campaign keep_runs = 0)")
     fig.tight_layout()
     fig.savefig(a.output, dpi=110)
 
     # The table.
-    print("| draws | model | variant | P(lost) [95 %] | paired difference vs " + ref +
+    print("| draws | model | variant | P(lost) [95 %] | lost after settling | paired difference vs " + ref +
           " [95 %] | McNemar p | peak tension [N] | paid out [m] | settling time [s] |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for label, cf in files:
         for m in cf.models:
             for v in cf.variants:
@@ -113,7 +129,8 @@ def main():
                     c = cf.comparison(v, m)
                     diff = f"{c['loss_difference']:+.3f} [{c['loss_difference_lo']:+.3f}, {c['loss_difference_hi']:+.3f}]"
                     pval = f"{c['mcnemar_p']:.2g}"
-                cells = [label, m, v, f"{w[0]:.3f} [{w[1]:.3f}, {w[2]:.3f}]", diff, pval]
+                late, lost = cf.lost_after_settling(v, m)
+                cells = [label, m, v, f"{w[0]:.3f} [{w[1]:.3f}, {w[2]:.3f}]", f"{late} of {lost}", diff, pval]
                 for metric in ("peak_tension_N", "deployed_length_final_m", "settling_time_s"):
                     mean = cf.mean(v, m, metric)
                     r = mean / cf.mean(ref, m, metric) - 1.0
