@@ -81,7 +81,8 @@ class ReferenceShaper {
 /// the loop gain k kp and the integral's k ki stay those of the design
 /// length: from 150 m to 5 km the loop's poles stay in the band that
 /// tests/validation/controller_extensions_test.cpp states, where fixed gains
-/// let the slowest pair fall to a third of its design value.
+/// let the slowest pair fall to half its design value (-10.9 +- 4.2j against
+/// -23 1/s at 5 km).
 PidGains scheduled_gains(const Model& m, double deployed_length);
 
 }  // namespace tethersim
