@@ -85,14 +85,19 @@ def main():
             w = cf.loss(v, m)
             p.append(w[0]), lo.append(w[1]), hi.append(w[2])
         p, lo, hi = map(np.array, (p, lo, hi))
-        ax.bar(x + (j - (len(F.variants) - 1) / 2) * width, p, width,
-               yerr=[np.clip(p - lo, 0, None), np.clip(hi - p, 0, None)], capsize=3, label=v)
+        xs = x + (j - (len(F.variants) - 1) / 2) * width
+        ax.bar(xs, p, width, yerr=[np.clip(p - lo, 0, None), np.clip(hi - p, 0, None)], capsize=3, label=v,
+               color=f"C{j}")
+        # The part of the loss that began after delta v had settled.
+        late = np.array([dict(files)[label].lost_after_settling(v, m)[0] / dict(files)[label].n for label, m in groups])
+        ax.bar(xs, late, width, fill=False, hatch="//", edgecolor="0.15", linewidth=0,
+               label="slack after settling" if j == len(F.variants) - 1 else None)
     ax.set_xticks(x)
     ax.set_xticklabels([f"{label}\n{m}" for label, m in groups])
     ax.set_ylabel("P(capture lost) [-]")
-    ax.set_ylim(0, 1.05)
+    ax.set_ylim(0, 1.25)
     ax.set_title(f"loss of the capture, {F.n} paired draws per file (95 % Wilson)")
-    ax.legend()
+    ax.legend(loc="upper center", ncol=3)
 
     # The kept run 0 of the faults file, lumped when there is one.
     model = "lumped" if "lumped" in F.models else F.models[0]
