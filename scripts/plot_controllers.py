@@ -75,13 +75,12 @@ def main():
     ref = F.variants[0]
 
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 4.8))
-    groups = [(label, m) for label, _ in files for m in F.models]
+    groups = [(label, cf, m) for label, cf in files for m in F.models]
     width = 0.8 / len(F.variants)
     x = np.arange(len(groups))
     for j, v in enumerate(F.variants):
         p, lo, hi = [], [], []
-        for label, m in groups:
-            cf = dict(files)[label]
+        for _, cf, m in groups:
             w = cf.loss(v, m)
             p.append(w[0]), lo.append(w[1]), hi.append(w[2])
         p, lo, hi = map(np.array, (p, lo, hi))
@@ -89,11 +88,11 @@ def main():
         ax.bar(xs, p, width, yerr=[np.clip(p - lo, 0, None), np.clip(hi - p, 0, None)], capsize=3, label=v,
                color=f"C{j}")
         # The part of the loss that began after delta v had settled.
-        late = np.array([dict(files)[label].lost_after_settling(v, m)[0] / dict(files)[label].n for label, m in groups])
+        late = np.array([cf.lost_after_settling(v, m)[0] / cf.n for _, cf, m in groups])
         ax.bar(xs, late, width, fill=False, hatch="//", edgecolor="0.15", linewidth=0,
                label="slack after settling" if j == len(F.variants) - 1 else None)
     ax.set_xticks(x)
-    ax.set_xticklabels([f"{label}\n{m}" for label, m in groups])
+    ax.set_xticklabels([f"{label}\n{m}" for label, _, m in groups])
     ax.set_ylabel("P(capture lost) [-]")
     ax.set_ylim(0, 1.25)
     ax.set_title(f"loss of the capture, {F.n} paired draws per file (95 % Wilson)")

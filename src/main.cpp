@@ -55,11 +55,7 @@ int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, 
   if (xdmf && out.empty()) throw InputError("--xdmf writes beside the run file: give -o RUN.h5");
   if (xdmf && c.model.tether.segments < 2)
     throw InputError("--xdmf: a single-spring run (tether.segments = 1) has no beads for ParaView to draw");
-  if (xdmf && out.empty()) throw InputError("--xdmf writes beside the run file: give -o RUN.h5");
-  if (xdmf && c.model.tether.segments < 2)
-    throw InputError("--xdmf: a single-spring run (tether.segments = 1) has no beads for ParaView to draw");
   if (!out.empty()) check_output_path(out, {case_path});
-  if (xdmf) check_output_path(xdmf_beside(out), {case_path, out});
   if (xdmf) check_output_path(xdmf_beside(out), {case_path, out});
   RunOptions opt;
   opt.cancel = &g_cancel;

@@ -115,6 +115,19 @@ std::vector<double> get_numbers(const toml::table& t, const std::string& origin,
   return v;
 }
 
+/// The strings of the array at `n`; InputError naming `key` and `what` otherwise.
+std::vector<std::string> get_strings(const toml::node& n, const std::string& origin, const std::string& key,
+                                     const std::string& what) {
+  const toml::array* a = n.as_array();
+  if (!a) fail(origin, key, "expected an array of " + what);
+  std::vector<std::string> v;
+  for (const toml::node& e : *a) {
+    if (!e.is_string()) fail(origin, key, "expected an array of " + what);
+    v.push_back(e.as_string()->get());
+  }
+  return v;
+}
+
 void only_keys(const toml::table& t, const std::string& origin, const std::string& where,
                const std::set<std::string>& allowed) {
   for (auto&& [k, v] : t) {
@@ -224,11 +237,7 @@ static void parse_variants(const toml::table& root, const std::string& origin, C
     for (const Variant& w : c.variants)
       if (w.name == v.name) fail(origin, where + ".name", "'" + v.name + "' names two variants");
     if (const toml::node* sn = t->get("set")) {
-      const toml::array* sa = sn->as_array();
-      if (!sa) fail(origin, where + ".set", "expected an array of \"KEY=VALUE\" strings");
-      for (const toml::node& x : *sa) {
-        if (!x.is_string()) fail(origin, where + ".set", "expected an array of \"KEY=VALUE\" strings");
-        const std::string o = x.as_string()->get();
+      for (const std::string& o : get_strings(*sn, origin, where + ".set", "\"KEY=VALUE\" strings")) {
         const std::string key = o.substr(0, o.find('='));
         const std::string base = key.substr(0, key.find('['));
         bool clash = key == "tether.segments";
@@ -294,14 +303,7 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
     if (!(v > 0.0 && v <= 1.0)) fail(origin, "campaign.settle_fraction", "expected a number in (0, 1]");
     c.settle_fraction = v;
   }
-  if (const toml::node* n = cam->get("set")) {
-    const toml::array* a = n->as_array();
-    if (!a) fail(origin, "campaign.set", "expected an array of \"KEY=VALUE\" strings");
-    for (const toml::node& e : *a) {
-      if (!e.is_string()) fail(origin, "campaign.set", "expected an array of \"KEY=VALUE\" strings");
-      c.case_set.push_back(e.as_string()->get());
-    }
-  }
+  if (const toml::node* n = cam->get("set")) c.case_set = get_strings(*n, origin, "campaign.set", "\"KEY=VALUE\" strings");
   if (const toml::node* n = cam->get("models")) {
     const toml::array* a = n->as_array();
     if (!a || a->empty()) fail(origin, "campaign.models", "expected a non-empty array of \"single_spring\", \"lumped\"");
@@ -419,12 +421,9 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
       }
       if (g.values.empty()) fail(origin, where + ".values", "expected a non-empty array");
       if (const toml::node* ln = t->get("link")) {
-        const toml::array* la = ln->as_array();
-        if (!la) fail(origin, where + ".link", "expected an array of case keys");
-        for (const toml::node& e : *la) {
-          if (!e.is_string()) fail(origin, where + ".link", "expected an array of case keys");
+        for (const std::string& key : get_strings(*ln, origin, where + ".link", "case keys")) {
           LinkedKey lk;
-          lk.key = e.as_string()->get();
+          lk.key = key;
           const KeySpec& ls = check_key(origin, where + ".link", lk.key, lk.case_key, lk.component);
           lk.integer = ls.kind == KeyKind::Integer;
           claim(where + ".link", lk.key);

@@ -68,10 +68,18 @@ Inputs draw_inputs(const Campaign& c, const Table& t) {
   return in;
 }
 
-std::string outcome_names() {
+/// "a,b,c" of name(x) for every x: the form of every name-list attribute of the file.
+template <class Range, class Name>
+std::string comma_list(const Range& r, Name name) {
   std::string s;
-  for (int k = 0; k < kOutcomes; ++k) s += std::string(k ? "," : "") + outcome_name(static_cast<Outcome>(k));
+  for (const auto& x : r) s += std::string(s.empty() ? "" : ",") + name(x);
   return s;
+}
+
+std::string outcome_names() {
+  std::vector<Outcome> all;
+  for (int k = 0; k < kOutcomes; ++k) all.push_back(static_cast<Outcome>(k));
+  return comma_list(all, outcome_name);
 }
 
 void write_samples(hid_t file, const Campaign& c, const Table& t, const Inputs& inputs) {
@@ -134,17 +142,14 @@ void write_root(hid_t file, const Campaign& c, const Table& t, bool complete) {
   number_attribute(file, "range_begin", t.begin);
   number_attribute(file, "range_end", t.end);
   number_attribute(file, "complete", static_cast<long long>(complete));
-  std::string models;
-  for (TetherModel m : c.models) models += std::string(models.empty() ? "" : ",") + model_name(m);
-  string_attribute(file, "models", models);
-  std::string arms, variants;
-  for (const Arm& a : c.arms) arms += std::string(arms.empty() ? "" : ",") + a.name;
-  string_attribute(file, "arms", arms);
-  for (const Variant& v : c.variants) variants += std::string(variants.empty() ? "" : ",") + v.name;
-  if (!variants.empty()) string_attribute(file, "variants", variants);
+  string_attribute(file, "models", comma_list(c.models, model_name));
+  string_attribute(file, "arms", comma_list(c.arms, [](const Arm& a) { return a.name; }));
+  if (!c.variants.empty()) string_attribute(file, "variants", comma_list(c.variants, [](const Variant& v) { return v.name; }));
 }
 
-void write_statistics(hid_t file, const Campaign& c, const Table& t, const Inputs& inputs) {
+/// `sum`: the table's outcome counts and variant comparisons (computed once,
+/// for the file and for the caller's summary).
+void write_statistics(hid_t file, const Campaign& c, const Table& t, const Inputs& inputs, const SweepSummary& sum) {
   const auto& fields = metric_fields();
   const size_t n = t.size();
   Handle st = group(file, "statistics");
@@ -154,7 +159,7 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t, const Input
       if (t.rows[i][m].status == RunStatus::Ok) v[i] = t.rows[i][m].metrics[k];
     return v;
   };
-  const std::vector<std::vector<long long>> counts_all = t.outcome_counts();
+  const std::vector<std::vector<long long>>& counts_all = sum.counts;
   for (size_t m = 0; m < c.arms.size(); ++m) {
     Handle mg = group(st.get(), c.arms[m].name.c_str());
     for (size_t k = 0; k < fields.size(); ++k) {
@@ -190,7 +195,7 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t, const Input
                      "each variant against the first on the samples where both ran: loss = slack_after_capture, "
                      "collision or rupture; difference = variant - reference, 95 % interval by Newcombe's method 10, "
                      "exact McNemar p; per metric the means over the pairs where both values are finite");
-    for (const VariantComparison& v : compare_variants(c, t.rows)) {
+    for (const VariantComparison& v : sum.comparisons) {
       Handle g = group(vg.get(), v.name.c_str());
       number_attribute(g.get(), "pairs", static_cast<long long>(v.loss.n));
       number_attribute(g.get(), "loss_reference", v.loss.pa);
@@ -236,11 +241,8 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t, const Input
   const std::vector<std::string> names = c.input_names();
   if (!names.empty()) {
     Handle sg = group(st.get(), "sensitivity");
-    std::string metric_list, input_list;
-    for (const auto& f : fields) metric_list += std::string(metric_list.empty() ? "" : ",") + f.name;
-    for (const auto& s : names) input_list += std::string(input_list.empty() ? "" : ",") + s;
-    string_attribute(sg.get(), "inputs", input_list);
-    string_attribute(sg.get(), "metrics", metric_list);
+    string_attribute(sg.get(), "inputs", comma_list(names, [](const std::string& x) { return x; }));
+    string_attribute(sg.get(), "metrics", comma_list(fields, [](const MetricField& f) { return f.name; }));
     for (size_t m = 0; m < c.arms.size(); ++m) {
       std::vector<double> rho;
       for (size_t q = 0; q < names.size(); ++q)
@@ -288,8 +290,8 @@ using KeptRuns = std::map<std::pair<long long, size_t>, std::pair<Case, RunResul
 /// The complete campaign file of table t. Kept runs of samples finished
 /// elsewhere (before a resume, in another shard) are run again: a run is a
 /// pure function of its case, so the series are the same.
-void write_final(const Campaign& c, const Table& t, const Inputs& inputs, KeptRuns& kept, const std::string& output,
-                 const std::atomic<bool>* cancel) {
+void write_final(const Campaign& c, const Table& t, const Inputs& inputs, const SweepSummary& sum, KeptRuns& kept,
+                 const std::string& output, const std::atomic<bool>* cancel) {
   for (long long i = t.begin; i < std::min(t.end, c.keep_runs); ++i)
     for (size_t m = 0; m < c.arms.size(); ++m)
       if (!kept.count({i, m}) && t.rows[static_cast<size_t>(i - t.begin)][m].status == RunStatus::Ok) {
@@ -300,7 +302,7 @@ void write_final(const Campaign& c, const Table& t, const Inputs& inputs, KeptRu
   write_atomically(output, cancel, [&](hid_t f) {
     write_root(f, c, t, true);
     write_samples(f, c, t, inputs);
-    write_statistics(f, c, t, inputs);
+    write_statistics(f, c, t, inputs, sum);
     Handle runs = group(f, "runs");
     for (const auto& [key, s] : kept) {
       const std::string idx = std::to_string(key.first);
@@ -535,7 +537,7 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   }
   sum.counts = t.outcome_counts();
   sum.comparisons = compare_variants(c, t.rows);
-  write_final(c, t, inputs, kept, opt.output, opt.cancel);
+  write_final(c, t, inputs, sum, kept, opt.output, opt.cancel);
   std::error_code ec;
   fs::remove(partial, ec);
   sum.wall_time_s = elapsed();
@@ -599,11 +601,11 @@ SweepSummary merge_shards(const std::vector<std::string>& shards, const std::str
   for (size_t i = 0; i < t.size(); ++i)
     if (!t.done[i]) throw InputError("merge: sample " + std::to_string(i) + " is not finished in its shard");
   KeptRuns kept;
-  write_final(c, t, draw_inputs(c, t), kept, output, cancel);
   SweepSummary sum;
   sum.total = sum.done = total;
   sum.counts = t.outcome_counts();
   sum.comparisons = compare_variants(c, t.rows);
+  write_final(c, t, draw_inputs(c, t), sum, kept, output, cancel);
   sum.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return sum;
 }

@@ -182,10 +182,10 @@ void cross_check(const Case& c, const Origins& o) {
       fail(key, "this controller extension needs sampled control: set controller.sample_rate_hz > 0");
   // The floor's bound: m1 m2/(m1 + m2) d(delta v)/dt = K_m F - F_T (eq. 17
   // before the outer loop), so a held tension above K_m F closes the bodies.
-  if (m.controller.tension_floor > m.K_m() * m.platform.thrust)
+  const double KmF = m.K_m() * m.platform.thrust;
+  if (m.controller.tension_floor > KmF)
     fail("controller.tension_floor",
-         "a pretension floor of " + number_text(m.controller.tension_floor) + " N exceeds K_m F = " +
-             number_text(m.K_m() * m.platform.thrust) +
+         "a pretension floor of " + number_text(m.controller.tension_floor) + " N exceeds K_m F = " + number_text(KmF) +
              " N (m2/(m1+m2) times platform.thrust): a held tension above K_m F accelerates the bodies toward "
              "each other (eq. 17)");
   if (m.controller.enabled && m.drum.brake)

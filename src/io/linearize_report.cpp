@@ -131,6 +131,9 @@ nlohmann::json linearize_json(const Case& c) {
 std::string linearize_text(const nlohmann::json& j) {
   std::ostringstream o;
   o << std::setprecision(6);
+  auto complex_list_text = [&](const nlohmann::json& list) {
+    for (const auto& p : list) o << "  " << p[0].get<double>() << (p[1].get<double>() >= 0 ? "+" : "") << p[1].get<double>() << "j";
+  };
   auto mat = [&](const char* name, const nlohmann::json& M) {
     o << name << " =\n";
     for (const auto& r : M) {
@@ -150,14 +153,14 @@ std::string linearize_text(const nlohmann::json& j) {
   mat("B", j["B"]);
   mat("C", j["C"]);
   o << "poles:";
-  for (const auto& p : j["poles"]) o << "  " << p[0].get<double>() << (p[1].get<double>() >= 0 ? "+" : "") << p[1].get<double>() << "j";
+  complex_list_text(j["poles"]);
   o << "\ntransmission zeros:";
-  for (const auto& p : j["transmission_zeros"]) o << "  " << p[0].get<double>() << (p[1].get<double>() >= 0 ? "+" : "") << p[1].get<double>() << "j";
+  complex_list_text(j["transmission_zeros"]);
   if (j.contains("tension_loop")) {
     const auto& tl = j["tension_loop"];
     o << "\ntension-loop poles (PID kp " << tl["kp_V_per_N"].get<double>() << " V/N, ki " << tl["ki_V_per_N_s"].get<double>()
       << " V/(N s), kd " << tl["kd_V_s_per_N"].get<double>() << " V s/N; outer loop open) [1/s]:";
-    for (const auto& p : tl["poles"]) o << "  " << p[0].get<double>() << (p[1].get<double>() >= 0 ? "+" : "") << p[1].get<double>() << "j";
+    complex_list_text(tl["poles"]);
   }
   o << "\ncontrollability rank " << j["controllability_rank"].get<int>() << ", observability rank "
     << j["observability_rank"].get<int>() << " (SVD of the equilibrated matrices; tolerance "
