@@ -83,6 +83,7 @@ add_library(tethersim_core
   src/model/state_layout.cpp
   src/numerics/ida_integrator.cpp
   src/numerics/simulation.cpp
+  src/numerics/hold_response.cpp
   src/analysis/linearize.cpp
   src/analysis/statistics.cpp
   src/io/case_reader.cpp

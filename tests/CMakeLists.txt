@@ -9,6 +9,7 @@ add_executable(tethersim_tests
   unit/ida_integrator_test.cpp
   unit/sensors_test.cpp
   unit/simulation_test.cpp
+  unit/hold_response_test.cpp
   unit/jacobian_test.cpp
   unit/run_writer_test.cpp
   unit/sparse_pattern_test.cpp

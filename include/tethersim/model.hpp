@@ -131,6 +131,10 @@ struct SolverOptions {
   /// Absolute tolerance of the drum rate [rad/s]; NaN: atol. (The angle keeps atol:
   /// it sets the stretch of the first segment.)
   double atol_drum = std::numeric_limits<double>::quiet_NaN();
+  /// Sampled control: integrate y - u(t), with u the drum and motor's exact
+  /// linear response to the held voltage (hold_response.hpp). Off: IDA
+  /// integrates y itself and resolves every voltage jump.
+  bool hold_response = true;
   long max_steps = 5'000'000;         ///< total internal steps allowed in one run [-]
   double max_wall_s = 3600.0;         ///< wall-clock limit of one run [s]
 };

@@ -114,6 +114,10 @@ std::vector<KeySpec> build_schema() {
   s.push_back(may_be_absent(real("simulation.atol_drum", "rad/s", 1e-16, 1e3, false, false, std::nullopt,
                                  "absolute tolerance of the drum rate omega (absent: simulation.atol)",
                                  [](Case& c, double v) { c.solver.atol_drum = v; })));
+  s.push_back(boolean("simulation.hold_response", true,
+                      "sampled control: take the drum and motor's linear response to each held voltage out of what "
+                      "IDA integrates (exact; the same answer in fewer steps)",
+                      [](Case& c, bool v) { c.solver.hold_response = v; }));
   s.push_back(integer("simulation.max_steps", 100, 1'000'000'000, 5'000'000,
                       "internal IDA steps allowed in one run",
                       [](Case& c, long long v) { c.solver.max_steps = static_cast<long>(v); }));

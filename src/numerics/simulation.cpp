@@ -1,5 +1,7 @@
 #include "tethersim/numerics/simulation.hpp"
 
+#include "tethersim/numerics/hold_response.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -16,28 +18,46 @@
 namespace tethersim {
 namespace {
 
-/// The plant with its discrete state, as IDA sees it.
+/// The plant with its discrete state, as IDA sees it: IDA's state is
+/// y_r = y - u(t), with u the held voltage's response (hold_response.hpp).
 class PlantDae final : public DaeSystem {
  public:
-  PlantDae(const Plant& p, DiscreteState& ds) : p_(p), ds_(ds) {}
+  PlantDae(const Plant& p, DiscreteState& ds, const HoldResponse& u)
+      : p_(p), ds_(ds), u_(u), y_(static_cast<size_t>(p.size())), yp_(y_.size()) {}
   int size() const override { return p_.size(); }
   const std::vector<int64_t>& jacobian_col_ptr() const override { return p_.pattern().col_ptr(); }
   const std::vector<int64_t>& jacobian_row_index() const override { return p_.pattern().row_index(); }
   int residual(double t, const double* y, const double* yp, double* F) override {
-    return p_.residual(t, y, yp, ds_, F);
+    if (!u_.active()) return p_.residual(t, y, yp, ds_, F);
+    shift(t, y, yp);
+    return p_.residual(t, y_.data(), yp_.data(), ds_, F);
   }
   int jacobian(double t, double cj, const double* y, const double* yp, double* v) override {
-    return p_.jacobian(t, cj, y, yp, ds_, v);
+    if (!u_.active()) return p_.jacobian(t, cj, y, yp, ds_, v);
+    shift(t, y, yp);
+    return p_.jacobian(t, cj, y_.data(), yp_.data(), ds_, v);
   }
   int num_roots() const override { return p_.num_roots(); }
-  int roots(double t, const double* y, const double*, double* g) override {
-    p_.roots(t, y, ds_, g);
+  int roots(double t, const double* y, const double* yp, double* g) override {
+    if (!u_.active()) {
+      p_.roots(t, y, ds_, g);
+      return 0;
+    }
+    shift(t, y, yp);
+    p_.roots(t, y_.data(), ds_, g);
     return 0;
   }
 
  private:
+  void shift(double t, const double* y, const double* yp) {
+    std::copy(y, y + y_.size(), y_.begin());
+    std::copy(yp, yp + yp_.size(), yp_.begin());
+    u_.add(t, y_.data(), yp_.data());
+  }
   const Plant& p_;
   DiscreteState& ds_;
+  const HoldResponse& u_;
+  std::vector<double> y_, yp_;  ///< y_r + u, y_r' + u'
 };
 
 /// A fraction of output_dt within which an output time counts as reached.
@@ -52,6 +72,17 @@ constexpr double kPeakDropFraction = 1e-3;
 /// 150 m): switching that much early moves a force by |dT/dt| 1e-7 s, about
 /// 0.1 mN in the paper's cases.
 constexpr double kEventBatchWindow = 1e-7;
+/// Sample instants after which the held voltage's response u is re-based
+/// (y_r = y, a new linearisation, an IDA restart). u is exact for the
+/// linearisation of its epoch; as the state drifts from it, the part of u's
+/// response the plant does not share comes back into y_r at every voltage
+/// jump, while each re-basing costs a restart (about 25 steps at rtol 1e-8)
+/// and its low-order steps add to the global error. Measured on the Fig. 4
+/// case at 200 Hz (steps; final delta v against rtol 1e-10, relative):
+/// 20 holds 62.8 k, 5.9e-5; 50: 54.2 k, 6.5e-5; 100: 54.5 k, 2.6e-5;
+/// 200: 62.2 k, 9.5e-6; 400: 77.9 k; never re-based: 388 k. 100 holds is
+/// 0.5 s there.
+constexpr int kHoldsPerEpoch = 100;
 /// Events beyond this count mean a chattering mode switch: the run fails.
 constexpr size_t kMaxEvents = 100000;
 
@@ -62,6 +93,7 @@ std::string fmt(double x) { return number_text(x, 9); }
 struct Stage {
   std::unique_ptr<Plant> plant;
   DiscreteState ds;
+  HoldResponse hold;  ///< u(t) of the current epoch (sampled control)
   std::unique_ptr<PlantDae> dae;
   std::unique_ptr<IdaIntegrator> ida;
 };
@@ -289,6 +321,8 @@ class Run {
   void event(double t, EventKind kind, std::string detail);
   void record_outputs(double t);
   void sample(double t, const double* y);
+  /// A sample instant of sampled control: the sensors, the PID and a new held voltage.
+  void new_hold(double t);
   void observe(double t, const double* y) { metrics_.observe(*st_.plant, t, y, st_.ds); }
   void check_budgets(double t);
   void start_stage(Stage& s, double t, const std::vector<double>& y, const std::vector<double>& yp,
@@ -298,6 +332,8 @@ class Run {
     return k > n_out_ || (k == n_out_ && final_on_grid_) ? so_.t_end : static_cast<double>(k) * so_.output_dt;
   }
   SolverCounters counters() const;
+  /// The DAE's state y = y_r + u(t) and y' at IDA's current time, in ys_ and yps_.
+  double* state();
 
   const Case& c_;
   const RunOptions& opt_;
@@ -316,7 +352,18 @@ class Run {
   bool stop_ = false;
   double stored_values_ = 0.0;
   std::vector<double> buf_;
+  std::vector<double> ys_, yps_;  ///< state(): y and y' of the DAE
+  int holds_in_epoch_ = 0;        ///< sample instants since the held voltage's response was re-based
 };
+
+double* Run::state() {
+  const IdaIntegrator& ida = *st_.ida;
+  const size_t n = static_cast<size_t>(st_.plant->size());
+  ys_.assign(ida.y(), ida.y() + n);
+  yps_.assign(ida.yp(), ida.yp() + n);
+  st_.hold.add(ida.t(), ys_.data(), yps_.data());
+  return ys_.data();
+}
 
 std::string Run::where() const {
   if (!st_.ida) return " at t = " + fmt(t_) + " s (before the first step)";
@@ -381,7 +428,13 @@ bool Run::break_overloaded(double t, const double* y, DiscreteState& ds, const P
 
 void Run::start_stage(Stage& s, double t, const std::vector<double>& y, const std::vector<double>& yp,
                       bool yp_consistent) {
-  s.dae = std::make_unique<PlantDae>(*s.plant, s.ds);
+  // Sampled control: the held voltage's response is taken out of IDA's state.
+  if (s.plant->sampled_control() && so_.hold_response)
+    s.hold.start(*s.plant, t, y.data(), yp.data(), s.ds);
+  else
+    s.hold.clear();
+  holds_in_epoch_ = 0;
+  s.dae = std::make_unique<PlantDae>(*s.plant, s.ds, s.hold);
   // Per-component absolute tolerances when the case sets them: the drum and
   // the armature are not in the units of the bodies' metres.
   std::vector<double> abs_tol;
@@ -439,8 +492,8 @@ void Run::start() {
   final_on_grid_ = std::abs(static_cast<double>(n_out_) * so_.output_dt - so_.t_end) <= kOutputTimeSlack * so_.output_dt;
   last_out_ = final_on_grid_ ? n_out_ : n_out_ + 1;
   result_.end_reason = EndReason::TEnd;
-  sample(0.0, st_.ida->y());
-  observe(0.0, st_.ida->y());
+  sample(0.0, state());
+  observe(0.0, ys_.data());
 }
 
 void Run::record_outputs(double t) {
@@ -449,6 +502,7 @@ void Run::record_outputs(double t) {
   while (next_out_ <= last_out_ && out_time(next_out_) <= t + kOutputTimeSlack * so_.output_dt) {
     const double to = std::min(out_time(next_out_), t);
     ida.dky(to, 0, buf_.data());
+    st_.hold.add(to, buf_.data(), nullptr);
     sample(to, buf_.data());
     observe(to, buf_.data());
     ++next_out_;
@@ -462,7 +516,7 @@ Run::Roots Run::handle_roots(double t) {
   DiscreteState& ds = st_.ds;
   const std::vector<int> found = ida.roots_found();
   Roots r;
-  double* y = ida.y_mut();
+  double* y = state();  // restart_after_switch and change_topology go on from it
   for (int i = 0; i < static_cast<int>(found.size()); ++i) {
     // Every root function is set up so that its event is a falling crossing
     // (IDASetRootDirection -1): any reported root is an event.
@@ -543,7 +597,7 @@ void Run::change_topology(double t, int delta) {
   const DiscreteState& ds = st_.ds;
   Stage next;
   next.plant = std::make_unique<Plant>(c_.model, plant.layout().segments() + delta);
-  const std::vector<double> z = retopologise(plant, *next.plant, st_.ida->y());
+  const std::vector<double> z = retopologise(plant, *next.plant, ys_.data());
   next.ds = ds;
   if (delta > 0) {
     next.ds.segment.insert(next.ds.segment.begin() + 1, ds.segment[0]);
@@ -560,35 +614,58 @@ void Run::change_topology(double t, int delta) {
   st_.plant.reset();  // the DAE wrapper and integrator reference it: replace all three
   st_ = std::move(next);
   start_stage(st_, t, z, zp, true);
-  observe(t, st_.ida->y());
+  observe(t, state());
 }
 
 void Run::restart_after_switch(double t) {
   // Every switch restarts IDA from consistent derivatives: even where the
   // residual stays continuous (slack at zero force), the BDF history would
   // carry the old mode's curvature past the switch.
+  // From the state handle_roots left in ys_.
   IdaIntegrator& ida = *st_.ida;
   const Plant& plant = *st_.plant;
   DiscreteState& ds = st_.ds;
-  break_overloaded(t, ida.y(), ds, plant);
-  plant.consistent_derivatives(t, ida.y(), ds, ida.yp_mut());
+  double* y = ys_.data();
+  double* yp = yps_.data();
+  break_overloaded(t, y, ds, plant);
+  plant.consistent_derivatives(t, y, ds, yp);
   // Segments whose own switch is due within the batch window switch now.
   bool batched = false;
   for (int s = 0; s < plant.layout().segments(); ++s) {
-    const auto [g, gdot] = plant.segment_switch_function(ida.y(), ida.yp(), ds, s);
+    const auto [g, gdot] = plant.segment_switch_function(y, yp, ds, s);
     if (!(gdot < 0.0 && g <= -gdot * kEventBatchWindow)) continue;
     toggle_segment(t, s, " (due within " + fmt(g / -gdot) + " s)");
     batched = true;
   }
   if (batched) {
-    break_overloaded(t, ida.y(), ds, plant);
-    plant.consistent_derivatives(t, ida.y(), ds, ida.yp_mut());
+    break_overloaded(t, y, ds, plant);
+    plant.consistent_derivatives(t, y, ds, yp);
   }
   // IDA estimates the first step itself: a fast mode (the armature's
   // L/r = 0.13 ms) can need a far smaller step than the one before the event.
-  ida.restart(t, ida.y(), ida.yp());
+  // A new epoch of the held voltage's response: u(t) = 0, so y_r = y.
+  if (st_.hold.active()) st_.hold.start(plant, t, y, yp, ds);
+  ida.restart(t, y, yp);
   ida.set_stop_time(stop_time());
-  observe(t, ida.y());
+  observe(t, y);
+}
+
+void Run::new_hold(double t) {
+  // IDA stopped exactly at the sample instant t (its stop time). The new
+  // voltage enters through u(t) (hold_response.hpp), which stays continuous,
+  // so IDA goes on without re-initialisation.
+  const double U_old = st_.ds.held_voltage;
+  sampler_->sample(*st_.plant, state(), st_.ds);
+  if (st_.hold.active() && ++holds_in_epoch_ >= kHoldsPerEpoch) {
+    // Re-base: y_r = y and a fresh linearisation, before the new voltage
+    // (y' in yps_ belongs to U_old, which is the epoch's U_0).
+    holds_in_epoch_ = 0;
+    st_.hold.start(*st_.plant, t, ys_.data(), yps_.data(), st_.ds, U_old);
+    st_.ida->restart(t, ys_.data(), yps_.data());
+  }
+  st_.hold.hold(t, st_.ds.held_voltage);
+  st_.ida->set_stop_time(stop_time());
+  observe(t, state());
 }
 
 void Run::check_budgets(double t) {
@@ -609,12 +686,12 @@ void Run::integrate() {
     const StepStatus status = st_.ida->step(so_.t_end);
     const double t = t_ = st_.ida->t();
     record_outputs(t);
-    observe(t, st_.ida->y());
+    observe(t, state());
     if (status == StepStatus::Root) {
       const Roots r = handle_roots(t);
       if (stop_) {
         if (opt_.store_series && (result_.series.time.empty() || result_.series.time.back() < t))
-          sample(t, st_.ida->y());
+          sample(t, state());
         break;
       }
       if (r.topology != 0) {
@@ -624,17 +701,7 @@ void Run::integrate() {
       if (r.changed) restart_after_switch(t);
     }
     if (t >= so_.t_end) break;
-    if (status == StepStatus::StopTime && sampler_ && t >= sampler_->next_time()) {
-      // A new held voltage. IDA stopped exactly at the sample instant, so the
-      // kink it puts in the armature current lies on a step boundary; IDA
-      // continues without re-initialisation and its error test cuts the order
-      // and step where the old history no longer fits. (Checked: the Fig. 4
-      // case at 200 Hz agrees with a restart at every sample, and with both at
-      // rtol 1e-10, to 1e-8 relative in the paid-out length.)
-      sampler_->sample(*st_.plant, st_.ida->y(), st_.ds);
-      st_.ida->set_stop_time(stop_time());
-      observe(t, st_.ida->y());
-    }
+    if (status == StepStatus::StopTime && sampler_ && t >= sampler_->next_time()) new_hold(t);
     check_budgets(t);
   }
 }
@@ -642,7 +709,7 @@ void Run::integrate() {
 RunResult Run::finish() {
   const Plant& plant = *st_.plant;
   const StateLayout& L = plant.layout();
-  const double* y = st_.ida->y();
+  const double* y = state();
   RunMetrics& m = metrics_.m;
   m.t_final_s = st_.ida->t();
   m.final_delta_v_mps = plant.delta_v(y);

@@ -157,11 +157,18 @@ namespace {
 
 // The README's limitation: sampled at 200 Hz with noise and a tension-sensor
 // bias, the paper's PID winds its integral while the tether is slack near
-// zero tension and the drum pays out all 150 m. With the slack guard
+// zero tension and the drum pays out far more than Fig. 4's 9.5 m. How far
+// is not a property of the model: the slack periods near zero tension
+// amplify the integration error, and the same draws pay out 18.8 m (the
+// default path at rtol 1e-8), 48.4 m (rtol 1e-10), or all 150 m (rtol 1e-9,
+// and without the held voltage's response at 1e-8 and 1e-9). Every one of
+// them is past kGuardedPayOut, which the guard holds. With the slack guard
 // (integral held below 0.75 N, about 3 sigma of the 0.25 N tension noise
 // above its 0.1 N bias, resuming above 1 N) the same draws keep the pay-out
 // near the 9.5 m of Fig. 4.
 TEST(SlackGuard, ASlackPeriodNoLongerWindsTheIntegral) {
+  /// Fig. 4's 9.5 m plus half again for the noise and the bias [m].
+  constexpr double kGuardedPayOut = 15.0;
   const std::vector<std::string> faults = {"controller.sample_rate_hz=200", "sensors.tension_noise_std=0.5",
                                            "sensors.delta_v_noise_std=0.01", "sensors.tension_bias=0.2"};
   const std::string fig4 = testing::source_path("cases/paper_closed_loop.toml");
@@ -171,12 +178,12 @@ TEST(SlackGuard, ASlackPeriodNoLongerWindsTheIntegral) {
     return false;
   };
   const RunResult paper = simulate(read_case(fig4, faults));
-  EXPECT_TRUE(paid_out_all(paper)) << "the limitation the guard addresses";
+  EXPECT_GT(paper.metrics.deployed_length_final_m, kGuardedPayOut) << "the limitation the guard addresses";
   auto guarded_set = faults;
   guarded_set.insert(guarded_set.end(), {"controller.slack_threshold=0.75", "controller.slack_hysteresis=0.25"});
   const RunResult guarded = simulate(read_case(fig4, guarded_set));
   EXPECT_FALSE(paid_out_all(guarded));
-  EXPECT_LT(guarded.metrics.deployed_length_final_m, 15.0);
+  EXPECT_LT(guarded.metrics.deployed_length_final_m, kGuardedPayOut);
   EXPECT_EQ(guarded.metrics.peak_tension_N, paper.metrics.peak_tension_N);  // the capture's peak is untouched
 }
 

@@ -1,0 +1,71 @@
+#pragma once
+/// @file hold_response.hpp
+/// The drum and motor's linear response to the zero-order-held voltage of
+/// sampled control, taken out of what IDA integrates.
+///
+/// At every sample instant t_k the held voltage U jumps. In the armature
+/// equation L dI/dt = U - r I - n K_t omega the jump starts a transient of
+/// L/r = 0.13 ms, and through the drum's inertia and the tether's damping
+/// (R^2 c, the fastest of the drum's terms) it puts kinks in I and omega.
+/// IDA's error test then cuts its order and step at every t_k and builds
+/// them back over some 50 steps per 5 ms hold (README, "Benchmarks").
+///
+/// The state IDA integrates is written y = y_r + u(t), with u the exact
+/// solution of the drum and motor rows of the DAE linearised at the start of
+/// an epoch (the last restart of IDA):
+/// @f[ M \dot u = -G u + b (U(t) - U_0), \qquad u(t_0) = 0, @f]
+/// where G = dF/dy and M = dF/dy' on the block {phi, omega, I} (the bodies
+/// and beads held), and b = dF/dU picks the armature row. The substitution
+/// is exact for any u: IDA solves F(t, y_r + u, y_r' + u') = 0, so the
+/// answer is the DAE's own whatever the linearisation; what the choice of u
+/// buys is smoothness: u carries every jump of U and its fast response, and
+/// y_r sees only the residual nonlinearity, a smooth function of the state.
+/// u is continuous at t_k (only its input jumps), so IDA is never restarted
+/// at a sample instant.
+///
+/// u is propagated in the eigenbasis of A = -M^-1 G: q = V^-1 u, each mode
+/// exactly q_i(s) = e^{lambda_i s} q_i(0) + s phi_1(lambda_i s) beta_i dU.
+#include <array>
+#include <complex>
+#include <limits>
+
+namespace tethersim {
+
+class Plant;
+struct DiscreteState;
+
+class HoldResponse {
+ public:
+  /// Linearises the drum and motor block of `p` at (t0, y, y') and starts an
+  /// epoch with u(t0) = 0 and U_0 = the held voltage. With the drum locked,
+  /// or a block whose eigenvectors are near-dependent, a smaller block
+  /// ({omega, I}, then {I}) is used.
+  void start(const Plant& p, double t0, const double* y, const double* yp, const DiscreteState& ds,
+             double U0 = std::numeric_limits<double>::quiet_NaN());
+  /// Switches the response off (u = 0): continuous control, or no epoch.
+  void clear() { n_ = 0; }
+  /// A new held voltage U from t on. u stays continuous at t.
+  void hold(double t, double U);
+  /// y += u(t) and, when yp is not null, yp += u'(t), on the block's entries.
+  void add(double t, double* y, double* yp) const;
+  bool active() const { return n_ > 0; }
+  /// The block's size (0 when inactive).
+  int size() const { return n_; }
+
+ private:
+  using cplx = std::complex<double>;
+  /// Modal coordinates at t, s = t - t_k.
+  void modes(double s, std::array<cplx, 3>& q) const;
+
+  int n_ = 0;                     ///< block size
+  std::array<int, 3> index_{};    ///< state indices of the block
+  std::array<cplx, 3> lambda_{};  ///< eigenvalues of A [1/s]
+  std::array<std::array<cplx, 3>, 3> V_{};  ///< eigenvectors (columns)
+  std::array<cplx, 3> beta_{};    ///< V^-1 M^-1 b [state units per V s]
+  std::array<cplx, 3> q0_{};      ///< modal coordinates at t_k
+  double tk_ = 0.0;               ///< start of the current hold [s]
+  double dU_ = 0.0;               ///< U - U_0 over the current hold [V]
+  double U0_ = 0.0;               ///< held voltage at the epoch's start [V]
+};
+
+}  // namespace tethersim

@@ -1,0 +1,122 @@
+#include "tethersim/numerics/hold_response.hpp"
+
+#include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <vector>
+
+#include "tethersim/model/plant.hpp"
+
+namespace tethersim {
+namespace {
+
+/// Largest condition number of the eigenvector matrix accepted: beyond it the
+/// block is close to defective and the modal sum loses digits (1e8 leaves
+/// about 8 of double's 16 for u, which is itself a correction to y).
+constexpr double kMaxEigenvectorCondition = 1e8;
+
+/// phi_1(z) = (e^z - 1) / z, by its series where the quotient cancels.
+std::complex<double> phi1(std::complex<double> z) {
+  if (std::abs(z) < 0.5) {
+    // 14 terms: the next, 0.5^14 / 15!, is below 1e-16.
+    std::complex<double> sum = 1.0, term = 1.0;
+    for (int k = 2; k <= 15; ++k) {
+      term *= z / static_cast<double>(k);
+      sum += term;
+    }
+    return sum;
+  }
+  return (std::exp(z) - 1.0) / z;
+}
+
+/// dF_row/dy_col + cj dF_row/dy'_col from the plant's sparse Jacobian values.
+double entry(const Plant& p, const std::vector<double>& values, int row, int col) {
+  const auto& cp = p.pattern().col_ptr();
+  const auto& ri = p.pattern().row_index();
+  for (int64_t k = cp[static_cast<size_t>(col)]; k < cp[static_cast<size_t>(col) + 1]; ++k)
+    if (ri[static_cast<size_t>(k)] == row) return values[static_cast<size_t>(k)];
+  return 0.0;
+}
+
+}  // namespace
+
+void HoldResponse::start(const Plant& p, double t0, const double* y, const double* yp, const DiscreteState& ds,
+                         double U0) {
+  n_ = 0;
+  tk_ = t0;
+  dU_ = 0.0;
+  U0_ = std::isnan(U0) ? ds.held_voltage : U0;
+  q0_.fill(0.0);
+  const StateLayout& L = p.layout();
+  std::vector<double> G(p.pattern().row_index().size()), GM(G.size());
+  p.jacobian(t0, 0.0, y, yp, ds, G.data());
+  p.jacobian(t0, 1.0, y, yp, ds, GM.data());
+  const std::array<int, 3> full{L.drum_angle(), L.drum_rate(), L.current()};
+  // Blocks from the largest down: {phi, omega, I}, {omega, I}, {I}.
+  for (int first = ds.drum_locked ? 2 : 0; first < 3; ++first) {
+    const int n = 3 - first;
+    Eigen::MatrixXd A(n, n);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(n);
+    bool ok = true;
+    for (int i = 0; i < n; ++i) {
+      const int r = full[static_cast<size_t>(first + i)];
+      const double m = entry(p, GM, r, r) - entry(p, G, r, r);
+      if (!(m > 0.0)) ok = false;
+      for (int j = 0; j < n; ++j) {
+        const int c = full[static_cast<size_t>(first + j)];
+        if (i != j && entry(p, GM, r, c) != entry(p, G, r, c)) ok = false;  // M must be diagonal
+        A(i, j) = -entry(p, G, r, c) / m;
+      }
+      if (r == L.current()) b(i) = 1.0 / m;  // dF_I/dU = -1
+    }
+    if (!ok || !A.allFinite()) continue;
+    Eigen::EigenSolver<Eigen::MatrixXd> es(A);
+    if (es.info() != Eigen::Success) continue;
+    const Eigen::MatrixXcd V = es.eigenvectors();
+    Eigen::JacobiSVD<Eigen::MatrixXcd> svd(V);
+    const auto sv = svd.singularValues();
+    if (!(sv(n - 1) > 0.0) || sv(0) / sv(n - 1) > kMaxEigenvectorCondition) continue;
+    const Eigen::VectorXcd beta = V.partialPivLu().solve(b.cast<std::complex<double>>());
+    n_ = n;
+    for (int i = 0; i < n; ++i) {
+      index_[static_cast<size_t>(i)] = full[static_cast<size_t>(first + i)];
+      lambda_[static_cast<size_t>(i)] = es.eigenvalues()(i);
+      beta_[static_cast<size_t>(i)] = beta(i);
+      for (int j = 0; j < n; ++j) V_[static_cast<size_t>(i)][static_cast<size_t>(j)] = V(i, j);
+    }
+    return;
+  }
+}
+
+void HoldResponse::modes(double s, std::array<cplx, 3>& q) const {
+  for (int i = 0; i < n_; ++i) {
+    const cplx z = lambda_[static_cast<size_t>(i)] * s;
+    q[static_cast<size_t>(i)] = std::exp(z) * q0_[static_cast<size_t>(i)] +
+                                s * phi1(z) * beta_[static_cast<size_t>(i)] * dU_;
+  }
+}
+
+void HoldResponse::hold(double t, double U) {
+  if (n_ == 0) return;
+  modes(t - tk_, q0_);
+  tk_ = t;
+  dU_ = U - U0_;
+}
+
+void HoldResponse::add(double t, double* y, double* yp) const {
+  if (n_ == 0) return;
+  std::array<cplx, 3> q;
+  modes(t - tk_, q);
+  for (int i = 0; i < n_; ++i) {
+    cplx u = 0.0, ud = 0.0;
+    for (int j = 0; j < n_; ++j) {
+      const cplx v = V_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+      u += v * q[static_cast<size_t>(j)];
+      ud += v * (lambda_[static_cast<size_t>(j)] * q[static_cast<size_t>(j)] + beta_[static_cast<size_t>(j)] * dU_);
+    }
+    y[index_[static_cast<size_t>(i)]] += u.real();
+    if (yp) yp[index_[static_cast<size_t>(i)]] += ud.real();
+  }
+}
+
+}  // namespace tethersim
