@@ -43,6 +43,7 @@ double entry(const Plant& p, const std::vector<double>& values, int row, int col
 void HoldResponse::start(const Plant& p, double t0, const double* y, const double* yp, const DiscreteState& ds,
                          double U0) {
   n_ = 0;
+  cache_valid_ = false;
   tk_ = t0;
   dU_ = 0.0;
   U0_ = std::isnan(U0) ? ds.held_voltage : U0;
@@ -98,6 +99,7 @@ void HoldResponse::modes(double s, std::array<cplx, 3>& q) const {
 
 void HoldResponse::hold(double t, double U) {
   if (n_ == 0) return;
+  cache_valid_ = false;
   modes(t - tk_, q0_);
   tk_ = t;
   dU_ = U - U0_;
@@ -105,17 +107,27 @@ void HoldResponse::hold(double t, double U) {
 
 void HoldResponse::add(double t, double* y, double* yp) const {
   if (n_ == 0) return;
-  std::array<cplx, 3> q;
-  modes(t - tk_, q);
-  for (int i = 0; i < n_; ++i) {
-    cplx u = 0.0, ud = 0.0;
-    for (int j = 0; j < n_; ++j) {
-      const cplx v = V_[static_cast<size_t>(i)][static_cast<size_t>(j)];
-      u += v * q[static_cast<size_t>(j)];
-      ud += v * (lambda_[static_cast<size_t>(j)] * q[static_cast<size_t>(j)] + beta_[static_cast<size_t>(j)] * dU_);
+  // IDA evaluates the residual, the Jacobian and the roots at the same t
+  // several times (Newton iterations, root checks): u(t) is computed once.
+  if (!(t == cache_t_ && cache_valid_)) {
+    std::array<cplx, 3> q;
+    modes(t - tk_, q);
+    for (int i = 0; i < n_; ++i) {
+      cplx u = 0.0, ud = 0.0;
+      for (int j = 0; j < n_; ++j) {
+        const cplx v = V_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+        u += v * q[static_cast<size_t>(j)];
+        ud += v * (lambda_[static_cast<size_t>(j)] * q[static_cast<size_t>(j)] + beta_[static_cast<size_t>(j)] * dU_);
+      }
+      cache_u_[static_cast<size_t>(i)] = u.real();
+      cache_ud_[static_cast<size_t>(i)] = ud.real();
     }
-    y[index_[static_cast<size_t>(i)]] += u.real();
-    if (yp) yp[index_[static_cast<size_t>(i)]] += ud.real();
+    cache_t_ = t;
+    cache_valid_ = true;
+  }
+  for (int i = 0; i < n_; ++i) {
+    y[index_[static_cast<size_t>(i)]] += cache_u_[static_cast<size_t>(i)];
+    if (yp) yp[index_[static_cast<size_t>(i)]] += cache_ud_[static_cast<size_t>(i)];
   }
 }
 

@@ -43,7 +43,10 @@ class HoldResponse {
   void start(const Plant& p, double t0, const double* y, const double* yp, const DiscreteState& ds,
              double U0 = std::numeric_limits<double>::quiet_NaN());
   /// Switches the response off (u = 0): continuous control, or no epoch.
-  void clear() { n_ = 0; }
+  void clear() {
+    n_ = 0;
+    cache_valid_ = false;
+  }
   /// A new held voltage U from t on. u stays continuous at t.
   void hold(double t, double U);
   /// y += u(t) and, when yp is not null, yp += u'(t), on the block's entries.
@@ -66,6 +69,10 @@ class HoldResponse {
   double tk_ = 0.0;               ///< start of the current hold [s]
   double dU_ = 0.0;               ///< U - U_0 over the current hold [V]
   double U0_ = 0.0;               ///< held voltage at the epoch's start [V]
+  // u and u' at the last t add() was called with (one run, one thread).
+  mutable bool cache_valid_ = false;
+  mutable double cache_t_ = 0.0;
+  mutable std::array<double, 3> cache_u_{}, cache_ud_{};
 };
 
 }  // namespace tethersim
