@@ -84,6 +84,7 @@ add_library(tethersim_core
   src/numerics/ida_integrator.cpp
   src/numerics/simulation.cpp
   src/numerics/hold_response.cpp
+  src/numerics/serial_vector_ops.cpp
   src/analysis/linearize.cpp
   src/analysis/statistics.cpp
   src/io/case_reader.cpp
@@ -98,6 +99,8 @@ add_library(tethersim_core
   src/campaign/mpi_sweep.cpp
 )
 add_dependencies(tethersim_core tethersim_version_header)
+# Bit-for-bit the library's vector arithmetic: no fused multiply-add.
+set_source_files_properties(src/numerics/serial_vector_ops.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 set_target_properties(tethersim_core PROPERTIES EXPORT_NAME core POSITION_INDEPENDENT_CODE ON)
 target_include_directories(tethersim_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>

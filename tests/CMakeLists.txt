@@ -10,6 +10,7 @@ add_executable(tethersim_tests
   unit/sensors_test.cpp
   unit/simulation_test.cpp
   unit/hold_response_test.cpp
+  unit/serial_vector_ops_test.cpp
   unit/jacobian_test.cpp
   unit/run_writer_test.cpp
   unit/sparse_pattern_test.cpp
@@ -24,7 +25,7 @@ add_executable(tethersim_tests
   validation/spring_mass_test.cpp
 )
 target_include_directories(tethersim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src ${HDF5_C_INCLUDE_DIRS})
-target_link_libraries(tethersim_tests PRIVATE tethersim_core GTest::gtest_main ${TETHERSIM_HDF5_LIBRARIES})
+target_link_libraries(tethersim_tests PRIVATE tethersim_core SUNDIALS::nvecserial GTest::gtest_main ${TETHERSIM_HDF5_LIBRARIES})
 target_compile_definitions(tethersim_tests PRIVATE
   TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   TETHERSIM_BINARY="$<TARGET_FILE:tethersim>")

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <sstream>
 
+#include "numerics/serial_vector_ops.hpp"
 #include "tethersim/errors.hpp"
 
 namespace tethersim {
@@ -130,6 +131,8 @@ IdaIntegrator::IdaIntegrator(DaeSystem& sys, const SolverOptions& opt, double t0
   m.yp = N_VNew_Serial(n, m.ctx);
   m.id = N_VNew_Serial(n, m.ctx);
   if (!m.yy || !m.yp || !m.id) throw RunError("N_VNew_Serial failed (out of memory?)");
+  // Before IDAInit: IDA clones its work vectors from yy, with its operations.
+  for (N_Vector v : {m.yy, m.yp, m.id}) install_serial_vector_ops(v);
   std::copy(y0.begin(), y0.end(), N_VGetArrayPointer(m.yy));
   std::copy(yp0.begin(), yp0.end(), N_VGetArrayPointer(m.yp));
   std::copy(differential_id.begin(), differential_id.end(), N_VGetArrayPointer(m.id));

@@ -1,7 +1,8 @@
 #pragma once
 /// @file ida_integrator.hpp
 /// SUNDIALS IDA with a sparse KLU direct solver, behind an interface that
-/// knows nothing of the physics. Only ida_integrator.cpp includes SUNDIALS.
+/// knows nothing of the physics. Only ida_integrator.cpp (and its vector
+/// kernels, serial_vector_ops.cpp) include SUNDIALS.
 /// One integrator (and its SUNContext) per thread.
 #include <exception>
 #include <memory>

@@ -1,0 +1,130 @@
+#include "numerics/serial_vector_ops.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace tethersim {
+namespace {
+
+inline sunindextype length(N_Vector v) { return NV_LENGTH_S(v); }
+inline realtype* data(N_Vector v) { return NV_DATA_S(v); }
+
+// z = a x + b y. Two cases round differently from a x + b y and are kept as
+// the library computes them: a == b -> a (x + y), a == -b -> a (x - y),
+// each only when a is not +-1 (those cases are exact either way).
+void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
+  const sunindextype n = length(x);
+  const realtype* xd = data(x);
+  const realtype* yd = data(y);
+  realtype* zd = data(z);
+  const bool unit = a == 1.0 || a == -1.0 || b == 1.0 || b == -1.0;
+  if (!unit && a == b) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * (xd[i] + yd[i]);
+  } else if (!unit && a == -b) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * (xd[i] - yd[i]);
+  } else {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
+  }
+}
+
+void scale(realtype c, N_Vector x, N_Vector z) {
+  const sunindextype n = length(x);
+  const realtype* xd = data(x);
+  realtype* zd = data(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
+}
+
+void constant(realtype c, N_Vector z) {
+  std::fill(data(z), data(z) + length(z), c);
+}
+
+void product(N_Vector x, N_Vector y, N_Vector z) {
+  const sunindextype n = length(x);
+  const realtype *xd = data(x), *yd = data(y);
+  realtype* zd = data(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] * yd[i];
+}
+
+void quotient(N_Vector x, N_Vector y, N_Vector z) {
+  const sunindextype n = length(x);
+  const realtype *xd = data(x), *yd = data(y);
+  realtype* zd = data(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] / yd[i];
+}
+
+void absolute(N_Vector x, N_Vector z) {
+  const sunindextype n = length(x);
+  const realtype* xd = data(x);
+  realtype* zd = data(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = std::abs(xd[i]);
+}
+
+void inverse(N_Vector x, N_Vector z) {
+  const sunindextype n = length(x);
+  const realtype* xd = data(x);
+  realtype* zd = data(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = 1.0 / xd[i];
+}
+
+void add_constant(N_Vector x, realtype b, N_Vector z) {
+  const sunindextype n = length(x);
+  const realtype* xd = data(x);
+  realtype* zd = data(z);
+  for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] + b;
+}
+
+// Sum of (x_i w_i)^2 in index order: a reduction the compiler may not
+// reorder (no -ffast-math), so it is the library's sum exactly.
+realtype weighted_square_sum(N_Vector x, N_Vector w) {
+  const sunindextype n = length(x);
+  const realtype *xd = data(x), *wd = data(w);
+  realtype sum = 0.0;
+  for (sunindextype i = 0; i < n; ++i) {
+    const realtype p = xd[i] * wd[i];
+    sum += p * p;
+  }
+  return sum;
+}
+
+realtype weighted_rms_norm(N_Vector x, N_Vector w) {
+  const realtype s = weighted_square_sum(x, w) / static_cast<realtype>(length(x));
+  return s <= 0.0 ? 0.0 : std::sqrt(s);
+}
+
+realtype max_norm(N_Vector x) {
+  const sunindextype n = length(x);
+  const realtype* xd = data(x);
+  realtype m = 0.0;
+  for (sunindextype i = 0; i < n; ++i) m = std::max(m, std::abs(xd[i]));
+  return m;
+}
+
+realtype minimum(N_Vector x) {
+  const sunindextype n = length(x);
+  const realtype* xd = data(x);
+  realtype m = xd[0];
+  for (sunindextype i = 1; i < n; ++i) m = std::min(m, xd[i]);
+  return m;
+}
+
+}  // namespace
+
+void install_serial_vector_ops(N_Vector v) {
+  N_Vector_Ops o = v->ops;
+  o->nvlinearsum = linear_sum;
+  o->nvscale = scale;
+  o->nvconst = constant;
+  o->nvprod = product;
+  o->nvdiv = quotient;
+  o->nvabs = absolute;
+  o->nvinv = inverse;
+  o->nvaddconst = add_constant;
+  o->nvwrmsnorm = weighted_rms_norm;
+  o->nvwsqrsumlocal = weighted_square_sum;
+  o->nvmaxnorm = max_norm;
+  o->nvmin = minimum;
+  o->nvminlocal = minimum;
+  o->nvmaxnormlocal = max_norm;
+}
+
+}  // namespace tethersim
