@@ -99,8 +99,9 @@ add_library(tethersim_core
   src/campaign/mpi_sweep.cpp
 )
 add_dependencies(tethersim_core tethersim_version_header)
-# Bit-for-bit the library's vector arithmetic: no fused multiply-add.
-set_source_files_properties(src/numerics/serial_vector_ops.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
+# Bit-for-bit the library's vector arithmetic: no fused multiply-add; -O3 so
+# the loops are vectorised with run-time alias checks (z may be x or y).
+set_source_files_properties(src/numerics/serial_vector_ops.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-O3")
 set_target_properties(tethersim_core PROPERTIES EXPORT_NAME core POSITION_INDEPENDENT_CODE ON)
 target_include_directories(tethersim_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>

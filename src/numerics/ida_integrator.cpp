@@ -17,6 +17,9 @@ namespace tethersim {
 
 static_assert(sizeof(sunindextype) == sizeof(int64_t), "tethersim expects SUNDIALS with 64-bit indices");
 
+/// SUNLinSol_KLUSetOrdering's code for AMD (sunlinsol_klu.h names only the default).
+constexpr int kKluOrderingAmd = 0;
+
 struct IdaIntegrator::Impl {
   DaeSystem* sys = nullptr;
   SUNContext ctx = nullptr;
@@ -76,7 +79,8 @@ int jacobian_cb(realtype t, realtype cj, N_Vector y, N_Vector yp, N_Vector, SUNM
                 N_Vector, N_Vector, N_Vector) {
   auto* impl = static_cast<IdaIntegrator::Impl*>(data);
   try {
-    // SUNMatZero clears the index arrays too: write the fixed pattern back each time.
+    // The fixed pattern, written each time (the library's SUNMatZero would
+    // have cleared it; install_sparse_zero's keeps it, but KLU reads it).
     const auto& cp = impl->sys->jacobian_col_ptr();
     const auto& ri = impl->sys->jacobian_row_index();
     std::copy(cp.begin(), cp.end(), SUNSparseMatrix_IndexPointers(J));
@@ -157,9 +161,15 @@ IdaIntegrator::IdaIntegrator(DaeSystem& sys, const SolverOptions& opt, double t0
   const sunindextype nnz = static_cast<sunindextype>(sys.jacobian_row_index().size());
   m.A = SUNSparseMatrix(n, n, nnz, CSC_MAT, m.ctx);
   if (!m.A) throw RunError("SUNSparseMatrix failed");
+  install_sparse_zero(m.A);
   m.LS = SUNLinSol_KLU(m.yy, m.A, m.ctx);
   if (!m.LS) throw RunError("SUNLinSol_KLU failed");
   m.LS->ops->initialize = klu_initialize_keep_analysis;
+  // AMD rather than SUNDIALS' default COLAMD: on the tether's block-banded
+  // pattern it factors with less fill. Measured (benchmarks, medians of 3 in
+  // one run): the lumped release N = 100 in 10.7 ms against 14.3 ms, N = 1600
+  // in 180 against 208 ms, the N = 50 Fig. 4 case in 105 against 135 ms.
+  m.check(SUNLinSol_KLUSetOrdering(m.LS, kKluOrderingAmd), "SUNLinSol_KLUSetOrdering");
   m.check(IDASetLinearSolver(m.mem, m.LS, m.A), "IDASetLinearSolver");
   m.check(IDASetJacFn(m.mem, jacobian_cb), "IDASetJacFn");
   if (sys.num_roots() > 0) {
@@ -228,6 +238,8 @@ StepStatus IdaIntegrator::step(double tout) {
 void IdaIntegrator::dky(double t, int k, double* out) const {
   Impl& m = *impl_;
   N_Vector v = N_VMake_Serial(m.sys->size(), out, m.ctx);
+  if (!v) throw RunError("N_VMake_Serial failed (out of memory?)");
+  install_serial_vector_ops(v);
   const int flag = IDAGetDky(m.mem, t, k, v);
   N_VDestroy(v);
   m.check(flag, "IDAGetDky");

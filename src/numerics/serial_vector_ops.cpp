@@ -9,29 +9,51 @@ namespace {
 inline sunindextype length(N_Vector v) { return NV_LENGTH_S(v); }
 inline realtype* data(N_Vector v) { return NV_DATA_S(v); }
 
+// z = f(x_i, y_i) element by element. IDA mostly works in place (z is x or
+// y); the aliased operand is then read through z, so the compiler's
+// run-time overlap check passes and the loop is vectorised.
+template <typename F>
+void elementwise(N_Vector x, N_Vector y, N_Vector z, F f) {
+  const sunindextype n = length(x);
+  realtype* zd = data(z);
+  if (z == x && z == y) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = f(zd[i], zd[i]);
+  } else if (z == x) {
+    const realtype* yd = data(y);
+    for (sunindextype i = 0; i < n; ++i) zd[i] = f(zd[i], yd[i]);
+  } else if (z == y) {
+    const realtype* xd = data(x);
+    for (sunindextype i = 0; i < n; ++i) zd[i] = f(xd[i], zd[i]);
+  } else {
+    const realtype* xd = data(x);
+    const realtype* yd = data(y);
+    for (sunindextype i = 0; i < n; ++i) zd[i] = f(xd[i], yd[i]);
+  }
+}
+
 // z = a x + b y. Two cases round differently from a x + b y and are kept as
 // the library computes them: a == b -> a (x + y), a == -b -> a (x - y),
 // each only when a is not +-1 (those cases are exact either way).
 void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
-  const sunindextype n = length(x);
-  const realtype* xd = data(x);
-  const realtype* yd = data(y);
-  realtype* zd = data(z);
   const bool unit = a == 1.0 || a == -1.0 || b == 1.0 || b == -1.0;
   if (!unit && a == b) {
-    for (sunindextype i = 0; i < n; ++i) zd[i] = a * (xd[i] + yd[i]);
+    elementwise(x, y, z, [a](realtype u, realtype v) { return a * (u + v); });
   } else if (!unit && a == -b) {
-    for (sunindextype i = 0; i < n; ++i) zd[i] = a * (xd[i] - yd[i]);
+    elementwise(x, y, z, [a](realtype u, realtype v) { return a * (u - v); });
   } else {
-    for (sunindextype i = 0; i < n; ++i) zd[i] = a * xd[i] + b * yd[i];
+    elementwise(x, y, z, [a, b](realtype u, realtype v) { return a * u + b * v; });
   }
 }
 
 void scale(realtype c, N_Vector x, N_Vector z) {
   const sunindextype n = length(x);
-  const realtype* xd = data(x);
   realtype* zd = data(z);
-  for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
+  if (z == x) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = c * zd[i];
+  } else {
+    const realtype* xd = data(x);
+    for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
+  }
 }
 
 void constant(realtype c, N_Vector z) {
@@ -107,7 +129,14 @@ realtype minimum(N_Vector x) {
   return m;
 }
 
+int zero_values(SUNMatrix A) {
+  std::fill(SM_DATA_S(A), SM_DATA_S(A) + SM_NNZ_S(A), 0.0);
+  return 0;
+}
+
 }  // namespace
+
+void install_sparse_zero(SUNMatrix A) { A->ops->zero = zero_values; }
 
 void install_serial_vector_ops(N_Vector v) {
   N_Vector_Ops o = v->ops;

@@ -13,6 +13,7 @@
 /// (tests/unit/serial_vector_ops_test.cpp); this file is built with
 /// -ffp-contract=off so no multiply-add is fused.
 #include <nvector/nvector_serial.h>
+#include <sunmatrix/sunmatrix_sparse.h>
 
 namespace tethersim {
 
@@ -20,5 +21,11 @@ namespace tethersim {
 /// IDA clones its work vectors from the vector it is initialised with, so
 /// installing on that one covers all of them.
 void install_serial_vector_ops(N_Vector v);
+
+/// Replaces the sparse matrix's zero operation (IDA calls it before every
+/// Jacobian) by one that clears the values only, in one memset: the
+/// library's also clears the index arrays, element by element, which the
+/// Jacobian callback writes back in full (ida_integrator.cpp).
+void install_sparse_zero(SUNMatrix A);
 
 }  // namespace tethersim
