@@ -9,6 +9,7 @@
 #include <exception>
 #include <cstring>
 #include <iostream>
+#include <optional>
 #include <omp.h>
 #include <unistd.h>
 #include <filesystem>
@@ -69,10 +70,13 @@ int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, 
     std::fprintf(stderr, "tethersim: t = %.4g / %.4g s (%.0f%%), %.0f s elapsed\n", t, t_end, 100.0 * t / t_end, el);
   };
   opt.store_series = !out.empty();
+  // The series go to the file's in-memory image as the run produces them.
+  std::optional<RunFileWriter> writer;
+  if (!out.empty()) opt.series_sink = &writer.emplace(out, &g_cancel);
   const RunResult r = simulate(c, opt);
-  if (!out.empty()) {
+  if (writer) {
     try {
-      write_run_file(out, c, r, &g_cancel);
+      writer->finish(c, r);
     } catch (const RunError& e) {
       throw RunError(std::string(e.what()) + " (after the run ended at t = " + std::to_string(r.metrics.t_final_s) +
                      " s, " + std::to_string(r.counters.steps) + " steps)");

@@ -283,32 +283,31 @@ struct TempFile {
 
 }  // namespace
 
-/// Builds an HDF5 file through `contents` in memory (HDF5's core driver:
-/// HDF5 itself never touches the disk, so a full disk cannot leave it with an
-/// open file it fails to close at exit), writes the image to a temporary file
-/// beside `path`, syncs it and renames it over `path`, unless `cancel` became
-/// true meanwhile. Every failure removes the temporary file and leaves `path`
-/// as it was.
-void write_atomically(const std::string& path, const std::atomic<bool>* cancel,
-                      const std::function<void(hid_t)>& contents) {
+CoreFile::CoreFile() {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become exceptions, not stderr noise
+  constexpr size_t kIncrement = 4u << 20;       // the in-memory file grows 4 MiB at a time
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "H5Pcreate");
+  check(H5Pset_fapl_core(fapl.get(), kIncrement, 0), "H5Pset_fapl_core");
+  const std::string mem_name =
+      "tethersim-" + std::to_string(::getpid()) + "-" + std::to_string(reinterpret_cast<uintptr_t>(this));
+  file_ = std::make_unique<Handle>(H5Fcreate(mem_name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose,
+                                   "creating the in-memory file");
+}
+
+CoreFile::~CoreFile() = default;
+
+hid_t CoreFile::get() const { return file_->get(); }
+
+void CoreFile::commit(const std::string& path, const std::atomic<bool>* cancel) {
   std::vector<char> image;
   {
-    constexpr size_t kIncrement = 4u << 20;  // the in-memory file grows 4 MiB at a time
-    Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "H5Pcreate");
-    check(H5Pset_fapl_core(fapl.get(), kIncrement, 0), "H5Pset_fapl_core");
-    const std::string mem_name = "tethersim-" + std::to_string(::getpid()) + "-" +
-                                 std::to_string(reinterpret_cast<uintptr_t>(&image));
-    Handle file(H5Fcreate(mem_name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose,
-                "creating the in-memory file");
-    contents(file.get());
-    check(H5Fflush(file.get(), H5F_SCOPE_GLOBAL), "H5Fflush");
-    const ssize_t n = H5Fget_file_image(file.get(), nullptr, 0);
+    check(H5Fflush(file_->get(), H5F_SCOPE_GLOBAL), "H5Fflush");
+    const ssize_t n = H5Fget_file_image(file_->get(), nullptr, 0);
     if (n < 0) throw RunError("HDF5: H5Fget_file_image failed");
     image.resize(static_cast<size_t>(n));
-    if (H5Fget_file_image(file.get(), image.data(), image.size()) != n)
+    if (H5Fget_file_image(file_->get(), image.data(), image.size()) != n)
       throw RunError("HDF5: H5Fget_file_image failed");
-    file.close();
+    file_->close();
   }
   const fs::path target(path);
   TempFile tmp;
@@ -332,6 +331,66 @@ void write_atomically(const std::string& path, const std::atomic<bool>* cancel,
   if (::rename(tmp.path.c_str(), path.c_str()) != 0)
     throw RunError("cannot rename '" + printable(tmp.path) + "' to '" + printable(path) + "': " + std::strerror(errno));
   tmp.path.clear();
+}
+
+void write_atomically(const std::string& path, const std::atomic<bool>* cancel,
+                      const std::function<void(hid_t)>& contents) {
+  CoreFile file;
+  contents(file.get());
+  file.commit(path, cancel);
+}
+
+GrowingDataset::GrowingDataset(hid_t parent, const char* name, const std::vector<hsize_t>& row_shape,
+                               hsize_t rows_hint, const std::string& units, double fill)
+    : dims_(row_shape) {
+  dims_.insert(dims_.begin(), 0);
+  const int rank = static_cast<int>(dims_.size());
+  const std::vector<hsize_t> maxdims(dims_.size(), H5S_UNLIMITED);
+  hsize_t row = 1;
+  for (hsize_t d : row_shape) row *= std::max<hsize_t>(1, d);
+  // At most 64 Ki values per chunk, as the fixed-size datasets, and no more
+  // rows than a block brings: a chunk is allocated and compressed whole.
+  std::vector<hsize_t> chunk(dims_.size());
+  chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(std::max<hsize_t>(1, rows_hint), (1u << 16) / row));
+  for (size_t i = 1; i < dims_.size(); ++i) chunk[i] = std::max<hsize_t>(1, dims_[i]);
+  hsize_t chunk_values = 1;
+  for (hsize_t d : chunk) chunk_values *= d;
+  Handle space(H5Screate_simple(rank, dims_.data(), maxdims.data()), H5Sclose, "H5Screate_simple");
+  Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "H5Pcreate");
+  check(H5Pset_chunk(dcpl.get(), rank, chunk.data()), "H5Pset_chunk");
+  check(H5Pset_deflate(dcpl.get(), 4), "H5Pset_deflate");
+  check(H5Pset_fill_value(dcpl.get(), H5T_NATIVE_DOUBLE, &fill), "H5Pset_fill_value");
+  // Rows arrive in order: a cache of two chunks holds the one being filled.
+  Handle dapl(H5Pcreate(H5P_DATASET_ACCESS), H5Pclose, "H5Pcreate");
+  check(H5Pset_chunk_cache(dapl.get(), 7, 2 * chunk_values * sizeof(double), 1.0), "H5Pset_chunk_cache");
+  ds_ = std::make_unique<Handle>(H5Dcreate2(parent, name, H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, dcpl.get(),
+                                            dapl.get()),
+                                 H5Dclose, std::string("creating dataset ") + name);
+  string_attribute(ds_->get(), "units", units);
+}
+
+GrowingDataset::~GrowingDataset() = default;
+
+void GrowingDataset::append(const std::vector<hsize_t>& block_dims, const std::vector<double>& data) {
+  if (block_dims.size() != dims_.size()) throw RunError("HDF5: appended block has the wrong rank");
+  hsize_t n = 1;
+  for (hsize_t d : block_dims) n *= d;
+  if (n != data.size()) throw RunError("HDF5: appended block has the wrong size");
+  if (block_dims[0] == 0) return;
+  std::vector<hsize_t> grown = dims_;
+  grown[0] += block_dims[0];
+  for (size_t i = 1; i < dims_.size(); ++i) grown[i] = std::max(dims_[i], block_dims[i]);
+  check(H5Dset_extent(ds_->get(), grown.data()), "H5Dset_extent");
+  Handle file_space(H5Dget_space(ds_->get()), H5Sclose, "H5Dget_space");
+  std::vector<hsize_t> start(dims_.size(), 0);
+  start[0] = dims_[0];
+  check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, block_dims.data(), nullptr),
+        "H5Sselect_hyperslab");
+  Handle mem_space(H5Screate_simple(static_cast<int>(block_dims.size()), block_dims.data(), nullptr), H5Sclose,
+                   "H5Screate_simple");
+  check(H5Dwrite(ds_->get(), H5T_NATIVE_DOUBLE, mem_space.get(), file_space.get(), H5P_DEFAULT, data.data()),
+        "H5Dwrite");
+  dims_ = grown;
 }
 
 }  // namespace h5

@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -52,14 +53,46 @@ void int_dataset(hid_t parent, const char* name, const std::vector<long long>& d
 /// A 1-D dataset of fixed-length UTF-8 strings (as long as the longest, at least 1).
 void string_dataset(hid_t parent, const char* name, const std::vector<std::string>& data);
 
-/// Builds an HDF5 file through `contents` in memory (HDF5's core driver:
-/// HDF5 itself never touches the disk, so a full disk cannot leave it with an
-/// open file it fails to close at exit), writes the image to a temporary file
-/// beside `path`, syncs it and renames it over `path`, unless `cancel` became
-/// true meanwhile. Every failure removes the temporary file and leaves `path`
-/// as it was.
+/// An HDF5 file built in memory (HDF5's core driver: HDF5 itself never
+/// touches the disk, so a full disk cannot leave it with an open file it
+/// fails to close at exit) and committed to its path in one piece.
+class CoreFile {
+ public:
+  CoreFile();
+  ~CoreFile();
+  CoreFile(const CoreFile&) = delete;
+  CoreFile& operator=(const CoreFile&) = delete;
+  hid_t get() const;
+  /// Writes the image to a temporary file beside `path`, syncs it and renames
+  /// it over `path`, unless `cancel` became true meanwhile. Every failure
+  /// removes the temporary file and leaves `path` as it was. Call once.
+  void commit(const std::string& path, const std::atomic<bool>* cancel);
+
+ private:
+  std::unique_ptr<Handle> file_;
+};
+
+/// Builds an HDF5 file through `contents` in a CoreFile and commits it.
 void write_atomically(const std::string& path, const std::atomic<bool>* cancel,
                       const std::function<void(hid_t)>& contents);
+
+/// A chunked, deflated double dataset that grows by blocks of rows along its
+/// first dimension (time) and, where a block is wider, along the others:
+/// cells no block wrote hold `fill`.
+class GrowingDataset {
+ public:
+  /// `row_shape`: the dimensions after the first (empty for a 1-D series);
+  /// `rows_hint`: the rows a block is expected to bring (sets the chunks).
+  GrowingDataset(hid_t parent, const char* name, const std::vector<hsize_t>& row_shape, hsize_t rows_hint,
+                 const std::string& units, double fill);
+  ~GrowingDataset();
+  /// Appends a block of block_dims[0] rows (row-major `data`).
+  void append(const std::vector<hsize_t>& block_dims, const std::vector<double>& data);
+
+ private:
+  std::unique_ptr<Handle> ds_;
+  std::vector<hsize_t> dims_;
+};
 
 /// An HDF5 file opened read-only, closed when it goes out of scope.
 Handle open_read(const std::string& path);

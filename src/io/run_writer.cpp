@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <complex>
+#include <limits>
+#include <memory>
 #include <cstring>
 #include <vector>
 
@@ -43,53 +45,84 @@ void write_events(hid_t file, const std::vector<Event>& events) {
   string_attribute(ds.get(), "units", "time: s; kind, detail: text");
 }
 
-void write_contents(hid_t file, const Case& c, const RunResult& r) {
-  string_attribute(file, "tethersim_version", version());
-  string_attribute(file, "case", c.toml);
-  string_attribute(file, "case_name", c.name);
-  string_attribute(file, "end_reason", end_reason_name(r.end_reason));
-  number_attribute(file, "segments", static_cast<long long>(r.segments));
-
-  // Groups first, in the order a reader expects them, then every series.
-  for (const char* g : {"platform", "target", "tether", "invariants", "drum", "motor", "controller", "sensors"}) {
-    Handle created = group(file, g);
-  }
-  for (const SeriesDataset& d : series_datasets(r)) {
-    const size_t slash = d.path.rfind('/');
-    const std::vector<hsize_t> dims(d.shape.begin(), d.shape.end());
-    if (slash == std::string::npos) {
-      dataset(file, d.path.c_str(), dims, d.values(), d.unit);
-      continue;
-    }
-    const std::string dir = d.path.substr(0, slash);
-    if (!exists(file, dir)) {
-      Handle created = group(file, dir.c_str());
-    }
-    Handle parent(H5Gopen2(file, dir.c_str(), H5P_DEFAULT), H5Gclose, "opening " + dir);
-    dataset(parent.get(), d.path.substr(slash + 1).c_str(), dims, d.values(), d.unit);
-  }
-  write_events(file, r.events);
-  {
-    Handle g = group(file, "solver");
-    const SolverCounters& k = r.counters;
-    number_attribute(g.get(), "steps", static_cast<long long>(k.steps));
-    number_attribute(g.get(), "residual_evals", static_cast<long long>(k.residual_evals));
-    number_attribute(g.get(), "jacobian_evals", static_cast<long long>(k.jacobian_evals));
-    number_attribute(g.get(), "nonlinear_iters", static_cast<long long>(k.nonlinear_iters));
-    number_attribute(g.get(), "nonlinear_conv_fails", static_cast<long long>(k.nonlinear_conv_fails));
-    number_attribute(g.get(), "error_test_fails", static_cast<long long>(k.error_test_fails));
-    number_attribute(g.get(), "linear_setups", static_cast<long long>(k.linear_setups));
-    number_attribute(g.get(), "root_evals", static_cast<long long>(k.root_evals));
-    number_attribute(g.get(), "reinits", static_cast<long long>(k.reinits));
-    number_attribute(g.get(), "wall_time_s", r.wall_time_s);
-    string_attribute(g.get(), "units", "counts; wall_time_s in s");
-  }
+void write_solver(hid_t loc, const SolverCounters& k, double wall_time_s) {
+  Handle g = group(loc, "solver");
+  number_attribute(g.get(), "steps", static_cast<long long>(k.steps));
+  number_attribute(g.get(), "residual_evals", static_cast<long long>(k.residual_evals));
+  number_attribute(g.get(), "jacobian_evals", static_cast<long long>(k.jacobian_evals));
+  number_attribute(g.get(), "nonlinear_iters", static_cast<long long>(k.nonlinear_iters));
+  number_attribute(g.get(), "nonlinear_conv_fails", static_cast<long long>(k.nonlinear_conv_fails));
+  number_attribute(g.get(), "error_test_fails", static_cast<long long>(k.error_test_fails));
+  number_attribute(g.get(), "linear_setups", static_cast<long long>(k.linear_setups));
+  number_attribute(g.get(), "root_evals", static_cast<long long>(k.root_evals));
+  number_attribute(g.get(), "reinits", static_cast<long long>(k.reinits));
+  number_attribute(g.get(), "wall_time_s", wall_time_s);
+  string_attribute(g.get(), "units", "counts; wall_time_s in s");
 }
 
 }  // namespace
 
-std::vector<SeriesDataset> series_datasets(const RunResult& r) {
-  const TimeSeries& s = r.series;
+/// The time series of a run under an HDF5 location, appended block by block
+/// (series_datasets of each block, in its order and under its names).
+struct SeriesLayout {
+  explicit SeriesLayout(hid_t loc) : loc(loc) {}
+
+  void append(const TimeSeries& block) {
+    const std::vector<SeriesDataset> v = series_datasets(block);
+    if (datasets.empty()) create(v);
+    if (v.size() != datasets.size()) throw RunError("HDF5: a block of the time series has other datasets");
+    for (size_t i = 0; i < v.size(); ++i) {
+      const std::vector<hsize_t> dims(v[i].shape.begin(), v[i].shape.end());
+      datasets[i]->append(dims, v[i].values());
+    }
+  }
+
+  void create(const std::vector<SeriesDataset>& v) {
+    // Groups first, in the order a reader expects them, then every series.
+    for (const char* g : {"platform", "target", "tether", "invariants", "drum", "motor", "controller", "sensors"}) {
+      Handle created = group(loc, g);
+    }
+    for (const SeriesDataset& d : v) {
+      const std::vector<hsize_t> row(d.shape.begin() + 1, d.shape.end());
+      // The padded per-bead and per-segment slots a tether does not use hold NaN.
+      const double fill = row.empty() ? 0.0 : std::numeric_limits<double>::quiet_NaN();
+      const size_t slash = d.path.rfind('/');
+      if (slash == std::string::npos) {
+        datasets.push_back(std::make_unique<GrowingDataset>(loc, d.path.c_str(), row, d.shape[0], d.unit, fill));
+        continue;
+      }
+      const std::string dir = d.path.substr(0, slash);
+      if (!exists(loc, dir)) {
+        Handle created = group(loc, dir.c_str());
+      }
+      Handle parent(H5Gopen2(loc, dir.c_str(), H5P_DEFAULT), H5Gclose, "opening " + dir);
+      datasets.push_back(std::make_unique<GrowingDataset>(parent.get(), d.path.substr(slash + 1).c_str(), row,
+                                                          d.shape[0], d.unit, fill));
+    }
+  }
+
+  hid_t loc;
+  std::vector<std::unique_ptr<GrowingDataset>> datasets;
+};
+
+namespace {
+
+/// Everything of a run file but its time series.
+void write_summary(hid_t loc, const Case& c, const RunResult& r) {
+  string_attribute(loc, "tethersim_version", version());
+  string_attribute(loc, "case", c.toml);
+  string_attribute(loc, "case_name", c.name);
+  string_attribute(loc, "end_reason", end_reason_name(r.end_reason));
+  number_attribute(loc, "segments", static_cast<long long>(r.segments));
+  write_events(loc, r.events);
+  write_solver(loc, r.counters, r.wall_time_s);
+}
+
+}  // namespace
+
+std::vector<SeriesDataset> series_datasets(const RunResult& r) { return series_datasets(r.series); }
+
+std::vector<SeriesDataset> series_datasets(const TimeSeries& s) {
   const size_t nt = s.samples();
   std::vector<SeriesDataset> v;
   auto view = [&](const char* path, std::vector<size_t> shape, const std::vector<double>& data, const char* unit) {
@@ -132,10 +165,36 @@ std::vector<SeriesDataset> series_datasets(const RunResult& r) {
   return v;
 }
 
-void write_run_group(long long loc, const Case& c, const RunResult& r) { write_contents(static_cast<hid_t>(loc), c, r); }
+void write_run_group(long long loc, const Case& c, const RunResult& r) {
+  SeriesLayout series(static_cast<hid_t>(loc));
+  series.append(r.series);
+  write_summary(static_cast<hid_t>(loc), c, r);
+}
+
+struct RunFileWriter::Impl {
+  Impl(std::string p, const std::atomic<bool>* c) : path(std::move(p)), cancel(c), series(file.get()) {}
+  std::string path;
+  const std::atomic<bool>* cancel;
+  h5::CoreFile file;
+  SeriesLayout series;
+};
+
+RunFileWriter::RunFileWriter(std::string path, const std::atomic<bool>* cancel)
+    : impl_(std::make_unique<Impl>(std::move(path), cancel)) {}
+
+RunFileWriter::~RunFileWriter() = default;
+
+void RunFileWriter::append(const TimeSeries& block) { impl_->series.append(block); }
+
+void RunFileWriter::finish(const Case& c, const RunResult& r) {
+  if (r.series.samples() > 0) impl_->series.append(r.series);
+  write_summary(impl_->file.get(), c, r);
+  impl_->file.commit(impl_->path, impl_->cancel);
+}
 
 void write_run_file(const std::string& path, const Case& c, const RunResult& r, const std::atomic<bool>* cancel) {
-  h5::write_atomically(path, cancel, [&](hid_t file) { write_contents(file, c, r); });
+  RunFileWriter w(path, cancel);
+  w.finish(c, r);
 }
 
 void write_bode_file(const std::string& path, const Case& c, const std::vector<std::vector<Rational>>& W,

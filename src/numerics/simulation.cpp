@@ -351,6 +351,7 @@ class Run {
   bool final_on_grid_ = false;
   bool stop_ = false;
   double stored_values_ = 0.0;
+  double block_values_ = 0.0;  ///< values stored since the last block went to the series sink
   std::vector<double> buf_;
   std::vector<double> ys_, yps_;  ///< state(): y and y' of the DAE
   int holds_in_epoch_ = 0;        ///< sample instants since the held voltage's response was re-based
@@ -463,6 +464,12 @@ void Run::sample(double t, const double* y) {
                    " segments): raise simulation.output_dt or run without -o");
   stored_values_ += values;
   record_sample(*st_.plant, t, y, st_.ds, L_dep0_, result_.series);
+  block_values_ += values;
+  if (opt_.series_sink && block_values_ >= opt_.series_block_values) {
+    opt_.series_sink->append(result_.series);
+    result_.series.clear_samples();
+    block_values_ = 0.0;
+  }
 }
 
 void Run::start() {
@@ -739,6 +746,16 @@ void located(Run& run, Steps steps) {
 }
 
 }  // namespace
+
+void TimeSeries::clear_samples() {
+  for (std::vector<double>* v :
+       {&time, &platform_position, &platform_velocity, &platform_mass, &target_position, &target_velocity,
+        &tension_drum, &tension_target, &deployed_length, &drum_angle, &drum_rate, &motor_current, &motor_voltage,
+        &tension_ref, &delta_v, &measured_tension, &measured_delta_v, &measured_paid_out, &node_position,
+        &node_velocity, &node_mass, &segment_rest_length, &segment_tension, &total_mass, &momentum})
+    v->clear();
+  segment_count.clear();
+}
 
 std::vector<double> TimeSeries::padded(const std::vector<double>& ragged, int width, int comps,
                                        int offset_per_sample) const {

@@ -9,6 +9,7 @@
 
 #include <filesystem>
 #include <cmath>
+#include <cstring>
 #include <set>
 
 #include "support/test_cases.hpp"
@@ -136,6 +137,71 @@ TEST(RunWriter, BadOutputPathIsInputError) {
   EXPECT_THROW(check_output_path(temp_dir().string()), InputError);
   EXPECT_THROW(check_output_path(""), InputError);
   EXPECT_NO_THROW(check_output_path((temp_dir() / "ok.h5").string()));
+}
+
+// The run file written as the run goes (RunFileWriter as the series sink,
+// blocks of 5 000 values: 10 blocks here, with beads released between them
+// so the padded per-bead datasets widen) holds, dataset for dataset and bit
+// for bit, what the writer stores from the whole in-memory series.
+TEST(RunWriter, StreamedInBlocksEqualsTheWholeSeries) {
+  const Case c = read_case(testing::source_path("cases/paper_closed_loop.toml"),
+                           {"tether.segments=50", "simulation.t_end=12", "simulation.output_dt=0.1"});
+  const fs::path whole = temp_dir() / "whole.h5", streamed = temp_dir() / "streamed.h5";
+  const RunResult r = simulate(c);
+  ASSERT_GT(r.series.segments, 50) << "the case must release beads";
+  write_run_file(whole.string(), c, r);
+  RunOptions opt;
+  opt.series_block_values = 5000.0;
+  RunFileWriter writer(streamed.string());
+  opt.series_sink = &writer;
+  const RunResult rs = simulate(c, opt);
+  EXPECT_LT(rs.series.samples(), r.series.samples()) << "blocks went to the sink";
+  writer.finish(c, rs);
+  const hid_t a = H5Fopen(whole.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  const hid_t b = H5Fopen(streamed.string().c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(a, 0);
+  ASSERT_GE(b, 0);
+  std::vector<std::string> names_a, names_b;
+  H5Ovisit(a, H5_INDEX_NAME, H5_ITER_NATIVE, collect, &names_a);
+  H5Ovisit(b, H5_INDEX_NAME, H5_ITER_NATIVE, collect, &names_b);
+  EXPECT_EQ(names_a, names_b);
+  for (const std::string& n : names_a) {
+    if (n == "events") continue;  // a compound table, not doubles
+    const hid_t da = H5Dopen2(a, n.c_str(), H5P_DEFAULT), db = H5Dopen2(b, n.c_str(), H5P_DEFAULT);
+    const hid_t sa = H5Dget_space(da), sb = H5Dget_space(db);
+    std::vector<hsize_t> dims_a(static_cast<size_t>(H5Sget_simple_extent_ndims(sa))),
+        dims_b(static_cast<size_t>(H5Sget_simple_extent_ndims(sb)));
+    H5Sget_simple_extent_dims(sa, dims_a.data(), nullptr);
+    H5Sget_simple_extent_dims(sb, dims_b.data(), nullptr);
+    EXPECT_EQ(dims_a, dims_b) << n;
+    H5Sclose(sa);
+    H5Sclose(sb);
+    H5Dclose(da);
+    H5Dclose(db);
+    const std::vector<double> va = read_doubles(a, n.c_str()), vb = read_doubles(b, n.c_str());
+    ASSERT_EQ(va.size(), vb.size()) << n;
+    EXPECT_EQ(std::memcmp(va.data(), vb.data(), va.size() * sizeof(double)), 0) << n << " differs";
+    const hid_t units_of = H5Dopen2(b, n.c_str(), H5P_DEFAULT);
+    EXPECT_FALSE(read_string_attr(units_of, "units").empty()) << n;
+    H5Dclose(units_of);
+  }
+  H5Fclose(a);
+  H5Fclose(b);
+}
+
+TEST(RunWriter, AWriterDestroyedBeforeFinishLeavesNoFile) {
+  const fs::path out = temp_dir() / "abandoned.h5";
+  fs::remove(out);
+  {
+    RunOptions opt;
+    opt.series_block_values = 100.0;
+    RunFileWriter writer(out.string());
+    opt.series_sink = &writer;
+    simulate(testing::table1_case({}, 2.0), opt);
+  }
+  EXPECT_FALSE(fs::exists(out));
+  for (const auto& e : fs::directory_iterator(out.parent_path()))
+    EXPECT_EQ(e.path().filename().string().find("abandoned"), std::string::npos) << e.path();
 }
 
 }  // namespace

@@ -8,6 +8,7 @@
 /// file at the output path, and an existing file is replaced only by a
 /// complete one.
 #include <atomic>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,30 @@ struct SeriesDataset {
   const std::vector<double>& values() const { return view ? *view : owned; }
 };
 std::vector<SeriesDataset> series_datasets(const RunResult& r);
+std::vector<SeriesDataset> series_datasets(const TimeSeries& s);
+
+/// The run file, written as the run goes: simulate() hands it the stored
+/// time series in blocks (RunOptions::series_sink), and finish() adds the
+/// events, the solver's counters and the summary and puts the file in place
+/// (README, "HDF5 run file"). The file is built in memory and renamed into
+/// place only when complete; a writer destroyed before finish() leaves no
+/// file and the path as it was. Memory: the compressed file and one block.
+class RunFileWriter final : public SeriesSink {
+ public:
+  explicit RunFileWriter(std::string path, const std::atomic<bool>* cancel = nullptr);
+  ~RunFileWriter() override;
+  RunFileWriter(const RunFileWriter&) = delete;
+  RunFileWriter& operator=(const RunFileWriter&) = delete;
+  void append(const TimeSeries& block) override;
+  /// Appends what is left in r.series, writes the rest of the file and
+  /// renames it into place; throws RunError on any HDF5 or file-system failure,
+  /// and when `cancel` is set and true before the rename.
+  void finish(const Case& c, const RunResult& r);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 /// Writes the run file; throws RunError on any HDF5 or file-system failure,
 /// and when `cancel` is set and true before the file is renamed into place.

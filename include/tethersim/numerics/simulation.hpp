@@ -61,6 +61,8 @@ struct TimeSeries {
   /// Ragged per-sample data padded with NaN to (nt, width, comps).
   std::vector<double> padded(const std::vector<double>& ragged, int width, int comps, int offset_per_sample) const;
   size_t samples() const { return time.size(); }
+  /// Drops every sample; beads and segments (the largest counts) stay.
+  void clear_samples();
 };
 
 /// What happened at an event; the names (event_kind_name) are the /events table's.
@@ -126,6 +128,19 @@ struct RunResult {
   double wall_time_s = 0.0;
 };
 
+/// Takes the stored time series in blocks as a run produces them
+/// (RunOptions::series_sink), so a long run's series never sit whole in memory.
+class SeriesSink {
+ public:
+  virtual ~SeriesSink() = default;
+  /// The samples since the last block, in order (beads and segments hold the
+  /// largest counts so far). Throws to stop the run.
+  virtual void append(const TimeSeries& block) = 0;
+};
+
+/// Stored values after which a block goes to the series sink: 8 MiB.
+inline constexpr double kSinkBlockValues = 1 << 20;
+
 struct RunOptions {
   /// Called after each internal step with (t, t_end); may be empty.
   std::function<void(double, double)> progress;
@@ -135,6 +150,12 @@ struct RunOptions {
   /// Most values the stored time series may hold; checked as each sample is
   /// stored (pay-out can multiply the segments a run started with).
   double max_output_values = kMaxOutputValues;
+  /// When set (with store_series), the series go here in blocks of about
+  /// kSinkBlockValues values and the result's series holds only the samples
+  /// after the last block.
+  SeriesSink* series_sink = nullptr;
+  /// Stored values per block handed to series_sink.
+  double series_block_values = kSinkBlockValues;
 };
 
 /// Runs the case to t_end or to a terminating event. Throws RunError when
