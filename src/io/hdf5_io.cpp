@@ -299,16 +299,15 @@ CoreFile::~CoreFile() = default;
 hid_t CoreFile::get() const { return file_->get(); }
 
 void CoreFile::commit(const std::string& path, const std::atomic<bool>* cancel) {
-  std::vector<char> image;
-  {
-    check(H5Fflush(file_->get(), H5F_SCOPE_GLOBAL), "H5Fflush");
-    const ssize_t n = H5Fget_file_image(file_->get(), nullptr, 0);
-    if (n < 0) throw RunError("HDF5: H5Fget_file_image failed");
-    image.resize(static_cast<size_t>(n));
-    if (H5Fget_file_image(file_->get(), image.data(), image.size()) != n)
-      throw RunError("HDF5: H5Fget_file_image failed");
-    file_->close();
-  }
+  // The image is written from the core driver's own buffer (its VFD handle is
+  // that buffer), not from a copy: a run file costs its size in memory once.
+  check(H5Fflush(file_->get(), H5F_SCOPE_GLOBAL), "H5Fflush");
+  const ssize_t n = H5Fget_file_image(file_->get(), nullptr, 0);
+  if (n < 0) throw RunError("HDF5: H5Fget_file_image failed");
+  void* handle = nullptr;
+  check(H5Fget_vfd_handle(file_->get(), H5P_DEFAULT, &handle), "H5Fget_vfd_handle");
+  const char* image = handle ? *static_cast<const char* const*>(handle) : nullptr;
+  if (!image && n > 0) throw RunError("HDF5: the in-memory file has no buffer");
   const fs::path target(path);
   TempFile tmp;
   std::string tmpl = temp_template(target);
@@ -322,7 +321,8 @@ void CoreFile::commit(const std::string& path, const std::atomic<bool>* cancel) 
   // mkstemp creates the file 0600; give it the mode a plain create would.
   ::fchmod(tmp.fd, 0666 & ~process_umask());
   const std::string what = "'" + printable(tmp.path) + "' for '" + printable(path) + "'";
-  write_all(tmp.fd, image.data(), image.size(), what);
+  write_all(tmp.fd, image, static_cast<size_t>(n), what);
+  file_->close();
   if (::fsync(tmp.fd) != 0) throw RunError("writing " + what + ": " + std::strerror(errno));
   const int fd = tmp.fd;
   tmp.fd = -1;

@@ -138,8 +138,11 @@ class SeriesSink {
   virtual void append(const TimeSeries& block) = 0;
 };
 
-/// Stored values after which a block goes to the series sink: 8 MiB.
-inline constexpr double kSinkBlockValues = 1 << 20;
+/// Stored values after which a block goes to the series sink: 4 MiB of
+/// doubles. The block and its padded copies are what a streamed run holds
+/// beyond the file's compressed image (N = 6400 release: 110 MB at 4 MiB,
+/// 114 MB at 8 MiB, for a 32 MB file and 62 MB of solver).
+inline constexpr double kSinkBlockValues = 1 << 19;
 
 struct RunOptions {
   /// Called after each internal step with (t, t_end); may be empty.
