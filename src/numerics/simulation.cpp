@@ -334,6 +334,8 @@ class Run {
   SolverCounters counters() const;
   /// The DAE's state y = y_r + u(t) and y' at IDA's current time, in ys_ and yps_.
   double* state();
+  /// Whether the held voltage's response is to be taken out of IDA's state.
+  bool hold_wanted() const { return st_.plant->sampled_control() && so_.hold_response; }
 
   const Case& c_;
   const RunOptions& opt_;
@@ -430,7 +432,7 @@ bool Run::break_overloaded(double t, const double* y, DiscreteState& ds, const P
 void Run::start_stage(Stage& s, double t, const std::vector<double>& y, const std::vector<double>& yp,
                       bool yp_consistent) {
   // Sampled control: the held voltage's response is taken out of IDA's state.
-  if (s.plant->sampled_control() && so_.hold_response)
+  if (s.plant->sampled_control() && so_.hold_response)  // hold_wanted(), for s
     s.hold.start(*s.plant, t, y.data(), yp.data(), s.ds);
   else
     s.hold.clear();
@@ -651,7 +653,7 @@ void Run::restart_after_switch(double t) {
   // IDA estimates the first step itself: a fast mode (the armature's
   // L/r = 0.13 ms) can need a far smaller step than the one before the event.
   // A new epoch of the held voltage's response: u(t) = 0, so y_r = y.
-  if (st_.hold.active()) st_.hold.start(plant, t, y, yp, ds);
+  if (hold_wanted()) st_.hold.start(plant, t, y, yp, ds);
   ida.restart(t, y, yp);
   ida.set_stop_time(stop_time());
   observe(t, y);
@@ -663,12 +665,14 @@ void Run::new_hold(double t) {
   // so IDA goes on without re-initialisation.
   const double U_old = st_.ds.held_voltage;
   sampler_->sample(*st_.plant, state(), st_.ds);
-  if (st_.hold.active() && ++holds_in_epoch_ >= kHoldsPerEpoch) {
+  if (hold_wanted() && ++holds_in_epoch_ >= kHoldsPerEpoch) {
     // Re-base: y_r = y and a fresh linearisation, before the new voltage
-    // (y' in yps_ belongs to U_old, which is the epoch's U_0).
+    // (y' in yps_ belongs to U_old, which is the epoch's U_0). A block that
+    // had no usable linearisation (HoldResponse::start) is tried again here.
     holds_in_epoch_ = 0;
+    const bool was_active = st_.hold.active();
     st_.hold.start(*st_.plant, t, ys_.data(), yps_.data(), st_.ds, U_old);
-    st_.ida->restart(t, ys_.data(), yps_.data());
+    if (was_active || st_.hold.active()) st_.ida->restart(t, ys_.data(), yps_.data());
   }
   st_.hold.hold(t, st_.ds.held_voltage);
   st_.ida->set_stop_time(stop_time());
