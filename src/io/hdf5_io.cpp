@@ -55,6 +55,16 @@ Handle group(hid_t parent, const char* name) {
 }
 
 /// A double dataset of shape dims with its units attribute.
+namespace {
+
+/// Rows of a chunk: at most 64 Ki values (512 KiB of doubles) and no more
+/// than `rows`, since a chunk is allocated and compressed whole.
+hsize_t chunk_rows(hsize_t rows, hsize_t values_per_row) {
+  return std::max<hsize_t>(1, std::min<hsize_t>(rows, (1u << 16) / std::max<hsize_t>(1, values_per_row)));
+}
+
+}  // namespace
+
 void dataset(hid_t parent, const char* name, const std::vector<hsize_t>& dims, const std::vector<double>& data,
              const std::string& units) {
   hsize_t n = 1;
@@ -64,7 +74,7 @@ void dataset(hid_t parent, const char* name, const std::vector<hsize_t>& dims, c
   Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "H5Pcreate");
   if (n > 4096 && dims[0] > 1) {
     std::vector<hsize_t> chunk = dims;
-    chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(dims[0], (1u << 16) / std::max<hsize_t>(1, n / dims[0])));
+    chunk[0] = chunk_rows(dims[0], n / dims[0]);
     check(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()), "H5Pset_chunk");
     check(H5Pset_deflate(dcpl.get(), 4), "H5Pset_deflate");
   }
@@ -348,10 +358,8 @@ GrowingDataset::GrowingDataset(hid_t parent, const char* name, const std::vector
   const std::vector<hsize_t> maxdims(dims_.size(), H5S_UNLIMITED);
   hsize_t row = 1;
   for (hsize_t d : row_shape) row *= std::max<hsize_t>(1, d);
-  // At most 64 Ki values per chunk, as the fixed-size datasets, and no more
-  // rows than a block brings: a chunk is allocated and compressed whole.
   std::vector<hsize_t> chunk(dims_.size());
-  chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(std::max<hsize_t>(1, rows_hint), (1u << 16) / row));
+  chunk[0] = chunk_rows(rows_hint, row);
   for (size_t i = 1; i < dims_.size(); ++i) chunk[i] = std::max<hsize_t>(1, dims_[i]);
   hsize_t chunk_values = 1;
   for (hsize_t d : chunk) chunk_values *= d;

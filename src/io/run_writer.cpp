@@ -4,6 +4,7 @@
 #include <complex>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <cstring>
 #include <vector>
 
@@ -60,8 +61,6 @@ void write_solver(hid_t loc, const SolverCounters& k, double wall_time_s) {
   string_attribute(g.get(), "units", "counts; wall_time_s in s");
 }
 
-}  // namespace
-
 /// The time series of a run under an HDF5 location, appended block by block
 /// (series_datasets of each block, in its order and under its names).
 struct SeriesLayout {
@@ -87,16 +86,16 @@ struct SeriesLayout {
       // The padded per-bead and per-segment slots a tether does not use hold NaN.
       const double fill = row.empty() ? 0.0 : std::numeric_limits<double>::quiet_NaN();
       const size_t slash = d.path.rfind('/');
-      if (slash == std::string::npos) {
-        datasets.push_back(std::make_unique<GrowingDataset>(loc, d.path.c_str(), row, d.shape[0], d.unit, fill));
-        continue;
+      std::optional<Handle> parent;  // the dataset's group, when it is not loc
+      if (slash != std::string::npos) {
+        const std::string dir = d.path.substr(0, slash);
+        if (!exists(loc, dir)) {
+          Handle created = group(loc, dir.c_str());
+        }
+        parent.emplace(H5Gopen2(loc, dir.c_str(), H5P_DEFAULT), H5Gclose, "opening " + dir);
       }
-      const std::string dir = d.path.substr(0, slash);
-      if (!exists(loc, dir)) {
-        Handle created = group(loc, dir.c_str());
-      }
-      Handle parent(H5Gopen2(loc, dir.c_str(), H5P_DEFAULT), H5Gclose, "opening " + dir);
-      datasets.push_back(std::make_unique<GrowingDataset>(parent.get(), d.path.substr(slash + 1).c_str(), row,
+      const std::string name = slash == std::string::npos ? d.path : d.path.substr(slash + 1);
+      datasets.push_back(std::make_unique<GrowingDataset>(parent ? parent->get() : loc, name.c_str(), row,
                                                           d.shape[0], d.unit, fill));
     }
   }
@@ -104,8 +103,6 @@ struct SeriesLayout {
   hid_t loc;
   std::vector<std::unique_ptr<GrowingDataset>> datasets;
 };
-
-namespace {
 
 /// Everything of a run file but its time series.
 void write_summary(hid_t loc, const Case& c, const RunResult& r) {

@@ -9,11 +9,24 @@ namespace {
 inline sunindextype length(N_Vector v) { return NV_LENGTH_S(v); }
 inline realtype* data(N_Vector v) { return NV_DATA_S(v); }
 
-// z = f(x_i, y_i) element by element. IDA mostly works in place (z is x or
-// y); the aliased operand is then read through z, so the compiler's
-// run-time overlap check passes and the loop is vectorised.
+// z = f(x_i) element by element; in place (z is x) x is read through z, so
+// the compiler's run-time overlap check passes and the loop is vectorised.
 template <typename F>
-void elementwise(N_Vector x, N_Vector y, N_Vector z, F f) {
+void unary(N_Vector x, N_Vector z, F f) {
+  const sunindextype n = length(x);
+  realtype* zd = data(z);
+  if (z == x) {
+    for (sunindextype i = 0; i < n; ++i) zd[i] = f(zd[i]);
+  } else {
+    const realtype* xd = data(x);
+    for (sunindextype i = 0; i < n; ++i) zd[i] = f(xd[i]);
+  }
+}
+
+// z = f(x_i, y_i) element by element. IDA mostly works in place (z is x or
+// y); the aliased operand is then read through z, as in unary().
+template <typename F>
+void binary(N_Vector x, N_Vector y, N_Vector z, F f) {
   const sunindextype n = length(x);
   realtype* zd = data(z);
   if (z == x && z == y) {
@@ -37,62 +50,38 @@ void elementwise(N_Vector x, N_Vector y, N_Vector z, F f) {
 void linear_sum(realtype a, N_Vector x, realtype b, N_Vector y, N_Vector z) {
   const bool unit = a == 1.0 || a == -1.0 || b == 1.0 || b == -1.0;
   if (!unit && a == b) {
-    elementwise(x, y, z, [a](realtype u, realtype v) { return a * (u + v); });
+    binary(x, y, z, [a](realtype u, realtype v) { return a * (u + v); });
   } else if (!unit && a == -b) {
-    elementwise(x, y, z, [a](realtype u, realtype v) { return a * (u - v); });
+    binary(x, y, z, [a](realtype u, realtype v) { return a * (u - v); });
   } else {
-    elementwise(x, y, z, [a, b](realtype u, realtype v) { return a * u + b * v; });
+    binary(x, y, z, [a, b](realtype u, realtype v) { return a * u + b * v; });
   }
 }
 
 void scale(realtype c, N_Vector x, N_Vector z) {
-  const sunindextype n = length(x);
-  realtype* zd = data(z);
-  if (z == x) {
-    for (sunindextype i = 0; i < n; ++i) zd[i] = c * zd[i];
-  } else {
-    const realtype* xd = data(x);
-    for (sunindextype i = 0; i < n; ++i) zd[i] = c * xd[i];
-  }
+  unary(x, z, [c](realtype u) { return c * u; });
 }
 
-void constant(realtype c, N_Vector z) {
-  std::fill(data(z), data(z) + length(z), c);
-}
+void constant(realtype c, N_Vector z) { std::fill(data(z), data(z) + length(z), c); }
 
 void product(N_Vector x, N_Vector y, N_Vector z) {
-  const sunindextype n = length(x);
-  const realtype *xd = data(x), *yd = data(y);
-  realtype* zd = data(z);
-  for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] * yd[i];
+  binary(x, y, z, [](realtype u, realtype v) { return u * v; });
 }
 
 void quotient(N_Vector x, N_Vector y, N_Vector z) {
-  const sunindextype n = length(x);
-  const realtype *xd = data(x), *yd = data(y);
-  realtype* zd = data(z);
-  for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] / yd[i];
+  binary(x, y, z, [](realtype u, realtype v) { return u / v; });
 }
 
 void absolute(N_Vector x, N_Vector z) {
-  const sunindextype n = length(x);
-  const realtype* xd = data(x);
-  realtype* zd = data(z);
-  for (sunindextype i = 0; i < n; ++i) zd[i] = std::abs(xd[i]);
+  unary(x, z, [](realtype u) { return std::abs(u); });
 }
 
 void inverse(N_Vector x, N_Vector z) {
-  const sunindextype n = length(x);
-  const realtype* xd = data(x);
-  realtype* zd = data(z);
-  for (sunindextype i = 0; i < n; ++i) zd[i] = 1.0 / xd[i];
+  unary(x, z, [](realtype u) { return 1.0 / u; });
 }
 
 void add_constant(N_Vector x, realtype b, N_Vector z) {
-  const sunindextype n = length(x);
-  const realtype* xd = data(x);
-  realtype* zd = data(z);
-  for (sunindextype i = 0; i < n; ++i) zd[i] = xd[i] + b;
+  unary(x, z, [b](realtype u) { return u + b; });
 }
 
 // Sum of (x_i w_i)^2 in index order: a reduction the compiler may not

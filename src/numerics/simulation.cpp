@@ -332,8 +332,9 @@ class Run {
     return k > n_out_ || (k == n_out_ && final_on_grid_) ? so_.t_end : static_cast<double>(k) * so_.output_dt;
   }
   SolverCounters counters() const;
-  /// The DAE's state y = y_r + u(t) and y' at IDA's current time, in ys_ and yps_.
-  double* state();
+  /// The DAE's state y = y_r + u(t) at IDA's current time, in ys_; with
+  /// `rates`, also y' in yps_ (otherwise yps_ only has the state's size).
+  double* state(bool rates = false);
   /// Whether the held voltage's response is to be taken out of IDA's state.
   bool hold_wanted() const { return st_.plant->sampled_control() && so_.hold_response; }
 
@@ -359,12 +360,15 @@ class Run {
   int holds_in_epoch_ = 0;        ///< sample instants since the held voltage's response was re-based
 };
 
-double* Run::state() {
+double* Run::state(bool rates) {
   const IdaIntegrator& ida = *st_.ida;
   const size_t n = static_cast<size_t>(st_.plant->size());
   ys_.assign(ida.y(), ida.y() + n);
-  yps_.assign(ida.yp(), ida.yp() + n);
-  st_.hold.add(ida.t(), ys_.data(), yps_.data());
+  if (rates)
+    yps_.assign(ida.yp(), ida.yp() + n);
+  else
+    yps_.resize(n);
+  st_.hold.add(ida.t(), ys_.data(), rates ? yps_.data() : nullptr);
   return ys_.data();
 }
 
@@ -630,7 +634,7 @@ void Run::restart_after_switch(double t) {
   // Every switch restarts IDA from consistent derivatives: even where the
   // residual stays continuous (slack at zero force), the BDF history would
   // carry the old mode's curvature past the switch.
-  // From the state handle_roots left in ys_.
+  // From the state handle_roots left in ys_; y' is computed here, into yps_.
   IdaIntegrator& ida = *st_.ida;
   const Plant& plant = *st_.plant;
   DiscreteState& ds = st_.ds;
@@ -664,7 +668,7 @@ void Run::new_hold(double t) {
   // voltage enters through u(t) (hold_response.hpp), which stays continuous,
   // so IDA goes on without re-initialisation.
   const double U_old = st_.ds.held_voltage;
-  sampler_->sample(*st_.plant, state(), st_.ds);
+  sampler_->sample(*st_.plant, state(true), st_.ds);
   if (hold_wanted() && ++holds_in_epoch_ >= kHoldsPerEpoch) {
     // Re-base: y_r = y and a fresh linearisation, before the new voltage
     // (y' in yps_ belongs to U_old, which is the epoch's U_0). A block that
