@@ -154,8 +154,8 @@ void cross_check(const Case& c, const Origins& o) {
          "t_end/output_dt = " + std::to_string(samples) + " samples exceeds the limit of " +
              std::to_string(static_cast<long long>(kMaxOutputSamples)));
   // The run checks again as pay-out adds segments.
-  const double values =
-      samples * stored_values_per_sample(m.tether.segments > 1, static_cast<int>(m.tether.segments));
+  const double values = expected_stored_values(c.solver.t_end, c.solver.output_dt, m.tether.segments > 1,
+                                               static_cast<int>(m.tether.segments));
   if (values > kMaxOutputValues)
     fail("simulation.output_dt",
          "the time series would hold " + std::to_string(values) + " values (limit " +

@@ -57,6 +57,11 @@ Handle group(hid_t parent, const char* name) {
 /// A double dataset of shape dims with its units attribute.
 namespace {
 
+/// zlib level of every chunked dataset: level 1 deflates the run files'
+/// doubles to within 1 % of level 4's size (32.03 against 31.76 MB for the
+/// N = 6400 release) in about half the time, 5 % of a short run's process.
+constexpr unsigned kDeflateLevel = 1;
+
 /// Rows of a chunk: at most 64 Ki values (512 KiB of doubles) and no more
 /// than `rows`, since a chunk is allocated and compressed whole.
 hsize_t chunk_rows(hsize_t rows, hsize_t values_per_row) {
@@ -76,7 +81,7 @@ void dataset(hid_t parent, const char* name, const std::vector<hsize_t>& dims, c
     std::vector<hsize_t> chunk = dims;
     chunk[0] = chunk_rows(dims[0], n / dims[0]);
     check(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()), "H5Pset_chunk");
-    check(H5Pset_deflate(dcpl.get(), 4), "H5Pset_deflate");
+    check(H5Pset_deflate(dcpl.get(), kDeflateLevel), "H5Pset_deflate");
   }
   Handle ds(H5Dcreate2(parent, name, H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
             H5Dclose, std::string("creating dataset ") + name);
@@ -293,11 +298,10 @@ struct TempFile {
 
 }  // namespace
 
-CoreFile::CoreFile() {
+CoreFile::CoreFile(size_t increment) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become exceptions, not stderr noise
-  constexpr size_t kIncrement = 4u << 20;       // the in-memory file grows 4 MiB at a time
   Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "H5Pcreate");
-  check(H5Pset_fapl_core(fapl.get(), kIncrement, 0), "H5Pset_fapl_core");
+  check(H5Pset_fapl_core(fapl.get(), increment, 0), "H5Pset_fapl_core");
   const std::string mem_name =
       "tethersim-" + std::to_string(::getpid()) + "-" + std::to_string(reinterpret_cast<uintptr_t>(this));
   file_ = std::make_unique<Handle>(H5Fcreate(mem_name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), H5Fclose,
@@ -366,7 +370,7 @@ GrowingDataset::GrowingDataset(hid_t parent, const char* name, const std::vector
   Handle space(H5Screate_simple(rank, dims_.data(), maxdims.data()), H5Sclose, "H5Screate_simple");
   Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "H5Pcreate");
   check(H5Pset_chunk(dcpl.get(), rank, chunk.data()), "H5Pset_chunk");
-  check(H5Pset_deflate(dcpl.get(), 4), "H5Pset_deflate");
+  check(H5Pset_deflate(dcpl.get(), kDeflateLevel), "H5Pset_deflate");
   check(H5Pset_fill_value(dcpl.get(), H5T_NATIVE_DOUBLE, &fill), "H5Pset_fill_value");
   // Rows arrive in order: a cache of two chunks holds the one being filled.
   Handle dapl(H5Pcreate(H5P_DATASET_ACCESS), H5Pclose, "H5Pcreate");

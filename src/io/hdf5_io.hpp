@@ -58,7 +58,9 @@ void string_dataset(hid_t parent, const char* name, const std::vector<std::strin
 /// fails to close at exit) and committed to its path in one piece.
 class CoreFile {
  public:
-  CoreFile();
+  static constexpr size_t kDefaultIncrement = 4u << 20;
+  /// `increment`: the bytes the in-memory image grows by (each is cleared).
+  explicit CoreFile(size_t increment = kDefaultIncrement);
   ~CoreFile();
   CoreFile(const CoreFile&) = delete;
   CoreFile& operator=(const CoreFile&) = delete;

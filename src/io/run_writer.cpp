@@ -1,5 +1,6 @@
 #include "tethersim/io/run_writer.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <limits>
@@ -169,15 +170,29 @@ void write_run_group(long long loc, const Case& c, const RunResult& r) {
 }
 
 struct RunFileWriter::Impl {
-  Impl(std::string p, const std::atomic<bool>* c) : path(std::move(p)), cancel(c), series(file.get()) {}
+  Impl(std::string p, const std::atomic<bool>* c, double expected_values)
+      : path(std::move(p)), cancel(c), file(increment(expected_values)), series(file.get()) {}
+
+  /// The core driver clears every byte it grows by: 4 MiB of page faults for
+  /// a file of a few hundred KiB is a tenth of a short run's process. The
+  /// image is allocated before the run (a large block, so it grows by
+  /// remapping rather than copying).
+  static size_t increment(double expected_values) {
+    constexpr size_t kMin = 64u << 10, kMax = h5::CoreFile::kDefaultIncrement;
+    constexpr double kDeflateRatio = 4.0;  // raw / compressed, 4-6 measured on run files
+    if (!(expected_values > 0.0)) return kMax;
+    const double want = std::min(expected_values * sizeof(double) / kDeflateRatio, static_cast<double>(kMax));
+    return std::clamp((static_cast<size_t>(want) + kMin - 1) / kMin * kMin, kMin, kMax);
+  }
+
   std::string path;
   const std::atomic<bool>* cancel;
   h5::CoreFile file;
   SeriesLayout series;
 };
 
-RunFileWriter::RunFileWriter(std::string path, const std::atomic<bool>* cancel)
-    : impl_(std::make_unique<Impl>(std::move(path), cancel)) {}
+RunFileWriter::RunFileWriter(std::string path, const std::atomic<bool>* cancel, double expected_values)
+    : impl_(std::make_unique<Impl>(std::move(path), cancel, expected_values)) {}
 
 RunFileWriter::~RunFileWriter() = default;
 

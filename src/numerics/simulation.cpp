@@ -505,6 +505,18 @@ void Run::start() {
   final_on_grid_ = std::abs(static_cast<double>(n_out_) * so_.output_dt - so_.t_end) <= kOutputTimeSlack * so_.output_dt;
   last_out_ = final_on_grid_ ? n_out_ : n_out_ + 1;
   result_.end_reason = EndReason::TEnd;
+  if (opt_.store_series) {
+    // The output grid's samples (events add a few), at most one block's or
+    // the cap's worth: the series then grow without copies, each page
+    // touched once.
+    const StateLayout& L = st_.plant->layout();
+    const double per_sample = stored_values_per_sample(st_.plant->massive(), L.segments());
+    const double cap = opt_.series_sink ? opt_.series_block_values : opt_.max_output_values;
+    const double grid = static_cast<double>(last_out_ + 1);
+    // A block is flushed by the sample that reaches its size: ceil + 1.
+    const double n = std::min(grid + grid / 16 + 16, std::ceil(cap / per_sample) + 1);
+    result_.series.reserve(static_cast<size_t>(std::max(n, 1.0)), L.beads(), L.segments());
+  }
   sample(0.0, state());
   observe(0.0, ys_.data());
 }
@@ -754,6 +766,24 @@ void located(Run& run, Steps steps) {
 }
 
 }  // namespace
+
+void TimeSeries::reserve(size_t n, int nb, int ns) {
+  for (std::vector<double>* v : {&time, &platform_mass, &tension_drum, &tension_target, &deployed_length, &drum_angle,
+                                 &drum_rate, &motor_current, &motor_voltage, &tension_ref, &delta_v, &measured_tension,
+                                 &measured_delta_v, &measured_paid_out, &total_mass})
+    v->reserve(n);
+  for (std::vector<double>* v :
+       {&platform_position, &platform_velocity, &target_position, &target_velocity, &momentum})
+    v->reserve(3 * n);
+  segment_count.reserve(n);
+  if (nb <= 0) return;
+  const size_t beads = static_cast<size_t>(nb), segs = static_cast<size_t>(ns);
+  node_position.reserve(3 * n * beads);
+  node_velocity.reserve(3 * n * beads);
+  node_mass.reserve(n * beads);
+  segment_rest_length.reserve(n * segs);
+  segment_tension.reserve(n * segs);
+}
 
 void TimeSeries::clear_samples() {
   for (std::vector<double>* v :

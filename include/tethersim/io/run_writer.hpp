@@ -48,7 +48,9 @@ std::vector<SeriesDataset> series_datasets(const TimeSeries& s);
 /// file and the path as it was. Memory: the compressed file and one block.
 class RunFileWriter final : public SeriesSink {
  public:
-  explicit RunFileWriter(std::string path, const std::atomic<bool>* cancel = nullptr);
+  /// `expected_values`: the values the series are expected to hold
+  /// (expected_stored_values; 0 when unknown), which sizes the in-memory image's growth.
+  explicit RunFileWriter(std::string path, const std::atomic<bool>* cancel = nullptr, double expected_values = 0.0);
   ~RunFileWriter() override;
   RunFileWriter(const RunFileWriter&) = delete;
   RunFileWriter& operator=(const RunFileWriter&) = delete;

@@ -25,6 +25,11 @@ inline double stored_values_per_sample(bool lumped, int segments) {
   return 31.0 + (lumped ? 7.0 * (segments - 1) + 2.0 * segments : 0.0);
 }
 
+/// Values the output grid's samples hold at the initial segment count.
+inline double expected_stored_values(double t_end, double output_dt, bool lumped, int segments) {
+  return (t_end / output_dt + 1.0) * stored_values_per_sample(lumped, segments);
+}
+
 
 /// Stored time series (row-major; nt samples). Node and segment data are
 /// ragged where beads are activated at the drum: sample i holds
@@ -61,6 +66,8 @@ struct TimeSeries {
   /// Ragged per-sample data padded with NaN to (nt, width, comps).
   std::vector<double> padded(const std::vector<double>& ragged, int width, int comps, int offset_per_sample) const;
   size_t samples() const { return time.size(); }
+  /// Room for n samples of nb beads and ns segments without reallocation.
+  void reserve(size_t n, int nb, int ns);
   /// Drops every sample; beads and segments (the largest counts) stay.
   void clear_samples();
 };
