@@ -5,13 +5,36 @@ cases/mc_controllers_nominal.toml): a figure with the probability of losing
 the capture per variant and model (95 % Wilson intervals) and the kept run
 0's target-end tension per variant, and a Markdown table on stdout.
 
-usage: /usr/bin/python3 scripts/plot_controllers.py FAULTS.h5 [NOMINAL.h5] -o OUT.png
+A run is causal: the same draws run to a shorter t_end lose the capture
+exactly when their loss (first slack after capture, collision or rupture)
+came by then. The third panel and --horizons use that to show P(lost) as a
+function of the horizon T <= t_end, and the loss whose slack began before
+delta v settled (the capture's course, not its end) with its paired test.
+
+usage: /usr/bin/python3 scripts/plot_controllers.py FAULTS.h5 [NOMINAL.h5] -o OUT.png [--horizons 20,25,30]
 """
 import argparse
 import sys
 
 import h5py
 import numpy as np
+
+
+def wilson(k, n, z=1.959963984540054):
+    """Wilson score interval of k successes in n (as the campaign's statistics)."""
+    p = k / n
+    c = (p + z * z / (2 * n)) / (1 + z * z / n)
+    h = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return p, 0.0 if k == 0 else max(0.0, c - h), 1.0 if k == n else min(1.0, c + h)
+
+
+def mcnemar_exact(a, b):
+    """Two-sided exact McNemar p of paired boolean outcomes a, b."""
+    from scipy.stats import binomtest
+
+    only_a, only_b = int(np.sum(a & ~b)), int(np.sum(b & ~a))
+    m = only_a + only_b
+    return 1.0 if m == 0 else binomtest(min(only_a, only_b), m, 0.5).pvalue
 
 
 def text(v):
@@ -42,16 +65,28 @@ class CampaignFile:
     def mean(self, variant, model, metric):
         return float(self.f[f"statistics/{variant}.{model}/{metric}"].attrs["mean"])
 
-    def lost_after_settling(self, variant, model):
-        """Losses by a slack that began after Delta v had settled (the tension
-        then tends to K_m F, 0 without thrust), and all losses."""
+    def losses(self, variant, model):
+        """Per sample: lost, lost by a slack that began after Delta v had
+        settled (the tension then tends to K_m F, 0 without thrust), and the
+        time of the loss (first slack, collision or rupture; inf if kept)."""
         g = self.f[f"samples/{variant}.{model}"]
         o = g["outcome"][:]
         names = text(g["outcome"].attrs["names"]).split(",")
         lost = np.isin(o, [names.index(n) for n in ("slack_after_capture", "collision", "rupture")])
         fs, st = g["first_slack_s"][:], g["settling_time_s"][:]
         late = lost & (o == names.index("slack_after_capture")) & np.isfinite(fs) & np.isfinite(st) & (fs > st)
+        times = np.vstack([fs, g["collision_time_s"][:], g["rupture_time_s"][:]])
+        with np.errstate(invalid="ignore"):
+            when = np.where(lost, np.nanmin(np.where(np.isfinite(times), times, np.inf), axis=0), np.inf)
+        return lost, late, when
+
+    def lost_after_settling(self, variant, model):
+        """Losses by a slack that began after Delta v had settled, and all losses."""
+        lost, late, _ = self.losses(variant, model)
         return int(late.sum()), int(lost.sum())
+
+    def t_end(self):
+        return float(np.nanmax(self.f[f"samples/{self.variants[0]}.{self.models[0]}/t_final_s"][:]))
 
     def comparison(self, variant, model):
         return self.f[f"statistics/variants/{variant}_vs_{self.variants[0]}.{model}"].attrs
@@ -62,7 +97,16 @@ def main():
     ap.add_argument("faults")
     ap.add_argument("nominal", nargs="?")
     ap.add_argument("-o", "--output", required=True)
+    ap.add_argument("--horizons", help="comma-separated horizons T [s] for a second table: P(lost by T)")
     a = ap.parse_args()
+    horizons = []
+    if a.horizons:
+        try:
+            horizons = [float(x) for x in a.horizons.split(",")]
+        except ValueError:
+            fail(f"--horizons: expected comma-separated times in s, got '{a.horizons}'")
+        if not horizons or any(not np.isfinite(h) or h < 0 for h in horizons):
+            fail(f"--horizons: expected times >= 0 s, got '{a.horizons}'")
     import matplotlib
 
     matplotlib.use("Agg")
@@ -74,7 +118,7 @@ def main():
     F = files[0][1]
     ref = F.variants[0]
 
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 4.8))
+    fig, (ax, ax3, ax2) = plt.subplots(1, 3, figsize=(19, 4.8))
     groups = [(label, cf, m) for label, cf in files for m in F.models]
     width = 0.8 / len(F.variants)
     x = np.arange(len(groups))
@@ -97,6 +141,19 @@ def main():
     ax.set_ylim(0, 1.25)
     ax.set_title(f"loss of the capture, {F.n} paired draws per file (95 % Wilson)")
     ax.legend(loc="upper center", ncol=3)
+
+    # P(lost by T) on the sensor-fault draws: the same runs stopped at T.
+    t_end = F.t_end()
+    T = np.linspace(0.0, t_end, 601)
+    for j, v in enumerate(F.variants):
+        for m, style in zip(F.models, ("-", "--", ":")):
+            when = F.losses(v, m)[2]
+            ax3.step(T, [np.mean(when <= t) for t in T], style, where="post", color=f"C{j}", label=f"{v}, {m}")
+    ax3.set_xlabel("horizon T [s] (the runs' t_end = %g s)" % t_end)
+    ax3.set_ylabel("P(capture lost by T) [-]")
+    ax3.set_ylim(0, 1.05)
+    ax3.set_title("sensor faults: loss against the horizon")
+    ax3.legend(loc="upper left")
 
     # The kept run 0 of the faults file, lumped when there is one.
     model = "lumped" if "lumped" in F.models else F.models[0]
@@ -140,6 +197,30 @@ def main():
                     r = mean / cf.mean(ref, m, metric) - 1.0
                     cells.append(f"{mean:.2f}" + ("" if v == ref else f" ({r:+.1%})"))
                 print("| " + " | ".join(cells) + " |")
+    if horizons:
+        # P(lost by T), and the loss that began before delta v settled with
+        # its paired difference against the reference variant (exact McNemar).
+        print()
+        print("| draws | model | variant | " + " | ".join(f"P(lost by {h:g} s)" for h in horizons) +
+              " | lost before settling [95 %] | McNemar p |")
+        print("|---|---|---|" + "---|" * len(horizons) + "---|---|")
+        for label, cf in files:
+            if max(horizons) > cf.t_end() * (1 + 1e-9):
+                fail(f"--horizons: {max(horizons):g} s is past {cf.path}'s t_end of {cf.t_end():g} s")
+            for m in cf.models:
+                ref_lost, ref_late, ref_when = cf.losses(ref, m)
+                for v in cf.variants:
+                    lost, late, when = cf.losses(v, m)
+                    cells = [label, m, v]
+                    for h in horizons:
+                        p, p_ref = np.mean(when <= h), np.mean(ref_when <= h)
+                        ratio = "" if v == ref or p_ref == 0 else f" ({p / p_ref:.2f} x)"
+                        cells.append(f"{p:.3f}{ratio}")
+                    early = lost & ~late
+                    w = wilson(int(early.sum()), cf.n)
+                    cells.append(f"{w[0]:.3f} [{w[1]:.3f}, {w[2]:.3f}]")
+                    cells.append("" if v == ref else f"{mcnemar_exact(ref_lost & ~ref_late, early):.2g}")
+                    print("| " + " | ".join(cells) + " |")
     print(f"plot_controllers.py: wrote {a.output}", file=sys.stderr)
 
 

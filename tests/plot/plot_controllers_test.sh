@@ -37,6 +37,38 @@ p="$work/c.png"
 (( $(wc -l < "$work/table.md") == 10 )) || { cat "$work/table.md"; echo "table rows"; exit 1; }
 grep -q "| sensor faults | lumped | extended |" "$work/table.md" || { cat "$work/table.md"; exit 1; }
 grep -q "| nominal sensors | single_spring | paper |" "$work/table.md" || { cat "$work/table.md"; exit 1; }
+# --horizons adds a table of P(lost by T). A braked drum without control
+# (variant "braked") leaves the single spring k = EA/l = 325 N/m between the
+# bodies: the tension falls to zero half a period after capture,
+# pi sqrt(m1 m2 / ((m1 + m2) k)) = 1.70 s, whatever the closing speed, so
+# every braked draw is lost between 1.6 and 1.8 s and none of the paper's
+# is lost within 3 s. At T = t_end the table gives the first table's P(lost).
+sed -e 's/name = "extended"/name = "braked"/' \
+    -e 's/^set = \["controller.kp=0.1".*$/set = ["controller.enabled=false", "drum.brake=true"]/' \
+    "$work/faults.toml" > "$work/braked.toml"
+grep -q 'drum.brake=true' "$work/braked.toml" || { cat "$work/braked.toml"; echo "braked campaign"; exit 1; }
+"$bin" sweep "$work/braked.toml" -o "$work/braked.h5" --threads 2 --quiet
+/usr/bin/python3 "$root/scripts/plot_controllers.py" "$work/braked.h5" -o "$work/b.png" --horizons 0,1.6,1.8,3 \
+  > "$work/h.md"
+(( $(wc -l < "$work/h.md") == 13 )) || { cat "$work/h.md"; echo "horizon table rows"; exit 1; }
+for m in single_spring lumped; do
+  for v in paper braked; do
+    total="$(awk -F'|' -v m=" $m " -v v=" $v " 'NR > 2 && NR <= 6 && $3 == m && $4 == v { split($5, a, " "); print a[1] }' "$work/h.md")"
+    by="$(awk -F'|' -v m=" $m " -v v=" $v " 'NR > 9 && $3 == m && $4 == v { for (i = 5; i <= 8; ++i) { split($i, a, " "); printf "%s ", a[1] } }' "$work/h.md")"
+    want="0.000 0.000 0.000 0.000 "; [[ $v == braked ]] && want="0.000 0.000 1.000 1.000 "
+    [[ "$by" == "$want" && "$total" == "$(echo "$by" | awk '{ print $4 }')" ]] ||
+      { cat "$work/h.md"; echo "horizons, $m $v: '$by' (want '$want'), P(lost) $total"; exit 1; }
+  done
+done
+for bad in "x" "-1" "4"; do
+  set +e
+  /usr/bin/python3 "$root/scripts/plot_controllers.py" "$work/braked.h5" -o "$work/x.png" --horizons "$bad" \
+    > /dev/null 2> "$work/err"
+  code=$?
+  set -e
+  (( code == 2 )) && grep -q "^plot_controllers.py: --horizons" "$work/err" ||
+    { cat "$work/err"; echo "horizons '$bad': exit $code"; exit 1; }
+done
 # A campaign without variants is refused with exit 2 and a message.
 sed -e '/^\[\[variant\]\]/,/^set = \["controller.kp/d' "$work/nominal.toml" > "$work/plain.toml"
 "$bin" sweep "$work/plain.toml" -o "$work/plain.h5" --threads 2 --quiet
