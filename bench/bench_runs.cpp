@@ -2,8 +2,17 @@
 //   build/bench/tethersim_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 // and quote medians. IDA's counters are reported beside each run.
 #include <benchmark/benchmark.h>
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <filesystem>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
 
 #include "support/test_cases.hpp"
 #include "tethersim/campaign/campaign.hpp"
@@ -127,6 +136,62 @@ void BM_Residual(benchmark::State& state) {
   state.SetComplexityN(N);
 }
 BENCHMARK(BM_Residual)->Arg(1)->Arg(10)->Arg(100)->Arg(1000)->Complexity(benchmark::oN);
+
+// Runs the tethersim program with `args` and returns its stdout (stderr
+// discarded); throws unless it exits 0.
+std::string spawn_tethersim(const std::vector<std::string>& args) {
+  std::vector<char*> argv{const_cast<char*>(TETHERSIM_BINARY)};
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  int out[2];
+  if (::pipe(out) != 0) throw std::runtime_error("pipe failed");
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, out[1], 1);
+  posix_spawn_file_actions_addclose(&fa, out[0]);
+  posix_spawn_file_actions_addopen(&fa, 2, "/dev/null", O_WRONLY, 0);
+  pid_t pid = 0;
+  const int err = posix_spawn(&pid, TETHERSIM_BINARY, &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  ::close(out[1]);
+  std::string text;
+  char buf[4096];
+  for (ssize_t n; err == 0 && (n = ::read(out[0], buf, sizeof buf)) > 0;) text.append(buf, static_cast<size_t>(n));
+  ::close(out[0]);
+  int status = 0;
+  if (err != 0 || ::waitpid(pid, &status, 0) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0)
+    throw std::runtime_error(std::string("tethersim ") + args.front() + " failed");
+  return text;
+}
+
+// The whole process as a user waits for it: `tethersim check` on the Fig. 4
+// case (Arg 0: start-up, reading and checking a case), and `tethersim run -o`
+// on the lumped release, N = 100 (Arg 1), with the run's own solver wall time
+// (its JSON wall_time_s) as solver_ms and the process over it as vs_solver.
+void BM_Process(benchmark::State& state) {
+  const bool run = state.range(0) == 1;
+  const std::string out =
+      (std::filesystem::temp_directory_path() / ("tethersim_bench_process_" + std::to_string(::getpid()) + ".h5"))
+          .string();
+  const std::vector<std::string> args =
+      run ? std::vector<std::string>{"run", testing::source_path("cases/bench_lumped_release.toml"), "-o", out,
+                                     "--json"}
+          : std::vector<std::string>{"check", testing::source_path("cases/paper_closed_loop.toml")};
+  double solver = 0.0, process = 0.0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::string text = spawn_tethersim(args);
+    process += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (run) solver += nlohmann::json::parse(text).at("wall_time_s").get<double>();
+  }
+  std::filesystem::remove(out);
+  if (run && solver > 0.0) {
+    const double n = static_cast<double>(state.iterations());
+    state.counters["solver_ms"] = 1e3 * solver / n;
+    state.counters["vs_solver"] = process / solver;
+  }
+}
+BENCHMARK(BM_Process)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace tethersim

@@ -84,6 +84,53 @@ void add_constant(N_Vector x, realtype b, N_Vector z) {
   unary(x, z, [b](realtype u) { return u + b; });
 }
 
+// The fused operations IDA calls (its predictor, interpolation and phi
+// updates) computed as the library's fall-backs compose them from the
+// operations above (sundials_nvector.c), element by element in the same
+// order, so the results are those of the fall-back bit for bit: every one is
+// element-wise, and a result element depends on the same elements of its
+// operands only.
+
+// z = c_0 X_0 + ... + c_{K-1} X_{K-1}: the fall-back is N_VScale(c_0, X_0, z),
+// then N_VLinearSum(c_k, X_k, 1, z, z), i.e. acc = c_k x + acc (a unit
+// coefficient selects a x + b y above, and 1 acc is acc). K fixed, so the
+// running sum stays in a register.
+template <int K>
+void combine(const realtype* c, const realtype* const* x, realtype* z, sunindextype n) {
+  realtype cs[K];  // local copies: a store to z cannot change them
+  const realtype* xs[K];
+  for (int k = 0; k < K; ++k) cs[k] = c[k], xs[k] = x[k];
+  for (sunindextype i = 0; i < n; ++i) {
+    realtype acc = cs[0] * xs[0][i];
+    for (int k = 1; k < K; ++k) acc = cs[k] * xs[k][i] + acc;
+    z[i] = acc;
+  }
+}
+
+int linear_combination(int nvec, realtype* c, N_Vector* X, N_Vector z) {
+  constexpr int kMaxFused = 6;  // IDA's order 5: at most 6 vectors
+  bool aliased = false;         // z among X_1.. : the fall-back's writes to z are read back
+  for (int k = 1; k < nvec; ++k) aliased |= X[k] == z;
+  if (nvec < 1 || nvec > kMaxFused || aliased) {
+    scale(c[0], X[0], z);
+    for (int k = 1; k < nvec; ++k) linear_sum(c[k], X[k], 1.0, z, z);
+    return 0;
+  }
+  const realtype* x[kMaxFused];
+  for (int k = 0; k < nvec; ++k) x[k] = data(X[k]);
+  const sunindextype n = length(z);
+  realtype* zd = data(z);
+  switch (nvec) {
+    case 1: combine<1>(c, x, zd, n); break;
+    case 2: combine<2>(c, x, zd, n); break;
+    case 3: combine<3>(c, x, zd, n); break;
+    case 4: combine<4>(c, x, zd, n); break;
+    case 5: combine<5>(c, x, zd, n); break;
+    default: combine<6>(c, x, zd, n); break;
+  }
+  return 0;
+}
+
 // Sum of (x_i w_i)^2 in index order: a reduction the compiler may not
 // reorder (no -ffast-math), so it is the library's sum exactly.
 realtype weighted_square_sum(N_Vector x, N_Vector w) {
@@ -130,6 +177,7 @@ void install_sparse_zero(SUNMatrix A) { A->ops->zero = zero_values; }
 void install_serial_vector_ops(N_Vector v) {
   N_Vector_Ops o = v->ops;
   o->nvlinearsum = linear_sum;
+  o->nvlinearcombination = linear_combination;
   o->nvscale = scale;
   o->nvconst = constant;
   o->nvprod = product;

@@ -6,6 +6,8 @@
 
 #include <cstring>
 #include <random>
+#include <string>
+#include <algorithm>
 #include <vector>
 
 #include "numerics/serial_vector_ops.hpp"
@@ -109,6 +111,38 @@ TEST_F(SerialVectorOps, ElementWiseOperationsAndNormsMatch) {
   N_VLinearCombination(3, c, X, lib_[1]);
   N_VLinearCombination(3, c, Y, ours_[1]);
   expect_same("linear combination");
+}
+
+// IDA's predictor and interpolation call N_VLinearCombination with 1 to 6
+// vectors; ours computes it in one pass, the library (no fused operations)
+// as N_VScale then N_VLinearSum per vector. Same bits for every count, with
+// unit and general coefficients, z distinct, z == X_0 (one pass reads X_0
+// before writing z) and z among the later X_k (the pass would read what the
+// fall-back had overwritten, so the fall-back's order is kept).
+TEST_F(SerialVectorOps, LinearCombinationMatchesTheFallBackForEveryCountAndAliasing) {
+  const realtype coefficients[6] = {1.0, -0.7, 1.0 / 3.0, -1.0, 2.5, 1e-3};
+  for (int nvec = 1; nvec <= 7; ++nvec) {
+    for (int z_at = -1; z_at < std::min(nvec, 3); ++z_at) {  // -1: z distinct
+      realtype c[7];
+      N_Vector X[7], Y[7];
+      for (int k = 0; k < nvec; ++k) {
+        c[k] = coefficients[k % 6];
+        X[k] = lib_[k % 2 == 0 ? 0 : 2];
+        Y[k] = ours_[k % 2 == 0 ? 0 : 2];
+      }
+      N_Vector zl = lib_[1], zo = ours_[1];
+      if (z_at >= 0) {
+        X[z_at] = zl;
+        Y[z_at] = zo;
+      }
+      N_VLinearCombination(nvec, c, X, zl);
+      N_VLinearCombination(nvec, c, Y, zo);
+      expect_same(("linear combination of " + std::to_string(nvec) + ", z at " + std::to_string(z_at)).c_str());
+      // Bounded magnitudes for the next case.
+      N_VScale_Serial(1.0 / (1.0 + N_VMaxNorm_Serial(zl)), zl, zl);
+      N_VScale(1.0 / (1.0 + N_VMaxNorm_Serial(zo)), zo, zo);
+    }
+  }
 }
 
 }  // namespace
