@@ -506,15 +506,15 @@ void Run::start() {
   last_out_ = final_on_grid_ ? n_out_ : n_out_ + 1;
   result_.end_reason = EndReason::TEnd;
   if (opt_.store_series) {
-    // The output grid's samples (events add a few), at most one block's or
-    // the cap's worth: the series then grow without copies, each page
-    // touched once.
+    // The output grid's samples (events add a few), at most one block's
+    // worth: a short run's series then grow without copies, each page
+    // touched once, and a long one's reservation stays a block (without a
+    // sink they go on growing by doubling, as before).
     const StateLayout& L = st_.plant->layout();
     const double per_sample = stored_values_per_sample(st_.plant->massive(), L.segments());
-    const double cap = opt_.series_sink ? opt_.series_block_values : opt_.max_output_values;
     const double grid = static_cast<double>(last_out_ + 1);
     // A block is flushed by the sample that reaches its size: ceil + 1.
-    const double n = std::min(grid + grid / 16 + 16, std::ceil(cap / per_sample) + 1);
+    const double n = std::min(grid + grid / 16 + 16, std::ceil(opt_.series_block_values / per_sample) + 1);
     result_.series.reserve(static_cast<size_t>(std::max(n, 1.0)), L.beads(), L.segments());
   }
   sample(0.0, state());
