@@ -54,7 +54,6 @@ Handle group(hid_t parent, const char* name) {
                 std::string("creating group ") + name);
 }
 
-/// A double dataset of shape dims with its units attribute.
 namespace {
 
 /// zlib level of every chunked dataset: level 1 deflates the run files'
@@ -71,6 +70,7 @@ hsize_t chunk_rows(hsize_t rows, hsize_t values_per_row) {
 
 }  // namespace
 
+/// A double dataset of shape dims with its units attribute.
 void dataset(hid_t parent, const char* name, const std::vector<hsize_t>& dims, const std::vector<double>& data,
              const std::string& units) {
   hsize_t n = 1;

@@ -84,12 +84,10 @@ void add_constant(N_Vector x, realtype b, N_Vector z) {
   unary(x, z, [b](realtype u) { return u + b; });
 }
 
-// The fused operations IDA calls (its predictor, interpolation and phi
-// updates) computed as the library's fall-backs compose them from the
-// operations above (sundials_nvector.c), element by element in the same
-// order, so the results are those of the fall-back bit for bit: every one is
-// element-wise, and a result element depends on the same elements of its
-// operands only.
+// The linear combination IDA's predictor and interpolation call, computed
+// as the library's fall-back composes it from the operations above
+// (sundials_nvector.c), element by element in the same order, so the result
+// is the fall-back's bit for bit: each of those operations is element-wise.
 
 // z = c_0 X_0 + ... + c_{K-1} X_{K-1}: the fall-back is N_VScale(c_0, X_0, z),
 // then N_VLinearSum(c_k, X_k, 1, z, z), i.e. acc = c_k x + acc (a unit

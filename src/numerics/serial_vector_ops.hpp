@@ -17,7 +17,8 @@
 
 namespace tethersim {
 
-/// Replaces the element-wise and norm operations of serial vector `v`.
+/// Replaces the element-wise, norm and linear-combination operations of
+/// serial vector `v`.
 /// IDA clones its work vectors from the vector it is initialised with, so
 /// installing on that one covers all of them.
 void install_serial_vector_ops(N_Vector v);

@@ -3,6 +3,7 @@
 #include "tethersim/numerics/hold_response.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -335,8 +336,10 @@ class Run {
   /// The DAE's state y = y_r + u(t) at IDA's current time, in ys_; with
   /// `rates`, also y' in yps_ (otherwise yps_ only has the state's size).
   double* state(bool rates = false);
-  /// Whether the held voltage's response is to be taken out of IDA's state.
-  bool hold_wanted() const { return st_.plant->sampled_control() && so_.hold_response; }
+  /// Whether the held voltage's response is to be taken out of IDA's state
+  /// for plant p (by default the current stage's).
+  bool hold_wanted(const Plant& p) const { return p.sampled_control() && so_.hold_response; }
+  bool hold_wanted() const { return hold_wanted(*st_.plant); }
 
   const Case& c_;
   const RunOptions& opt_;
@@ -436,7 +439,7 @@ bool Run::break_overloaded(double t, const double* y, DiscreteState& ds, const P
 void Run::start_stage(Stage& s, double t, const std::vector<double>& y, const std::vector<double>& yp,
                       bool yp_consistent) {
   // Sampled control: the held voltage's response is taken out of IDA's state.
-  if (s.plant->sampled_control() && so_.hold_response)  // hold_wanted(), for s
+  if (hold_wanted(*s.plant))
     s.hold.start(*s.plant, t, y.data(), yp.data(), s.ds);
   else
     s.hold.clear();
@@ -767,14 +770,27 @@ void located(Run& run, Steps steps) {
 
 }  // namespace
 
+namespace {
+
+/// The series of s by what one sample adds to them: one value, three values
+/// (a vector), and per bead or per segment (the ragged ones).
+std::array<std::vector<double>*, 15> scalar_series(TimeSeries& s) {
+  return {&s.time, &s.platform_mass, &s.tension_drum, &s.tension_target, &s.deployed_length, &s.drum_angle,
+          &s.drum_rate, &s.motor_current, &s.motor_voltage, &s.tension_ref, &s.delta_v, &s.measured_tension,
+          &s.measured_delta_v, &s.measured_paid_out, &s.total_mass};
+}
+std::array<std::vector<double>*, 5> vector_series(TimeSeries& s) {
+  return {&s.platform_position, &s.platform_velocity, &s.target_position, &s.target_velocity, &s.momentum};
+}
+std::array<std::vector<double>*, 5> ragged_series(TimeSeries& s) {
+  return {&s.node_position, &s.node_velocity, &s.node_mass, &s.segment_rest_length, &s.segment_tension};
+}
+
+}  // namespace
+
 void TimeSeries::reserve(size_t n, int nb, int ns) {
-  for (std::vector<double>* v : {&time, &platform_mass, &tension_drum, &tension_target, &deployed_length, &drum_angle,
-                                 &drum_rate, &motor_current, &motor_voltage, &tension_ref, &delta_v, &measured_tension,
-                                 &measured_delta_v, &measured_paid_out, &total_mass})
-    v->reserve(n);
-  for (std::vector<double>* v :
-       {&platform_position, &platform_velocity, &target_position, &target_velocity, &momentum})
-    v->reserve(3 * n);
+  for (std::vector<double>* v : scalar_series(*this)) v->reserve(n);
+  for (std::vector<double>* v : vector_series(*this)) v->reserve(3 * n);
   segment_count.reserve(n);
   if (nb <= 0) return;
   const size_t beads = static_cast<size_t>(nb), segs = static_cast<size_t>(ns);
@@ -786,12 +802,9 @@ void TimeSeries::reserve(size_t n, int nb, int ns) {
 }
 
 void TimeSeries::clear_samples() {
-  for (std::vector<double>* v :
-       {&time, &platform_position, &platform_velocity, &platform_mass, &target_position, &target_velocity,
-        &tension_drum, &tension_target, &deployed_length, &drum_angle, &drum_rate, &motor_current, &motor_voltage,
-        &tension_ref, &delta_v, &measured_tension, &measured_delta_v, &measured_paid_out, &node_position,
-        &node_velocity, &node_mass, &segment_rest_length, &segment_tension, &total_mass, &momentum})
-    v->clear();
+  for (std::vector<double>* v : scalar_series(*this)) v->clear();
+  for (std::vector<double>* v : vector_series(*this)) v->clear();
+  for (std::vector<double>* v : ragged_series(*this)) v->clear();
   segment_count.clear();
 }
 
