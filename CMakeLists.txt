@@ -20,6 +20,8 @@ option(TETHERSIM_MPI "Campaigns over MPI ranks (mpirun -np R tethersim sweep); n
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(SUNDIALS 6.4 REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
+# The run file deflates its chunks itself (HDF5's direct chunk write).
+find_package(ZLIB REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
@@ -111,7 +113,7 @@ target_compile_options(tethersim_core PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(tethersim_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX
   PRIVATE SUNDIALS::ida SUNDIALS::sunlinsolklu SUNDIALS::sunmatrixsparse SUNDIALS::nvecserial
-          ${KLU_LIBRARY}
+          ${KLU_LIBRARY} ZLIB::ZLIB
           $<BUILD_INTERFACE:$<IF:$<BOOL:$<TARGET_PROPERTY:TETHERSIM_SHARED_HDF5>>,tethersim_hdf5_shared,tethersim_hdf5_static>>
           $<INSTALL_INTERFACE:tethersim::hdf5>)
 if(TETHERSIM_MPI)

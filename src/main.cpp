@@ -72,11 +72,12 @@ int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, 
   opt.store_series = !out.empty();
   // The series go to the file's in-memory image as the run produces them.
   std::optional<RunFileWriter> writer;
-  if (!out.empty())
-    opt.series_sink = &writer.emplace(out, &g_cancel,
-                                      expected_stored_values(c.solver.t_end, c.solver.output_dt,
-                                                             c.model.tether.segments > 1,
-                                                             static_cast<int>(c.model.tether.segments)));
+  if (!out.empty()) {
+    const double expected = expected_stored_values(c.solver.t_end, c.solver.output_dt, c.model.tether.segments > 1,
+                                                   static_cast<int>(c.model.tether.segments));
+    opt.series_sink = &writer.emplace(out, &g_cancel, expected);
+    opt.series_block_values = RunFileWriter::block_values(expected);
+  }
   const RunResult r = simulate(c, opt);
   if (writer) {
     try {

@@ -12,6 +12,7 @@ add_executable(tethersim_tests
   unit/hold_response_test.cpp
   unit/serial_vector_ops_test.cpp
   unit/jacobian_test.cpp
+  unit/growing_dataset_test.cpp
   unit/run_writer_test.cpp
   unit/sparse_pattern_test.cpp
   validation/controller_extensions_test.cpp

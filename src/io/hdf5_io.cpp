@@ -10,6 +10,8 @@
 #include <cstring>
 #include <filesystem>
 
+#include <zlib.h>
+
 #include "tethersim/io/run_writer.hpp"
 #include "tethersim/text.hpp"
 
@@ -355,34 +357,151 @@ void write_atomically(const std::string& path, const std::atomic<bool>* cancel,
   file.commit(path, cancel);
 }
 
+void ChunkQueue::push(RawChunk c) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    chunks_.push_back(std::move(c));
+  }
+  pushed_.notify_one();
+}
+
+void ChunkQueue::close() {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    closed_ = true;
+  }
+  pushed_.notify_all();
+}
+
+bool ChunkQueue::pop(RawChunk& c, bool wait) {
+  std::unique_lock<std::mutex> lock(mutex_);
+  if (wait) pushed_.wait(lock, [&] { return !chunks_.empty() || closed_; });
+  if (chunks_.empty()) return false;
+  c = std::move(chunks_.front());
+  chunks_.pop_front();
+  return true;
+}
+
+void ChunkQueue::work_until_closed() {
+  RawChunk c;
+  while (pop(c, true)) write(c);
+}
+
+void ChunkQueue::work_queued() {
+  RawChunk c;
+  while (pop(c, false)) write(c);
+}
+
+void ChunkQueue::write(RawChunk& c) {
+  // What HDF5's deflate filter writes: the zlib stream of the chunk's bytes
+  // (compress2). A chunk deflate would make larger is stored as it is, with
+  // the filter marked skipped, as HDF5 does for an optional filter.
+  const uLong raw = static_cast<uLong>(c.values.size() * sizeof(double));
+  uLongf packed = compressBound(raw);
+  std::vector<Bytef> out(packed);
+  const bool deflated = compress2(out.data(), &packed, reinterpret_cast<const Bytef*>(c.values.data()), raw,
+                                  static_cast<int>(kDeflateLevel)) == Z_OK &&
+                        packed < raw;
+  std::lock_guard<std::recursive_mutex> lock(hdf5_);
+  check(H5Dwrite_chunk(c.dataset, H5P_DEFAULT, deflated ? 0u : 1u, c.offset.data(), deflated ? packed : raw,
+                       deflated ? static_cast<const void*>(out.data()) : static_cast<const void*>(c.values.data())),
+        "writing a chunk");
+}
+
+namespace {
+
+/// Copies a row of shape `from` into a row of shape `to` (each dimension at
+/// least as large), the cells outside `from` set to fill.
+void copy_row(const double* src, const std::vector<hsize_t>& from, double* dst, const std::vector<hsize_t>& to,
+              size_t dim, double fill) {
+  hsize_t inner_from = 1, inner_to = 1;
+  for (size_t i = dim + 1; i < to.size(); ++i) {
+    inner_from *= from[i];
+    inner_to *= to[i];
+  }
+  if (dim + 1 >= to.size()) {
+    const hsize_t n = dim < to.size() ? from[dim] : 1, m = dim < to.size() ? to[dim] : 1;
+    std::copy(src, src + n, dst);
+    std::fill(dst + n, dst + m, fill);
+    return;
+  }
+  for (hsize_t k = 0; k < to[dim]; ++k) {
+    if (k < from[dim])
+      copy_row(src + k * inner_from, from, dst + k * inner_to, to, dim + 1, fill);
+    else
+      std::fill(dst + k * inner_to, dst + (k + 1) * inner_to, fill);
+  }
+}
+
+/// Copies the box of `count` cells from `off` of a row of shape src_dims
+/// (nd dimensions; nd = 0: one value) to the start of a row of shape dst_dims.
+void copy_box(const double* src, const hsize_t* src_dims, const hsize_t* off, const hsize_t* count, double* dst,
+              const hsize_t* dst_dims, size_t nd) {
+  if (nd == 0) {
+    *dst = *src;
+    return;
+  }
+  if (nd == 1) {
+    std::copy(src + off[0], src + off[0] + count[0], dst);
+    return;
+  }
+  hsize_t inner_src = 1, inner_dst = 1;
+  for (size_t i = 1; i < nd; ++i) {
+    inner_src *= src_dims[i];
+    inner_dst *= dst_dims[i];
+  }
+  for (hsize_t k = 0; k < count[0]; ++k)
+    copy_box(src + (off[0] + k) * inner_src, src_dims + 1, off + 1, count + 1, dst + k * inner_dst, dst_dims + 1,
+             nd - 1);
+}
+
+}  // namespace
+
 GrowingDataset::GrowingDataset(hid_t parent, const char* name, const std::vector<hsize_t>& row_shape,
-                               hsize_t rows_hint, const std::string& units, double fill)
-    : dims_(row_shape) {
+                               hsize_t rows_hint, const std::string& units, double fill, ChunkQueue& queue)
+    : queue_(queue), dims_(row_shape), fill_(fill) {
+  std::lock_guard<std::recursive_mutex> lock(queue_.hdf5_lock());
   dims_.insert(dims_.begin(), 0);
   const int rank = static_cast<int>(dims_.size());
   const std::vector<hsize_t> maxdims(dims_.size(), H5S_UNLIMITED);
   hsize_t row = 1;
   for (hsize_t d : row_shape) row *= std::max<hsize_t>(1, d);
-  std::vector<hsize_t> chunk(dims_.size());
-  chunk[0] = chunk_rows(rows_hint, row);
-  for (size_t i = 1; i < dims_.size(); ++i) chunk[i] = std::max<hsize_t>(1, dims_[i]);
-  hsize_t chunk_values = 1;
-  for (hsize_t d : chunk) chunk_values *= d;
+  chunk_.assign(dims_.size(), 1);
+  // A block's rows, but at least 4 Ki values: the narrow series (one or
+  // three values a row) then take one chunk for several blocks, not one
+  // deflate call each.
+  constexpr hsize_t kMinChunkValues = 1u << 12;
+  chunk_[0] = chunk_rows(std::max(rows_hint, (kMinChunkValues + row - 1) / row), row);
+  for (size_t i = 1; i < dims_.size(); ++i) chunk_[i] = std::max<hsize_t>(1, dims_[i]);
   Handle space(H5Screate_simple(rank, dims_.data(), maxdims.data()), H5Sclose, "H5Screate_simple");
   Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "H5Pcreate");
-  check(H5Pset_chunk(dcpl.get(), rank, chunk.data()), "H5Pset_chunk");
+  check(H5Pset_chunk(dcpl.get(), rank, chunk_.data()), "H5Pset_chunk");
   check(H5Pset_deflate(dcpl.get(), kDeflateLevel), "H5Pset_deflate");
   check(H5Pset_fill_value(dcpl.get(), H5T_NATIVE_DOUBLE, &fill), "H5Pset_fill_value");
-  // Rows arrive in order: a cache of two chunks holds the one being filled.
-  Handle dapl(H5Pcreate(H5P_DATASET_ACCESS), H5Pclose, "H5Pcreate");
-  check(H5Pset_chunk_cache(dapl.get(), 7, 2 * chunk_values * sizeof(double), 1.0), "H5Pset_chunk_cache");
   ds_ = std::make_unique<Handle>(H5Dcreate2(parent, name, H5T_NATIVE_DOUBLE, space.get(), H5P_DEFAULT, dcpl.get(),
-                                            dapl.get()),
+                                            H5P_DEFAULT),
                                  H5Dclose, std::string("creating dataset ") + name);
   string_attribute(ds_->get(), "units", units);
 }
 
-GrowingDataset::~GrowingDataset() = default;
+GrowingDataset::~GrowingDataset() {
+  std::lock_guard<std::recursive_mutex> lock(queue_.hdf5_lock());
+  ds_.reset();
+}
+
+void GrowingDataset::widen(const std::vector<hsize_t>& row_dims) {
+  const std::vector<hsize_t> old_row(dims_.begin() + 1, dims_.end());
+  hsize_t old_width = 1, width = 1;
+  for (size_t i = 0; i < row_dims.size(); ++i) {
+    old_width *= old_row[i];
+    width *= row_dims[i];
+  }
+  std::vector<double> rows(buffered_ * width);
+  for (hsize_t r = 0; r < buffered_; ++r)
+    copy_row(rows_.data() + r * old_width, old_row, rows.data() + r * width, row_dims, 0, fill_);
+  rows_ = std::move(rows);
+  std::copy(row_dims.begin(), row_dims.end(), dims_.begin() + 1);
+}
 
 void GrowingDataset::append(const std::vector<hsize_t>& block_dims, const std::vector<double>& data) {
   if (block_dims.size() != dims_.size()) throw RunError("HDF5: appended block has the wrong rank");
@@ -390,20 +509,81 @@ void GrowingDataset::append(const std::vector<hsize_t>& block_dims, const std::v
   for (hsize_t d : block_dims) n *= d;
   if (n != data.size()) throw RunError("HDF5: appended block has the wrong size");
   if (block_dims[0] == 0) return;
-  std::vector<hsize_t> grown = dims_;
-  grown[0] += block_dims[0];
-  for (size_t i = 1; i < dims_.size(); ++i) grown[i] = std::max(dims_[i], block_dims[i]);
-  check(H5Dset_extent(ds_->get(), grown.data()), "H5Dset_extent");
-  Handle file_space(H5Dget_space(ds_->get()), H5Sclose, "H5Dget_space");
-  std::vector<hsize_t> start(dims_.size(), 0);
-  start[0] = dims_[0];
-  check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, block_dims.data(), nullptr),
-        "H5Sselect_hyperslab");
-  Handle mem_space(H5Screate_simple(static_cast<int>(block_dims.size()), block_dims.data(), nullptr), H5Sclose,
-                   "H5Screate_simple");
-  check(H5Dwrite(ds_->get(), H5T_NATIVE_DOUBLE, mem_space.get(), file_space.get(), H5P_DEFAULT, data.data()),
-        "H5Dwrite");
-  dims_ = grown;
+  std::vector<hsize_t> row_dims(dims_.begin() + 1, dims_.end());
+  bool wider = false;
+  for (size_t i = 1; i < dims_.size(); ++i)
+    if (block_dims[i] > row_dims[i - 1]) {
+      row_dims[i - 1] = block_dims[i];
+      wider = true;
+    }
+  if (wider) widen(row_dims);
+  const std::vector<hsize_t> block_row(block_dims.begin() + 1, block_dims.end());
+  hsize_t width = 1, block_width = 1;
+  for (size_t i = 0; i < row_dims.size(); ++i) {
+    width *= row_dims[i];
+    block_width *= block_row[i];
+  }
+  {
+    std::lock_guard<std::recursive_mutex> lock(queue_.hdf5_lock());
+    std::vector<hsize_t> grown = dims_;
+    grown[0] += block_dims[0];
+    check(H5Dset_extent(ds_->get(), grown.data()), "H5Dset_extent");
+    dims_[0] = grown[0];
+  }
+  for (hsize_t r = 0; r < block_dims[0];) {
+    // The block's rows up to the end of the chunk being filled.
+    const hsize_t n = std::min(block_dims[0] - r, chunk_[0] - buffered_);
+    rows_.resize((buffered_ + n) * width);
+    if (block_row == row_dims)
+      std::copy(data.data() + r * width, data.data() + (r + n) * width, rows_.data() + buffered_ * width);
+    else
+      for (hsize_t k = 0; k < n; ++k)
+        copy_row(data.data() + (r + k) * block_width, block_row, rows_.data() + (buffered_ + k) * width, row_dims, 0,
+                 fill_);
+    r += n;
+    buffered_ += n;
+    if (buffered_ == chunk_[0]) queue_chunks();
+  }
+}
+
+void GrowingDataset::flush() {
+  if (buffered_ > 0) queue_chunks();
+}
+
+void GrowingDataset::queue_chunks() {
+  // The chunks of these rows: one per chunk-sized part of the row's extent,
+  // each chunk_ in shape, the cells outside the data holding fill.
+  const size_t rank = dims_.size();
+  const std::vector<hsize_t> row_dims(dims_.begin() + 1, dims_.end()), chunk_row(chunk_.begin() + 1, chunk_.end());
+  hsize_t width = 1, chunk_width = 1;
+  for (size_t i = 1; i < rank; ++i) {
+    width *= dims_[i];
+    chunk_width *= chunk_[i];
+  }
+  std::vector<hsize_t> at(rank, 0);  // the chunk's index along each dimension after the first
+  std::vector<hsize_t> off(rank - 1), count(rank - 1);
+  while (true) {
+    RawChunk c;
+    c.dataset = ds_->get();
+    c.offset.assign(rank, 0);
+    c.offset[0] = chunk_row_;
+    for (size_t i = 1; i < rank; ++i) {
+      c.offset[i] = at[i] * chunk_[i];
+      off[i - 1] = c.offset[i];
+      count[i - 1] = std::min(chunk_[i], dims_[i] - c.offset[i]);
+    }
+    c.values.assign(chunk_[0] * chunk_width, fill_);
+    for (hsize_t r = 0; r < buffered_; ++r)
+      copy_box(rows_.data() + r * width, row_dims.data(), off.data(), count.data(), c.values.data() + r * chunk_width,
+               chunk_row.data(), rank - 1);
+    queue_.push(std::move(c));
+    size_t i = rank;
+    while (--i > 0 && ++at[i] * chunk_[i] >= dims_[i]) at[i] = 0;
+    if (i == 0) break;
+  }
+  chunk_row_ += chunk_[0];
+  buffered_ = 0;
+  rows_.clear();
 }
 
 }  // namespace h5

@@ -5,8 +5,11 @@
 #include <hdf5.h>
 
 #include <atomic>
+#include <condition_variable>
+#include <deque>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -78,22 +81,70 @@ class CoreFile {
 void write_atomically(const std::string& path, const std::atomic<bool>* cancel,
                       const std::function<void(hid_t)>& contents);
 
+/// A chunk of a GrowingDataset, whole and not yet compressed: its dataset,
+/// the chunk's offset in it and its values (row-major, the chunk's shape).
+struct RawChunk {
+  hid_t dataset = -1;
+  std::vector<hsize_t> offset;
+  std::vector<double> values;
+};
+
+/// The chunks waiting to be deflated and written, by whichever threads work
+/// on them. Deflating takes no lock; every HDF5 call on a file written this
+/// way is made holding hdf5_lock() (the chunks' writes included), so
+/// threads may share the work whatever the HDF5 build.
+class ChunkQueue {
+ public:
+  void push(RawChunk c);
+  /// Says no chunk will be pushed any more.
+  void close();
+  /// Deflates and writes the chunks as they come, until the queue is closed
+  /// and empty. Several threads may work at once.
+  void work_until_closed();
+  /// Deflates and writes the chunks waiting now.
+  void work_queued();
+  std::recursive_mutex& hdf5_lock() { return hdf5_; }
+
+ private:
+  bool pop(RawChunk& c, bool wait);
+  void write(RawChunk& c);
+  std::mutex mutex_;
+  std::condition_variable pushed_;
+  std::recursive_mutex hdf5_;
+  std::deque<RawChunk> chunks_;
+  bool closed_ = false;
+};
+
 /// A chunked, deflated double dataset that grows by blocks of rows along its
 /// first dimension (time) and, where a block is wider, along the others:
-/// cells no block wrote hold `fill`.
+/// cells no block wrote hold `fill`. Rows are gathered into whole chunks,
+/// which go to a ChunkQueue as they fill (HDF5's direct chunk write: the
+/// file is what HDF5's own deflate filter would write, and the deflating
+/// can run on other threads). Its HDF5 calls are made holding the queue's
+/// hdf5_lock().
 class GrowingDataset {
  public:
   /// `row_shape`: the dimensions after the first (empty for a 1-D series);
   /// `rows_hint`: the rows a block is expected to bring (sets the chunks).
   GrowingDataset(hid_t parent, const char* name, const std::vector<hsize_t>& row_shape, hsize_t rows_hint,
-                 const std::string& units, double fill);
+                 const std::string& units, double fill, ChunkQueue& queue);
   ~GrowingDataset();
   /// Appends a block of block_dims[0] rows (row-major `data`).
   void append(const std::vector<hsize_t>& block_dims, const std::vector<double>& data);
+  /// Queues the rows of a chunk not yet full (the cells after them hold fill).
+  void flush();
 
  private:
+  void widen(const std::vector<hsize_t>& row_dims);
+  void queue_chunks();
   std::unique_ptr<Handle> ds_;
-  std::vector<hsize_t> dims_;
+  ChunkQueue& queue_;
+  std::vector<hsize_t> dims_;   ///< the dataset's extent
+  std::vector<hsize_t> chunk_;  ///< a chunk's shape
+  double fill_;
+  std::vector<double> rows_;    ///< the rows since the last whole chunk, at the extent's width
+  hsize_t buffered_ = 0;        ///< rows in rows_
+  hsize_t chunk_row_ = 0;       ///< the first row of rows_ in the dataset
 };
 
 /// An HDF5 file opened read-only, closed when it goes out of scope.

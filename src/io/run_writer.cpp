@@ -3,9 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <condition_variable>
+#include <deque>
+#include <exception>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <optional>
+#include <thread>
 #include <cstring>
 #include <vector>
 
@@ -63,7 +68,8 @@ void write_solver(hid_t loc, const SolverCounters& k, double wall_time_s) {
 }
 
 /// The time series of a run under an HDF5 location, appended block by block
-/// (series_datasets of each block, in its order and under its names).
+/// (series_datasets of each block, in its order and under its names). Their
+/// chunks go to `chunks`, to be deflated and written by whoever works on it.
 struct SeriesLayout {
   explicit SeriesLayout(hid_t loc) : loc(loc) {}
 
@@ -77,7 +83,20 @@ struct SeriesLayout {
     }
   }
 
+  /// Queues the chunks not yet full and closes the queue.
+  void flush() {
+    for (auto& d : datasets) d->flush();
+    chunks.close();
+  }
+
+  /// Everything appended, in the file (one thread).
+  void write_all() {
+    flush();
+    chunks.work_until_closed();
+  }
+
   void create(const std::vector<SeriesDataset>& v) {
+    std::lock_guard<std::recursive_mutex> lock(chunks.hdf5_lock());
     // Groups first, in the order a reader expects them, then every series.
     for (const char* g : {"platform", "target", "tether", "invariants", "drum", "motor", "controller", "sensors"}) {
       Handle created = group(loc, g);
@@ -97,11 +116,12 @@ struct SeriesLayout {
       }
       const std::string name = slash == std::string::npos ? d.path : d.path.substr(slash + 1);
       datasets.push_back(std::make_unique<GrowingDataset>(parent ? parent->get() : loc, name.c_str(), row,
-                                                          d.shape[0], d.unit, fill));
+                                                          d.shape[0], d.unit, fill, chunks));
     }
   }
 
   hid_t loc;
+  ChunkQueue chunks;  ///< before the datasets, which use it to the end
   std::vector<std::unique_ptr<GrowingDataset>> datasets;
 };
 
@@ -166,12 +186,20 @@ std::vector<SeriesDataset> series_datasets(const TimeSeries& s) {
 void write_run_group(long long loc, const Case& c, const RunResult& r) {
   SeriesLayout series(static_cast<hid_t>(loc));
   series.append(r.series);
+  series.write_all();
   write_summary(static_cast<hid_t>(loc), c, r);
 }
 
+/// The writer's thread: the series blocks are written into the image on a
+/// thread of their own while the run goes on, and their chunks deflated
+/// there; at the end the caller's thread shares the deflating. Every HDF5
+/// call while the thread runs holds the chunk queue's HDF5 lock.
 struct RunFileWriter::Impl {
   Impl(std::string p, const std::atomic<bool>* c, double expected_values)
-      : path(std::move(p)), cancel(c), file(increment(expected_values)), series(file.get()) {}
+      : path(std::move(p)), cancel(c), file(increment(expected_values)), series(file.get()),
+        thread([this] { write_blocks(); }) {}
+
+  ~Impl() { stop(true); }
 
   /// The core driver clears every byte it grows by: 4 MiB of page faults for
   /// a file of a few hundred KiB is a tenth of a short run's process. The
@@ -185,10 +213,120 @@ struct RunFileWriter::Impl {
     return std::clamp((static_cast<size_t>(want) + kMin - 1) / kMin * kMin, kMin, kMax);
   }
 
+  /// Queues a block for the thread, unless the blocks it has not written
+  /// yet hold kQueueValues already: then the run waits. The run goes on
+  /// filling storage the thread has emptied.
+  void hand_over(TimeSeries& block) {
+    const double values = stored_values(block);
+    std::unique_lock<std::mutex> lock(mutex);
+    idle.wait(lock, [&] { return queued.empty() || queued_values + values <= kQueueValues || error; });
+    if (error) std::rethrow_exception(error);
+    TimeSeries storage;
+    if (!spare.empty()) {
+      storage = std::move(spare.back());
+      spare.pop_back();
+    } else {
+      storage.reserve_like(block);
+    }
+    const int beads = block.beads, segments = block.segments;
+    std::swap(storage, block);
+    block.beads = beads;  // the run's largest counts so far stay with the run
+    block.segments = segments;
+    queued.push_back(std::move(storage));
+    queued_values += values;
+    lock.unlock();
+    wake.notify_one();
+  }
+
+  /// Lets the thread write what is queued and the chunks not yet full,
+  /// deflates with it, and ends it; rethrows its failure.
+  void drain() {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      ending = true;
+    }
+    wake.notify_one();
+    std::exception_ptr mine;
+    try {
+      series.chunks.work_until_closed();
+    } catch (...) {
+      mine = std::current_exception();
+    }
+    stop(false);
+    if (mine) std::rethrow_exception(mine);
+    if (error) std::rethrow_exception(error);
+  }
+
+  /// Ends the thread; `abandon`: without writing what is left.
+  void stop(bool abandon) {
+    if (!thread.joinable()) return;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      ending = true;
+      abandoned = abandon;
+    }
+    wake.notify_one();
+    thread.join();
+  }
+
+  /// The thread: writes the queued blocks in order, deflating their chunks,
+  /// until told to end; then the chunks not yet full, with the caller.
+  void write_blocks() {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // HDF5's error stack is per thread
+    try {
+      std::unique_lock<std::mutex> lock(mutex);
+      while (true) {
+        wake.wait(lock, [&] { return !queued.empty() || ending; });
+        if (abandoned || error) break;
+        if (queued.empty()) {
+          lock.unlock();
+          series.flush();
+          series.chunks.work_until_closed();
+          return;
+        }
+        TimeSeries block = std::move(queued.front());
+        queued.pop_front();
+        lock.unlock();
+        series.append(block);
+        series.chunks.work_queued();
+        const double values = stored_values(block);
+        block.clear_samples();
+        lock.lock();
+        queued_values -= values;
+        spare.push_back(std::move(block));
+        idle.notify_one();
+      }
+    } catch (...) {
+      std::lock_guard<std::mutex> lock(mutex);
+      error = std::current_exception();
+      idle.notify_one();
+    }
+    series.chunks.close();  // the caller waits for it
+  }
+
+  /// The values a block holds: the sample's scalars and vectors (31) and the ragged series.
+  static double stored_values(const TimeSeries& s) {
+    return static_cast<double>(s.samples()) * stored_values_per_sample(false, 1) +
+           static_cast<double>(s.node_position.size() + s.node_velocity.size() + s.node_mass.size() +
+                               s.segment_rest_length.size() + s.segment_tension.size());
+  }
+
+  /// Values the unwritten blocks may hold before the run waits: 8 MiB of doubles.
+  static constexpr double kQueueValues = 1 << 20;
+
   std::string path;
   const std::atomic<bool>* cancel;
   h5::CoreFile file;
   SeriesLayout series;
+  std::mutex mutex;
+  std::condition_variable wake, idle;
+  std::deque<TimeSeries> queued;   ///< blocks the thread has not written, oldest first
+  double queued_values = 0.0;      ///< the values they hold
+  std::vector<TimeSeries> spare;   ///< emptied blocks, their storage kept for the run
+  bool ending = false;
+  bool abandoned = false;
+  std::exception_ptr error;  ///< the thread's failure, rethrown to the run
+  std::thread thread;        ///< last: it starts once everything above exists
 };
 
 RunFileWriter::RunFileWriter(std::string path, const std::atomic<bool>* cancel, double expected_values)
@@ -196,17 +334,26 @@ RunFileWriter::RunFileWriter(std::string path, const std::atomic<bool>* cancel, 
 
 RunFileWriter::~RunFileWriter() = default;
 
-void RunFileWriter::append(const TimeSeries& block) { impl_->series.append(block); }
+void RunFileWriter::append(TimeSeries& block) { impl_->hand_over(block); }
+
+double RunFileWriter::block_values(double expected_values) {
+  constexpr double kMin = 1 << 14, kMax = kSinkBlockValues / 2, kBlocksPerRun = 8.0;
+  if (!(expected_values > 0.0)) return kMax;
+  return std::clamp(expected_values / kBlocksPerRun, kMin, kMax);
+}
 
 void RunFileWriter::finish(const Case& c, const RunResult& r) {
-  if (r.series.samples() > 0) impl_->series.append(r.series);
+  if (r.series.samples() > 0) {
+    TimeSeries rest = r.series;
+    impl_->hand_over(rest);
+  }
+  impl_->drain();
   write_summary(impl_->file.get(), c, r);
   impl_->file.commit(impl_->path, impl_->cancel);
 }
 
 void write_run_file(const std::string& path, const Case& c, const RunResult& r, const std::atomic<bool>* cancel) {
-  RunFileWriter w(path, cancel);
-  w.finish(c, r);
+  h5::write_atomically(path, cancel, [&](hid_t file) { write_run_group(file, c, r); });
 }
 
 void write_bode_file(const std::string& path, const Case& c, const std::vector<std::vector<Rational>>& W,

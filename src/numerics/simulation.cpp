@@ -9,6 +9,7 @@
 #include <limits>
 #include <memory>
 #include <sstream>
+#include <type_traits>
 
 #include "tethersim/control/controller.hpp"
 #include "tethersim/errors.hpp"
@@ -773,16 +774,22 @@ void located(Run& run, Steps steps) {
 namespace {
 
 /// The series of s by what one sample adds to them: one value, three values
-/// (a vector), and per bead or per segment (the ragged ones).
-std::array<std::vector<double>*, 15> scalar_series(TimeSeries& s) {
+/// (a vector), and per bead or per segment (the ragged ones). S is TimeSeries
+/// or const TimeSeries.
+template <class S>
+using SeriesOf = std::conditional_t<std::is_const_v<S>, const std::vector<double>, std::vector<double>>;
+template <class S>
+std::array<SeriesOf<S>*, 15> scalar_series(S& s) {
   return {&s.time, &s.platform_mass, &s.tension_drum, &s.tension_target, &s.deployed_length, &s.drum_angle,
           &s.drum_rate, &s.motor_current, &s.motor_voltage, &s.tension_ref, &s.delta_v, &s.measured_tension,
           &s.measured_delta_v, &s.measured_paid_out, &s.total_mass};
 }
-std::array<std::vector<double>*, 5> vector_series(TimeSeries& s) {
+template <class S>
+std::array<SeriesOf<S>*, 5> vector_series(S& s) {
   return {&s.platform_position, &s.platform_velocity, &s.target_position, &s.target_velocity, &s.momentum};
 }
-std::array<std::vector<double>*, 5> ragged_series(TimeSeries& s) {
+template <class S>
+std::array<SeriesOf<S>*, 5> ragged_series(S& s) {
   return {&s.node_position, &s.node_velocity, &s.node_mass, &s.segment_rest_length, &s.segment_tension};
 }
 
@@ -799,6 +806,16 @@ void TimeSeries::reserve(size_t n, int nb, int ns) {
   node_mass.reserve(n * beads);
   segment_rest_length.reserve(n * segs);
   segment_tension.reserve(n * segs);
+}
+
+void TimeSeries::reserve_like(const TimeSeries& other) {
+  auto like = [](auto mine, auto theirs) {
+    for (size_t i = 0; i < mine.size(); ++i) mine[i]->reserve(theirs[i]->capacity());
+  };
+  like(scalar_series(*this), scalar_series(other));
+  like(vector_series(*this), vector_series(other));
+  like(ragged_series(*this), ragged_series(other));
+  segment_count.reserve(other.segment_count.capacity());
 }
 
 void TimeSeries::clear_samples() {

@@ -43,9 +43,11 @@ std::vector<SeriesDataset> series_datasets(const TimeSeries& s);
 /// The run file, written as the run goes: simulate() hands it the stored
 /// time series in blocks (RunOptions::series_sink), and finish() adds the
 /// events, the solver's counters and the summary and puts the file in place
-/// (README, "HDF5 run file"). The file is built in memory and renamed into
-/// place only when complete; a writer destroyed before finish() leaves no
-/// file and the path as it was. Memory: the compressed file and one block.
+/// (README, "HDF5 run file"). The blocks are written and deflated on a
+/// thread of the writer's own while the run goes on. The file is built in
+/// memory and renamed into place only when complete; a writer destroyed
+/// before finish() leaves no file and the path as it was. Memory: the
+/// compressed file and two blocks.
 class RunFileWriter final : public SeriesSink {
  public:
   /// `expected_values`: the values the series are expected to hold
@@ -54,7 +56,13 @@ class RunFileWriter final : public SeriesSink {
   ~RunFileWriter() override;
   RunFileWriter(const RunFileWriter&) = delete;
   RunFileWriter& operator=(const RunFileWriter&) = delete;
-  void append(const TimeSeries& block) override;
+  /// Takes the block's samples once the previous block is written; throws
+  /// the writer's failure, which stops the run.
+  void append(TimeSeries& block) override;
+  /// The block size (RunOptions::series_block_values) for a run expected to
+  /// store `expected_values`: about an eighth of the run, so most of it is
+  /// written while the run goes on, from 16 Ki to kSinkBlockValues values.
+  static double block_values(double expected_values);
   /// Appends what is left in r.series, writes the rest of the file and
   /// renames it into place; throws RunError on any HDF5 or file-system failure,
   /// and when `cancel` is set and true before the rename.

@@ -68,6 +68,8 @@ struct TimeSeries {
   size_t samples() const { return time.size(); }
   /// Room for n samples of nb beads and ns segments without reallocation.
   void reserve(size_t n, int nb, int ns);
+  /// Room for as many values in each series as `other` has room for.
+  void reserve_like(const TimeSeries& other);
   /// Drops every sample; beads and segments (the largest counts) stay.
   void clear_samples();
 };
@@ -141,8 +143,10 @@ class SeriesSink {
  public:
   virtual ~SeriesSink() = default;
   /// The samples since the last block, in order (beads and segments hold the
-  /// largest counts so far). Throws to stop the run.
-  virtual void append(const TimeSeries& block) = 0;
+  /// largest counts so far). The sink may take them by exchanging the
+  /// block's storage for storage of its own; the run then clears the block
+  /// either way, keeping its beads and segments. Throws to stop the run.
+  virtual void append(TimeSeries& block) = 0;
 };
 
 /// Stored values after which a block goes to the series sink: 4 MiB of
