@@ -291,7 +291,7 @@ using KeptRuns = std::map<std::pair<long long, size_t>, std::pair<Case, RunResul
 /// elsewhere (before a resume, in another shard) are run again: a run is a
 /// pure function of its case, so the series are the same.
 void write_final(const Campaign& c, const Table& t, const Inputs& inputs, const SweepSummary& sum, KeptRuns& kept,
-                 const std::string& output, const std::atomic<bool>* cancel) {
+                 const std::string& output, const std::atomic<bool>* cancel, int threads) {
   for (long long i = t.begin; i < std::min(t.end, c.keep_runs); ++i)
     for (size_t m = 0; m < c.arms.size(); ++m)
       if (!kept.count({i, m}) && t.rows[static_cast<size_t>(i - t.begin)][m].status == RunStatus::Ok) {
@@ -311,7 +311,7 @@ void write_final(const Campaign& c, const Table& t, const Inputs& inputs, const 
       }
       Handle ig(H5Gopen2(runs.get(), idx.c_str(), H5P_DEFAULT), H5Gclose, "opening runs/" + idx);
       Handle mg = group(ig.get(), c.arms[key.second].name.c_str());
-      write_run_group(mg.get(), s.first, s.second);
+      write_run_group(mg.get(), s.first, s.second, threads);
     }
   });
 }
@@ -537,7 +537,7 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   }
   sum.counts = t.outcome_counts();
   sum.comparisons = compare_variants(c, t.rows);
-  write_final(c, t, inputs, sum, kept, opt.output, opt.cancel);
+  write_final(c, t, inputs, sum, kept, opt.output, opt.cancel, std::max(1, opt.threads));
   std::error_code ec;
   fs::remove(partial, ec);
   sum.wall_time_s = elapsed();
@@ -605,7 +605,7 @@ SweepSummary merge_shards(const std::vector<std::string>& shards, const std::str
   sum.total = sum.done = total;
   sum.counts = t.outcome_counts();
   sum.comparisons = compare_variants(c, t.rows);
-  write_final(c, t, draw_inputs(c, t), sum, kept, output, cancel);
+  write_final(c, t, draw_inputs(c, t), sum, kept, output, cancel, 1);
   sum.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return sum;
 }

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <thread>
 
 #include <zlib.h>
 
@@ -390,6 +391,24 @@ void ChunkQueue::work_until_closed() {
 void ChunkQueue::work_queued() {
   RawChunk c;
   while (pop(c, false)) write(c);
+}
+
+void ChunkQueue::work_on_threads(int threads) {
+  std::vector<std::exception_ptr> failed(static_cast<size_t>(std::max(1, threads)));
+  auto work = [this, &failed](size_t k) {
+    H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // HDF5's error stack is per thread
+    try {
+      work_until_closed();
+    } catch (...) {
+      failed[k] = std::current_exception();
+    }
+  };
+  std::vector<std::thread> helpers;
+  for (size_t k = 1; k < failed.size(); ++k) helpers.emplace_back(work, k);
+  work(0);
+  for (std::thread& h : helpers) h.join();
+  for (const std::exception_ptr& e : failed)
+    if (e) std::rethrow_exception(e);
 }
 
 void ChunkQueue::write(RawChunk& c) {

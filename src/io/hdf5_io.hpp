@@ -103,6 +103,9 @@ class ChunkQueue {
   void work_until_closed();
   /// Deflates and writes the chunks waiting now.
   void work_queued();
+  /// work_until_closed on this thread and threads - 1 others; rethrows the
+  /// first failure once all have ended.
+  void work_on_threads(int threads);
   std::recursive_mutex& hdf5_lock() { return hdf5_; }
 
  private:

@@ -89,10 +89,10 @@ struct SeriesLayout {
     chunks.close();
   }
 
-  /// Everything appended, in the file (one thread).
-  void write_all() {
+  /// Everything appended, in the file, deflated on `threads` threads.
+  void write_all(int threads) {
     flush();
-    chunks.work_until_closed();
+    chunks.work_on_threads(threads);
   }
 
   void create(const std::vector<SeriesDataset>& v) {
@@ -183,10 +183,10 @@ std::vector<SeriesDataset> series_datasets(const TimeSeries& s) {
   return v;
 }
 
-void write_run_group(long long loc, const Case& c, const RunResult& r) {
+void write_run_group(long long loc, const Case& c, const RunResult& r, int threads) {
   SeriesLayout series(static_cast<hid_t>(loc));
   series.append(r.series);
-  series.write_all();
+  series.write_all(threads);
   write_summary(static_cast<hid_t>(loc), c, r);
 }
 

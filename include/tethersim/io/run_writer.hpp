@@ -79,8 +79,9 @@ void write_run_file(const std::string& path, const Case& c, const RunResult& r,
                     const std::atomic<bool>* cancel = nullptr);
 
 /// The run file's contents under an HDF5 location (a file or a group):
-/// the campaign file keeps runs under /runs/<index>/<model>. `loc` is an hid_t.
-void write_run_group(long long loc, const Case& c, const RunResult& r);
+/// the campaign file keeps runs under /runs/<index>/<model>. `loc` is an
+/// hid_t; the series' chunks are deflated on `threads` threads.
+void write_run_group(long long loc, const Case& c, const RunResult& r, int threads = 1);
 
 /// Bode data of W(s) (`tethersim linearize -o`): /frequency (nf) rad/s,
 /// /magnitude and /phase (nf, 2, 2), entry (i, j) = W_ij(j omega).
