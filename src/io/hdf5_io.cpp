@@ -411,18 +411,48 @@ void ChunkQueue::work_on_threads(int threads) {
     if (e) std::rethrow_exception(e);
 }
 
+namespace {
+
+/// A zlib stream for the chunks deflated on this thread: compress2's
+/// stream, set up once and reset for each chunk (the same bytes, without
+/// allocating and clearing its quarter megabyte of state every time).
+class Deflater {
+ public:
+  Deflater() {
+    if (deflateInit(&z_, static_cast<int>(kDeflateLevel)) != Z_OK) throw RunError("zlib: deflateInit failed");
+  }
+  ~Deflater() { deflateEnd(&z_); }
+  Deflater(const Deflater&) = delete;
+  Deflater& operator=(const Deflater&) = delete;
+  /// Deflates `in` into `out`; false when the stream would not be shorter than `in`.
+  bool deflate_into(const void* in, size_t n, std::vector<Bytef>& out) {
+    if (deflateReset(&z_) != Z_OK) throw RunError("zlib: deflateReset failed");
+    out.resize(deflateBound(&z_, static_cast<uLong>(n)));
+    z_.next_in = static_cast<Bytef*>(const_cast<void*>(in));
+    z_.avail_in = static_cast<uInt>(n);
+    z_.next_out = out.data();
+    z_.avail_out = static_cast<uInt>(out.size());
+    if (deflate(&z_, Z_FINISH) != Z_STREAM_END) return false;
+    out.resize(z_.total_out);
+    return out.size() < n;
+  }
+
+ private:
+  z_stream z_{};
+};
+
+}  // namespace
+
 void ChunkQueue::write(RawChunk& c) {
   // What HDF5's deflate filter writes: the zlib stream of the chunk's bytes
   // (compress2). A chunk deflate would make larger is stored as it is, with
   // the filter marked skipped, as HDF5 does for an optional filter.
-  const uLong raw = static_cast<uLong>(c.values.size() * sizeof(double));
-  uLongf packed = compressBound(raw);
-  std::vector<Bytef> out(packed);
-  const bool deflated = compress2(out.data(), &packed, reinterpret_cast<const Bytef*>(c.values.data()), raw,
-                                  static_cast<int>(kDeflateLevel)) == Z_OK &&
-                        packed < raw;
+  thread_local Deflater deflater;
+  thread_local std::vector<Bytef> out;
+  const size_t raw = c.values.size() * sizeof(double);
+  const bool deflated = deflater.deflate_into(c.values.data(), raw, out);
   std::lock_guard<std::recursive_mutex> lock(hdf5_);
-  check(H5Dwrite_chunk(c.dataset, H5P_DEFAULT, deflated ? 0u : 1u, c.offset.data(), deflated ? packed : raw,
+  check(H5Dwrite_chunk(c.dataset, H5P_DEFAULT, deflated ? 0u : 1u, c.offset.data(), deflated ? out.size() : raw,
                        deflated ? static_cast<const void*>(out.data()) : static_cast<const void*>(c.values.data())),
         "writing a chunk");
 }
