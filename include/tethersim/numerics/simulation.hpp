@@ -149,10 +149,11 @@ class SeriesSink {
   virtual void append(TimeSeries& block) = 0;
 };
 
-/// Stored values after which a block goes to the series sink: 4 MiB of
-/// doubles. The block and its padded copies are what a streamed run holds
-/// beyond the file's compressed image (N = 6400 release: 110 MB at 4 MiB,
-/// 114 MB at 8 MiB, for a 32 MB file and 62 MB of solver).
+/// Stored values after which a block goes to the series sink, by default:
+/// 4 MiB of doubles. The block and its padded copies are what a streamed
+/// run holds beyond the file's compressed image (N = 6400 release written
+/// from the run's thread: 110 MB at 4 MiB, 114 MB at 8 MiB, for a 32 MB file
+/// and 62 MB of solver). RunFileWriter::block_values sizes its own blocks.
 inline constexpr double kSinkBlockValues = 1 << 19;
 
 struct RunOptions {
