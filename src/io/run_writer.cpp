@@ -9,6 +9,7 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <new>
 #include <optional>
 #include <thread>
 #include <cstring>
@@ -296,12 +297,18 @@ struct RunFileWriter::Impl {
         spare.push_back(std::move(block));
         idle.notify_one();
       }
+    } catch (const std::bad_alloc&) {
+      fail(std::make_exception_ptr(RunError("out of memory writing the run file's time series")));
     } catch (...) {
-      std::lock_guard<std::mutex> lock(mutex);
-      error = std::current_exception();
-      idle.notify_one();
+      fail(std::current_exception());
     }
     series.chunks.close();  // the caller waits for it
+  }
+
+  void fail(std::exception_ptr e) {
+    std::lock_guard<std::mutex> lock(mutex);
+    error = std::move(e);
+    idle.notify_one();
   }
 
   /// The values a block holds: the sample's scalars and vectors (31) and the ragged series.
@@ -346,13 +353,17 @@ double RunFileWriter::block_values(double expected_values) {
 }
 
 void RunFileWriter::finish(const Case& c, const RunResult& r) {
-  if (r.series.samples() > 0) {
-    TimeSeries rest = r.series;
-    impl_->hand_over(rest);
+  try {
+    if (r.series.samples() > 0) {
+      TimeSeries rest = r.series;
+      impl_->hand_over(rest);
+    }
+    impl_->drain();
+    write_summary(impl_->file.get(), c, r);
+    impl_->file.commit(impl_->path, impl_->cancel);
+  } catch (const std::bad_alloc&) {
+    throw RunError("out of memory writing the run file");
   }
-  impl_->drain();
-  write_summary(impl_->file.get(), c, r);
-  impl_->file.commit(impl_->path, impl_->cancel);
 }
 
 void write_run_file(const std::string& path, const Case& c, const RunResult& r, const std::atomic<bool>* cancel) {
