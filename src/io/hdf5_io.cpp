@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
+#include <system_error>
 #include <thread>
 
 #include <zlib.h>
@@ -394,7 +395,16 @@ void ChunkQueue::work_queued() {
 }
 
 void ChunkQueue::work_on_threads(int threads) {
-  std::vector<std::exception_ptr> failed(static_cast<size_t>(std::max(1, threads)));
+  // No more threads than cores or chunks; a thread the system refuses is
+  // one fewer, not a failure.
+  size_t waiting = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    waiting = chunks_.size();
+  }
+  const size_t cores = std::max(1u, std::thread::hardware_concurrency());
+  const size_t n = std::max<size_t>(1, std::min({static_cast<size_t>(std::max(1, threads)), cores, waiting}));
+  std::vector<std::exception_ptr> failed(n);
   auto work = [this, &failed](size_t k) {
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // HDF5's error stack is per thread
     try {
@@ -404,7 +414,10 @@ void ChunkQueue::work_on_threads(int threads) {
     }
   };
   std::vector<std::thread> helpers;
-  for (size_t k = 1; k < failed.size(); ++k) helpers.emplace_back(work, k);
+  try {
+    for (size_t k = 1; k < failed.size(); ++k) helpers.emplace_back(work, k);
+  } catch (const std::system_error&) {
+  }
   work(0);
   for (std::thread& h : helpers) h.join();
   for (const std::exception_ptr& e : failed)
