@@ -472,29 +472,6 @@ void ChunkQueue::write(RawChunk& c) {
 
 namespace {
 
-/// Copies a row of shape `from` into a row of shape `to` (each dimension at
-/// least as large), the cells outside `from` set to fill.
-void copy_row(const double* src, const std::vector<hsize_t>& from, double* dst, const std::vector<hsize_t>& to,
-              size_t dim, double fill) {
-  hsize_t inner_from = 1, inner_to = 1;
-  for (size_t i = dim + 1; i < to.size(); ++i) {
-    inner_from *= from[i];
-    inner_to *= to[i];
-  }
-  if (dim + 1 >= to.size()) {
-    const hsize_t n = dim < to.size() ? from[dim] : 1, m = dim < to.size() ? to[dim] : 1;
-    std::copy(src, src + n, dst);
-    std::fill(dst + n, dst + m, fill);
-    return;
-  }
-  for (hsize_t k = 0; k < to[dim]; ++k) {
-    if (k < from[dim])
-      copy_row(src + k * inner_from, from, dst + k * inner_to, to, dim + 1, fill);
-    else
-      std::fill(dst + k * inner_to, dst + (k + 1) * inner_to, fill);
-  }
-}
-
 /// Copies the box of `count` cells from `off` of a row of shape src_dims
 /// (nd dimensions; nd = 0: one value) to the start of a row of shape dst_dims.
 void copy_box(const double* src, const hsize_t* src_dims, const hsize_t* off, const hsize_t* count, double* dst,
@@ -558,9 +535,12 @@ void GrowingDataset::widen(const std::vector<hsize_t>& row_dims) {
     old_width *= old_row[i];
     width *= row_dims[i];
   }
-  std::vector<double> rows(buffered_ * width);
+  // Each row whole into the wider one; the new cells hold fill.
+  std::vector<double> rows(buffered_ * width, fill_);
+  const std::vector<hsize_t> origin(old_row.size(), 0);
   for (hsize_t r = 0; r < buffered_; ++r)
-    copy_row(rows_.data() + r * old_width, old_row, rows.data() + r * width, row_dims, 0, fill_);
+    copy_box(rows_.data() + r * old_width, old_row.data(), origin.data(), old_row.data(), rows.data() + r * width,
+             row_dims.data(), old_row.size());
   rows_ = std::move(rows);
   std::copy(row_dims.begin(), row_dims.end(), dims_.begin() + 1);
 }
@@ -579,7 +559,7 @@ void GrowingDataset::append(const std::vector<hsize_t>& block_dims, const std::v
       wider = true;
     }
   if (wider) widen(row_dims);
-  const std::vector<hsize_t> block_row(block_dims.begin() + 1, block_dims.end());
+  const std::vector<hsize_t> block_row(block_dims.begin() + 1, block_dims.end()), origin(block_row.size(), 0);
   hsize_t width = 1, block_width = 1;
   for (size_t i = 0; i < row_dims.size(); ++i) {
     width *= row_dims[i];
@@ -595,13 +575,13 @@ void GrowingDataset::append(const std::vector<hsize_t>& block_dims, const std::v
   for (hsize_t r = 0; r < block_dims[0];) {
     // The block's rows up to the end of the chunk being filled.
     const hsize_t n = std::min(block_dims[0] - r, chunk_[0] - buffered_);
-    rows_.resize((buffered_ + n) * width);
+    rows_.resize((buffered_ + n) * width, fill_);
     if (block_row == row_dims)
       std::copy(data.data() + r * width, data.data() + (r + n) * width, rows_.data() + buffered_ * width);
-    else
+    else  // a narrower block: its cells into the row, the others hold fill
       for (hsize_t k = 0; k < n; ++k)
-        copy_row(data.data() + (r + k) * block_width, block_row, rows_.data() + (buffered_ + k) * width, row_dims, 0,
-                 fill_);
+        copy_box(data.data() + (r + k) * block_width, block_row.data(), origin.data(), block_row.data(),
+                 rows_.data() + (buffered_ + k) * width, row_dims.data(), block_row.size());
     r += n;
     buffered_ += n;
     if (buffered_ == chunk_[0]) queue_chunks();
