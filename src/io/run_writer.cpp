@@ -281,8 +281,7 @@ struct RunFileWriter::Impl {
         if (abandoned || error) break;
         if (queued.empty()) {
           lock.unlock();
-          series.flush();
-          series.chunks.work_until_closed();
+          series.write_all(1);  // with the caller, who works on the same chunks
           return;
         }
         TimeSeries block = std::move(queued.front());
