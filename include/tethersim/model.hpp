@@ -97,6 +97,11 @@ struct ControllerParams {
   /// and scale with the measured deployed length l as l / schedule_length
   /// (the tension loop's plant gain is k = EA/l); 0: off.
   double schedule_length = 0.0;
+  /// Hold phase: once the shaped tension reference has risen above this and
+  /// fallen back below it (the capture's transient is over), the inner
+  /// loop's gains are scaled by hold_gain [N]; 0: off.
+  double hold_tension = 0.0;
+  double hold_gain = 1.0;             ///< gain factor of the hold phase, in (0, 1]
 
   /// Tracking time actually used [s].
   double tracking_time() const {

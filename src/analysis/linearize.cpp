@@ -69,27 +69,67 @@ LinearModel linear_model(const Model& m) {
   return lm;
 }
 
-std::vector<std::complex<double>> tension_loop_poles(const LinearModel& lm, double kp, double ki, double kd,
-                                                     double tau) {
-  // x' = A x + b U_s, F_T = c x, e = -c x (reference held at 0):
-  // U_s = kp e + ki z + (kd/tau)(e - e_f).
-  const int n = kd > 0.0 ? 6 : 5;
+namespace {
+
+/// The tension loop closed around eq. 11: the state [x, z, e_f] (e_f with
+/// kd > 0 only), its matrix M, the input g of white noise n on the measured
+/// tension and the output row f giving F_T.
+struct ClosedLoop {
+  Eigen::MatrixXd M;
+  Eigen::VectorXd g;
+  Eigen::RowVectorXd f;
+};
+
+ClosedLoop close_tension_loop(const LinearModel& lm, const LoopGains& k) {
+  // x' = A x + b U_s, F_T = c1 x, delta v = c0 x; the error
+  // e = K_Tp delta v - (F_T + n) = -ce x - n with ce = c1 - K_Tp c0, and
+  // U_s = kp e + ki z + (kd/tau)(e - e_f), z' = e, e_f' = (e - e_f)/tau.
+  const int n = k.kd > 0.0 ? 6 : 5;
   const Eigen::Vector4d b = lm.B.col(1);
-  const Eigen::RowVector4d c = lm.C.row(1);
-  const double kde = kd > 0.0 ? kd / tau : 0.0;
-  Eigen::MatrixXd M = Eigen::MatrixXd::Zero(n, n);
-  M.topLeftCorner<4, 4>() = lm.A - (kp + kde) * b * c;
-  M.block<4, 1>(0, 4) = ki * b;
-  M.block<1, 4>(4, 0) = -c;
+  const Eigen::RowVector4d ce = lm.C.row(1) - k.outer_gain * lm.C.row(0);
+  const double kde = k.kd > 0.0 ? k.kd / k.derivative_filter : 0.0;
+  ClosedLoop L{Eigen::MatrixXd::Zero(n, n), Eigen::VectorXd::Zero(n), Eigen::RowVectorXd::Zero(n)};
+  L.M.topLeftCorner<4, 4>() = lm.A - (k.kp + kde) * b * ce;
+  L.M.block<4, 1>(0, 4) = k.ki * b;
+  L.M.block<1, 4>(4, 0) = -ce;
+  L.g.head<4>() = -(k.kp + kde) * b;
+  L.g(4) = -1.0;
   if (n == 6) {
-    M.block<4, 1>(0, 5) = -kde * b;
-    M.block<1, 4>(5, 0) = -c / tau;
-    M(5, 5) = -1.0 / tau;
+    L.M.block<4, 1>(0, 5) = -kde * b;
+    L.M.block<1, 4>(5, 0) = -ce / k.derivative_filter;
+    L.M(5, 5) = -1.0 / k.derivative_filter;
+    L.g(5) = -1.0 / k.derivative_filter;
   }
-  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(M).eigenvalues();
+  L.f.head<4>() = lm.C.row(1);
+  return L;
+}
+
+}  // namespace
+
+std::vector<std::complex<double>> tension_loop_poles(const LinearModel& lm, const LoopGains& k) {
+  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(close_tension_loop(lm, k).M).eigenvalues();
   std::vector<std::complex<double>> out(ev.data(), ev.data() + ev.size());
   std::sort(out.begin(), out.end(), [](auto x, auto y) { return std::abs(x) < std::abs(y); });
   return out;
+}
+
+double tension_noise_gain(const LinearModel& lm, const LoopGains& k, double sample_period) {
+  const ClosedLoop L = close_tension_loop(lm, k);
+  const Eigen::Index n = L.M.rows();
+  // Stationary covariance P of x' = M x + g w, w white of spectral density
+  // Ts (a held sample sequence of unit variance, below its Nyquist rate):
+  // M P + P M^T + Ts g g^T = 0, solved as (I (x) M + M (x) I) vec P = -vec Q.
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(n * n, n * n);
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(n, n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = 0; j < n; ++j) {
+      K.block(i * n, j * n, n, n) += I(i, j) * L.M;
+      K.block(i * n, j * n, n, n) += L.M(i, j) * I;
+    }
+  const Eigen::MatrixXd Q = sample_period * L.g * L.g.transpose();
+  const Eigen::VectorXd p = K.fullPivLu().solve(-Eigen::Map<const Eigen::VectorXd>(Q.data(), n * n));
+  const Eigen::MatrixXd P = Eigen::Map<const Eigen::MatrixXd>(p.data(), n, n);
+  return std::sqrt(std::max(0.0, (L.f * P * L.f.transpose())(0, 0)));
 }
 
 Eigen::Matrix<double, 4, 8> controllability_matrix(const LinearModel& lm) {

@@ -50,6 +50,14 @@ PidGains scheduled_gains(const Model& m, double l) {
   return {rho * c.kp, rho * c.ki, rho * c.kd};
 }
 
+double HoldPhase::update(double reference) {
+  began_ = false;
+  if (threshold_ <= 0.0) return 1.0;
+  if (!armed_ && reference > threshold_) armed_ = true;
+  if (armed_ && !holding_ && reference < threshold_) holding_ = began_ = true;
+  return holding_ ? gain_ : 1.0;
+}
+
 double ReferenceShaper::update(double raw, double measured_tension) {
   double r = raw;
   if (c_.tension_floor > 0.0) r = std::max(r, c_.tension_floor);  // floor <= K_m F: checked with the case

@@ -177,9 +177,12 @@ void cross_check(const Case& c, const Origins& o) {
                         {"controller.tension_floor", m.controller.tension_floor},
                         {"controller.reference_filter", m.controller.reference_filter},
                         {"controller.reference_rate_limit", m.controller.reference_rate_limit},
-                        {"controller.schedule_length", m.controller.schedule_length}})
+                        {"controller.schedule_length", m.controller.schedule_length},
+                        {"controller.hold_tension", m.controller.hold_tension}})
     if (v > 0.0 && !sampled)
       fail(key, "this controller extension needs sampled control: set controller.sample_rate_hz > 0");
+  if (m.controller.hold_gain != 1.0 && m.controller.hold_tension <= 0.0)
+    fail("controller.hold_gain", "a hold-phase gain needs controller.hold_tension > 0 [N] to begin the phase");
   // The floor's bound: m1 m2/(m1 + m2) d(delta v)/dt = K_m F - F_T (eq. 17
   // before the outer loop), so a held tension above K_m F closes the bodies.
   const double KmF = m.K_m() * m.platform.thrust;

@@ -248,6 +248,13 @@ std::vector<KeySpec> build_schema() {
                           "sampled control: the PID gains are those at this deployed length and scale with the "
                           "measured deployed length l as l/schedule_length (0: off)",
                           [](Case& c, double v) { c.model.controller.schedule_length = v; }));
+  s.push_back(nonnegative("controller.hold_tension", "N", 1e6, 0.0,
+                          "sampled control: once the shaped tension reference has risen above this and fallen back "
+                          "below it, the PID gains are scaled by hold_gain (0: off)",
+                          [](Case& c, double v) { c.model.controller.hold_tension = v; }));
+  s.push_back(real("controller.hold_gain", "-", 0.0, 1.0, true, false, 1.0,
+                   "sampled control: factor on the PID gains in the hold phase (see hold_tension)",
+                   [](Case& c, double v) { c.model.controller.hold_gain = v; }));
   // [sensors]
   s.push_back(real("sensors.tension_wrap_angle", "rad", 0.0, 2.0 * 3.14159265358979323846, true, true,
                    3.14159265358979323846, "wrap angle alpha over the tension roller, F_N = 2T sin(alpha/2) (eq. 18)",

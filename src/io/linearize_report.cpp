@@ -6,6 +6,7 @@
 #include "tethersim/analysis/linearize.hpp"
 #include "tethersim/control/controller.hpp"
 #include "tethersim/io/summary.hpp"
+#include "tethersim/text.hpp"
 
 namespace tethersim {
 namespace {
@@ -61,11 +62,28 @@ nlohmann::json linearize_json(const Case& c) {
   j["transmission_zeros"] = complex_list(transmission_zeros(lm));
   if (c.model.controller.enabled) {
     // The inner loop with the gains the sampled controller uses at this
-    // deployed length (the case's, unless controller.schedule_length is set).
-    const PidGains g = scheduled_gains(c.model, c.model.tether.deployed_length);
-    j["tension_loop"] = {{"kp_V_per_N", g.kp}, {"ki_V_per_N_s", g.ki}, {"kd_V_s_per_N", g.kd},
-                         {"poles", complex_list(tension_loop_poles(lm, g.kp, g.ki, g.kd,
-                                                                   c.model.controller.derivative_filter))}};
+    // deployed length (the case's, unless controller.schedule_length is set),
+    // and, with controller.hold_tension set, those of the hold phase.
+    const ControllerParams& cp = c.model.controller;
+    auto loop_json = [&](double factor) {
+      const PidGains g = scheduled_gains(c.model, c.model.tether.deployed_length);
+      LoopGains k{factor * g.kp, factor * g.ki, factor * g.kd, cp.derivative_filter, 0.0};
+      nlohmann::json t = {{"kp_V_per_N", k.kp}, {"ki_V_per_N_s", k.ki}, {"kd_V_s_per_N", k.kd},
+                          {"poles", complex_list(tension_loop_poles(lm, k))}};
+      k.outer_gain = cp.outer_gain;
+      t["double_loop_poles"] = complex_list(tension_loop_poles(lm, k));
+      // White noise on the measured tension reaches the tether through the
+      // closed loops; only sampled control has a sample period to give it.
+      t["noise_gain"] = cp.sample_rate_hz > 0.0 ? nlohmann::json(tension_noise_gain(lm, k, 1.0 / cp.sample_rate_hz))
+                                                : nlohmann::json(nullptr);
+      return t;
+    };
+    j["tension_loop"] = loop_json(1.0);
+    if (cp.hold_tension > 0.0) {
+      j["hold_phase"] = loop_json(cp.hold_gain);
+      j["hold_phase"]["hold_tension_N"] = cp.hold_tension;
+      j["hold_phase"]["hold_gain"] = cp.hold_gain;
+    }
   }
   const RankReport rc = numerical_rank(controllability_matrix(lm));
   const RankReport ro = numerical_rank(observability_matrix(lm));
@@ -156,12 +174,21 @@ std::string linearize_text(const nlohmann::json& j) {
   complex_list_text(j["poles"]);
   o << "\ntransmission zeros:";
   complex_list_text(j["transmission_zeros"]);
-  if (j.contains("tension_loop")) {
-    const auto& tl = j["tension_loop"];
-    o << "\ntension-loop poles (PID kp " << tl["kp_V_per_N"].get<double>() << " V/N, ki " << tl["ki_V_per_N_s"].get<double>()
-      << " V/(N s), kd " << tl["kd_V_s_per_N"].get<double>() << " V s/N; outer loop open) [1/s]:";
+  auto loop_text = [&](const nlohmann::json& tl, const char* name) {
+    o << "\n" << name << " poles (PID kp " << tl["kp_V_per_N"].get<double>() << " V/N, ki "
+      << tl["ki_V_per_N_s"].get<double>() << " V/(N s), kd " << tl["kd_V_s_per_N"].get<double>()
+      << " V s/N; outer loop open) [1/s]:";
     complex_list_text(tl["poles"]);
-  }
+    o << "\n  with the outer loop closed (eq. 16) [1/s]:";
+    complex_list_text(tl["double_loop_poles"]);
+    if (tl["noise_gain"].is_number())
+      o << "\n  tension noise per unit of white noise on the measured tension: " << tl["noise_gain"].get<double>();
+  };
+  if (j.contains("tension_loop")) loop_text(j["tension_loop"], "tension-loop");
+  if (j.contains("hold_phase"))
+    loop_text(j["hold_phase"], ("hold phase (below " + number_text(j["hold_phase"]["hold_tension_N"].get<double>()) +
+                                " N, gains x " + number_text(j["hold_phase"]["hold_gain"].get<double>()) + ")")
+                                   .c_str());
   o << "\ncontrollability rank " << j["controllability_rank"].get<int>() << ", observability rank "
     << j["observability_rank"].get<int>() << " (SVD of the equilibrated matrices; tolerance "
     << j["controllability"]["tolerance"].get<double>() << ")\n";

@@ -207,6 +207,7 @@ class SampledController {
       : period_(1.0 / m.controller.sample_rate_hz),
         pid_(m.controller, m.motor.voltage_limit, period_),
         shaper_(m.controller, period_),
+        hold_(m.controller),
         vision_(m.sensors, period_),
         L0_(m.tether.deployed_length) {}
 
@@ -224,7 +225,13 @@ class SampledController {
     ds.held_reference = shaper_.update(tension_reference(m, ds.held_delta_v), ds.held_tension);
     // The scheduled gains use the encoder's deployed length (eq. 19).
     const double l = L0_ + measured_length(m.sensors, p.deployed_length(y) - L0_);
-    ds.held_voltage = pid_.update(ds.held_reference - ds.held_tension, ds.held_tension, scheduled_gains(m, l));
+    PidGains g = scheduled_gains(m, l);
+    const double h = hold_.update(ds.held_reference);
+    if (hold_.began()) pid_.rescale_integral_for_gain(h);
+    g.kp *= h;
+    g.ki *= h;
+    g.kd *= h;
+    ds.held_voltage = pid_.update(ds.held_reference - ds.held_tension, ds.held_tension, g);
     ++k_;
   }
 
@@ -232,6 +239,7 @@ class SampledController {
   double period_;
   DiscretePid pid_;
   ReferenceShaper shaper_;
+  HoldPhase hold_;
   VisionSensor vision_;
   double L0_;  ///< deployed length at t = 0 [m]
   uint64_t k_ = 0;

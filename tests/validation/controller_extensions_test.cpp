@@ -32,7 +32,7 @@ TEST(ControllerExtensions, EveryOptionOffReproducesTheSampledFig4Exactly) {
   auto off = sampled;
   off.insert(off.end(), {"controller.tension_floor=0", "controller.reference_filter=0",
                          "controller.reference_rate_limit=0", "controller.schedule_length=0",
-                         "controller.slack_threshold=0"});
+                         "controller.slack_threshold=0", "controller.hold_tension=0", "controller.hold_gain=1"});
   const RunResult a = simulate(fig4(sampled)), b = simulate(fig4(off));
   EXPECT_EQ(a.metrics.peak_tension_N, b.metrics.peak_tension_N);
   EXPECT_EQ(a.metrics.deployed_length_final_m, b.metrics.deployed_length_final_m);
@@ -106,7 +106,7 @@ std::vector<std::complex<double>> poles_at(double l, bool scheduled) {
   if (scheduled) set.push_back("controller.schedule_length=150");
   const Case c = fig4(set);
   const PidGains g = scheduled_gains(c.model, l);
-  return tension_loop_poles(linear_model(c.model), g.kp, g.ki, g.kd, c.model.controller.derivative_filter);
+  return tension_loop_poles(linear_model(c.model), LoopGains{g.kp, g.ki, g.kd, c.model.controller.derivative_filter});
 }
 
 // The band, from the design point (150 m: -23, -59 +- 145j, -7700 1/s):
@@ -179,7 +179,8 @@ TEST(ControllerExtensions, RetunedLoopKeepsTheTetherInTheNoisyBiasedCase) {
 
 TEST(ControllerExtensions, OptionsNeedSampledControl) {
   for (const char* key : {"controller.tension_floor=1", "controller.reference_filter=0.2",
-                          "controller.reference_rate_limit=100", "controller.schedule_length=150"}) {
+                          "controller.reference_rate_limit=100", "controller.schedule_length=150",
+                          "controller.hold_tension=10"}) {
     try {
       fig4({"platform.thrust=100", key});
       ADD_FAILURE() << key << " accepted with continuous control";
@@ -187,6 +188,102 @@ TEST(ControllerExtensions, OptionsNeedSampledControl) {
       EXPECT_NE(std::string(e.what()).find("sampled control"), std::string::npos) << e.what();
     }
   }
+}
+
+TEST(HoldPhase, BeginsOnceTheReferenceHasRisenAboveItsTensionAndFallenBackBelow) {
+  ControllerParams c;
+  c.hold_tension = 10.0;  // N
+  c.hold_gain = 0.2;
+  HoldPhase h(c);
+  EXPECT_EQ(h.update(0.0), 1.0);  // the capture's rise from 0 N is no hold
+  EXPECT_EQ(h.update(5.0), 1.0);
+  EXPECT_EQ(h.update(40.0), 1.0);
+  EXPECT_FALSE(h.began());
+  EXPECT_EQ(h.update(9.0), 0.2);
+  EXPECT_TRUE(h.began());
+  EXPECT_EQ(h.update(30.0), 0.2);  // and lasts, whatever the reference does
+  EXPECT_FALSE(h.began());
+  ControllerParams off;
+  HoldPhase none(off);
+  for (double r : {0.0, 40.0, 1.0}) EXPECT_EQ(none.update(r), 1.0);
+  EXPECT_THROW(fig4({"controller.sample_rate_hz=200", "controller.hold_gain=0.2"}), InputError);
+  EXPECT_THROW(fig4({"controller.sample_rate_hz=200", "controller.hold_tension=10", "controller.hold_gain=0"}),
+               InputError);
+}
+
+/// The drum-end tension of `noisy` less that of the same run without
+/// sensor noise, over [t0, t1): the noise's own response, with the
+/// capture's decay taken out exactly.
+double noise_response_std(const RunResult& noisy, const RunResult& clean, double t0, double t1) {
+  double s = 0.0, s2 = 0.0;
+  int n = 0;
+  for (size_t i = 0; i < noisy.series.samples(); ++i) {
+    if (noisy.series.time[i] < t0 || noisy.series.time[i] >= t1) continue;
+    const double d = noisy.series.tension_drum[i] - clean.series.tension_drum[i];
+    s += d;
+    s2 += d * d;
+    ++n;
+  }
+  return std::sqrt(std::max(0.0, s2 / n - (s / n) * (s / n)));
+}
+
+// The hold phase's linear-model argument (README "Beyond the paper's
+// controller"): the noise on the measured tension reaches the tether as
+// tension_noise_gain of it, 0.269 with the retuned gains and 0.114 with
+// them x 0.2, so the hold phase cuts the tether's jitter by 0.42, and eq. 17's
+// decay stays within 4 % of lambda (-0.212 against -0.219 1/s). The
+// simulated sampled loop (single spring, Fig. 4 capture at 200 Hz, roller
+// noise only) agrees. The tolerance: the standard deviation is estimated
+// from about 60 correlation times of the slow pole (1/4.97 s over 12 s), a
+// sampling error of 1/sqrt(2 x 60) = 9 %, and the continuous loop stands for
+// the sampled one; 2.5 sampling errors.
+TEST(HoldPhase, CutsTheNoiseReachingTheTetherAsTheLinearModelPredicts) {
+  constexpr double kRelTol = 0.25;
+  constexpr double kRollerNoise = 0.5;  // N on F_N; the wrap angle pi halves it on F_T (eq. 18)
+  std::vector<std::string> clean = kRetuned;
+  clean.insert(clean.end(), {"controller.sample_rate_hz=200", "controller.hold_tension=10", "controller.hold_gain=0.2",
+                             "simulation.t_end=20", "simulation.output_dt=0.005"});
+  auto noisy = clean;
+  noisy.push_back("sensors.tension_noise_std=" + std::to_string(kRollerNoise));
+  auto fixed = noisy, fixed_clean = clean;
+  fixed.push_back("controller.hold_tension=0");
+  fixed.push_back("controller.hold_gain=1");
+  fixed_clean.push_back("controller.hold_tension=0");
+  fixed_clean.push_back("controller.hold_gain=1");
+  const Case c = fig4(noisy);
+  const RunResult hn = simulate(c), hc = simulate(fig4(clean)), fn = simulate(fig4(fixed)),
+                  fc = simulate(fig4(fixed_clean));
+  const double sigma = kRollerNoise / (2.0 * std::sin(0.5 * c.model.sensors.tension_wrap_angle));
+
+  const LinearModel lm = linear_model(c.model);
+  const ControllerParams& cp = c.model.controller;
+  const LoopGains design{cp.kp, cp.ki, cp.kd, cp.derivative_filter, cp.outer_gain};
+  const LoopGains hold{cp.hold_gain * cp.kp, cp.hold_gain * cp.ki, cp.hold_gain * cp.kd, cp.derivative_filter,
+                       cp.outer_gain};
+  const double g_design = tension_noise_gain(lm, design, 1.0 / cp.sample_rate_hz);
+  const double g_hold = tension_noise_gain(lm, hold, 1.0 / cp.sample_rate_hz);
+  EXPECT_LT(g_hold, 0.5 * g_design);
+
+  // The phase began when the reference fell back below 10 N (at about 6.6 s).
+  double t_hold = 0.0;
+  for (size_t i = 1; i < hc.series.samples() && t_hold == 0.0; ++i)
+    if (hc.series.tension_ref[i] < 10.0 && hc.series.tension_ref[i - 1] >= 10.0) t_hold = hc.series.time[i];
+  ASSERT_GT(t_hold, 3.0);
+  ASSERT_LT(t_hold, 10.0);
+  const double t0 = t_hold + 1.0, t1 = 20.0;
+  EXPECT_NEAR(noise_response_std(hn, hc, t0, t1) / sigma, g_hold, kRelTol * g_hold);
+  EXPECT_NEAR(noise_response_std(fn, fc, t0, t1) / sigma, g_design, kRelTol * g_design);
+
+  // Bumpless: at the switch the held voltage keeps its integral share; the
+  // proportional share steps by (0.2 - 1) kp e, zero without noise. A step
+  // of the held voltage there is no larger than the samples' around it.
+  double step_at = 0.0, step_near = 0.0;
+  for (size_t i = 1; i < hc.series.samples(); ++i) {
+    const double dt = hc.series.time[i] - t_hold, du = std::abs(hc.series.motor_voltage[i] - hc.series.motor_voltage[i - 1]);
+    if (std::abs(dt) < 0.011) step_at = std::max(step_at, du);
+    else if (std::abs(dt) < 0.5) step_near = std::max(step_near, du);
+  }
+  EXPECT_LE(step_at, 2.0 * step_near) << "the hold phase's switch is not bumpless";
 }
 
 }  // namespace

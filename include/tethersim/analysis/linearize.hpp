@@ -79,12 +79,27 @@ struct Decoupler {
 };
 Decoupler decoupler(const std::vector<std::vector<Rational>>& W);
 
-/// Poles of the inner tension loop closed around eq. 11 [1/s]: the
-/// continuous PID U_s = kp e + ki z + kd (e - e_f)/tau_d on e = F_T,ref - F_T,
-/// with z' = e and the derivative's filter state e_f' = (e - e_f)/tau_d;
-/// the outer loop open (F_T,ref and F held). Six poles with kd > 0, five without.
-std::vector<std::complex<double>> tension_loop_poles(const LinearModel& lm, double kp, double ki, double kd,
-                                                     double derivative_filter);
+/// The gains of the double closed loop for the analyses below.
+struct LoopGains {
+  double kp = 0.0, ki = 0.0, kd = 0.0;  ///< inner PID [V/N], [V/(N s)], [V s/N]
+  double derivative_filter = 1e-3;      ///< tau_d [s]
+  double outer_gain = 0.0;              ///< K_Tp [N/(m/s)]; 0: the outer loop open (F_T,ref held)
+};
+
+/// Poles of the tension loop closed around eq. 11 [1/s]: the continuous PID
+/// U_s = kp e + ki z + kd (e - e_f)/tau_d on e = F_T,ref - F_T, with z' = e
+/// and the derivative's filter state e_f' = (e - e_f)/tau_d, and
+/// F_T,ref = K_Tp delta v (eq. 16, F held at 0). With the outer loop open
+/// one pole is the free relative motion's 0; closed, it is eq. 17's
+/// -lambda, moved by the inner loop's lag. Six poles with kd > 0, five without.
+std::vector<std::complex<double>> tension_loop_poles(const LinearModel& lm, const LoopGains& k);
+
+/// Standard deviation of the tether's tension F_T per unit standard
+/// deviation of white noise on the measured tension, sampled and held at
+/// sample_period [s] (its spectral density sample_period below the Nyquist
+/// rate), through the same closed loop: the stationary covariance of the
+/// continuous loop, from its Lyapunov equation.
+double tension_noise_gain(const LinearModel& lm, const LoopGains& k, double sample_period);
 
 /// A of the nonlinear N = 1 DAE at the operating point, by central
 /// differences, reduced to x = [delta_dot, phi_dot, delta, i_a].

@@ -45,6 +45,11 @@ class DiscretePid {
   double update(double error, double measured_tension, const PidGains& g);
   bool slack_held() const { return slack_; }      ///< the slack guard holds the integral
   void reset();
+  /// Bumpless change of every gain by `factor` from the next sample on: the
+  /// integral is divided by it, so that ki z, the integral's share of the
+  /// held voltage, carries over (the proportional share steps by
+  /// (factor - 1) kp e, of the order of kp times the sensor noise).
+  void rescale_integral_for_gain(double factor) { z_ /= factor; }
 
   double integral() const { return z_; }          ///< z [N s]
   double last_command() const { return u_cmd_; }  ///< U_cmd before saturation [V]
@@ -73,6 +78,28 @@ class ReferenceShaper {
   double Ts_;
   double filtered_ = 0.0, out_ = 0.0;
   bool first_ = true;
+};
+
+/// Hold phase of the inner loop (controller.hold_tension, hold_gain). The
+/// loop must be fast while the capture's transient runs: a slower drum end
+/// yields to the capture's wave and the reflection slackens the tether. Once
+/// the reference decays as eq. 17's e^(-lambda t), the loop only has to
+/// follow it, and its bandwidth is what passes the roller's noise to the
+/// tether (README, "Beyond the paper's controller"). The phase begins when
+/// the shaped reference, having risen above hold_tension, falls back below
+/// it, and lasts to the end of the run.
+class HoldPhase {
+ public:
+  explicit HoldPhase(const ControllerParams& c) : threshold_(c.hold_tension), gain_(c.hold_gain) {}
+  /// The factor on the inner loop's gains at a sample whose shaped reference
+  /// is `reference` [N]: 1 before the hold phase, hold_gain in it.
+  double update(double reference);
+  /// True at the one sample where the phase began.
+  bool began() const { return began_; }
+
+ private:
+  double threshold_, gain_;
+  bool armed_ = false, holding_ = false, began_ = false;
 };
 
 /// The inner loop's gains at deployed length l [m]: the case's gains times
