@@ -166,5 +166,33 @@ TEST(Linearize, JsonCarriesTheSpecKeys) {
   EXPECT_TRUE(j["jacobian_check"]["agrees"].get<bool>());
 }
 
+// With the outer loop closed, the slowest pole is eq. 17's -lambda,
+// lambda = K_Tp (m1 + m2)/(m1 m2), moved by the inner loop's lag: for an
+// inner loop with slow pole -w, s^2 + w s + w lambda = 0 has the root
+// -lambda (1 + lambda/w + ...). The tolerance is the expansion's next term,
+// 2 (lambda/w)^2 = 0.36 % at the hold phase's w = 4.97 1/s, rounded up.
+TEST(Linearize, DoubleLoopSlowPoleIsEq17sLambdaWithTheInnerLoopsLag) {
+  constexpr double kRelTol = 5e-3;
+  for (double h : {1.0, 0.2, 0.04}) {  // the paper's gains, x 0.2 (the retuned), x 0.04 (the retuned gains in the hold phase)
+    const Case c = closed_loop();
+    const Model& m = c.model;
+    const LinearModel lm = linear_model(m);
+    LoopGains k{h * m.controller.kp, h * m.controller.ki, h * m.controller.kd, m.controller.derivative_filter, 0.0};
+    const auto open = tension_loop_poles(lm, k);
+    k.outer_gain = m.controller.outer_gain;
+    const auto closed = tension_loop_poles(lm, k);
+    const double lambda = m.controller.outer_gain * (m.platform.mass + m.target.mass) / (m.platform.mass * m.target.mass);
+    EXPECT_NEAR(std::abs(open[0]), 0.0, 1e-9) << "the open outer loop leaves the free relative motion";
+    const double w = -open[1].real();  // the inner loop's slow pole
+    ASSERT_NEAR(open[1].imag(), 0.0, 1e-12);
+    const double expected = lambda * (1.0 + lambda / w);
+    EXPECT_NEAR(-closed[0].real(), expected, kRelTol * expected) << "gains x " << h << ", w = " << w;
+    EXPECT_NEAR(closed[0].imag(), 0.0, 1e-12);
+  }
+  const nlohmann::json j = linearize_json(closed_loop());
+  EXPECT_TRUE(j["tension_loop"]["noise_gain"].is_null()) << "continuous control has no sample period";
+  EXPECT_FALSE(j.contains("hold_phase"));
+}
+
 }  // namespace
 }  // namespace tethersim
