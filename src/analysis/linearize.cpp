@@ -116,6 +116,12 @@ std::vector<std::complex<double>> tension_loop_poles(const LinearModel& lm, cons
 double tension_noise_gain(const LinearModel& lm, const LoopGains& k, double sample_period) {
   const ClosedLoop L = close_tension_loop(lm, k);
   const Eigen::Index n = L.M.rows();
+  // Without asymptotic stability (a pole on or right of the imaginary axis,
+  // as K_Tp = 0 leaves the free relative motion's) there is no stationary
+  // variance to give.
+  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(L.M).eigenvalues();
+  const double scale = std::max(1.0, ev.cwiseAbs().maxCoeff());
+  if (!ev.allFinite() || ev.real().maxCoeff() >= -1e-12 * scale) return std::numeric_limits<double>::quiet_NaN();
   // Stationary covariance P of x' = M x + g w, w white of spectral density
   // Ts (a held sample sequence of unit variance, below its Nyquist rate):
   // M P + P M^T + Ts g g^T = 0, solved as (I (x) M + M (x) I) vec P = -vec Q.

@@ -1,6 +1,7 @@
 #include <cstdio>
 #include <cmath>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 
 #include "tethersim/analysis/linearize.hpp"
@@ -74,8 +75,10 @@ nlohmann::json linearize_json(const Case& c) {
       t["double_loop_poles"] = complex_list(tension_loop_poles(lm, k));
       // White noise on the measured tension reaches the tether through the
       // closed loops; only sampled control has a sample period to give it.
-      t["noise_gain"] = cp.sample_rate_hz > 0.0 ? nlohmann::json(tension_noise_gain(lm, k, 1.0 / cp.sample_rate_hz))
-                                                : nlohmann::json(nullptr);
+      // Null without sampling, and without a stationary variance.
+      const double gain = cp.sample_rate_hz > 0.0 ? tension_noise_gain(lm, k, 1.0 / cp.sample_rate_hz)
+                                                  : std::numeric_limits<double>::quiet_NaN();
+      t["noise_gain"] = std::isfinite(gain) ? nlohmann::json(gain) : nlohmann::json(nullptr);
       return t;
     };
     j["tension_loop"] = loop_json(1.0);

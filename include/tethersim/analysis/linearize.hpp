@@ -98,7 +98,8 @@ std::vector<std::complex<double>> tension_loop_poles(const LinearModel& lm, cons
 /// deviation of white noise on the measured tension, sampled and held at
 /// sample_period [s] (its spectral density sample_period below the Nyquist
 /// rate), through the same closed loop: the stationary covariance of the
-/// continuous loop, from its Lyapunov equation.
+/// continuous loop, from its Lyapunov equation. NaN when the closed loop is
+/// not asymptotically stable (no stationary variance).
 double tension_noise_gain(const LinearModel& lm, const LoopGains& k, double sample_period);
 
 /// A of the nonlinear N = 1 DAE at the operating point, by central
