@@ -192,6 +192,16 @@ TEST(Linearize, DoubleLoopSlowPoleIsEq17sLambdaWithTheInnerLoopsLag) {
   const nlohmann::json j = linearize_json(closed_loop());
   EXPECT_TRUE(j["tension_loop"]["noise_gain"].is_null()) << "continuous control has no sample period";
   EXPECT_FALSE(j.contains("hold_phase"));
+  // K_Tp = 0 leaves the free relative motion's pole at 0: no stationary
+  // variance, so no noise gain, and the report is still finite.
+  const nlohmann::json open_outer = linearize_json(
+      read_case(testing::source_path("cases/paper_closed_loop.toml"),
+                {"controller.sample_rate_hz=200", "controller.outer_gain=0"}));
+  EXPECT_TRUE(open_outer["tension_loop"]["noise_gain"].is_null());
+  EXPECT_TRUE(open_outer["finite"].get<bool>());
+  const nlohmann::json sampled =
+      linearize_json(read_case(testing::source_path("cases/paper_closed_loop.toml"), {"controller.sample_rate_hz=200"}));
+  EXPECT_GT(sampled["tension_loop"]["noise_gain"].get<double>(), 0.0);
 }
 
 }  // namespace
