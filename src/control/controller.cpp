@@ -46,8 +46,7 @@ double DiscretePid::update(double e, double measured_tension, const PidGains& g)
 PidGains scheduled_gains(const Model& m, double l) {
   const ControllerParams& c = m.controller;
   if (c.schedule_length <= 0.0) return {c.kp, c.ki, c.kd};
-  const double rho = l / c.schedule_length;
-  return {rho * c.kp, rho * c.ki, rho * c.kd};
+  return PidGains{c.kp, c.ki, c.kd}.scaled(l / c.schedule_length);
 }
 
 double HoldPhase::update(double reference) {

@@ -67,8 +67,8 @@ nlohmann::json linearize_json(const Case& c) {
     // and, with controller.hold_tension set, those of the hold phase.
     const ControllerParams& cp = c.model.controller;
     auto loop_json = [&](double factor) {
-      const PidGains g = scheduled_gains(c.model, c.model.tether.deployed_length);
-      LoopGains k{factor * g.kp, factor * g.ki, factor * g.kd, cp.derivative_filter, 0.0};
+      const PidGains g = scheduled_gains(c.model, c.model.tether.deployed_length).scaled(factor);
+      LoopGains k{g.kp, g.ki, g.kd, cp.derivative_filter, 0.0};
       nlohmann::json t = {{"kp_V_per_N", k.kp}, {"ki_V_per_N_s", k.ki}, {"kd_V_s_per_N", k.kd},
                           {"poles", complex_list(tension_loop_poles(lm, k))}};
       k.outer_gain = cp.outer_gain;

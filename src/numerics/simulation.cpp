@@ -225,13 +225,10 @@ class SampledController {
     ds.held_reference = shaper_.update(tension_reference(m, ds.held_delta_v), ds.held_tension);
     // The scheduled gains use the encoder's deployed length (eq. 19).
     const double l = L0_ + measured_length(m.sensors, p.deployed_length(y) - L0_);
-    PidGains g = scheduled_gains(m, l);
     const double h = hold_.update(ds.held_reference);
     if (hold_.began()) pid_.rescale_integral_for_gain(h);
-    g.kp *= h;
-    g.ki *= h;
-    g.kd *= h;
-    ds.held_voltage = pid_.update(ds.held_reference - ds.held_tension, ds.held_tension, g);
+    ds.held_voltage =
+        pid_.update(ds.held_reference - ds.held_tension, ds.held_tension, scheduled_gains(m, l).scaled(h));
     ++k_;
   }
 

@@ -29,6 +29,8 @@ inline double saturate(double u, double limit) { return u > limit ? limit : (u <
 
 struct PidGains {
   double kp = 0.0, ki = 0.0, kd = 0.0;  ///< [V/N], [V/(N s)], [V s/N]
+  /// Every gain times f (the gain schedule's rho, the hold phase's factor).
+  PidGains scaled(double f) const { return {f * kp, f * ki, f * kd}; }
 };
 
 /// The sampled-data PID with zero-order hold: one update per sample.
