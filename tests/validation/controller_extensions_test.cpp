@@ -9,6 +9,7 @@
 
 #include "support/test_cases.hpp"
 #include "tethersim/analysis/linearize.hpp"
+#include "tethersim/analysis/statistics.hpp"
 #include "tethersim/control/controller.hpp"
 #include "tethersim/errors.hpp"
 #include "tethersim/io/case_reader.hpp"
@@ -215,16 +216,11 @@ TEST(HoldPhase, BeginsOnceTheReferenceHasRisenAboveItsTensionAndFallenBackBelow)
 /// sensor noise, over [t0, t1): the noise's own response, with the
 /// capture's decay taken out exactly.
 double noise_response_std(const RunResult& noisy, const RunResult& clean, double t0, double t1) {
-  double s = 0.0, s2 = 0.0;
-  int n = 0;
-  for (size_t i = 0; i < noisy.series.samples(); ++i) {
-    if (noisy.series.time[i] < t0 || noisy.series.time[i] >= t1) continue;
-    const double d = noisy.series.tension_drum[i] - clean.series.tension_drum[i];
-    s += d;
-    s2 += d * d;
-    ++n;
-  }
-  return std::sqrt(std::max(0.0, s2 / n - (s / n) * (s / n)));
+  std::vector<double> d;
+  for (size_t i = 0; i < noisy.series.samples(); ++i)
+    if (noisy.series.time[i] >= t0 && noisy.series.time[i] < t1)
+      d.push_back(noisy.series.tension_drum[i] - clean.series.tension_drum[i]);
+  return summarize(d).std;
 }
 
 // The hold phase's linear-model argument (README "Beyond the paper's
@@ -258,8 +254,8 @@ TEST(HoldPhase, CutsTheNoiseReachingTheTetherAsTheLinearModelPredicts) {
   const LinearModel lm = linear_model(c.model);
   const ControllerParams& cp = c.model.controller;
   const LoopGains design{cp.kp, cp.ki, cp.kd, cp.derivative_filter, cp.outer_gain};
-  const LoopGains hold{cp.hold_gain * cp.kp, cp.hold_gain * cp.ki, cp.hold_gain * cp.kd, cp.derivative_filter,
-                       cp.outer_gain};
+  const PidGains h = PidGains{cp.kp, cp.ki, cp.kd}.scaled(cp.hold_gain);
+  const LoopGains hold{h.kp, h.ki, h.kd, cp.derivative_filter, cp.outer_gain};
   const double g_design = tension_noise_gain(lm, design, 1.0 / cp.sample_rate_hz);
   const double g_hold = tension_noise_gain(lm, hold, 1.0 / cp.sample_rate_hz);
   EXPECT_LT(g_hold, 0.5 * g_design);
