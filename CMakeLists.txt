@@ -98,6 +98,7 @@ add_library(tethersim_core
   src/io/xdmf.cpp
   src/campaign/campaign.cpp
   src/campaign/campaign_sweep.cpp
+  src/campaign/checkpoint.cpp
   src/campaign/mpi_sweep.cpp
 )
 add_dependencies(tethersim_core tethersim_version_header)

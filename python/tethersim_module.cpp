@@ -10,6 +10,9 @@
 #include <atomic>
 #include <chrono>
 #include <complex>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
 #include <memory>
 #include <sstream>
 #include <toml++/toml.h>
@@ -29,25 +32,54 @@ using namespace tethersim;
 
 namespace {
 
-/// A Python value as the TOML text of a --set override.
+/// A Python value as the TOML text of a --set override: bool (numpy's
+/// too), any integer (int, numpy.int64: anything with __index__), any real
+/// (float, numpy.float32), or a sequence of them.
 std::string toml_text(const std::string& key, const py::handle& v) {
-  if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
-  if (py::isinstance<py::int_>(v)) return std::to_string(v.cast<long long>());
-  if (py::isinstance<py::float_>(v)) {
+  const std::string type = py::str(py::type::of(v).attr("__name__")).cast<std::string>();
+  if (PyBool_Check(v.ptr()) || type == "bool_") return py::bool_(py::reinterpret_borrow<py::object>(v)) ? "true" : "false";
+  if (PyIndex_Check(v.ptr()) && !PyFloat_Check(v.ptr())) {
+    const py::object i = py::reinterpret_steal<py::object>(PyNumber_Index(v.ptr()));
+    if (!i) throw py::error_already_set();
+    int overflow = 0;
+    const long long x = PyLong_AsLongLongAndOverflow(i.ptr(), &overflow);
+    if (overflow != 0)
+      throw py::value_error("case key '" + key + "': the integer " + py::str(i).cast<std::string>() +
+                            " does not fit in 64 bits");
+    return std::to_string(x);
+  }
+  if (PyFloat_Check(v.ptr()) || (!py::isinstance<py::str>(v) && py::hasattr(v, "__float__") &&
+                                 !py::isinstance<py::sequence>(v))) {
     std::ostringstream s;
     s.precision(17);
-    s << v.cast<double>();
+    s << py::float_(py::reinterpret_borrow<py::object>(v)).cast<double>();
     std::string t = s.str();
     if (t.find_first_of(".eEn") == std::string::npos) t += ".0";  // a float stays a float
     return t;
   }
-  if (py::isinstance<py::sequence>(v) && !py::isinstance<py::str>(v)) {
+  if (py::isinstance<py::sequence>(v) && !py::isinstance<py::str>(v) && !py::isinstance<py::bytes>(v)) {
     std::string t = "[";
     for (const py::handle& x : v.cast<py::sequence>()) t += (t.size() > 1 ? ", " : "") + toml_text(key, x);
     return t + "]";
   }
   throw py::value_error("case key '" + key + "': expected a number, a boolean or a list of 3 numbers, got " +
                         py::str(py::type::of(v)).cast<std::string>());
+}
+
+/// A path argument: str, bytes or os.PathLike (pathlib.Path); ValueError
+/// for an embedded NUL, which the C library would read as the path's end.
+std::string path_arg(const py::object& p, const char* what) {
+  py::object f;
+  try {
+    f = py::module_::import("os").attr("fspath")(p);
+  } catch (const py::error_already_set&) {
+    throw py::type_error(std::string(what) + ": expected a path (str, bytes or os.PathLike), got " +
+                         py::str(py::type::of(p)).cast<std::string>());
+  }
+  const std::string s = py::isinstance<py::bytes>(f) ? f.cast<std::string>() : f.cast<std::string>();
+  if (s.find('\0') != std::string::npos)
+    throw py::value_error(std::string(what) + ": the path has an embedded NUL character");
+  return s;
 }
 
 /// A validated case. Setting a key re-reads the whole case with that
@@ -98,8 +130,8 @@ std::vector<std::string> overrides_of(const py::dict& d) {
   return sets;
 }
 
-PyCase read_case_py(const std::string& path, const py::dict& overrides) {
-  return PyCase(read_case(path, overrides_of(overrides)));
+PyCase read_case_py(const py::object& path, const py::dict& overrides) {
+  return PyCase(read_case(path_arg(path, "path"), overrides_of(overrides)));
 }
 
 py::object json_to_py(const nlohmann::json& j) { return py::module_::import("json").attr("loads")(j.dump()); }
@@ -191,17 +223,72 @@ py::dict linearize_py(const PyCase& pc) {
   return d;
 }
 
-py::dict sweep_py(const std::string& campaign, const std::string& output, int threads, long long samples) {
+/// Runs a sweep on a thread of its own while this thread, holding the GIL
+/// only to look, sees a Ctrl-C (SIGINT) every 50 ms of wall time: the sweep
+/// stops as `tethersim sweep` does on SIGINT, its checkpoint resumable
+/// (resume=True), and KeyboardInterrupt is raised.
+py::dict sweep_py(const py::object& campaign_arg, const py::object& output_arg, const py::object& threads_arg,
+                  const py::object& samples_arg, bool resume, bool force) {
+  const std::string campaign = path_arg(campaign_arg, "campaign");
+  const std::string output = path_arg(output_arg, "output");
+  auto count = [](const py::object& v, const char* name, long long hi) {
+    if (PyBool_Check(v.ptr()) || !PyIndex_Check(v.ptr()))
+      throw py::type_error(std::string(name) + ": expected an integer, got " + py::str(py::type::of(v)).cast<std::string>());
+    int overflow = 0;
+    const long long x = PyLong_AsLongLongAndOverflow(py::reinterpret_steal<py::object>(PyNumber_Index(v.ptr())).ptr(), &overflow);
+    if (overflow != 0 || x < 1 || x > hi)
+      throw py::value_error(std::string(name) + ": expected an integer in [1, " + std::to_string(hi) + "], got " +
+                            py::str(v).cast<std::string>());
+    return x;
+  };
+  const int threads = static_cast<int>(count(threads_arg, "threads", 1024));
+  const long long samples = samples_arg.is_none() ? 0 : count(samples_arg, "samples", 10000000);
   const Campaign c = read_campaign(campaign, samples);
   check_output_path(output, {campaign, c.case_path});
+  std::atomic<bool> cancel{false};
   SweepOptions opt;
   opt.output = output;
   opt.threads = threads;
+  opt.resume = resume;
+  opt.force = force;
+  opt.cancel = &cancel;
   SweepSummary s;
+  std::exception_ptr failure;
+  bool interrupted = false;
   {
+    std::mutex m;
+    std::condition_variable cv;
+    bool finished = false;
     py::gil_scoped_release release;
-    s = run_sweep(c, opt);
+    std::thread worker([&] {
+      try {
+        s = run_sweep(c, opt);
+      } catch (...) {
+        failure = std::current_exception();
+      }
+      std::lock_guard<std::mutex> l(m);
+      finished = true;
+      cv.notify_all();
+    });
+    std::unique_lock<std::mutex> l(m);
+    while (!cv.wait_for(l, std::chrono::milliseconds(50), [&] { return finished; })) {
+      if (interrupted) continue;
+      l.unlock();
+      {
+        py::gil_scoped_acquire gil;
+        if (PyErr_CheckSignals() != 0) {
+          interrupted = true;
+          cancel = true;
+        }
+      }
+      l.lock();
+    }
+    l.unlock();
+    worker.join();
   }
+  if (interrupted) throw py::error_already_set();  // the KeyboardInterrupt PyErr_CheckSignals set
+  if (failure) std::rethrow_exception(failure);
+  if (s.interrupted) throw std::runtime_error("sweep interrupted; the checkpoint resumes with resume=True");
   py::dict counts;
   for (size_t m = 0; m < c.arms.size(); ++m) {
     py::dict k;
@@ -211,6 +298,7 @@ py::dict sweep_py(const std::string& campaign, const std::string& output, int th
   py::dict out;
   out["output"] = output;
   out["samples"] = s.total;
+  out["samples_run_now"] = s.run_now;
   out["wall_time_s"] = s.wall_time_s;
   out["outcomes"] = counts;
   return out;
@@ -257,7 +345,10 @@ PYBIND11_MODULE(tethersim, m) {
   m.def("linearize", &linearize_py, py::arg("case"),
         "The linearised model of eq. 11 (tethersim linearize --json): A, B, C and poles as numpy arrays, "
         "with the transfer function W(s), ranks and the cross-check.");
-  m.def("sweep", &sweep_py, py::arg("campaign"), py::arg("output"), py::arg("threads") = 2, py::arg("samples") = 0,
-        "Runs a campaign file into the campaign HDF5 file `output` on `threads` OpenMP threads (samples > 0 "
-        "replaces [campaign] samples). Returns the outcome counts per model.");
+  m.def("sweep", &sweep_py, py::arg("campaign"), py::arg("output"), py::arg("threads") = 2,
+        py::arg("samples") = py::none(), py::arg("resume") = false, py::arg("force") = false,
+        "Runs a campaign file into the campaign HDF5 file `output` (str or os.PathLike) on `threads` OpenMP "
+        "threads (1-1024); `samples` (1-1e7) replaces [campaign] samples. resume=True continues from the "
+        "checkpoint OUTPUT.partial, force=True discards one. Ctrl-C stops it within 50 ms, leaves the "
+        "checkpoint and raises KeyboardInterrupt. Returns the outcome counts per arm.");
 }

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <csignal>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <cstring>
@@ -88,7 +89,7 @@ int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, 
     }
     std::cerr << "tethersim: wrote " << printable(out) << "\n";
     if (xdmf) {
-      write_xdmf(out, xdmf_beside(out));
+      write_xdmf(out, xdmf_beside(out), 1, &g_cancel);
       std::cerr << "tethersim: wrote " << printable(xdmf_beside(out)) << " (open it in ParaView)\n";
     }
   }
@@ -128,7 +129,7 @@ struct SweepArgs {
   std::string campaign, out, range;
   long long samples = 0;
   int threads = 0;
-  bool resume = false, quiet = false, json = false;
+  bool resume = false, force = false, quiet = false, json = false;
   double checkpoint_s = 5.0;
 };
 
@@ -140,9 +141,17 @@ int cmd_sweep(const SweepArgs& a, const tethersim::MpiSession* mpi) {
   const bool worker = mpi && mpi->rank() != 0;
   SweepOptions opt;
   opt.output = a.out.empty() ? std::filesystem::path(a.campaign).stem().string() + ".h5" : a.out;
-  if (!worker) check_output_path(opt.output, {a.campaign, c.case_path});
+  if (!worker) {
+    check_output_path(opt.output, {a.campaign, c.case_path});
+    // The checkpoint is written over too: it must be none of the inputs either.
+    check_output_path(opt.output + ".partial", {a.campaign, c.case_path, opt.output});
+  }
+  if (!std::isfinite(a.checkpoint_s))
+    throw InputError("--checkpoint-interval: expected a finite number of seconds in [0, 86400]");
+  if (a.resume && a.force) throw InputError("--resume and --force: choose one (continue the checkpoint, or discard it)");
   opt.threads = a.threads > 0 ? a.threads : omp_get_max_threads();
   opt.resume = a.resume;
+  opt.force = a.force;
   opt.cancel = &g_cancel;
   opt.checkpoint_interval_s = a.checkpoint_s;
   if (!a.range.empty()) {
@@ -215,6 +224,10 @@ int cmd_sweep(const SweepArgs& a, const tethersim::MpiSession* mpi) {
       const Interval w = wilson(static_cast<size_t>(k), static_cast<size_t>(s.total));
       mj[outcome_name(static_cast<Outcome>(o))] = {{"count", k}, {"probability", w.p}, {"ci95", {w.lo, w.hi}}};
     }
+    const Interval loss = loss_of(s.counts[m]);
+    mj["loss"] = {{"probability", loss.p}, {"ci95", {loss.lo, loss.hi}}, {"runs", runs_ended(s.counts[m])},
+                  {"definition", "capture lost among the runs that reached their end (failed runs and invalid "
+                                 "draws left out)"}};
     j["models"][c.arms[m].name] = mj;
   }
   for (const VariantComparison& v : s.comparisons) {
@@ -269,6 +282,23 @@ int cmd_check(const std::string& case_path, const std::vector<std::string>& sets
   if (is_campaign_file(case_path)) {
     if (!sets.empty()) throw InputError("--set applies to cases; a campaign sets its case with [campaign] set");
     const Campaign cam = read_campaign(case_path);
+    // The draws are cases too: a campaign none of whose first draws makes a
+    // valid case would record nothing but invalid_draw.
+    const long long probe = std::min<long long>(cam.total_samples(), 64);
+    std::string first_error;
+    long long valid = 0;
+    for (long long i = 0; i < probe; ++i)
+      for (const Arm& arm : cam.arms) {
+        try {
+          parse_case(cam.case_text, cam.case_path, sample_overrides(cam, i, arm));
+          ++valid;
+        } catch (const InputError& e) {
+          if (first_error.empty()) first_error = "sample " + std::to_string(i) + ", " + arm.name + ": " + e.what();
+        }
+      }
+    if (valid == 0)
+      throw InputError(printable(case_path) + ": every one of the first " + std::to_string(probe) +
+                       " draws is an invalid case (" + first_error + ")");
     std::cerr << printable(case_path) << ": valid campaign, " << cam.total_samples() << " samples ("
               << cam.grid_points() << " grid points x " << cam.samples << "), " << cam.models.size() << " model(s)"
               << (cam.variants.empty() ? std::string() : " x " + std::to_string(cam.variants.size()) + " variants")
@@ -375,20 +405,45 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1LL, 10000000LL));
   sweep->add_option("--threads", sw.threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 1024));
   sweep->add_flag("--resume", sw.resume, "continue from OUT.h5.partial without redoing finished samples");
+  sweep->add_flag("--force", sw.force, "start anew over an existing checkpoint OUT.h5.partial, discarding it");
   sweep->add_flag("--quiet", sw.quiet, "no progress or summary on stderr");
   sweep->add_flag("--json", sw.json, "print outcome counts and probabilities as one JSON object on stdout");
   sweep->add_option("--range", sw.range, "run samples START:END only (a shard)");
-  sweep->add_option("--checkpoint-interval", sw.checkpoint_s, "seconds between checkpoints to OUT.h5.partial (default 5)")
+  sweep->add_option("--checkpoint-interval", sw.checkpoint_s,
+                    "seconds between syncs of the checkpoint OUT.h5.partial to disk; every finished sample is "
+                    "appended to it at once (default 5)")
       ->check(CLI::Range(0.0, 86400.0));
 
+  // Help and the version on a stdout that cannot take them (a full disk,
+  // /dev/full, a closed pipe) fail, as every other output does.
+  auto printed = [](int code) {
+    std::cout.flush();
+    if (!std::cout || std::fflush(stdout) != 0 || std::ferror(stdout)) {
+      std::cerr << "tethersim: cannot write to standard output: " << std::strerror(errno) << "\n";
+      return 1;
+    }
+    return code;
+  };
+  if (argc > 1 && argv[1][0] != '-') {
+    const std::string word = argv[1];
+    bool known = false;
+    for (const CLI::App* sub : app.get_subcommands({})) known |= sub->check_name(word);
+    if (!known) {
+      std::string names;
+      for (const CLI::App* sub : app.get_subcommands({})) names += (names.empty() ? "" : ", ") + sub->get_name();
+      std::cerr << "tethersim: unknown command '" << tethersim::printable(word, 200) << "' (expected one of " << names
+                << ")\n(see tethersim --help)\n";
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
+    return printed(app.exit(e));
   } catch (const CLI::CallForAllHelp& e) {
-    return app.exit(e);
+    return printed(app.exit(e));
   } catch (const CLI::CallForVersion& e) {
-    return app.exit(e);
+    return printed(app.exit(e));
   } catch (const CLI::ParseError& e) {
     std::cerr << "tethersim: " << tethersim::printable(e.what(), 2000) << "\n(see tethersim --help)\n";
     return 2;
@@ -401,8 +456,9 @@ int main(int argc, char** argv) {
     if (*run) return cmd_run(case_path, sets, out, json, run_xdmf);
     if (*xdmf) {
       const std::string target = xdmf_out.empty() ? xdmf_beside(xdmf_in) : xdmf_out;
+      tethersim::check_input_regular_file(xdmf_in, "run file");
       tethersim::check_output_path(target, {xdmf_in});
-      tethersim::write_xdmf(xdmf_in, target, xdmf_stride);
+      tethersim::write_xdmf(xdmf_in, target, xdmf_stride, &g_cancel);
       std::cerr << "tethersim: wrote " << tethersim::printable(target) << " (open it in ParaView)\n";
       return 0;
     }

@@ -210,6 +210,28 @@ Campaign read_campaign(const std::string& path, long long samples_override) {
   return parse_campaign(read_input_file(path, "campaign file"), path, samples_override);
 }
 
+/// Refuses overrides the sweep would override in turn, so they would be
+/// silently ignored: a dispersed or gridded key (the draw sets it),
+/// tether.segments (the models set it) and sensors.seed (drawn per sample
+/// from the campaign's seed unless dispersed). Keys as the case reader reads
+/// them (spaces around the key trimmed).
+static void refuse_overridden_keys(const std::string& origin, const std::string& where,
+                                   const std::vector<std::string>& set, const std::set<std::string>& drawn) {
+  for (const std::string& o : set) {
+    const std::string key = override_key(o);
+    const std::string base = key.substr(0, key.find('['));
+    std::string why;
+    if (base == "tether.segments") why = "set by the models (lumped_segments for \"lumped\", 1 for \"single_spring\")";
+    for (const std::string& d : drawn)
+      if (d == key || d.substr(0, d.find('[')) == base) why = "dispersed or gridded: the draw would override it";
+    if (why.empty() && base == "sensors.seed")
+      why = "drawn for every sample from [campaign] seed and the sample index; disperse it to choose it";
+    if (!why.empty())
+      fail(origin, where, "'" + printable(key) + "' is " + why + ": it would be ignored (an override must not "
+                          "change the draws)");
+  }
+}
+
 /// [[variant]] tables: a name and overrides of the base case that neither
 /// a dispersion nor a grid axis sets (a variant must not change the draws).
 static void parse_variants(const toml::table& root, const std::string& origin, Campaign& c, const std::set<std::string>& drawn) {
@@ -237,17 +259,8 @@ static void parse_variants(const toml::table& root, const std::string& origin, C
     for (const Variant& w : c.variants)
       if (w.name == v.name) fail(origin, where + ".name", "'" + v.name + "' names two variants");
     if (const toml::node* sn = t->get("set")) {
-      for (const std::string& o : get_strings(*sn, origin, where + ".set", "\"KEY=VALUE\" strings")) {
-        const std::string key = o.substr(0, o.find('='));
-        const std::string base = key.substr(0, key.find('['));
-        bool clash = key == "tether.segments";
-        for (const std::string& d : drawn) clash |= d == key || d.substr(0, d.find('[')) == base;
-        if (clash)
-          fail(origin, where + ".set",
-               "'" + printable(key) + "' is " + (key == "tether.segments" ? "set by the models" : "dispersed or gridded") +
-                   ": a variant must not change the draws");
-        v.set.push_back(o);
-      }
+      v.set = get_strings(*sn, origin, where + ".set", "\"KEY=VALUE\" strings");
+      refuse_overridden_keys(origin, where + ".set", v.set, drawn);
     }
     std::vector<std::string> all = c.case_set;
     all.insert(all.end(), v.set.begin(), v.set.end());
@@ -322,9 +335,14 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
   }
   try {
     c.case_text = case_text ? *case_text : read_input_file(c.case_path, "case file");
-    parse_case(c.case_text, c.case_path, c.case_set);  // the base case itself must be valid
+    parse_case(c.case_text, c.case_path);  // the base case itself must be valid
   } catch (const InputError& e) {
     throw InputError(origin + ": key 'campaign.case': " + e.what());
+  }
+  try {
+    parse_case(c.case_text, c.case_path, c.case_set);  // and with [campaign] set
+  } catch (const InputError& e) {
+    throw InputError(origin + ": key 'campaign.set': " + e.what());
   }
 
   std::set<std::string> seen;
@@ -354,6 +372,8 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
         d.mean = get_number(*t, origin, where, "mean");
         d.std = get_number(*t, origin, where, "std");
         if (!(d.std > 0.0)) fail(origin, where + ".std", "expected a number > 0");
+        if (!std::isfinite(std::abs(d.mean) + 8.3 * d.std))
+          fail(origin, where + ".std", "mean + 8.3 std overflows a double (draws would be infinite)");
         if (d.distribution == Distribution::TruncatedNormal) {
           d.min = get_number(*t, origin, where, "min");
           d.max = get_number(*t, origin, where, "max");
@@ -369,11 +389,16 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
         d.min = get_number(*t, origin, where, "min");
         d.max = get_number(*t, origin, where, "max");
         if (!(d.min < d.max)) fail(origin, where + ".max", "expected max > min");
+        if (!std::isfinite(d.max - d.min))
+          fail(origin, where + ".max", "max - min overflows a double (every draw would be infinite)");
       } else if (dn == "lognormal") {
         d.distribution = Distribution::Lognormal;
         d.mu = get_number(*t, origin, where, "mu");
         d.sigma = get_number(*t, origin, where, "sigma");
         if (!(d.sigma > 0.0)) fail(origin, where + ".sigma", "expected a number > 0 (std of ln X)");
+        // Draws reach mu + 8.3 sigma (a 53-bit uniform's extreme normal quantile).
+        if (!std::isfinite(std::exp(d.mu + 8.3 * d.sigma)))
+          fail(origin, where + ".sigma", "exp(mu + 8.3 sigma) overflows a double (draws would be infinite)");
       } else if (dn == "choice") {
         d.distribution = Distribution::Choice;
         d.values = get_numbers(*t, origin, where, "values");
@@ -442,6 +467,7 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
   }
   // Keys the models set themselves.
   if (seen.count("tether.segments")) fail(origin, "dispersion", "tether.segments is set by the models");
+  refuse_overridden_keys(origin, "campaign.set", c.case_set, seen);
   parse_variants(root, origin, c, seen);
   for (int v = 0; v < std::max<int>(1, static_cast<int>(c.variants.size())); ++v)
     for (TetherModel m : c.models) {

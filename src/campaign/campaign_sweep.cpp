@@ -1,6 +1,9 @@
 // The sweep: OpenMP over samples, checkpoints, resume, statistics and the
 // campaign HDF5 file.
+#include <fcntl.h>
 #include <omp.h>
+#include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -11,9 +14,16 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <numeric>
+#include <optional>
+#include <set>
+#include <tuple>
+#include <cstring>
+#include <cstdio>
 
 #include "io/hdf5_io.hpp"
 #include "tethersim/campaign/campaign.hpp"
+#include "tethersim/campaign/checkpoint.hpp"
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/io/case_schema.hpp"
 #include "tethersim/errors.hpp"
@@ -30,45 +40,6 @@ namespace {
 using namespace h5;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-/// Everything the sweep has for its range: rows per (sample, model).
-struct Table {
-  Table(const Campaign& c, long long b, long long e)
-      : begin(b), end(e), rows(static_cast<size_t>(e - b), std::vector<SampleResult>(c.arms.size())),
-        done(static_cast<size_t>(e - b), 0) {}
-  long long begin, end;
-  std::vector<std::vector<SampleResult>> rows;  ///< [sample - begin][arm]
-  std::vector<unsigned char> done;
-  size_t size() const { return done.size(); }
-  /// Samples per outcome, [arm][outcome].
-  std::vector<std::vector<long long>> outcome_counts() const {
-    std::vector<std::vector<long long>> k(rows.empty() ? 0 : rows.front().size(), std::vector<long long>(kOutcomes, 0));
-    for (const auto& row : rows)
-      for (size_t m = 0; m < row.size(); ++m) ++k[m][static_cast<size_t>(row[m].outcome)];
-    return k;
-  }
-};
-
-/// The dispersed and gridded inputs of a table's samples (input_names()
-/// order), drawn once for the checkpoints, the file and its statistics.
-struct Inputs {
-  std::vector<long long> grid_point;        ///< (n)
-  std::vector<std::vector<double>> values;  ///< [input][sample]
-};
-
-Inputs draw_inputs(const Campaign& c, const Table& t) {
-  const size_t n = t.size();
-  Inputs in;
-  in.grid_point.resize(n);
-  in.values.assign(c.input_names().size(), std::vector<double>(n));
-  for (size_t i = 0; i < n; ++i) {
-    const Draw d = draw_sample(c, t.begin + static_cast<long long>(i));
-    in.grid_point[i] = d.grid_point;
-    for (size_t k = 0; k < in.values.size(); ++k) in.values[k][i] = d.inputs[k];
-  }
-  return in;
-}
-
-/// "a,b,c" of name(x) for every x: the form of every name-list attribute of the file.
 template <class Range, class Name>
 std::string comma_list(const Range& r, Name name) {
   std::string s;
@@ -82,55 +53,7 @@ std::string outcome_names() {
   return comma_list(all, outcome_name);
 }
 
-void write_samples(hid_t file, const Campaign& c, const Table& t, const Inputs& inputs) {
-  const size_t n = t.size();
-  Handle g = group(file, "samples");
-  std::vector<long long> index(n), done(n);
-  for (size_t i = 0; i < n; ++i) {
-    index[i] = t.begin + static_cast<long long>(i);
-    done[i] = t.done[i];
-  }
-  int_dataset(g.get(), "index", index, "-");
-  int_dataset(g.get(), "done", done, "1: finished");
-  const std::vector<std::string> names = c.input_names();
-  if (!c.grid.empty()) int_dataset(g.get(), "grid_point", inputs.grid_point, "-");
-  {
-    Handle in = group(g.get(), "inputs");
-    for (size_t k = 0; k < names.size(); ++k) {
-      std::string unit = "-";
-      const std::string key = names[k].substr(0, names[k].find('['));
-      if (const KeySpec* spec = find_key(key)) unit = spec->unit;
-      dataset(in.get(), names[k].c_str(), {n}, inputs.values[k], unit);
-    }
-  }
-  for (size_t m = 0; m < c.arms.size(); ++m) {
-    Handle mg = group(g.get(), c.arms[m].name.c_str());
-    std::vector<long long> status(n), outcome(n);
-    std::vector<std::string> message(n);
-    for (size_t i = 0; i < n; ++i) {
-      const SampleResult& r = t.rows[i][m];
-      status[i] = t.done[i] ? static_cast<long long>(r.status) : -1;
-      outcome[i] = t.done[i] ? static_cast<long long>(r.outcome) : -1;
-      message[i] = t.done[i] ? r.message : "";
-    }
-    int_dataset(mg.get(), "status", status, "0 ok, 1 invalid input, 2 solver failure, 3 budget exceeded, -1 not run");
-    string_dataset(mg.get(), "message", message);
-    int_dataset(mg.get(), "outcome", outcome, "-");
-    {
-      Handle ds(H5Dopen2(mg.get(), "outcome", H5P_DEFAULT), H5Dclose, "opening outcome");
-      string_attribute(ds.get(), "names", outcome_names());
-    }
-    const auto& fields = metric_fields();
-    for (size_t k = 0; k < fields.size(); ++k) {
-      std::vector<double> v(n, kNaN);
-      for (size_t i = 0; i < n; ++i)
-        if (t.done[i]) v[i] = t.rows[i][m].metrics[k];
-      dataset(mg.get(), fields[k].name, {n}, v, fields[k].unit);
-    }
-  }
-}
-
-void write_root(hid_t file, const Campaign& c, const Table& t, bool complete) {
+void write_root(hid_t file, const Campaign& c, long long begin, long long end) {
   string_attribute(file, "tethersim_version", version());
   string_attribute(file, "campaign", c.toml);
   string_attribute(file, "campaign_hash", c.hash());
@@ -139,27 +62,221 @@ void write_root(hid_t file, const Campaign& c, const Table& t, bool complete) {
   number_attribute(file, "samples", c.samples);
   number_attribute(file, "seed", static_cast<long long>(c.seed));
   number_attribute(file, "samples_total", c.total_samples());
-  number_attribute(file, "range_begin", t.begin);
-  number_attribute(file, "range_end", t.end);
-  number_attribute(file, "complete", static_cast<long long>(complete));
+  number_attribute(file, "range_begin", begin);
+  number_attribute(file, "range_end", end);
+  number_attribute(file, "complete", 1LL);
   string_attribute(file, "models", comma_list(c.models, model_name));
   string_attribute(file, "arms", comma_list(c.arms, [](const Arm& a) { return a.name; }));
   if (!c.variants.empty()) string_attribute(file, "variants", comma_list(c.variants, [](const Variant& v) { return v.name; }));
 }
 
-/// `sum`: the table's outcome counts and variant comparisons (computed once,
-/// for the file and for the caller's summary).
-void write_statistics(hid_t file, const Campaign& c, const Table& t, const Inputs& inputs, const SweepSummary& sum) {
+/// The one definition of the loss of the capture, in the file, the JSON and
+/// the README: among the runs that reached their end (status 0), the
+/// fraction that lost the capture. Failed runs and invalid draws are left
+/// out of the denominator (their count is beside it), as the variant
+/// comparisons leave out the pairs where either failed.
+constexpr const char* kLossDefinition =
+    "capture lost (slack_after_capture, all tether paid out included, collision or rupture) among the runs that "
+    "reached their end (status 0); failed runs and invalid draws are left out of the denominator";
+
+
+/// The samples of a sweep's range as the sweep holds them: where each
+/// finished sample's record is in the checkpoint (0: not finished; the
+/// header is at 0), and the counts the statistics need. Memory: 8 bytes a
+/// sample.
+struct Progress {
+  Progress(const Campaign& c, long long b, long long e)
+      : begin(b), end(e), offset(static_cast<size_t>(e - b), 0),
+        counts(c.arms.size(), std::vector<long long>(kOutcomes, 0)), message_width(c.arms.size(), 1) {}
+  size_t size() const { return offset.size(); }
+  bool finished(long long i) const { return offset[static_cast<size_t>(i - begin)] != 0; }
+  void add(const CheckpointRow& r, uint64_t at) {
+    offset[static_cast<size_t>(r.index - begin)] = at;
+    ++done;
+    for (size_t m = 0; m < r.arms.size(); ++m) {
+      ++counts[m][static_cast<size_t>(r.arms[m].outcome)];
+      failures += r.arms[m].status != RunStatus::Ok;
+      message_width[m] = std::max(message_width[m], r.arms[m].message.size());
+    }
+  }
+  long long begin, end;
+  std::vector<uint64_t> offset;
+  std::vector<std::vector<long long>> counts;  ///< [arm][outcome]
+  std::vector<size_t> message_width;           ///< the longest message per arm (at least 1)
+  long long done = 0, failures = 0;
+};
+
+CheckpointHeader header_of(const Campaign& c, long long begin, long long end) {
+  CheckpointHeader h;
+  h.campaign_hash = c.hash();
+  h.begin = begin;
+  h.end = end;
+  h.arms = static_cast<uint32_t>(c.arms.size());
+  h.fields = static_cast<uint32_t>(metric_fields().size());
+  h.inputs = static_cast<uint32_t>(c.input_names().size());
+  return h;
+}
+
+/// The checkpoint file, held open and locked (flock) while the sweep runs:
+/// a second sweep on the same output is refused. Records are appended with
+/// one write each, so a killed process leaves whole records and at most one
+/// torn one; sync() makes them durable.
+class Journal {
+ public:
+  /// The checkpoint `path`: resumed (it must exist; its records go into
+  /// `p`), or started anew (refused over an existing one unless `force`).
+  Journal(const std::string& path, const CheckpointHeader& h, bool resume, bool force, Progress& p)
+      : path_(path), header_(h) {
+    struct stat st {};
+    const bool exists = ::lstat(path.c_str(), &st) == 0;
+    if (resume && !exists)
+      throw InputError("--resume: no checkpoint '" + printable(path) +
+                       "' to resume (it is removed when a campaign completes)");
+    if (!resume && exists && !force)
+      throw InputError("'" + printable(path) + "': a checkpoint of an unfinished sweep is there; continue it with "
+                       "--resume, or discard it with --force");
+    fd_ = ::open(path.c_str(), O_RDWR | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK | (resume ? 0 : O_CREAT), 0666);
+    if (fd_ < 0) throw InputError("'" + printable(path) + "': cannot open the checkpoint: " + std::strerror(errno));
+    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode))
+      throw InputError("'" + printable(path) + "': the checkpoint is not a regular file");
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0)
+      throw InputError("'" + printable(path) + "': another sweep is writing this campaign's checkpoint (it is "
+                       "locked); wait for it, or give another -o");
+    if (resume) {
+      const CheckpointScan scan = scan_checkpoint(reader(), static_cast<uint64_t>(st.st_size), path, h,
+                                                  [&](CheckpointRow&& r, uint64_t at) { p.add(r, at); });
+      end_ = scan.good_bytes;
+      if (scan.torn_tail) {
+        std::fprintf(stderr, "tethersim sweep: '%s': dropped a record cut short at byte %llu (its sample runs again)\n",
+                     printable(path).c_str(), static_cast<unsigned long long>(end_));
+        truncate_to_end();
+      }
+    } else {
+      if (::ftruncate(fd_, 0) != 0) throw RunError("'" + printable(path) + "': " + std::strerror(errno));
+      end_ = 0;
+      write_at_end(encode_checkpoint_header(h));
+      sync();
+    }
+  }
+  ~Journal() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  Journal(const Journal&) = delete;
+  Journal& operator=(const Journal&) = delete;
+
+  /// Appends a row; returns its offset. A failed write (a full disk) cuts
+  /// the file back to its whole records and throws.
+  uint64_t append(const CheckpointRow& r) {
+    const uint64_t at = end_;
+    write_at_end(encode_checkpoint_row(r));
+    return at;
+  }
+  void sync() {
+    if (::fdatasync(fd_) != 0) throw RunError("syncing the checkpoint '" + printable(path_) + "': " + std::strerror(errno));
+  }
+  ByteReader reader() const {
+    const int fd = fd_;
+    return [fd](uint64_t off, void* buf, size_t n) {
+      char* b = static_cast<char*>(buf);
+      while (n > 0) {
+        const ssize_t r = ::pread(fd, b, n, static_cast<off_t>(off));
+        if (r < 0 && errno == EINTR) continue;
+        if (r <= 0) return false;
+        b += r;
+        off += static_cast<uint64_t>(r);
+        n -= static_cast<size_t>(r);
+      }
+      return true;
+    };
+  }
+  CheckpointRow row_at(uint64_t at) const { return read_checkpoint_row(reader(), at, path_, header_); }
+  /// Removes the checkpoint once the campaign file is in place.
+  void remove() { ::unlink(path_.c_str()); }
+  const std::string& path() const { return path_; }
+
+ private:
+  void write_at_end(const std::string& bytes) {
+    const char* d = bytes.data();
+    size_t n = bytes.size();
+    uint64_t at = end_;
+    while (n > 0) {
+      const ssize_t w = ::pwrite(fd_, d, n, static_cast<off_t>(at));
+      if (w < 0 && errno == EINTR) continue;
+      if (w <= 0) {
+        const int err = errno;
+        truncate_to_end();
+        throw RunError("writing the checkpoint '" + printable(path_) + "': " + std::strerror(w < 0 ? err : ENOSPC));
+      }
+      d += w;
+      at += static_cast<uint64_t>(w);
+      n -= static_cast<size_t>(w);
+    }
+    end_ = at;
+  }
+  void truncate_to_end() {
+    if (::ftruncate(fd_, static_cast<off_t>(end_)) != 0)
+      throw RunError("cutting the checkpoint '" + printable(path_) + "' back to its whole records: " +
+                     std::strerror(errno));
+  }
+  std::string path_;
+  CheckpointHeader header_;
+  int fd_ = -1;
+  uint64_t end_ = 0;
+};
+
+constexpr hsize_t kSlabRows = 1u << 16;
+
+void interrupted_check(const std::atomic<bool>* cancel) {
+  if (cancel && cancel->load()) throw InterruptedError("interrupted while writing the campaign file");
+}
+
+}  // namespace
+
+Interval loss_of(const std::vector<long long>& counts) {
+  long long lost = 0, ran = 0;
+  for (int o = 0; o < kOutcomes; ++o) {
+    const Outcome x = static_cast<Outcome>(o);
+    if (x == Outcome::Failed || x == Outcome::InvalidDraw) continue;
+    ran += counts[static_cast<size_t>(o)];
+    if (capture_lost(x)) lost += counts[static_cast<size_t>(o)];
+  }
+  return wilson(static_cast<size_t>(lost), static_cast<size_t>(ran));
+}
+
+long long runs_ended(const std::vector<long long>& counts) {
+  return std::accumulate(counts.begin(), counts.end(), 0LL) - counts[static_cast<size_t>(Outcome::Failed)] -
+         counts[static_cast<size_t>(Outcome::InvalidDraw)];
+}
+
+namespace {
+
+/// Statistics from the columns of /samples, read back one or two at a time
+/// (memory: a few columns of the range, never every row).
+void write_statistics(hid_t file, const Campaign& c, const Progress& p, const std::vector<VariantComparison>& comps,
+                      const std::atomic<bool>* cancel) {
   const auto& fields = metric_fields();
-  const size_t n = t.size();
+  const size_t n = p.size();
   Handle st = group(file, "statistics");
-  auto metric = [&](size_t m, size_t k) {
-    std::vector<double> v(n, kNaN);
-    for (size_t i = 0; i < n; ++i)
-      if (t.rows[i][m].status == RunStatus::Ok) v[i] = t.rows[i][m].metrics[k];
+  auto column_ints = [&](const std::string& path) {
+    std::vector<long long> v(n);
+    read_slab(file, path, H5T_NATIVE_LLONG, 0, n, v.data());
     return v;
   };
-  const std::vector<std::vector<long long>>& counts_all = sum.counts;
+  auto column = [&](const std::string& path) {
+    std::vector<double> v(n);
+    read_slab(file, path, H5T_NATIVE_DOUBLE, 0, n, v.data());
+    return v;
+  };
+  // A metric of the runs that reached their end; NaN elsewhere.
+  auto metric = [&](size_t m, size_t k) {
+    interrupted_check(cancel);
+    const std::string g = "samples/" + c.arms[m].name + "/";
+    const std::vector<long long> status = column_ints(g + "status");
+    std::vector<double> v = column(g + fields[k].name);
+    for (size_t i = 0; i < n; ++i)
+      if (status[i] != static_cast<long long>(RunStatus::Ok)) v[i] = kNaN;
+    return v;
+  };
   for (size_t m = 0; m < c.arms.size(); ++m) {
     Handle mg = group(st.get(), c.arms[m].name.c_str());
     for (size_t k = 0; k < fields.size(); ++k) {
@@ -171,7 +288,7 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t, const Input
         number_attribute(g.get(), name, v);
       string_attribute(g.get(), "units", fields[k].unit);
     }
-    const std::vector<long long>& counts = counts_all[m];
+    const std::vector<long long>& counts = p.counts[m];
     std::vector<double> table;
     for (int o = 0; o < kOutcomes; ++o) {
       const Interval w = wilson(static_cast<size_t>(counts[static_cast<size_t>(o)]), n);
@@ -182,20 +299,20 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t, const Input
     Handle ds(H5Dopen2(mg.get(), "outcomes", H5P_DEFAULT), H5Dclose, "opening outcomes");
     string_attribute(ds.get(), "rows", outcome_names());
     int_dataset(mg.get(), "outcome_counts", counts, "samples");
-    size_t lost = 0;
-    for (size_t i = 0; i < n; ++i) lost += capture_lost(t.rows[i][m].outcome);
-    const Interval w = wilson(lost, n);
+    const Interval w = loss_of(counts);
     dataset(mg.get(), "loss", {3}, {w.p, w.lo, w.hi}, "probability, 95 % Wilson interval low, high");
     Handle ls(H5Dopen2(mg.get(), "loss", H5P_DEFAULT), H5Dclose, "opening loss");
-    string_attribute(ls.get(), "definition", "capture lost: slack_after_capture (all tether paid out included), collision or rupture");
+    string_attribute(ls.get(), "definition", kLossDefinition);
+    number_attribute(ls.get(), "runs", runs_ended(counts));
   }
   if (c.variants.size() >= 2) {
     Handle vg = group(st.get(), "variants");
     string_attribute(vg.get(), "definition",
-                     "each variant against the first on the samples where both ran: loss = slack_after_capture, "
-                     "collision or rupture; difference = variant - reference, 95 % interval by Newcombe's method 10, "
-                     "exact McNemar p; per metric the means over the pairs where both values are finite");
-    for (const VariantComparison& v : sum.comparisons) {
+                     "each variant against the first on the samples where both runs reached their end (status 0): "
+                     "loss = slack_after_capture, collision or rupture; difference = variant - reference, 95 % "
+                     "interval by Newcombe's method 10, exact McNemar p; per metric the means over the pairs where "
+                     "both values are finite");
+    for (const VariantComparison& v : comps) {
       Handle g = group(vg.get(), v.name.c_str());
       number_attribute(g.get(), "pairs", static_cast<long long>(v.loss.n));
       number_attribute(g.get(), "loss_reference", v.loss.pa);
@@ -221,13 +338,19 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t, const Input
     const size_t a = static_cast<size_t>(ss - c.models.begin()), b = static_cast<size_t>(lu - c.models.begin());
     Handle pg = group(st.get(), "paired");
     size_t disagree = 0;
-    for (size_t i = 0; i < n; ++i) disagree += t.rows[i][a].outcome != t.rows[i][b].outcome;
+    {
+      const std::vector<long long> oa = column_ints("samples/" + c.arms[a].name + "/outcome");
+      const std::vector<long long> ob = column_ints("samples/" + c.arms[b].name + "/outcome");
+      for (size_t i = 0; i < n; ++i) disagree += oa[i] != ob[i];
+    }
     number_attribute(pg.get(), "outcome_disagreement", n ? static_cast<double>(disagree) / static_cast<double>(n) : kNaN);
     string_attribute(pg.get(), "definition", "lumped - single_spring per sample; outcome_disagreement: fraction of samples whose outcomes differ");
     for (size_t k = 0; k < fields.size(); ++k) {
-      const std::vector<double> x = metric(a, k), y = metric(b, k);
-      std::vector<double> d(n);
-      for (size_t i = 0; i < n; ++i) d[i] = y[i] - x[i];
+      std::vector<double> d = metric(b, k);
+      {
+        const std::vector<double> x = metric(a, k);
+        for (size_t i = 0; i < n; ++i) d[i] -= x[i];
+      }
       const Summary s = summarize(d);
       Handle g = group(pg.get(), fields[k].name);
       number_attribute(g.get(), "count", static_cast<long long>(s.count));
@@ -244,76 +367,174 @@ void write_statistics(hid_t file, const Campaign& c, const Table& t, const Input
     string_attribute(sg.get(), "inputs", comma_list(names, [](const std::string& x) { return x; }));
     string_attribute(sg.get(), "metrics", comma_list(fields, [](const MetricField& f) { return f.name; }));
     for (size_t m = 0; m < c.arms.size(); ++m) {
-      std::vector<double> rho;
-      for (size_t q = 0; q < names.size(); ++q)
-        for (size_t k = 0; k < fields.size(); ++k) rho.push_back(spearman(inputs.values[q], metric(m, k)));
+      std::vector<double> rho(names.size() * fields.size());
+      for (size_t k = 0; k < fields.size(); ++k) {
+        const std::vector<double> y = metric(m, k);
+        for (size_t q = 0; q < names.size(); ++q)
+          rho[q * fields.size() + k] = spearman(column("samples/inputs/" + names[q]), y);
+      }
       dataset(sg.get(), c.arms[m].name.c_str(), {names.size(), fields.size()}, rho,
               "Spearman rank correlation, rows: inputs, columns: metrics");
     }
   }
 }
 
-std::string partial_path(const std::string& out) { return out + ".partial"; }
+/// Column buffers of one slab of samples, as the campaign file stores them.
+struct Slab {
+  std::vector<long long> index, done, grid_point;
+  std::vector<std::vector<double>> inputs;               ///< [input][k]
+  std::vector<std::vector<long long>> status, outcome;   ///< [arm][k]
+  std::vector<std::vector<char>> message;                ///< [arm] fixed-width bytes
+  std::vector<std::vector<std::vector<double>>> metric;  ///< [arm][field][k]
+};
 
-void load_checkpoint(const std::string& path, const Campaign& c, Table& t) {
-  Handle f = open_read(path);
-  if (read_string_attribute(f.get(), ".", "campaign_hash") != c.hash())
-    throw InputError(printable(path) + ": checkpoint of a different campaign (campaign_hash differs); "
-                     "remove it or run without --resume");
-  const std::vector<long long> index = read_ints(f.get(), "samples/index");
-  const std::vector<long long> done = read_ints(f.get(), "samples/done");
-  if (index.size() != done.size()) throw InputError(printable(path) + ": damaged checkpoint (index and done differ)");
+/// Paired loss and means of one variant comparison, summed in sample order.
+struct VariantSums {
+  std::vector<unsigned char> la, lb;
+  std::vector<double> sa, sb, count;
+};
+
+/// The campaign file of a finished range, written on disk beside `output`
+/// and renamed over it when complete. Kept runs go in as they finish
+/// (add_run), the samples and the statistics at the end (finish). Memory:
+/// one slab of rows, then a few columns of the range (statistics).
+class CampaignWriter {
+ public:
+  CampaignWriter(const std::string& output) : file_(output), runs_(group(file_.get(), "runs")) {}
+
+  void add_run(long long i, const Campaign& c, size_t arm, const Case& k, const RunResult& r) {
+    const std::string idx = std::to_string(i);
+    if (!exists(runs_.get(), idx)) {
+      Handle created = group(runs_.get(), idx.c_str());
+    }
+    Handle ig(H5Gopen2(runs_.get(), idx.c_str(), H5P_DEFAULT), H5Gclose, "opening runs/" + idx);
+    Handle mg = group(ig.get(), c.arms[arm].name.c_str());
+    write_run_group(mg.get(), k, r, 1);
+    written_.insert({i, arm});
+  }
+  bool has_run(long long i, size_t arm) const { return written_.count({i, arm}) > 0; }
+  void note_missing(const std::string& why) { missing_.push_back(why); }
+
+  /// Writes /samples, /statistics and the root attributes from the journal
+  /// and renames the file into place; returns the comparisons.
+  std::vector<VariantComparison> finish(const Campaign& c, const Progress& p, const Journal& j,
+                                        const std::atomic<bool>* cancel);
+
+ private:
+  DiskFile file_;
+  Handle runs_;
+  std::set<std::pair<long long, size_t>> written_;
+  std::vector<std::string> missing_;
+};
+
+
+std::vector<VariantComparison> CampaignWriter::finish(const Campaign& c, const Progress& p, const Journal& j,
+                                                      const std::atomic<bool>* cancel) {
+  const hid_t f = file_.get();
   const auto& fields = metric_fields();
-  for (size_t m = 0; m < c.arms.size(); ++m) {
-    const std::string g = "samples/" + c.arms[m].name + "/";
-    const auto status = read_ints(f.get(), g + "status");
-    const auto outcome = read_ints(f.get(), g + "outcome");
-    const auto message = read_strings(f.get(), g + "message");
-    std::vector<std::vector<double>> metrics;
-    for (const auto& fd : fields) metrics.push_back(read_doubles(f.get(), g + fd.name));
-    for (size_t j = 0; j < index.size(); ++j) {
-      if (!done[j] || index[j] < t.begin || index[j] >= t.end) continue;
-      SampleResult& r = t.rows[static_cast<size_t>(index[j] - t.begin)][m];
-      r.status = static_cast<RunStatus>(status.at(j));
-      r.outcome = static_cast<Outcome>(outcome.at(j));
-      r.message = message.at(j);
-      r.metrics.resize(fields.size());
-      for (size_t k = 0; k < fields.size(); ++k) r.metrics[k] = metrics[k].at(j);
+  const std::vector<std::string> names = c.input_names();
+  const size_t arms = c.arms.size(), nf = fields.size(), n = p.size();
+  if (!missing_.empty()) {
+    std::string all;
+    for (const std::string& m : missing_) all += (all.empty() ? "" : "\n") + m;
+    string_attribute(runs_.get(), "missing", all);
+  }
+  // /samples, slab by slab, from the journal's records in sample order.
+  Handle sg = group(f, "samples");
+  const std::string status_units = "0 ok, 1 invalid input, 2 solver failure, 3 budget exceeded, -1 not run";
+  SlabDataset index_ds(sg.get(), "index", H5T_NATIVE_LLONG, n, "-");
+  SlabDataset done_ds(sg.get(), "done", H5T_NATIVE_LLONG, n, "1: finished");
+  std::optional<SlabDataset> grid_ds;
+  if (!c.grid.empty()) grid_ds.emplace(sg.get(), "grid_point", H5T_NATIVE_LLONG, n, "-");
+  std::vector<SlabDataset> input_ds;
+  {
+    Handle in = group(sg.get(), "inputs");
+    for (const std::string& name : names) {
+      const KeySpec* spec = find_key(name.substr(0, name.find('[')));
+      input_ds.emplace_back(in.get(), name.c_str(), H5T_NATIVE_DOUBLE, n, spec ? spec->unit : "-");
     }
   }
-  for (size_t j = 0; j < index.size(); ++j)
-    if (done[j] && index[j] >= t.begin && index[j] < t.end) t.done[static_cast<size_t>(index[j] - t.begin)] = 1;
-}
-
-using KeptRuns = std::map<std::pair<long long, size_t>, std::pair<Case, RunResult>>;
-
-/// The complete campaign file of table t. Kept runs of samples finished
-/// elsewhere (before a resume, in another shard) are run again: a run is a
-/// pure function of its case, so the series are the same.
-void write_final(const Campaign& c, const Table& t, const Inputs& inputs, const SweepSummary& sum, KeptRuns& kept,
-                 const std::string& output, const std::atomic<bool>* cancel, int threads) {
-  for (long long i = t.begin; i < std::min(t.end, c.keep_runs); ++i)
-    for (size_t m = 0; m < c.arms.size(); ++m)
-      if (!kept.count({i, m}) && t.rows[static_cast<size_t>(i - t.begin)][m].status == RunStatus::Ok) {
-        std::pair<Case, RunResult> s;
-        run_sample(c, i, c.arms[m], cancel, &s.second, &s.first);
-        kept[{i, m}] = std::move(s);
+  std::vector<SlabDataset> status_ds, message_ds, outcome_ds;
+  std::vector<std::vector<SlabDataset>> metric_ds(arms);
+  std::vector<Handle> message_types;
+  for (size_t m = 0; m < arms; ++m) {
+    Handle mg = group(sg.get(), c.arms[m].name.c_str());
+    status_ds.emplace_back(mg.get(), "status", H5T_NATIVE_LLONG, n, status_units);
+    message_types.push_back(string_type(p.message_width[m]));
+    message_ds.emplace_back(mg.get(), "message", message_types.back().get(), n, "");
+    outcome_ds.emplace_back(mg.get(), "outcome", H5T_NATIVE_LLONG, n, "-");
+    string_attribute(outcome_ds.back().get(), "names", outcome_names());
+    for (size_t k = 0; k < nf; ++k) metric_ds[m].emplace_back(mg.get(), fields[k].name, H5T_NATIVE_DOUBLE, n, fields[k].unit);
+  }
+  std::vector<VariantComparison> comparisons = variant_pairs(c);
+  std::vector<VariantSums> sums(comparisons.size());
+  for (VariantSums& v : sums) v.sa.assign(nf, 0.0), v.sb.assign(nf, 0.0), v.count.assign(nf, 0.0);
+  Slab b;
+  for (hsize_t s0 = 0; s0 < n; s0 += kSlabRows) {
+    interrupted_check(cancel);
+    const hsize_t cnt = std::min<hsize_t>(kSlabRows, n - s0);
+    b.index.assign(cnt, 0);
+    b.done.assign(cnt, 1);
+    b.grid_point.assign(cnt, 0);
+    b.inputs.assign(names.size(), std::vector<double>(cnt));
+    b.status.assign(arms, std::vector<long long>(cnt));
+    b.outcome.assign(arms, std::vector<long long>(cnt));
+    b.message.resize(arms);
+    for (size_t m = 0; m < arms; ++m) b.message[m].assign(cnt * p.message_width[m], '\0');
+    b.metric.assign(arms, std::vector<std::vector<double>>(nf, std::vector<double>(cnt)));
+    for (hsize_t k = 0; k < cnt; ++k) {
+      const uint64_t at = p.offset[s0 + k];
+      if (at == 0) throw RunError("sample " + std::to_string(p.begin + static_cast<long long>(s0 + k)) + " has no record");
+      const CheckpointRow r = j.row_at(at);
+      b.index[k] = r.index;
+      b.grid_point[k] = r.grid_point;
+      for (size_t q = 0; q < names.size(); ++q) b.inputs[q][k] = r.inputs[q];
+      for (size_t m = 0; m < arms; ++m) {
+        const SampleResult& a = r.arms[m];
+        b.status[m][k] = static_cast<long long>(a.status);
+        b.outcome[m][k] = static_cast<long long>(a.outcome);
+        std::memcpy(b.message[m].data() + k * p.message_width[m], a.message.data(),
+                    std::min(a.message.size(), p.message_width[m]));
+        for (size_t q = 0; q < nf; ++q) b.metric[m][q][k] = a.metrics[q];
       }
-  write_atomically(output, cancel, [&](hid_t f) {
-    write_root(f, c, t, true);
-    write_samples(f, c, t, inputs);
-    write_statistics(f, c, t, inputs, sum);
-    Handle runs = group(f, "runs");
-    for (const auto& [key, s] : kept) {
-      const std::string idx = std::to_string(key.first);
-      if (!exists(runs.get(), idx)) {
-        Handle created = group(runs.get(), idx.c_str());
+      for (size_t v = 0; v < comparisons.size(); ++v) {
+        const SampleResult &a = r.arms[comparisons[v].arm_a], &bb = r.arms[comparisons[v].arm_b];
+        if (a.status != RunStatus::Ok || bb.status != RunStatus::Ok) continue;
+        VariantSums& vs = sums[v];
+        vs.la.push_back(capture_lost(a.outcome));
+        vs.lb.push_back(capture_lost(bb.outcome));
+        for (size_t q = 0; q < nf; ++q)
+          if (std::isfinite(a.metrics[q]) && std::isfinite(bb.metrics[q])) {
+            vs.sa[q] += a.metrics[q];
+            vs.sb[q] += bb.metrics[q];
+            vs.count[q] += 1.0;
+          }
       }
-      Handle ig(H5Gopen2(runs.get(), idx.c_str(), H5P_DEFAULT), H5Gclose, "opening runs/" + idx);
-      Handle mg = group(ig.get(), c.arms[key.second].name.c_str());
-      write_run_group(mg.get(), s.first, s.second, threads);
     }
-  });
+    index_ds.write(s0, cnt, b.index.data());
+    done_ds.write(s0, cnt, b.done.data());
+    if (grid_ds) grid_ds->write(s0, cnt, b.grid_point.data());
+    for (size_t q = 0; q < names.size(); ++q) input_ds[q].write(s0, cnt, b.inputs[q].data());
+    for (size_t m = 0; m < arms; ++m) {
+      status_ds[m].write(s0, cnt, b.status[m].data());
+      message_ds[m].write(s0, cnt, b.message[m].data());
+      outcome_ds[m].write(s0, cnt, b.outcome[m].data());
+      for (size_t q = 0; q < nf; ++q) metric_ds[m][q].write(s0, cnt, b.metric[m][q].data());
+    }
+  }
+  b = Slab{};
+  for (size_t v = 0; v < comparisons.size(); ++v) {
+    comparisons[v].loss = paired_proportions(sums[v].la, sums[v].lb);
+    for (size_t q = 0; q < nf; ++q) {
+      comparisons[v].mean_a.push_back(sums[v].count[q] > 0 ? sums[v].sa[q] / sums[v].count[q] : kNaN);
+      comparisons[v].mean_b.push_back(sums[v].count[q] > 0 ? sums[v].sb[q] / sums[v].count[q] : kNaN);
+    }
+  }
+  sums.clear();
+  write_statistics(f, c, p, comparisons, cancel);
+  write_root(f, c, p.begin, p.end);
+  file_.commit(cancel);
+  return comparisons;
 }
 
 }  // namespace
@@ -329,36 +550,44 @@ Outcome classify(const RunResult& r, double settle_fraction) {
   return Outcome::Captured;
 }
 
-std::vector<VariantComparison> compare_variants(const Campaign& c, const std::vector<std::vector<SampleResult>>& rows) {
+std::vector<VariantComparison> variant_pairs(const Campaign& c) {
   std::vector<VariantComparison> out;
-  const size_t models = c.models.size(), fields = metric_fields().size();
+  const size_t models = c.models.size();
   for (size_t v = 1; v < c.variants.size(); ++v)
     for (size_t m = 0; m < models; ++m) {
       VariantComparison r;
       r.arm_a = m;
       r.arm_b = v * models + m;
       r.name = c.variants[v].name + "_vs_" + c.variants[0].name + "." + model_name(c.models[m]);
-      std::vector<unsigned char> la, lb;
-      std::vector<double> sa(fields, 0.0), sb(fields, 0.0), count(fields, 0.0);
-      for (const auto& row : rows) {
-        const SampleResult &a = row[r.arm_a], &b = row[r.arm_b];
-        if (a.status != RunStatus::Ok || b.status != RunStatus::Ok) continue;
-        la.push_back(capture_lost(a.outcome));
-        lb.push_back(capture_lost(b.outcome));
-        for (size_t k = 0; k < fields; ++k)
-          if (std::isfinite(a.metrics[k]) && std::isfinite(b.metrics[k])) {
-            sa[k] += a.metrics[k];
-            sb[k] += b.metrics[k];
-            count[k] += 1.0;
-          }
-      }
-      r.loss = paired_proportions(la, lb);
-      for (size_t k = 0; k < fields; ++k) {
-        r.mean_a.push_back(count[k] > 0 ? sa[k] / count[k] : kNaN);
-        r.mean_b.push_back(count[k] > 0 ? sb[k] / count[k] : kNaN);
-      }
       out.push_back(std::move(r));
     }
+  return out;
+}
+
+std::vector<VariantComparison> compare_variants(const Campaign& c, const std::vector<std::vector<SampleResult>>& rows) {
+  std::vector<VariantComparison> out = variant_pairs(c);
+  const size_t fields = metric_fields().size();
+  for (VariantComparison& r : out) {
+    std::vector<unsigned char> la, lb;
+    std::vector<double> sa(fields, 0.0), sb(fields, 0.0), count(fields, 0.0);
+    for (const auto& row : rows) {
+      const SampleResult &a = row[r.arm_a], &b = row[r.arm_b];
+      if (a.status != RunStatus::Ok || b.status != RunStatus::Ok) continue;
+      la.push_back(capture_lost(a.outcome));
+      lb.push_back(capture_lost(b.outcome));
+      for (size_t k = 0; k < fields; ++k)
+        if (std::isfinite(a.metrics[k]) && std::isfinite(b.metrics[k])) {
+          sa[k] += a.metrics[k];
+          sb[k] += b.metrics[k];
+          count[k] += 1.0;
+        }
+    }
+    r.loss = paired_proportions(la, lb);
+    for (size_t k = 0; k < fields; ++k) {
+      r.mean_a.push_back(count[k] > 0 ? sa[k] / count[k] : kNaN);
+      r.mean_b.push_back(count[k] > 0 ? sb[k] / count[k] : kNaN);
+    }
+  }
   return out;
 }
 
@@ -375,7 +604,7 @@ std::vector<std::string> sample_overrides(const Campaign& c, long long i, const 
 }
 
 SampleResult run_sample(const Campaign& c, long long i, const Arm& arm, const std::atomic<bool>* cancel,
-                        RunResult* series, Case* case_out) {
+                        RunResult* series, Case* case_out, bool lift_wall_time) {
   SampleResult s;
   s.metrics.assign(metric_fields().size(), kNaN);
   const std::vector<std::string> set = sample_overrides(c, i, arm);
@@ -393,6 +622,7 @@ SampleResult run_sample(const Campaign& c, long long i, const Arm& arm, const st
     s.message = e.what();
     return s;
   }
+  if (lift_wall_time) kase.solver.max_wall_s = std::numeric_limits<double>::infinity();
   RunOptions opt;
   opt.cancel = cancel;
   opt.store_series = series != nullptr;
@@ -447,62 +677,99 @@ Distributed run_on_threads(const Campaign& c, const std::vector<long long>& todo
 
 }  // namespace
 
+namespace {
+
+std::string partial_path(const std::string& out) { return out + ".partial"; }
+
+/// The kept runs of [begin, end) not written yet (samples finished before a
+/// resume, or in shards): run again, a run being a pure function of its
+/// case, with the wall-time budget lifted (a busy machine must not lose a
+/// series the campaign has), and written only when the re-run reproduces
+/// the campaign's own metrics; otherwise the run is absent and the reason
+/// is in /runs@missing and on stderr.
+void replay_kept_runs(const Campaign& c, const Progress& p, const Journal& j, CampaignWriter& w,
+                      const std::atomic<bool>* cancel) {
+  for (long long i = p.begin; i < std::min(p.end, c.keep_runs); ++i) {
+    const CheckpointRow row = j.row_at(p.offset[static_cast<size_t>(i - p.begin)]);
+    for (size_t m = 0; m < c.arms.size(); ++m) {
+      if (w.has_run(i, m) || row.arms[m].status != RunStatus::Ok) continue;
+      std::pair<Case, RunResult> s;
+      const SampleResult again = run_sample(c, i, c.arms[m], cancel, &s.second, &s.first, true);
+      if (again.status == RunStatus::Interrupted) throw InterruptedError("interrupted while running the kept runs again");
+      std::string why;
+      if (again.status != RunStatus::Ok)
+        why = "the run again failed: " + again.message;
+      else if (std::memcmp(again.metrics.data(), row.arms[m].metrics.data(), again.metrics.size() * sizeof(double)) != 0)
+        why = "the run again did not reproduce the campaign's metrics (another build or machine?)";
+      if (why.empty()) {
+        w.add_run(i, c, m, s.first, s.second);
+      } else {
+        const std::string note = "runs/" + std::to_string(i) + "/" + c.arms[m].name + ": " + why;
+        std::fprintf(stderr, "tethersim: warning: kept run %s\n", printable(note).c_str());
+        w.note_missing(note);
+      }
+    }
+  }
+}
+
+/// Rethrows a failure of the last phase with what the checkpoint holds.
+[[noreturn]] void final_write_failed(const std::exception& e, const Journal& j, const Progress& p) {
+  throw RunError(std::string(e.what()) + "; the checkpoint '" + printable(j.path()) + "' holds " +
+                 std::to_string(p.done) + " of " + std::to_string(p.size()) +
+                 " samples: sweep --resume writes the campaign file from it");
+}
+
+}  // namespace
+
 SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
   const long long total = c.total_samples();
   const long long begin = std::clamp(opt.range_begin, 0LL, total);
-  Table t(c, begin, opt.range_end < 0 ? total : std::clamp(opt.range_end, begin, total));
-  const size_t n = t.size();
-  const Inputs inputs = draw_inputs(c, t);
+  const long long end = opt.range_end < 0 ? total : std::clamp(opt.range_end, begin, total);
+  if (!(opt.checkpoint_interval_s >= 0.0))
+    throw InputError("--checkpoint-interval: expected a number of seconds >= 0");
   const std::string partial = partial_path(opt.output);
-  if (opt.resume) {
-    std::error_code ec;
-    if (!fs::exists(partial, ec))
-      throw InputError("--resume: no checkpoint '" + printable(partial) + "' to resume (it is removed when a campaign completes)");
-    load_checkpoint(partial, c, t);
-  }
+  check_output_path(opt.output, {c.path, c.case_path});
+  check_output_path(partial, {c.path, c.case_path, opt.output});
+  Progress p(c, begin, end);
+  Journal journal(partial, header_of(c, begin, end), opt.resume, opt.force, p);
+  const size_t n = p.size();
   SweepSummary sum;
   sum.total = static_cast<long long>(n);
   std::vector<long long> todo;
-  for (size_t i = 0; i < n; ++i)
-    if (!t.done[i]) todo.push_back(t.begin + static_cast<long long>(i));
-  long long done = static_cast<long long>(n - todo.size()), failures = 0;
-  for (size_t i = 0; i < n; ++i)
-    if (t.done[i])
-      for (const SampleResult& r : t.rows[i]) failures += r.status != RunStatus::Ok;
+  for (long long i = begin; i < end; ++i)
+    if (!p.finished(i)) todo.push_back(i);
+  const long long done_before = p.done;
 
-  // Kept time series: the first keep_runs samples, when run in this process.
-  KeptRuns kept;
-  double last_checkpoint = 0.0;
-  auto checkpoint = [&] {
-    write_atomically(partial, nullptr, [&](hid_t f) {
-      write_root(f, c, t, false);
-      write_samples(f, c, t, inputs);
-    });
-  };
-  if (!todo.empty()) checkpoint();  // a resumable file from the start
+  // The campaign file is begun when a kept run is to be written into it.
+  std::optional<CampaignWriter> out;
+  const bool keeps_now = !todo.empty() && todo.front() < c.keep_runs;
+  if (keeps_now) out.emplace(opt.output);
 
   // A checkpoint that cannot be written (a full disk) stops the sweep: the
   // samples running finish, no new ones start, and the error is reported.
   std::atomic<bool> stop{false};
   std::exception_ptr sink_error;
+  double last_sync = 0.0;
   auto finished = [&](FinishedSample&& f) {
     if (sink_error) return;
     try {
-      const size_t k = static_cast<size_t>(f.index - t.begin);
-      t.rows[k] = std::move(f.row);
-      t.done[k] = 1;
-      ++done;
-      for (size_t m = 0; m < c.arms.size(); ++m) {
-        failures += t.rows[k][m].status != RunStatus::Ok;
-        if (m < f.series.size() && t.rows[k][m].status == RunStatus::Ok) kept[{f.index, m}] = std::move(f.series[m]);
-      }
+      CheckpointRow row;
+      const Draw d = draw_sample(c, f.index);
+      row.index = f.index;
+      row.grid_point = d.grid_point;
+      row.inputs = d.inputs;
+      row.arms = std::move(f.row);
+      p.add(row, journal.append(row));
+      for (size_t m = 0; m < f.series.size() && out; ++m)
+        if (row.arms[m].status == RunStatus::Ok) out->add_run(f.index, c, m, f.series[m].first, f.series[m].second);
+      f.series.clear();
       const double now = elapsed();
-      if (opt.progress) opt.progress(done, static_cast<long long>(n), failures, now);
-      if (now - last_checkpoint >= opt.checkpoint_interval_s) {
-        checkpoint();
-        last_checkpoint = now;
+      if (opt.progress) opt.progress(p.done, static_cast<long long>(n), p.failures, now);
+      if (now - last_sync >= opt.checkpoint_interval_s) {
+        journal.sync();
+        last_sync = now;
       }
     } catch (...) {
       sink_error = std::current_exception();
@@ -516,33 +783,123 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   } catch (const std::exception& e) {
     // A distributor that fails (a lost MPI rank) keeps what finished.
     try {
-      checkpoint();
+      journal.sync();
     } catch (const std::exception&) {
-      throw RunError(std::string(e.what()) + "; the checkpoint could not be written either");
     }
-    throw RunError(std::string(e.what()) + "; " + std::to_string(done) + " of " + std::to_string(n) +
+    throw RunError(std::string(e.what()) + "; " + std::to_string(p.done) + " of " + std::to_string(n) +
                    " samples are in the checkpoint '" + printable(partial) + "', which resumes with --resume");
   }
-  if (sink_error) std::rethrow_exception(sink_error);
+  if (sink_error) {
+    try {
+      std::rethrow_exception(sink_error);
+    } catch (const std::exception& e) {
+      throw RunError(std::string(e.what()) + "; the checkpoint '" + printable(partial) + "' holds " +
+                     std::to_string(p.done) + " of " + std::to_string(n) + " samples and resumes with --resume");
+    }
+  }
   const bool interrupted = d.interrupted || (opt.cancel && opt.cancel->load());
-  sum.done = done;
-  sum.run_now = done - static_cast<long long>(n - todo.size());
+  sum.done = p.done;
+  sum.run_now = p.done - done_before;
   sum.interrupted = interrupted;
   sum.interruption = d.note;
-  sum.counts.assign(c.arms.size(), std::vector<long long>(kOutcomes, 0));
+  sum.counts = p.counts;
+  journal.sync();
   if (interrupted) {
-    checkpoint();
     sum.wall_time_s = elapsed();
     return sum;
   }
-  sum.counts = t.outcome_counts();
-  sum.comparisons = compare_variants(c, t.rows);
-  write_final(c, t, inputs, sum, kept, opt.output, opt.cancel, std::max(1, opt.threads));
-  std::error_code ec;
-  fs::remove(partial, ec);
+  try {
+    if (!out) out.emplace(opt.output);
+    replay_kept_runs(c, p, journal, *out, opt.cancel);
+    sum.comparisons = out->finish(c, p, journal, opt.cancel);
+  } catch (const std::exception& e) {
+    final_write_failed(e, journal, p);
+  }
+  journal.remove();
   sum.wall_time_s = elapsed();
   return sum;
 }
+
+namespace {
+
+/// The rows of a complete shard, read in slabs and checked like a
+/// checkpoint's records; `row` takes each.
+void read_shard_rows(hid_t f, const std::string& path, const Campaign& c, long long begin, long long end,
+                     const std::function<void(CheckpointRow&&)>& row) {
+  const auto& fields = metric_fields();
+  const std::vector<std::string> names = c.input_names();
+  const size_t nf = fields.size();
+  const hsize_t n = static_cast<hsize_t>(end - begin);
+  std::vector<size_t> width(c.arms.size());
+  for (size_t m = 0; m < c.arms.size(); ++m) {
+    const std::string ds = "samples/" + c.arms[m].name + "/message";
+    Handle h(H5Dopen2(f, ds.c_str(), H5P_DEFAULT), H5Dclose, "opening dataset " + ds);
+    Handle t(H5Dget_type(h.get()), H5Tclose, "H5Dget_type");
+    if (H5Tget_class(t.get()) != H5T_STRING || H5Tis_variable_str(t.get()) > 0)
+      throw RunError("dataset " + ds + " is not of fixed-length strings");
+    width[m] = H5Tget_size(t.get());
+    if (width[m] == 0 || width[m] > kMaxMessageBytes) throw RunError("dataset " + ds + " has strings of a bad width");
+  }
+  for (hsize_t s0 = 0; s0 < n; s0 += kSlabRows) {
+    const hsize_t cnt = std::min<hsize_t>(kSlabRows, n - s0);
+    std::vector<long long> index(cnt), done(cnt), grid(cnt, 0);
+    read_slab(f, "samples/index", H5T_NATIVE_LLONG, s0, cnt, index.data());
+    read_slab(f, "samples/done", H5T_NATIVE_LLONG, s0, cnt, done.data());
+    if (!c.grid.empty()) read_slab(f, "samples/grid_point", H5T_NATIVE_LLONG, s0, cnt, grid.data());
+    std::vector<std::vector<double>> inputs(names.size(), std::vector<double>(cnt));
+    for (size_t q = 0; q < names.size(); ++q)
+      read_slab(f, "samples/inputs/" + names[q], H5T_NATIVE_DOUBLE, s0, cnt, inputs[q].data());
+    std::vector<CheckpointRow> rows(cnt);
+    for (hsize_t k = 0; k < cnt; ++k) {
+      const long long expect = begin + static_cast<long long>(s0 + k);
+      if (index[k] != expect)
+        throw InputError(printable(path) + ": samples/index[" + std::to_string(s0 + k) + "] = " +
+                         std::to_string(index[k]) + " where the shard's range gives " + std::to_string(expect));
+      if (done[k] != 1)
+        throw InputError(printable(path) + ": samples/done[" + std::to_string(s0 + k) + "] = " +
+                         std::to_string(done[k]) + " (a finished shard has 1 everywhere)");
+      const long long points = c.grid_points();
+      if (grid[k] < 0 || grid[k] >= points)
+        throw InputError(printable(path) + ": samples/grid_point[" + std::to_string(s0 + k) + "] = " +
+                         std::to_string(grid[k]) + " is not a grid point (0-" + std::to_string(points - 1) + ")");
+      rows[k].index = index[k];
+      rows[k].grid_point = grid[k];
+      rows[k].inputs.resize(names.size());
+      for (size_t q = 0; q < names.size(); ++q) rows[k].inputs[q] = inputs[q][k];
+      rows[k].arms.resize(c.arms.size());
+    }
+    for (size_t m = 0; m < c.arms.size(); ++m) {
+      const std::string g = "samples/" + c.arms[m].name + "/";
+      std::vector<long long> status(cnt), outcome(cnt);
+      read_slab(f, g + "status", H5T_NATIVE_LLONG, s0, cnt, status.data());
+      read_slab(f, g + "outcome", H5T_NATIVE_LLONG, s0, cnt, outcome.data());
+      std::vector<char> text(cnt * width[m]);
+      {
+        Handle t = string_type(width[m]);
+        read_slab(f, g + "message", t.get(), s0, cnt, text.data());
+      }
+      std::vector<std::vector<double>> metrics(nf, std::vector<double>(cnt));
+      for (size_t q = 0; q < nf; ++q) read_slab(f, g + fields[q].name, H5T_NATIVE_DOUBLE, s0, cnt, metrics[q].data());
+      for (hsize_t k = 0; k < cnt; ++k) {
+        const std::string where = printable(path) + ": " + g + "[" + std::to_string(s0 + k) + "]";
+        for (auto [name, v, hi] : {std::tuple{"status", status[k], 3LL}, {"outcome", outcome[k], kOutcomes - 1LL}})
+          if (v < 0 || v > hi)
+            throw InputError(where + ": " + name + " " + std::to_string(v) + " is outside 0-" + std::to_string(hi));
+        SampleResult& r = rows[k].arms[m];
+        r.status = static_cast<RunStatus>(status[k]);
+        r.outcome = static_cast<Outcome>(outcome[k]);
+        const char* s = text.data() + k * width[m];
+        r.message.assign(s, strnlen(s, width[m]));
+        r.metrics.resize(nf);
+        for (size_t q = 0; q < nf; ++q) r.metrics[q] = metrics[q][k];
+        check_sample_result(r, nf, where);
+      }
+    }
+    for (CheckpointRow& r : rows) row(std::move(r));
+  }
+}
+
+}  // namespace
 
 SweepSummary merge_shards(const std::vector<std::string>& shards, const std::string& output,
                           const std::atomic<bool>* cancel) {
@@ -564,19 +921,24 @@ SweepSummary merge_shards(const std::vector<std::string>& shards, const std::str
         throw InputError(printable(p) + ": not a complete shard (a checkpoint? finish it with sweep --resume)");
       s.begin = read_int_attribute(f.get(), ".", "range_begin");
       s.end = read_int_attribute(f.get(), ".", "range_end");
+      const long long t = read_int_attribute(f.get(), ".", "samples_total");
       if (list.empty()) {
         campaign_text = read_string_attribute(f.get(), ".", "campaign");
         case_text = read_string_attribute(f.get(), ".", "case");
         campaign_path = read_string_attribute(f.get(), ".", "campaign_path");
-        total = read_int_attribute(f.get(), ".", "samples_total");
+        total = t;
         samples = read_int_attribute(f.get(), ".", "samples");
       }
+      if (t != total || s.begin < 0 || s.end <= s.begin || s.end > total)
+        throw InputError(printable(p) + ": range_begin " + std::to_string(s.begin) + ", range_end " +
+                         std::to_string(s.end) + " and samples_total " + std::to_string(t) +
+                         " are not a range of the campaign's " + std::to_string(total) + " samples");
     } catch (const RunError& e) {
       throw InputError(printable(p) + ": not a campaign shard (" + e.what() + ")");
     }
     if (!list.empty() && s.hash != list.front().hash)
       throw InputError("merge: '" + printable(p) + "' belongs to another campaign than '" + printable(list.front().path) +
-                       "' (campaign_hash " + s.hash + " against " + list.front().hash + ")");
+                       "' (campaign_hash " + printable(s.hash) + " against " + printable(list.front().hash) + ")");
     list.push_back(s);
   }
   std::sort(list.begin(), list.end(), [](const Shard& a, const Shard& b) { return a.begin < b.begin; });
@@ -596,16 +958,26 @@ SweepSummary merge_shards(const std::vector<std::string>& shards, const std::str
   const Campaign c = parse_campaign(campaign_text, campaign_path, samples, &case_text);
   if (c.hash() != list.front().hash)
     throw InputError("merge: the campaign stored in the shards does not reproduce their campaign_hash (another version?)");
-  Table t(c, 0, total);
-  for (const Shard& s : list) load_checkpoint(s.path, c, t);
-  for (size_t i = 0; i < t.size(); ++i)
-    if (!t.done[i]) throw InputError("merge: sample " + std::to_string(i) + " is not finished in its shard");
-  KeptRuns kept;
+  // The shards' rows go through a journal of their own beside the output,
+  // checked like a checkpoint's, removed at the end.
+  Progress p(c, 0, total);
+  AtomicFile scratch_name(output);  // removed when it goes out of scope, after the journal closes
+  Journal journal(scratch_name.temp_path(), header_of(c, 0, total), false, true, p);
+  for (const Shard& s : list) {
+    interrupted_check(cancel);
+    try {
+      Handle f = open_read(s.path);
+      read_shard_rows(f.get(), s.path, c, s.begin, s.end, [&](CheckpointRow&& r) { p.add(r, journal.append(r)); });
+    } catch (const RunError& e) {
+      throw InputError(printable(s.path) + ": not a campaign shard of this campaign (" + e.what() + ")");
+    }
+  }
   SweepSummary sum;
   sum.total = sum.done = total;
-  sum.counts = t.outcome_counts();
-  sum.comparisons = compare_variants(c, t.rows);
-  write_final(c, t, draw_inputs(c, t), sum, kept, output, cancel, 1);
+  sum.counts = p.counts;
+  CampaignWriter w(output);
+  replay_kept_runs(c, p, journal, w, cancel);
+  sum.comparisons = w.finish(c, p, journal, cancel);
   sum.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return sum;
 }

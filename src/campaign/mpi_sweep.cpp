@@ -8,6 +8,7 @@
 #include <string>
 
 #include "tethersim/errors.hpp"
+#include "tethersim/campaign/checkpoint.hpp"
 
 #if TETHERSIM_HAVE_MPI
 #include <mpi.h>
@@ -187,6 +188,11 @@ FinishedSample decode(const std::vector<char>& bytes, const Campaign& c) {
     r.metrics.resize(static_cast<size_t>(k));
     for (double& v : r.metrics) v = u.get<double>();
     r.message = u.get_string();
+    try {
+      check_sample_result(r, metric_fields().size(), "MPI: sample " + std::to_string(f.index));
+    } catch (const InputError& e) {
+      throw RunError(std::string(e.what()) + " (a damaged result message)");
+    }
   }
   return f;
 }

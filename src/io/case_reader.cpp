@@ -98,15 +98,26 @@ std::string list_sections() {
   return out;
 }
 
+}  // namespace
+
+std::string override_key(const std::string& text) {
+  std::string key = text.substr(0, text.find('='));
+  while (!key.empty() && std::isspace(static_cast<unsigned char>(key.back()))) key.pop_back();
+  size_t lead = 0;
+  while (lead < key.size() && std::isspace(static_cast<unsigned char>(key[lead]))) ++lead;
+  return key.substr(lead);
+}
+
+namespace {
+
 // Applies one "KEY=VALUE" override to the parsed table.
 void apply_override(toml::table& root, const std::string& text, Origins& origins) {
   const std::string origin = "--set '" + printable(text) + "'";
   const auto eq = text.find('=');
   if (eq == std::string::npos || eq == 0)
     throw InputError(origin + ": expected KEY=VALUE, e.g. --set tether.segments=64");
-  std::string key = text.substr(0, eq);
+  const std::string key = override_key(text);
   const std::string value = text.substr(eq + 1);
-  while (!key.empty() && std::isspace(static_cast<unsigned char>(key.back()))) key.pop_back();
   const KeySpec* spec = find_key(key);
   if (!spec) {
     const std::string sec = key.substr(0, key.find('.'));
@@ -178,9 +189,12 @@ void cross_check(const Case& c, const Origins& o) {
                         {"controller.reference_filter", m.controller.reference_filter},
                         {"controller.reference_rate_limit", m.controller.reference_rate_limit},
                         {"controller.schedule_length", m.controller.schedule_length},
-                        {"controller.hold_tension", m.controller.hold_tension}})
+                        {"controller.hold_tension", m.controller.hold_tension},
+                        {"controller.slack_hysteresis", m.controller.slack_hysteresis}})
     if (v > 0.0 && !sampled)
       fail(key, "this controller extension needs sampled control: set controller.sample_rate_hz > 0");
+  if (m.controller.slack_hysteresis > 0.0 && m.controller.slack_threshold <= 0.0)
+    fail("controller.slack_hysteresis", "a hysteresis of the slack guard needs controller.slack_threshold > 0 [N]");
   if (m.controller.hold_gain != 1.0 && m.controller.hold_tension <= 0.0)
     fail("controller.hold_gain", "a hold-phase gain needs controller.hold_tension > 0 [N] to begin the phase");
   // The floor's bound: m1 m2/(m1 + m2) d(delta v)/dt = K_m F - F_T (eq. 17
@@ -260,15 +274,28 @@ Case parse_case(const std::string& toml_text, const std::string& origin,
   return c;
 }
 
+long long check_input_regular_file(const std::string& path, const std::string& what) {
+  const std::string shown = printable(path);
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    if (errno == ENOENT) throw InputError(shown + ": no such " + what);
+    throw InputError(shown + ": cannot open the " + what + ": " + std::strerror(errno));
+  }
+  if (!S_ISREG(st.st_mode))
+    throw InputError(shown + ": the " + what + " is " +
+                     (S_ISFIFO(st.st_mode)   ? "a FIFO"
+                      : S_ISDIR(st.st_mode)  ? "a directory"
+                      : S_ISSOCK(st.st_mode) ? "a socket"
+                                             : "a device node") +
+                     ", not a regular file; refusing to open it");
+  return static_cast<long long>(st.st_size);
+}
+
 std::string read_input_file(const std::string& path, const std::string& what) {
   constexpr size_t kMaxInputBytes = 16u << 20;
   const std::string shown = printable(path);
   struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) {
-    if (errno == ENOENT) throw InputError(shown + ": no such " + what + " (expected a readable TOML file)");
-    throw InputError(shown + ": cannot open the " + what + ": " + std::strerror(errno));
-  }
-  if (!S_ISREG(st.st_mode)) throw InputError(shown + ": not a regular file (expected a readable TOML file)");
+  st.st_size = static_cast<off_t>(check_input_regular_file(path, what));
   // The size first: a huge file is refused before any of it is read.
   if (static_cast<unsigned long long>(st.st_size) > kMaxInputBytes)
     throw InputError(shown + ": " + what + " of " + std::to_string(st.st_size) + " bytes, larger than 16 MiB");

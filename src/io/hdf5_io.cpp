@@ -14,6 +14,7 @@
 
 #include <zlib.h>
 
+#include "tethersim/io/case_reader.hpp"
 #include "tethersim/io/run_writer.hpp"
 #include "tethersim/text.hpp"
 
@@ -120,8 +121,13 @@ void string_dataset(hid_t parent, const char* name, const std::vector<std::strin
 
 Handle open_read(const std::string& path) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  return Handle(H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose,
-                "opening '" + printable(path) + "' (not an HDF5 file?)");
+  // Refused before anything opens it: a FIFO would block open() until a
+  // writer comes, a device node would be read as a file.
+  check_input_regular_file(path, "file");
+  const hid_t id = H5Fopen(path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  if (id < 0)
+    throw InputError("'" + printable(path) + "': not a readable HDF5 file (truncated, damaged or another format)");
+  return Handle(id, H5Fclose, "opening '" + printable(path) + "'");
 }
 
 bool exists(hid_t loc, const std::string& path) {
@@ -275,6 +281,18 @@ void check_output_path(const std::string& path, const std::vector<std::string>& 
   } else if (errno != ENOENT) {
     throw InputError(shown + ": " + std::strerror(errno));
   }
+  // By name too: an input not written yet (the run file beside its sidecar)
+  // or named through another path.
+  std::error_code ec;
+  const fs::path self = fs::weakly_canonical(fs::absolute(p, ec), ec);
+  for (const std::string& in : inputs) {
+    if (in.empty()) continue;
+    std::error_code ei;
+    const fs::path other = fs::weakly_canonical(fs::absolute(in, ei), ei);
+    if (!ec && !ei && self == other)
+      throw InputError(shown + ": is the name of the input or output '" + printable(in) +
+                       "' itself; refusing to overwrite it");
+  }
 }
 
 namespace h5 {
@@ -291,17 +309,42 @@ void write_all(int fd, const char* data, size_t n, const std::string& what) {
   }
 }
 
-/// Removes a temporary file when it goes out of scope unless released.
-struct TempFile {
-  std::string path;
-  int fd = -1;
-  ~TempFile() {
-    if (fd >= 0) ::close(fd);
-    if (!path.empty()) ::unlink(path.c_str());
-  }
-};
-
 }  // namespace
+
+AtomicFile::AtomicFile(std::string path) : path_(std::move(path)) {
+  const fs::path target(path_);
+  std::string tmpl = temp_template(target);
+  std::vector<char> name(tmpl.begin(), tmpl.end());
+  name.push_back('\0');
+  fd_ = ::mkstemp(name.data());
+  if (fd_ < 0)
+    throw RunError("cannot create a temporary file in '" + printable(directory_of(target).string()) + "': " +
+                   std::strerror(errno));
+  temp_ = name.data();
+  // mkstemp creates the file 0600; give it the mode a plain create would.
+  ::fchmod(fd_, 0666 & ~process_umask());
+}
+
+AtomicFile::~AtomicFile() {
+  if (fd_ >= 0) ::close(fd_);
+  if (!temp_.empty()) ::unlink(temp_.c_str());
+}
+
+void AtomicFile::write(const char* data, size_t n) {
+  write_all(fd_, data, n, "'" + printable(temp_) + "' for '" + printable(path_) + "'");
+}
+
+void AtomicFile::commit(const std::atomic<bool>* cancel) {
+  const std::string what = "'" + printable(temp_) + "' for '" + printable(path_) + "'";
+  if (::fsync(fd_) != 0) throw RunError("writing " + what + ": " + std::strerror(errno));
+  const int fd = fd_;
+  fd_ = -1;
+  if (::close(fd) != 0) throw RunError("writing " + what + ": " + std::strerror(errno));
+  if (cancel && cancel->load()) throw RunError("interrupted while writing '" + printable(path_) + "'; nothing written");
+  if (::rename(temp_.c_str(), path_.c_str()) != 0)
+    throw RunError("cannot rename '" + printable(temp_) + "' to '" + printable(path_) + "': " + std::strerror(errno));
+  temp_.clear();
+}
 
 CoreFile::CoreFile(size_t increment) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);  // errors become exceptions, not stderr noise
@@ -327,29 +370,70 @@ void CoreFile::commit(const std::string& path, const std::atomic<bool>* cancel) 
   check(H5Fget_vfd_handle(file_->get(), H5P_DEFAULT, &handle), "H5Fget_vfd_handle");
   const char* image = handle ? *static_cast<const char* const*>(handle) : nullptr;
   if (!image && n > 0) throw RunError("HDF5: the in-memory file has no buffer");
-  const fs::path target(path);
-  TempFile tmp;
-  std::string tmpl = temp_template(target);
-  std::vector<char> name(tmpl.begin(), tmpl.end());
-  name.push_back('\0');
-  tmp.fd = ::mkstemp(name.data());
-  if (tmp.fd < 0)
-    throw RunError("cannot create a temporary file in '" + directory_of(target).string() + "': " +
-                   std::strerror(errno));
-  tmp.path = name.data();
-  // mkstemp creates the file 0600; give it the mode a plain create would.
-  ::fchmod(tmp.fd, 0666 & ~process_umask());
-  const std::string what = "'" + printable(tmp.path) + "' for '" + printable(path) + "'";
-  write_all(tmp.fd, image, static_cast<size_t>(n), what);
+  AtomicFile out(path);
+  out.write(image, static_cast<size_t>(n));
   file_->close();
-  if (::fsync(tmp.fd) != 0) throw RunError("writing " + what + ": " + std::strerror(errno));
-  const int fd = tmp.fd;
-  tmp.fd = -1;
-  if (::close(fd) != 0) throw RunError("writing " + what + ": " + std::strerror(errno));
-  if (cancel && cancel->load()) throw RunError("interrupted while writing '" + printable(path) + "'; nothing written");
-  if (::rename(tmp.path.c_str(), path.c_str()) != 0)
-    throw RunError("cannot rename '" + printable(tmp.path) + "' to '" + printable(path) + "': " + std::strerror(errno));
-  tmp.path.clear();
+  out.commit(cancel);
+}
+
+DiskFile::DiskFile(const std::string& path) : file_(path) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  id_ = H5Fcreate(file_.temp_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  if (id_ < 0) throw RunError("HDF5: creating '" + printable(file_.temp_path()) + "' for '" + printable(path) + "' failed");
+}
+
+DiskFile::~DiskFile() {
+  if (id_ >= 0) H5Fclose(id_);  // a failed write: the temporary file goes with file_
+}
+
+void DiskFile::commit(const std::atomic<bool>* cancel) {
+  const hid_t id = id_;
+  id_ = -1;
+  if (H5Fclose(id) < 0) throw RunError("HDF5: closing '" + printable(file_.temp_path()) + "' failed (a full disk?)");
+  file_.commit(cancel);
+}
+
+SlabDataset::SlabDataset(hid_t parent, const char* name, hid_t type, hsize_t n, const std::string& units)
+    : type_(type), n_(n) {
+  Handle space(H5Screate_simple(1, &n, nullptr), H5Sclose, "H5Screate_simple");
+  Handle dcpl(H5Pcreate(H5P_DATASET_CREATE), H5Pclose, "H5Pcreate");
+  if (H5Tequal(type, H5T_NATIVE_DOUBLE) > 0 && n > 4096) {
+    const hsize_t chunk = chunk_rows(n, 1);
+    check(H5Pset_chunk(dcpl.get(), 1, &chunk), "H5Pset_chunk");
+    check(H5Pset_deflate(dcpl.get(), kDeflateLevel), "H5Pset_deflate");
+  }
+  ds_ = std::make_unique<Handle>(H5Dcreate2(parent, name, type, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
+                                 H5Dclose, std::string("creating dataset ") + name);
+  if (!units.empty()) string_attribute(ds_->get(), "units", units);
+}
+
+void SlabDataset::write(hsize_t offset, hsize_t count, const void* data) {
+  if (count == 0) return;
+  if (offset + count > n_) throw RunError("HDF5: a slab past the end of its dataset");
+  Handle file_space(H5Dget_space(ds_->get()), H5Sclose, "H5Dget_space");
+  check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, &offset, nullptr, &count, nullptr), "H5Sselect_hyperslab");
+  Handle mem_space(H5Screate_simple(1, &count, nullptr), H5Sclose, "H5Screate_simple");
+  check(H5Dwrite(ds_->get(), type_, mem_space.get(), file_space.get(), H5P_DEFAULT, data), "H5Dwrite");
+}
+
+Handle string_type(size_t width) {
+  Handle type(H5Tcopy(H5T_C_S1), H5Tclose, "H5Tcopy");
+  check(H5Tset_size(type.get(), std::max<size_t>(1, width)), "H5Tset_size");
+  check(H5Tset_cset(type.get(), H5T_CSET_UTF8), "H5Tset_cset");
+  return type;
+}
+
+void read_slab(hid_t loc, const std::string& path, hid_t memtype, hsize_t offset, hsize_t count, void* data) {
+  Handle ds(H5Dopen2(loc, path.c_str(), H5P_DEFAULT), H5Dclose, "opening dataset " + path);
+  Handle space(H5Dget_space(ds.get()), H5Sclose, "H5Dget_space");
+  hsize_t dims[1] = {0};
+  if (H5Sget_simple_extent_ndims(space.get()) != 1 || H5Sget_simple_extent_dims(space.get(), dims, nullptr) != 1 ||
+      dims[0] < offset + count)
+    throw RunError("dataset " + path + " is not 1-D of at least " + std::to_string(offset + count) + " elements");
+  if (count == 0) return;
+  check(H5Sselect_hyperslab(space.get(), H5S_SELECT_SET, &offset, nullptr, &count, nullptr), "H5Sselect_hyperslab");
+  Handle mem(H5Screate_simple(1, &count, nullptr), H5Sclose, "H5Screate_simple");
+  check(H5Dread(ds.get(), memtype, mem.get(), space.get(), H5P_DEFAULT, data), "reading " + path);
 }
 
 void write_atomically(const std::string& path, const std::atomic<bool>* cancel,

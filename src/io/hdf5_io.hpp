@@ -28,6 +28,8 @@ class Handle {
   }
   Handle(const Handle&) = delete;
   Handle& operator=(const Handle&) = delete;
+  Handle(Handle&& o) noexcept : id_(o.id_), close_(o.close_) { o.id_ = -1; }
+  Handle& operator=(Handle&&) = delete;
   hid_t get() const { return id_; }
   void close() {
     if (id_ >= 0 && close_(id_) < 0) {
@@ -55,6 +57,67 @@ void dataset(hid_t parent, const char* name, const std::vector<hsize_t>& dims, c
 void int_dataset(hid_t parent, const char* name, const std::vector<long long>& data, const std::string& units);
 /// A 1-D dataset of fixed-length UTF-8 strings (as long as the longest, at least 1).
 void string_dataset(hid_t parent, const char* name, const std::vector<std::string>& data);
+
+/// A file written under a unique temporary name beside `path` (created
+/// exclusively, so a link planted there is never followed and two writers
+/// never share it) and renamed over `path` only by commit(): a failure, an
+/// interrupt or a crash leaves `path` as it was.
+class AtomicFile {
+ public:
+  explicit AtomicFile(std::string path);
+  ~AtomicFile();  ///< removes the temporary file unless committed
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+  /// Appends; throws RunError with the system's reason (a full disk).
+  void write(const char* data, size_t n);
+  /// Syncs, closes and renames over `path`, unless `cancel` became true.
+  void commit(const std::atomic<bool>* cancel);
+  const std::string& temp_path() const { return temp_; }
+
+ private:
+  std::string path_, temp_;
+  int fd_ = -1;
+};
+
+/// An HDF5 file written on disk (HDF5's sec2 driver: memory is HDF5's
+/// caches, not the file) under an AtomicFile's temporary name, renamed over
+/// `path` by commit(). Destroyed before that, it removes its temporary file.
+class DiskFile {
+ public:
+  explicit DiskFile(const std::string& path);
+  ~DiskFile();
+  DiskFile(const DiskFile&) = delete;
+  DiskFile& operator=(const DiskFile&) = delete;
+  hid_t get() const { return id_; }
+  /// Closes the file, syncs it and renames it over `path`, unless `cancel` became true.
+  void commit(const std::atomic<bool>* cancel);
+
+ private:
+  AtomicFile file_;
+  hid_t id_ = -1;
+};
+
+/// A 1-D dataset of `n` elements of `type` created whole and written in
+/// slabs. Doubles of more than 4096 elements are chunked and deflated like
+/// dataset()'s.
+class SlabDataset {
+ public:
+  SlabDataset(hid_t parent, const char* name, hid_t type, hsize_t n, const std::string& units);
+  void write(hsize_t offset, hsize_t count, const void* data);
+  hid_t get() const { return ds_->get(); }
+
+ private:
+  std::unique_ptr<Handle> ds_;
+  hid_t type_;
+  hsize_t n_;
+};
+
+/// A fixed-length UTF-8 string type of `width` bytes (at least 1).
+Handle string_type(size_t width);
+
+/// Elements [offset, offset + count) of a 1-D dataset, read as `memtype`;
+/// RunError naming the dataset when it is not 1-D or shorter.
+void read_slab(hid_t loc, const std::string& path, hid_t memtype, hsize_t offset, hsize_t count, void* data);
 
 /// An HDF5 file built in memory (HDF5's core driver: HDF5 itself never
 /// touches the disk, so a full disk cannot leave it with an open file it

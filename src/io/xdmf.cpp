@@ -6,13 +6,57 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <vector>
 
 #include "io/hdf5_io.hpp"
 #include "tethersim/errors.hpp"
+#include "tethersim/io/case_reader.hpp"
 #include "tethersim/text.hpp"
+
+namespace fs = std::filesystem;
 
 namespace tethersim {
 namespace {
+
+/// Text as XML character data: & < > " escaped.
+std::string xml_escaped(const std::string& text) {
+  std::string out;
+  for (char ch : text) {
+    switch (ch) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += ch;
+    }
+  }
+  return out;
+}
+
+/// The sidecar's text, written to its temporary file as it is made: the XML
+/// is never held whole (a 4e5-sample run makes a 1.4 GB sidecar).
+class StreamedText {
+ public:
+  explicit StreamedText(h5::AtomicFile& out) : out_(out) { buf_.reserve(kFlushBytes + 4096); }
+  StreamedText& operator<<(const std::string& s) {
+    buf_ += s;
+    if (buf_.size() >= kFlushBytes) flush();
+    return *this;
+  }
+  StreamedText& operator<<(const char* s) { return *this << std::string(s); }
+  StreamedText& operator<<(long long v) { return *this << std::to_string(v); }
+  StreamedText& operator<<(int v) { return *this << std::to_string(v); }
+  StreamedText& operator<<(size_t v) { return *this << std::to_string(v); }
+  void flush() {
+    out_.write(buf_.data(), buf_.size());
+    buf_.clear();
+  }
+
+ private:
+  static constexpr size_t kFlushBytes = 1u << 20;
+  h5::AtomicFile& out_;
+  std::string buf_;
+};
 
 std::string num(double x) {
   char b[32];
@@ -47,11 +91,10 @@ std::string slab(const std::string& file, const std::string& path, const std::ve
 
 }  // namespace
 
-void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int stride) {
+void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int stride,
+                const std::atomic<bool>* cancel) {
   if (stride < 1) throw InputError("--stride: expected a positive integer");
-  std::error_code ec0;
-  if (!std::filesystem::is_regular_file(run_h5, ec0))
-    throw InputError(printable(run_h5) + ": no such run file (expected the HDF5 file of tethersim run -o)");
+  check_input_regular_file(run_h5, "run file");
   std::vector<double> time, count;
   std::vector<hsize_t> node_dims, seg_dims, body_dims;
   try {
@@ -67,18 +110,31 @@ void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int str
   } catch (const RunError& e) {
     throw InputError(printable(run_h5) + ": not a tethersim run file (" + e.what() + ")");
   }
-  // The sidecar names the run file relative to itself.
-  const std::string file = std::filesystem::path(run_h5).filename().string();
-  std::ostringstream x;
+  if (count.size() != time.size() || body_dims.empty() || body_dims[0] != time.size())
+    throw InputError(printable(run_h5) + ": not a tethersim run file (its series have different lengths)");
+  // The sidecar names the run file relative to its own directory, escaped as XML text.
+  const fs::path run_abs = fs::absolute(run_h5).lexically_normal();
+  const fs::path side_dir = fs::absolute(xdmf_path).lexically_normal().parent_path();
+  fs::path rel = run_abs.lexically_relative(side_dir);
+  if (rel.empty()) rel = run_abs;
+  const std::string file = xml_escaped(rel.string());
+  h5::AtomicFile sink(xdmf_path);
+  StreamedText x(sink);
   x << "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"2.0\">\n <Domain>\n";
   // Line cells 0-1, 1-2, ... for each segment count that occurs.
   std::set<int> counts;
-  for (size_t i = 0; i < count.size(); i += static_cast<size_t>(stride)) counts.insert(static_cast<int>(count[i]));
+  for (size_t i = 0; i < count.size(); i += static_cast<size_t>(stride)) {
+    if (!(count[i] >= 1.0) || count[i] > static_cast<double>(seg_dims.size() > 1 ? seg_dims[1] : 0))
+      throw InputError(printable(run_h5) + ": tether/segments/count[" + std::to_string(i) + "] = " + num(count[i]) +
+                       " is not a segment count of the run file");
+    counts.insert(static_cast<int>(count[i]));
+  }
   for (int n : counts) {
     x << "  <DataItem Name=\"lines" << n << "\" Dimensions=\"" << n << " 2\" NumberType=\"Int\" Format=\"XML\">";
     for (int k = 0; k < n; ++k) x << (k ? " " : "") << k << " " << k + 1;
     x << "</DataItem>\n";
   }
+  auto interrupted = [&] { return cancel && cancel->load(); };
   auto joined = [&](const char* body_path, const char* node_path, size_t i, int n, const char* indent) {
     std::ostringstream j;
     const std::string in(indent);
@@ -93,6 +149,7 @@ void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int str
   };
   x << "  <Grid Name=\"tether\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
   for (size_t i = 0; i < time.size(); i += static_cast<size_t>(stride)) {
+    if (interrupted()) throw RunError("interrupted while writing '" + printable(xdmf_path) + "'; nothing written");
     const int n = static_cast<int>(count[i]);
     x << "   <Grid Name=\"t" << i << "\" GridType=\"Uniform\">\n    <Time Value=\"" << num(time[i]) << "\"/>\n"
       << "    <Topology TopologyType=\"Polyline\" NodesPerElement=\"2\" NumberOfElements=\"" << n << "\">\n"
@@ -114,23 +171,8 @@ void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int str
       << slab(file, "target/position", body_dims, i, 3, "      ") << "     </DataItem>\n    </Geometry>\n   </Grid>\n";
   }
   x << "  </Grid>\n </Domain>\n</Xdmf>\n";
-  const std::string tmp = xdmf_path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << x.str();
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw RunError("cannot write " + printable(xdmf_path));
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, xdmf_path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw RunError("cannot write " + printable(xdmf_path) + ": " + ec.message());
-  }
+  x.flush();
+  sink.commit(cancel);
 }
 
 }  // namespace tethersim

@@ -18,6 +18,7 @@
 #include "support/cli.hpp"
 #include "support/test_cases.hpp"
 #include "tethersim/campaign/campaign.hpp"
+#include "tethersim/campaign/checkpoint.hpp"
 #include "tethersim/errors.hpp"
 #include "tethersim/analysis/statistics.hpp"
 
@@ -228,7 +229,7 @@ TEST(Campaign, BadCampaignFilesAreInputErrorsNamingTheKey) {
       {"[[grid]]\nkey = \"target.mass\"\nvalues = [1.0]\n[[dispersion]]\nkey = \"target.mass\"\ndistribution = "
        "\"uniform\"\nmin = 1.0\nmax = 2.0\n",
        "twice"},
-      {"set = [\"tether.segmnts=3\"]\n", "campaign.case"},
+      {"set = [\"tether.segmnts=3\"]\n", "campaign.set"},
   };
   for (const auto& [body, key] : bad) {
     try {
@@ -337,11 +338,27 @@ max = 120.0
   ASSERT_FALSE(fs::exists(cut)) << "the campaign finished before it was killed: lengthen it";
   ASSERT_TRUE(fs::exists(cut + ".partial"));
   {
-    h5::Handle f = h5::open_read(cut + ".partial");  // readable after kill -9
-    const auto done = h5::read_ints(f.get(), "samples/done");
-    long long n = 0;
-    for (long long d : done) n += d;
-    EXPECT_LT(n, 400);
+    // Readable after kill -9: whole records, at most one torn at the end.
+    const std::string bytes = testing::slurp(cut + ".partial");
+    const Campaign c = read_campaign(file);
+    CheckpointHeader h;
+    h.campaign_hash = c.hash();
+    h.begin = 0;
+    h.end = 400;
+    h.arms = 2;
+    h.fields = static_cast<uint32_t>(metric_fields().size());
+    h.inputs = 1;
+    long long rows = 0;
+    const CheckpointScan scan = scan_checkpoint(
+        [&](uint64_t at, void* buf, size_t n) {
+          if (at + n > bytes.size()) return false;
+          std::memcpy(buf, bytes.data() + at, n);
+          return true;
+        },
+        bytes.size(), cut + ".partial", h, [&](CheckpointRow&&, uint64_t) { ++rows; });
+    EXPECT_EQ(scan.rows, rows);
+    EXPECT_GT(rows, 0);
+    EXPECT_LT(rows, 400);
   }
   ASSERT_EQ(cli("sweep " + file + " -o " + cut + " --threads 1 --quiet --resume"), 0);
   EXPECT_FALSE(fs::exists(cut + ".partial"));
@@ -458,6 +475,8 @@ TEST(CampaignVariants, BadVariantsAreInputErrorsNamingTheKey) {
       {"[[variant]]\nname = \"a b\"\n", "variant[0].name"},
       {"[[variant]]\nname = \"a\"\n[[variant]]\nname = \"a\"\n", "names two variants"},
       {"[[variant]]\nname = \"a\"\nset = [\"target.velocity=[-2, 0, 0]\"]\n", "must not change the draws"},
+      {"[[variant]]\nname = \"a\"\nset = [\"target.velocity =[-2.0, 0, 0]\"]\n", "dispersed or gridded"},
+      {"[[variant]]\nname = \"a\"\nset = [\"sensors.seed=7\"]\n", "sensors.seed"},
       {"[[variant]]\nname = \"a\"\nset = [\"tether.segments=3\"]\n", "set by the models"},
       {"[[variant]]\nname = \"a\"\nset = [\"controller.kq=3\"]\n", "variant[0].set"},
       {"[[variant]]\nname = \"a\"\nset = [\"controller.reference_filter=0.2\", \"controller.sample_rate_hz=0\"]\n",

@@ -152,8 +152,10 @@ std::vector<std::string> sample_overrides(const Campaign& c, long long i, const 
 
 /// Runs arm a on sample i: builds the case from the draw and classifies
 /// the run. Never throws. `series` keeps the time series when asked.
+/// `lift_wall_time`: no wall-time budget (a kept run run again: the budget
+/// does not change a run's series, and a busy machine must not lose one).
 SampleResult run_sample(const Campaign& c, long long i, const Arm& a, const std::atomic<bool>* cancel,
-                        RunResult* series = nullptr, Case* case_out = nullptr);
+                        RunResult* series = nullptr, Case* case_out = nullptr, bool lift_wall_time = false);
 
 /// Outcome of a finished run: rupture, collision, slack after capture (a
 /// slack event, or all tether paid out), not settled, captured.
@@ -165,6 +167,15 @@ inline bool capture_lost(Outcome o) {
   return o == Outcome::SlackAfterCapture || o == Outcome::Collision || o == Outcome::Rupture;
 }
 
+/// The loss of the capture of one arm from its outcome counts ([outcome]),
+/// with its 95 % Wilson interval: among the runs that reached their end
+/// (status 0: every outcome but failed and invalid_draw), the fraction that
+/// lost the capture. The campaign file, sweep --json and the variant
+/// comparisons use this one definition.
+Interval loss_of(const std::vector<long long>& counts);
+/// The runs that reached their end: the denominator of loss_of.
+long long runs_ended(const std::vector<long long>& counts);
+
 /// Variant b against the first variant (the reference), one model, on the
 /// samples where both ran: the paired difference of the loss of the capture
 /// and, per metric (metric_fields() order), the paired means.
@@ -174,6 +185,8 @@ struct VariantComparison {
   PairedProportions loss;
   std::vector<double> mean_a, mean_b;  ///< over the pairs where both values are finite
 };
+/// The comparisons of a campaign's variants (names and arms), not computed.
+std::vector<VariantComparison> variant_pairs(const Campaign& c);
 std::vector<VariantComparison> compare_variants(const Campaign& c, const std::vector<std::vector<SampleResult>>& rows);
 
 /// One finished sample: its results per arm and, when kept, the time series.
@@ -205,8 +218,9 @@ struct SweepOptions {
   std::string output;              ///< OUT.h5; the checkpoint is OUT.h5.partial
   int threads = 1;
   bool resume = false;
+  bool force = false;  ///< start anew over an existing checkpoint (discarding it)
   long long range_begin = 0, range_end = -1;  ///< samples [begin, end); end -1 = all
-  double checkpoint_interval_s = 5.0;
+  double checkpoint_interval_s = 5.0;  ///< seconds between syncs of the checkpoint to disk (records are appended at once)
   const std::atomic<bool>* cancel = nullptr;
   /// Progress: (done, total, failures so far, elapsed s); may be empty.
   std::function<void(long long, long long, long long, double)> progress;

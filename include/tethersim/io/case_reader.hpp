@@ -14,6 +14,15 @@ namespace tethersim {
 /// VALUE is a TOML value ("64", "[-2.0, 0, 0]", "true").
 Case read_case(const std::string& path, const std::vector<std::string>& overrides = {});
 
+/// The key of a "KEY=VALUE" override as the reader applies it: the text
+/// before the first '=', spaces around it trimmed.
+std::string override_key(const std::string& text);
+
+/// Throws InputError naming `path` and the `what` ("run file") unless it
+/// exists and is a regular file (a FIFO would block the open, a device node
+/// would be read as a file); returns its size in bytes.
+long long check_input_regular_file(const std::string& path, const std::string& what);
+
 /// The text of an input file (`what` names it in messages: "case file"):
 /// stat first, a regular file of at most 16 MiB, read in chunks; otherwise an
 /// InputError with the system's reason.
