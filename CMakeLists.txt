@@ -145,6 +145,22 @@ if(TETHERSIM_FUZZ)
   target_link_libraries(campaign_parser_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus)
   target_compile_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  # The checkpoint journal's reader on its own.
+  add_executable(checkpoint_fuzz tests/fuzz/checkpoint_fuzz.cpp src/campaign/checkpoint.cpp src/campaign/campaign.cpp
+                                 src/io/case_reader.cpp src/io/case_schema.cpp src/text.cpp)
+  target_include_directories(checkpoint_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${RANDOM123_INCLUDE_DIR})
+  target_compile_definitions(checkpoint_fuzz PRIVATE TETHERSIM_VERSION="${PROJECT_VERSION}")
+  target_link_libraries(checkpoint_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus ZLIB::ZLIB)
+  target_compile_options(checkpoint_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
+  target_link_options(checkpoint_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  # Merging edited shards: the whole library, instrumented in this build.
+  target_compile_options(tethersim_core PRIVATE -fsanitize=fuzzer-no-link,address,undefined -g)
+  add_executable(shard_fuzz tests/fuzz/shard_fuzz.cpp)
+  target_include_directories(shard_fuzz PRIVATE ${HDF5_C_INCLUDE_DIRS})
+  target_compile_definitions(shard_fuzz PRIVATE TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_link_libraries(shard_fuzz PRIVATE tethersim_core ${TETHERSIM_HDF5_LIBRARIES})
+  target_compile_options(shard_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
+  target_link_options(shard_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
 endif()
 
 # The Python module `tethersim` (pybind11, for /usr/bin/python3) when pybind11 is found.

@@ -307,6 +307,7 @@ py::dict sweep_py(const py::object& campaign_arg, const py::object& output_arg, 
 }  // namespace
 
 PYBIND11_MODULE(tethersim, m) {
+  prepare_hdf5();
   m.doc() = "tethersim: anti-impact tension control of a space-tethered combination (SI units throughout)";
   m.attr("__version__") = version();
   // Bad input (exit 2 on the command line) is a ValueError naming the key.

@@ -14,9 +14,12 @@
 #include <omp.h>
 #include <unistd.h>
 #include <filesystem>
+#include <fstream>
+#include <sys/stat.h>
 #include "tethersim/analysis/statistics.hpp"
 
 #include "tethersim/campaign/campaign.hpp"
+#include "tethersim/campaign/checkpoint.hpp"
 #include "tethersim/campaign/mpi_sweep.hpp"
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/io/case_schema.hpp"
@@ -41,6 +44,19 @@ void emit(const std::string& text) {
   std::cout.flush();
   if (!std::cout || std::fflush(stdout) != 0 || std::ferror(stdout))
     throw tethersim::RunError(std::string("cannot write to standard output: ") + std::strerror(errno));
+}
+
+/// Whether `path` is a regular file that begins as a sweep's checkpoint does.
+bool looks_like_checkpoint(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;
+  std::ifstream in(path, std::ios::binary);
+  const tethersim::ByteReader read = [&](uint64_t at, void* buf, size_t n) {
+    in.seekg(static_cast<std::streamoff>(at));
+    in.read(static_cast<char*>(buf), static_cast<std::streamsize>(n));
+    return static_cast<size_t>(in.gcount()) == n;
+  };
+  return in && tethersim::is_checkpoint(read, static_cast<uint64_t>(st.st_size));
 }
 
 /// RUN.h5 -> RUN.xdmf beside it.
@@ -279,6 +295,19 @@ int cmd_merge(const std::vector<std::string>& shards, const std::string& out, bo
 
 int cmd_check(const std::string& case_path, const std::vector<std::string>& sets, bool json) {
   using namespace tethersim;
+  if (looks_like_checkpoint(case_path)) {
+    if (!sets.empty()) throw InputError("--set applies to cases, not to a checkpoint");
+    const CheckpointSummary s = summarize_checkpoint_file(case_path);
+    const long long n = s.header.end - s.header.begin;
+    std::cerr << printable(case_path) << ": valid checkpoint of samples " << s.header.begin << ":" << s.header.end
+              << " (campaign_hash " << printable(s.header.campaign_hash) << "), " << s.rows << " of " << n
+              << " finished" << (s.torn_tail ? "; a last record cut short (its sample runs again)" : "") << "\n";
+    if (json)
+      emit(nlohmann::json{{"valid", true}, {"checkpoint", case_path}, {"campaign_hash", s.header.campaign_hash},
+                          {"range", {s.header.begin, s.header.end}}, {"samples_done", s.rows},
+                          {"torn_tail", s.torn_tail}}.dump() + "\n");
+    return 0;
+  }
   if (is_campaign_file(case_path)) {
     if (!sets.empty()) throw InputError("--set applies to cases; a campaign sets its case with [campaign] set");
     const Campaign cam = read_campaign(case_path);
@@ -346,6 +375,7 @@ int main(int argc, char** argv) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   std::signal(SIGHUP, on_signal);
+  tethersim::prepare_hdf5();
   tethersim::process_umask();  // read once, before anything could run in threads
   CLI::App app{"tethersim: anti-impact tension control of a space-tethered combination"};
   app.require_subcommand(1);
@@ -382,7 +412,7 @@ int main(int argc, char** argv) {
   lin->add_flag("--json", json, "print the analysis as one JSON object on stdout");
 
   auto* check = app.add_subcommand("check", "validate a case, run nothing");
-  check->add_option("case", case_path, "case file (TOML)")->required();
+  check->add_option("case", case_path, "case or campaign file (TOML), or a sweep's checkpoint OUT.h5.partial")->required();
   check->add_option("--set", sets, "override a case key: KEY=VALUE")->take_all();
   check->add_flag("--json", json, "print {\"valid\": true} on success");
 

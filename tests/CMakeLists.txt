@@ -2,6 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 add_executable(tethersim_tests
   campaign/campaign_test.cpp
+  campaign/hostile_campaign_test.cpp
   cli/cli_test.cpp
   cli/hostile_cli_test.cpp
   unit/case_reader_test.cpp

@@ -109,3 +109,57 @@ def test_sweep_writes_the_campaign_file(tmp_path):
         assert f["samples/single_spring/outcome"].shape == (2,)
     with pytest.raises(ValueError, match="/dev/null"):
         tethersim.sweep(str(camp), "/dev/null")
+
+
+def long_campaign(tmp_path, samples=400):
+    camp = tmp_path / "long.toml"
+    camp.write_text(f'[campaign]\ncase = "{CLOSED}"\nsamples = {samples}\nmodels = ["single_spring"]\n'
+                    'set = ["simulation.t_end=3"]\n[[dispersion]]\nkey = "target.mass"\n'
+                    'distribution = "uniform"\nmin = 90.0\nmax = 110.0\n')
+    return camp
+
+
+def test_keyboard_interrupt_stops_a_sweep_and_leaves_a_resumable_checkpoint(tmp_path):
+    camp, out = long_campaign(tmp_path), tmp_path / "long.h5"
+    timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
+    timer.start()
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        tethersim.sweep(camp, out, threads=2)
+    stopped = time.monotonic() - t0
+    timer.join()
+    # The signal is seen within 50 ms and ends the runs under way (0.1 s each
+    # here); the 400 samples would take tens of seconds.
+    assert stopped < 5.0
+    assert not out.exists()
+    partial = tmp_path / "long.h5.partial"
+    assert partial.exists()
+    # A sweep without resume would discard it: refused.
+    with pytest.raises(ValueError, match="--force"):
+        tethersim.sweep(camp, out, threads=2)
+    s = tethersim.sweep(camp, out, threads=2, resume=True)
+    assert s["samples"] == 400 and 0 < s["samples_run_now"] < 400
+    assert not partial.exists()
+
+
+def test_sweep_and_case_arguments_are_checked_not_replaced(tmp_path):
+    import pathlib
+    camp = long_campaign(tmp_path, samples=2)
+    for bad in ({"threads": 0}, {"threads": -1}, {"threads": 5000}, {"samples": 0}, {"samples": -3}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            tethersim.sweep(camp, tmp_path / "x.h5", **bad)
+    with pytest.raises(TypeError, match="threads"):
+        tethersim.sweep(camp, tmp_path / "x.h5", threads=1.5)
+    with pytest.raises(ValueError, match="NUL"):
+        tethersim.sweep(str(camp) + "\0.toml", tmp_path / "x.h5")
+    with pytest.raises(ValueError, match="NUL"):
+        tethersim.read_case(CLOSED + "\0junk")
+    # pathlib.Path and numpy scalars are what callers pass.
+    c = tethersim.read_case(pathlib.Path(CLOSED), {"tether.segments": np.int64(4), "target.mass": np.float32(90.0)})
+    assert c["tether.segments"] == 4
+    c["tether.segments"] = np.int32(6)
+    assert c["tether.segments"] == 6
+    with pytest.raises(ValueError, match="tether.segments.*64 bits"):
+        c["tether.segments"] = 2 ** 70
+    s = tethersim.sweep(pathlib.Path(camp), pathlib.Path(tmp_path / "p.h5"), threads=np.int64(1), samples=np.int64(2))
+    assert s["samples"] == 2

@@ -439,100 +439,102 @@ std::vector<VariantComparison> CampaignWriter::finish(const Campaign& c, const P
     for (const std::string& m : missing_) all += (all.empty() ? "" : "\n") + m;
     string_attribute(runs_.get(), "missing", all);
   }
-  // /samples, slab by slab, from the journal's records in sample order.
-  Handle sg = group(f, "samples");
-  const std::string status_units = "0 ok, 1 invalid input, 2 solver failure, 3 budget exceeded, -1 not run";
-  SlabDataset index_ds(sg.get(), "index", H5T_NATIVE_LLONG, n, "-");
-  SlabDataset done_ds(sg.get(), "done", H5T_NATIVE_LLONG, n, "1: finished");
-  std::optional<SlabDataset> grid_ds;
-  if (!c.grid.empty()) grid_ds.emplace(sg.get(), "grid_point", H5T_NATIVE_LLONG, n, "-");
-  std::vector<SlabDataset> input_ds;
-  {
-    Handle in = group(sg.get(), "inputs");
-    for (const std::string& name : names) {
-      const KeySpec* spec = find_key(name.substr(0, name.find('[')));
-      input_ds.emplace_back(in.get(), name.c_str(), H5T_NATIVE_DOUBLE, n, spec ? spec->unit : "-");
-    }
-  }
-  std::vector<SlabDataset> status_ds, message_ds, outcome_ds;
-  std::vector<std::vector<SlabDataset>> metric_ds(arms);
-  std::vector<Handle> message_types;
-  for (size_t m = 0; m < arms; ++m) {
-    Handle mg = group(sg.get(), c.arms[m].name.c_str());
-    status_ds.emplace_back(mg.get(), "status", H5T_NATIVE_LLONG, n, status_units);
-    message_types.push_back(string_type(p.message_width[m]));
-    message_ds.emplace_back(mg.get(), "message", message_types.back().get(), n, "");
-    outcome_ds.emplace_back(mg.get(), "outcome", H5T_NATIVE_LLONG, n, "-");
-    string_attribute(outcome_ds.back().get(), "names", outcome_names());
-    for (size_t k = 0; k < nf; ++k) metric_ds[m].emplace_back(mg.get(), fields[k].name, H5T_NATIVE_DOUBLE, n, fields[k].unit);
-  }
   std::vector<VariantComparison> comparisons = variant_pairs(c);
-  std::vector<VariantSums> sums(comparisons.size());
-  for (VariantSums& v : sums) v.sa.assign(nf, 0.0), v.sb.assign(nf, 0.0), v.count.assign(nf, 0.0);
-  Slab b;
-  for (hsize_t s0 = 0; s0 < n; s0 += kSlabRows) {
-    interrupted_check(cancel);
-    const hsize_t cnt = std::min<hsize_t>(kSlabRows, n - s0);
-    b.index.assign(cnt, 0);
-    b.done.assign(cnt, 1);
-    b.grid_point.assign(cnt, 0);
-    b.inputs.assign(names.size(), std::vector<double>(cnt));
-    b.status.assign(arms, std::vector<long long>(cnt));
-    b.outcome.assign(arms, std::vector<long long>(cnt));
-    b.message.resize(arms);
-    for (size_t m = 0; m < arms; ++m) b.message[m].assign(cnt * p.message_width[m], '\0');
-    b.metric.assign(arms, std::vector<std::vector<double>>(nf, std::vector<double>(cnt)));
-    for (hsize_t k = 0; k < cnt; ++k) {
-      const uint64_t at = p.offset[s0 + k];
-      if (at == 0) throw RunError("sample " + std::to_string(p.begin + static_cast<long long>(s0 + k)) + " has no record");
-      const CheckpointRow r = j.row_at(at);
-      b.index[k] = r.index;
-      b.grid_point[k] = r.grid_point;
-      for (size_t q = 0; q < names.size(); ++q) b.inputs[q][k] = r.inputs[q];
-      for (size_t m = 0; m < arms; ++m) {
-        const SampleResult& a = r.arms[m];
-        b.status[m][k] = static_cast<long long>(a.status);
-        b.outcome[m][k] = static_cast<long long>(a.outcome);
-        std::memcpy(b.message[m].data() + k * p.message_width[m], a.message.data(),
-                    std::min(a.message.size(), p.message_width[m]));
-        for (size_t q = 0; q < nf; ++q) b.metric[m][q][k] = a.metrics[q];
-      }
-      for (size_t v = 0; v < comparisons.size(); ++v) {
-        const SampleResult &a = r.arms[comparisons[v].arm_a], &bb = r.arms[comparisons[v].arm_b];
-        if (a.status != RunStatus::Ok || bb.status != RunStatus::Ok) continue;
-        VariantSums& vs = sums[v];
-        vs.la.push_back(capture_lost(a.outcome));
-        vs.lb.push_back(capture_lost(bb.outcome));
-        for (size_t q = 0; q < nf; ++q)
-          if (std::isfinite(a.metrics[q]) && std::isfinite(bb.metrics[q])) {
-            vs.sa[q] += a.metrics[q];
-            vs.sb[q] += bb.metrics[q];
-            vs.count[q] += 1.0;
-          }
+  {
+    // /samples, slab by slab, from the journal's records in sample order.
+    Handle sg = group(f, "samples");
+    const std::string status_units = "0 ok, 1 invalid input, 2 solver failure, 3 budget exceeded, -1 not run";
+    SlabDataset index_ds(sg.get(), "index", H5T_NATIVE_LLONG, n, "-");
+    SlabDataset done_ds(sg.get(), "done", H5T_NATIVE_LLONG, n, "1: finished");
+    std::optional<SlabDataset> grid_ds;
+    if (!c.grid.empty()) grid_ds.emplace(sg.get(), "grid_point", H5T_NATIVE_LLONG, n, "-");
+    std::vector<SlabDataset> input_ds;
+    {
+      Handle in = group(sg.get(), "inputs");
+      for (const std::string& name : names) {
+        const KeySpec* spec = find_key(name.substr(0, name.find('[')));
+        input_ds.emplace_back(in.get(), name.c_str(), H5T_NATIVE_DOUBLE, n, spec ? spec->unit : "-");
       }
     }
-    index_ds.write(s0, cnt, b.index.data());
-    done_ds.write(s0, cnt, b.done.data());
-    if (grid_ds) grid_ds->write(s0, cnt, b.grid_point.data());
-    for (size_t q = 0; q < names.size(); ++q) input_ds[q].write(s0, cnt, b.inputs[q].data());
+    std::vector<SlabDataset> status_ds, message_ds, outcome_ds;
+    std::vector<std::vector<SlabDataset>> metric_ds(arms);
+    std::vector<Handle> message_types;
     for (size_t m = 0; m < arms; ++m) {
-      status_ds[m].write(s0, cnt, b.status[m].data());
-      message_ds[m].write(s0, cnt, b.message[m].data());
-      outcome_ds[m].write(s0, cnt, b.outcome[m].data());
-      for (size_t q = 0; q < nf; ++q) metric_ds[m][q].write(s0, cnt, b.metric[m][q].data());
+      Handle mg = group(sg.get(), c.arms[m].name.c_str());
+      status_ds.emplace_back(mg.get(), "status", H5T_NATIVE_LLONG, n, status_units);
+      message_types.push_back(string_type(p.message_width[m]));
+      message_ds.emplace_back(mg.get(), "message", message_types.back().get(), n, "");
+      outcome_ds.emplace_back(mg.get(), "outcome", H5T_NATIVE_LLONG, n, "-");
+      string_attribute(outcome_ds.back().get(), "names", outcome_names());
+      for (size_t k = 0; k < nf; ++k) metric_ds[m].emplace_back(mg.get(), fields[k].name, H5T_NATIVE_DOUBLE, n, fields[k].unit);
     }
-  }
-  b = Slab{};
-  for (size_t v = 0; v < comparisons.size(); ++v) {
-    comparisons[v].loss = paired_proportions(sums[v].la, sums[v].lb);
-    for (size_t q = 0; q < nf; ++q) {
-      comparisons[v].mean_a.push_back(sums[v].count[q] > 0 ? sums[v].sa[q] / sums[v].count[q] : kNaN);
-      comparisons[v].mean_b.push_back(sums[v].count[q] > 0 ? sums[v].sb[q] / sums[v].count[q] : kNaN);
+    std::vector<VariantSums> sums(comparisons.size());
+    for (VariantSums& v : sums) v.sa.assign(nf, 0.0), v.sb.assign(nf, 0.0), v.count.assign(nf, 0.0);
+    Slab b;
+    for (hsize_t s0 = 0; s0 < n; s0 += kSlabRows) {
+      interrupted_check(cancel);
+      const hsize_t cnt = std::min<hsize_t>(kSlabRows, n - s0);
+      b.index.assign(cnt, 0);
+      b.done.assign(cnt, 1);
+      b.grid_point.assign(cnt, 0);
+      b.inputs.assign(names.size(), std::vector<double>(cnt));
+      b.status.assign(arms, std::vector<long long>(cnt));
+      b.outcome.assign(arms, std::vector<long long>(cnt));
+      b.message.resize(arms);
+      for (size_t m = 0; m < arms; ++m) b.message[m].assign(cnt * p.message_width[m], '\0');
+      b.metric.assign(arms, std::vector<std::vector<double>>(nf, std::vector<double>(cnt)));
+      for (hsize_t k = 0; k < cnt; ++k) {
+        const uint64_t at = p.offset[s0 + k];
+        if (at == 0) throw RunError("sample " + std::to_string(p.begin + static_cast<long long>(s0 + k)) + " has no record");
+        const CheckpointRow r = j.row_at(at);
+        b.index[k] = r.index;
+        b.grid_point[k] = r.grid_point;
+        for (size_t q = 0; q < names.size(); ++q) b.inputs[q][k] = r.inputs[q];
+        for (size_t m = 0; m < arms; ++m) {
+          const SampleResult& a = r.arms[m];
+          b.status[m][k] = static_cast<long long>(a.status);
+          b.outcome[m][k] = static_cast<long long>(a.outcome);
+          std::memcpy(b.message[m].data() + k * p.message_width[m], a.message.data(),
+                      std::min(a.message.size(), p.message_width[m]));
+          for (size_t q = 0; q < nf; ++q) b.metric[m][q][k] = a.metrics[q];
+        }
+        for (size_t v = 0; v < comparisons.size(); ++v) {
+          const SampleResult &a = r.arms[comparisons[v].arm_a], &bb = r.arms[comparisons[v].arm_b];
+          if (a.status != RunStatus::Ok || bb.status != RunStatus::Ok) continue;
+          VariantSums& vs = sums[v];
+          vs.la.push_back(capture_lost(a.outcome));
+          vs.lb.push_back(capture_lost(bb.outcome));
+          for (size_t q = 0; q < nf; ++q)
+            if (std::isfinite(a.metrics[q]) && std::isfinite(bb.metrics[q])) {
+              vs.sa[q] += a.metrics[q];
+              vs.sb[q] += bb.metrics[q];
+              vs.count[q] += 1.0;
+            }
+        }
+      }
+      index_ds.write(s0, cnt, b.index.data());
+      done_ds.write(s0, cnt, b.done.data());
+      if (grid_ds) grid_ds->write(s0, cnt, b.grid_point.data());
+      for (size_t q = 0; q < names.size(); ++q) input_ds[q].write(s0, cnt, b.inputs[q].data());
+      for (size_t m = 0; m < arms; ++m) {
+        status_ds[m].write(s0, cnt, b.status[m].data());
+        message_ds[m].write(s0, cnt, b.message[m].data());
+        outcome_ds[m].write(s0, cnt, b.outcome[m].data());
+        for (size_t q = 0; q < nf; ++q) metric_ds[m][q].write(s0, cnt, b.metric[m][q].data());
+      }
     }
-  }
-  sums.clear();
+    b = Slab{};
+    for (size_t v = 0; v < comparisons.size(); ++v) {
+      comparisons[v].loss = paired_proportions(sums[v].la, sums[v].lb);
+      for (size_t q = 0; q < nf; ++q) {
+        comparisons[v].mean_a.push_back(sums[v].count[q] > 0 ? sums[v].sa[q] / sums[v].count[q] : kNaN);
+        comparisons[v].mean_b.push_back(sums[v].count[q] > 0 ? sums[v].sb[q] / sums[v].count[q] : kNaN);
+      }
+    }
+  }  // every dataset and group of /samples closed
   write_statistics(f, c, p, comparisons, cancel);
   write_root(f, c, p.begin, p.end);
+  runs_.close();
   file_.commit(cancel);
   return comparisons;
 }
@@ -734,6 +736,11 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   check_output_path(partial, {c.path, c.case_path, opt.output});
   Progress p(c, begin, end);
   Journal journal(partial, header_of(c, begin, end), opt.resume, opt.force, p);
+  // The campaign file of a sweep killed while it was being written, left
+  // under its temporary name: this sweep, holding the lock, writes it anew.
+  if (const int stale = remove_stale_temporaries(opt.output))
+    std::fprintf(stderr, "tethersim sweep: removed %d temporary file(s) of '%s' left by a killed sweep\n", stale,
+                 printable(opt.output).c_str());
   const size_t n = p.size();
   SweepSummary sum;
   sum.total = static_cast<long long>(n);

@@ -6,8 +6,10 @@
 
 #include <algorithm>
 #include <cstring>
+#include <fstream>
 
 #include "tethersim/errors.hpp"
+#include "tethersim/io/case_reader.hpp"
 #include "tethersim/text.hpp"
 
 namespace tethersim {
@@ -121,7 +123,62 @@ bool all_zero(const ByteReader& read, uint64_t from, uint64_t size) {
   return true;
 }
 
+CheckpointHeader parse_header(const ByteReader& read, uint64_t size, const std::string& shown, uint64_t& bytes) {
+  auto bad = [&](const std::string& why) { return InputError(shown + ": " + why); };
+  char magic[sizeof kMagic];
+  if (size < sizeof magic + 8 || !read(0, magic, sizeof magic) || std::memcmp(magic, kMagic, sizeof magic) != 0)
+    throw bad("not a tethersim checkpoint (no checkpoint header; remove it, or run with --force to start over)");
+  uint32_t frame[2];
+  if (!read(sizeof magic, frame, sizeof frame)) throw bad("the checkpoint header is cut short");
+  if (frame[0] > 4096 || sizeof magic + 8 + frame[0] > size) throw bad("the checkpoint header is cut short or damaged");
+  std::string payload(frame[0], '\0');
+  if (!read(sizeof magic + 8, payload.data(), payload.size()) || crc_of(payload) != frame[1])
+    throw bad("the checkpoint header is damaged (its CRC-32 does not match)");
+  CheckpointHeader h;
+  Reader r(payload, shown + ", header");
+  h.campaign_hash = r.get_string("campaign_hash", 256);
+  h.begin = r.get<long long>("range begin");
+  h.end = r.get<long long>("range end");
+  h.arms = r.get<uint32_t>("arms");
+  h.fields = r.get<uint32_t>("fields");
+  h.inputs = r.get<uint32_t>("inputs");
+  r.end();
+  if (h.begin < 0 || h.end <= h.begin || h.end - h.begin > (1LL << 40) || h.arms == 0 || h.arms > 4096 ||
+      h.fields > 4096 || h.inputs > 4096)
+    throw bad("the checkpoint header's range or layout is impossible");
+  bytes = sizeof magic + 8 + frame[0];
+  return h;
+}
+
 }  // namespace
+
+CheckpointHeader read_checkpoint_header(const ByteReader& read, uint64_t size, const std::string& origin) {
+  uint64_t bytes = 0;
+  return parse_header(read, size, printable(origin), bytes);
+}
+
+bool is_checkpoint(const ByteReader& read, uint64_t size) {
+  char magic[sizeof kMagic];
+  return size >= sizeof magic && read(0, magic, sizeof magic) && std::memcmp(magic, kMagic, sizeof magic) == 0;
+}
+
+CheckpointSummary summarize_checkpoint_file(const std::string& path) {
+  const long long size = check_input_regular_file(path, "checkpoint");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(printable(path) + ": cannot open the checkpoint");
+  const ByteReader read = [&](uint64_t at, void* buf, size_t n) {
+    in.clear();
+    in.seekg(static_cast<std::streamoff>(at));
+    in.read(static_cast<char*>(buf), static_cast<std::streamsize>(n));
+    return static_cast<size_t>(in.gcount()) == n;
+  };
+  CheckpointSummary s;
+  s.header = read_checkpoint_header(read, static_cast<uint64_t>(size), path);
+  const CheckpointScan scan = scan_checkpoint(read, static_cast<uint64_t>(size), path, s.header, [](CheckpointRow&&, uint64_t) {});
+  s.rows = scan.rows;
+  s.torn_tail = scan.torn_tail;
+  return s;
+}
 
 std::string encode_checkpoint_header(const CheckpointHeader& h) {
   Writer w;
@@ -161,9 +218,10 @@ void check_sample_result(const SampleResult& r, size_t fields, const std::string
   const Outcome expected_failure = r.status == RunStatus::InvalidInput ? Outcome::InvalidDraw : Outcome::Failed;
   const bool ok = r.status == RunStatus::Ok ? outcome <= static_cast<int>(Outcome::NotSettled)
                                             : r.outcome == expected_failure;
+  static const char* const kStatus[] = {"ok", "invalid input", "solver failure", "budget exceeded"};
   if (!ok)
     throw InputError(where + ": outcome " + outcome_name(r.outcome) + " cannot go with status " +
-                     run_status_name(r.status));
+                     std::to_string(status) + " (" + kStatus[status] + ")");
   if (r.metrics.size() != fields)
     throw InputError(where + ": " + std::to_string(r.metrics.size()) + " metrics where the campaign has " +
                      std::to_string(fields));
@@ -176,26 +234,9 @@ CheckpointScan scan_checkpoint(const ByteReader& read, uint64_t size, const std:
                                const std::function<void(CheckpointRow&&, uint64_t offset)>& row) {
   const std::string shown = printable(origin);
   auto bad = [&](const std::string& why) { return InputError(shown + ": " + why); };
-  char magic[sizeof kMagic];
-  if (size < sizeof magic + 8 || !read(0, magic, sizeof magic) || std::memcmp(magic, kMagic, sizeof magic) != 0)
-    throw bad("not a tethersim checkpoint (no checkpoint header; remove it, or run with --force to start over)");
-  uint32_t frame[2];
-  if (!read(sizeof magic, frame, sizeof frame)) throw bad("the checkpoint header is cut short");
-  if (frame[0] > 4096 || sizeof magic + 8 + frame[0] > size) throw bad("the checkpoint header is cut short or damaged");
-  std::string payload(frame[0], '\0');
-  if (!read(sizeof magic + 8, payload.data(), payload.size()) || crc_of(payload) != frame[1])
-    throw bad("the checkpoint header is damaged (its CRC-32 does not match)");
+  uint64_t header_bytes = 0;
   CheckpointScan scan;
-  {
-    Reader r(payload, shown + ", header");
-    scan.header.campaign_hash = r.get_string("campaign_hash", 256);
-    scan.header.begin = r.get<long long>("range begin");
-    scan.header.end = r.get<long long>("range end");
-    scan.header.arms = r.get<uint32_t>("arms");
-    scan.header.fields = r.get<uint32_t>("fields");
-    scan.header.inputs = r.get<uint32_t>("inputs");
-    r.end();
-  }
+  scan.header = parse_header(read, size, shown, header_bytes);
   const CheckpointHeader& h = scan.header;
   if (h.campaign_hash != expect.campaign_hash)
     throw bad("checkpoint of a different campaign (campaign_hash " + printable(h.campaign_hash) + ", this one " +
@@ -205,7 +246,7 @@ CheckpointScan scan_checkpoint(const ByteReader& read, uint64_t size, const std:
               std::to_string(expect.begin) + ":" + std::to_string(expect.end) + "; resume with the same --range");
   if (h.arms != expect.arms || h.fields != expect.fields || h.inputs != expect.inputs)
     throw bad("checkpoint of another layout (arms, metrics or inputs differ: another version?)");
-  uint64_t at = sizeof magic + 8 + frame[0];
+  uint64_t at = header_bytes;
   scan.good_bytes = at;
   std::vector<unsigned char> seen(static_cast<size_t>(h.end - h.begin), 0);
   while (at < size) {

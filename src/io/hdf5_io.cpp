@@ -238,6 +238,8 @@ std::string temp_template(const fs::path& target) {
 }  // namespace
 }  // namespace h5
 
+void prepare_hdf5() { H5dont_atexit(); }
+
 void check_output_path(const std::string& path, const std::vector<std::string>& inputs) {
   using namespace h5;
   if (path.empty()) throw InputError("-o: empty output path (expected a file path ending in .h5)");
@@ -376,9 +378,29 @@ void CoreFile::commit(const std::string& path, const std::atomic<bool>* cancel) 
   out.commit(cancel);
 }
 
+int remove_stale_temporaries(const std::string& path) {
+  const fs::path target(path);
+  const std::string tmpl = fs::path(temp_template(target)).filename().string();
+  const std::string prefix = tmpl.substr(0, tmpl.size() - 6);  // without XXXXXX
+  int removed = 0;
+  std::error_code ec;
+  for (fs::directory_iterator it(directory_of(target), ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    struct stat st {};
+    if (name.size() == tmpl.size() && name.compare(0, prefix.size(), prefix) == 0 &&
+        ::lstat(it->path().c_str(), &st) == 0 && S_ISREG(st.st_mode) && ::unlink(it->path().c_str()) == 0)
+      ++removed;
+  }
+  return removed;
+}
+
 DiskFile::DiskFile(const std::string& path) : file_(path) {
   H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
-  id_ = H5Fcreate(file_.temp_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+  // Closing with objects still open fails (H5F_CLOSE_SEMI) instead of
+  // deferring the close, and its last writes, past the sync and the rename.
+  Handle fapl(H5Pcreate(H5P_FILE_ACCESS), H5Pclose, "H5Pcreate");
+  check(H5Pset_fclose_degree(fapl.get(), H5F_CLOSE_SEMI), "H5Pset_fclose_degree");
+  id_ = H5Fcreate(file_.temp_path().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get());
   if (id_ < 0) throw RunError("HDF5: creating '" + printable(file_.temp_path()) + "' for '" + printable(path) + "' failed");
 }
 
@@ -389,7 +411,8 @@ DiskFile::~DiskFile() {
 void DiskFile::commit(const std::atomic<bool>* cancel) {
   const hid_t id = id_;
   id_ = -1;
-  if (H5Fclose(id) < 0) throw RunError("HDF5: closing '" + printable(file_.temp_path()) + "' failed (a full disk?)");
+  if (H5Fflush(id, H5F_SCOPE_GLOBAL) < 0 || H5Fclose(id) < 0)
+    throw RunError("HDF5: writing '" + printable(file_.temp_path()) + "' failed: " + std::strerror(errno));
   file_.commit(cancel);
 }
 

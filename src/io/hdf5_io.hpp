@@ -79,6 +79,12 @@ class AtomicFile {
   int fd_ = -1;
 };
 
+/// Removes the temporary files an AtomicFile of `path` leaves when its
+/// process is killed (".NAME.tmp-XXXXXX" beside it, regular files only);
+/// returns how many. Call only while `path` is this process's alone (a
+/// sweep holding its checkpoint's lock).
+int remove_stale_temporaries(const std::string& path);
+
 /// An HDF5 file written on disk (HDF5's sec2 driver: memory is HDF5's
 /// caches, not the file) under an AtomicFile's temporary name, renamed over
 /// `path` by commit(). Destroyed before that, it removes its temporary file.

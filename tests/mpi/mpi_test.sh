@@ -14,12 +14,12 @@ cd "$work"
 fail() { echo "mpi_test $case_name: $*" >&2; exit 1; }
 mpi() { local np="$1"; shift; timeout 300 mpirun -np "$np" "$bin" "$@"; }
 # Finished samples in a checkpoint (0 while there is none yet).
-done_in() { /usr/bin/python3 -c "
-import h5py, sys
+done_in() { "$bin" check "$1" --json 2>/dev/null | /usr/bin/python3 -c "
+import json, sys
 try:
-    print(int(h5py.File(sys.argv[1], 'r')['samples/done'][()].sum()))
+    print(int(json.load(sys.stdin)['samples_done']))
 except Exception:
-    print(0)" "$1"; }
+    print(0)"; }
 
 # Both models, a grid and a dispersion, kept runs: what a campaign file holds.
 campaign() {  # campaign FILE SAMPLES T_END SEGMENTS

@@ -69,6 +69,22 @@ CheckpointScan scan_checkpoint(const ByteReader& read, uint64_t size, const std:
                                const CheckpointHeader& expect,
                                const std::function<void(CheckpointRow&&, uint64_t offset)>& row);
 
+/// The header of a checkpoint, checked but not compared with a campaign's
+/// (what `tethersim check OUT.h5.partial` reports); InputError when it is none.
+CheckpointHeader read_checkpoint_header(const ByteReader& read, uint64_t size, const std::string& origin);
+
+/// Whether the first bytes are a checkpoint's.
+bool is_checkpoint(const ByteReader& read, uint64_t size);
+
+/// A checkpoint file on disk, read whole with scan_checkpoint against its own
+/// header: what it holds, for `tethersim check`.
+struct CheckpointSummary {
+  CheckpointHeader header;
+  long long rows = 0;
+  bool torn_tail = false;
+};
+CheckpointSummary summarize_checkpoint_file(const std::string& path);
+
 /// Decodes the record whose payload starts at `offset` + 8 (as scan_checkpoint
 /// found it), checked the same way.
 CheckpointRow read_checkpoint_row(const ByteReader& read, uint64_t offset, const std::string& origin,

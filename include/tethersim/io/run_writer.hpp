@@ -18,6 +18,13 @@
 
 namespace tethersim {
 
+/// Call first in a program, before any HDF5 call: HDF5 is told not to close
+/// its files at exit. A file whose close failed (a full disk under the
+/// campaign file) is left half-closed, and HDF5's exit handler would crash
+/// on it; the system closes every file at exit, and the temporary file of a
+/// failed write is removed by its writer before that.
+void prepare_hdf5();
+
 /// Throws InputError unless `path` can take the output: its directory
 /// exists and is writable, its name fits the file system, and it is absent or
 /// a regular file that is none of `inputs` (never a device node, FIFO,
