@@ -106,17 +106,6 @@ struct Progress {
   long long done = 0, failures = 0;
 };
 
-CheckpointHeader header_of(const Campaign& c, long long begin, long long end) {
-  CheckpointHeader h;
-  h.campaign_hash = c.hash();
-  h.begin = begin;
-  h.end = end;
-  h.arms = static_cast<uint32_t>(c.arms.size());
-  h.fields = static_cast<uint32_t>(metric_fields().size());
-  h.inputs = static_cast<uint32_t>(c.input_names().size());
-  return h;
-}
-
 /// The checkpoint file, held open and locked (flock) while the sweep runs:
 /// a second sweep on the same output is refused. Records are appended with
 /// one write each, so a killed process leaves whole records and at most one
@@ -735,7 +724,7 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   check_output_path(opt.output, {c.path, c.case_path});
   check_output_path(partial, {c.path, c.case_path, opt.output});
   Progress p(c, begin, end);
-  Journal journal(partial, header_of(c, begin, end), opt.resume, opt.force, p);
+  Journal journal(partial, checkpoint_header_of(c, begin, end), opt.resume, opt.force, p);
   // The campaign file of a sweep killed while it was being written, left
   // under its temporary name: this sweep, holding the lock, writes it anew.
   if (const int stale = remove_stale_temporaries(opt.output))
@@ -969,7 +958,7 @@ SweepSummary merge_shards(const std::vector<std::string>& shards, const std::str
   // checked like a checkpoint's, removed at the end.
   Progress p(c, 0, total);
   AtomicFile scratch_name(output);  // removed when it goes out of scope, after the journal closes
-  Journal journal(scratch_name.temp_path(), header_of(c, 0, total), false, true, p);
+  Journal journal(scratch_name.temp_path(), checkpoint_header_of(c, 0, total), false, true, p);
   for (const Shard& s : list) {
     interrupted_check(cancel);
     try {

@@ -180,6 +180,17 @@ CheckpointSummary summarize_checkpoint_file(const std::string& path) {
   return s;
 }
 
+CheckpointHeader checkpoint_header_of(const Campaign& c, long long begin, long long end) {
+  CheckpointHeader h;
+  h.campaign_hash = c.hash();
+  h.begin = begin;
+  h.end = end;
+  h.arms = static_cast<uint32_t>(c.arms.size());
+  h.fields = static_cast<uint32_t>(metric_fields().size());
+  h.inputs = static_cast<uint32_t>(c.input_names().size());
+  return h;
+}
+
 std::string encode_checkpoint_header(const CheckpointHeader& h) {
   Writer w;
   w.put_string(h.campaign_hash);

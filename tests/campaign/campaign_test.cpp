@@ -341,13 +341,7 @@ max = 120.0
     // Readable after kill -9: whole records, at most one torn at the end.
     const std::string bytes = testing::slurp(cut + ".partial");
     const Campaign c = read_campaign(file);
-    CheckpointHeader h;
-    h.campaign_hash = c.hash();
-    h.begin = 0;
-    h.end = 400;
-    h.arms = 2;
-    h.fields = static_cast<uint32_t>(metric_fields().size());
-    h.inputs = 1;
+    const CheckpointHeader h = checkpoint_header_of(c, 0, 400);
     long long rows = 0;
     const CheckpointScan scan = scan_checkpoint(
         [&](uint64_t at, void* buf, size_t n) {

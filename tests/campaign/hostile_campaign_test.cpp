@@ -61,13 +61,7 @@ bool no_temp_files(const fs::path& dir) {
 CheckpointScan scan_file(const std::string& path, const Campaign& c, long long begin, long long end,
                          std::vector<CheckpointRow>* rows = nullptr) {
   const std::string bytes = slurp(path);
-  CheckpointHeader h;
-  h.campaign_hash = c.hash();
-  h.begin = begin;
-  h.end = end;
-  h.arms = static_cast<uint32_t>(c.arms.size());
-  h.fields = static_cast<uint32_t>(metric_fields().size());
-  h.inputs = static_cast<uint32_t>(c.input_names().size());
+  const CheckpointHeader h = checkpoint_header_of(c, begin, end);
   return scan_checkpoint(
       [&](uint64_t at, void* buf, size_t n) {
         if (at + n > bytes.size()) return false;
@@ -81,16 +75,27 @@ CheckpointScan scan_file(const std::string& path, const Campaign& c, long long b
 
 /// A checkpoint of campaign c made of `rows` (a sweep's own records, edited).
 void write_checkpoint(const std::string& path, const Campaign& c, const std::vector<CheckpointRow>& rows) {
-  CheckpointHeader h;
-  h.campaign_hash = c.hash();
-  h.begin = 0;
-  h.end = c.total_samples();
-  h.arms = static_cast<uint32_t>(c.arms.size());
-  h.fields = static_cast<uint32_t>(metric_fields().size());
-  h.inputs = static_cast<uint32_t>(c.input_names().size());
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << encode_checkpoint_header(h);
+  out << encode_checkpoint_header(checkpoint_header_of(c, 0, c.total_samples()));
   for (const CheckpointRow& r : rows) out << encode_checkpoint_row(r);
+}
+
+/// Sets the campaign file's simulation.t_end (the helper's is 0.5 s).
+void set_t_end(const std::string& file, const std::string& t_end) {
+  std::string text = slurp(file);
+  text.replace(text.find("simulation.t_end=0.5"), 20, "simulation.t_end=" + t_end);
+  std::ofstream(file) << text;
+}
+
+/// Starts `tethersim sweep FILE -o OUT --quiet --threads N` in the background.
+pid_t spawn_sweep(const std::string& file, const fs::path& out, const char* threads) {
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::execl(TETHERSIM_BINARY, TETHERSIM_BINARY, "sweep", file.c_str(), "-o", out.c_str(), "--quiet", "--threads",
+            threads, static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  return pid;
 }
 
 /// Writes value v into element i of an integer or double dataset of an HDF5 file (as h5py would).
@@ -151,11 +156,8 @@ TEST(HostileCampaign, AKeptRunThatCannotBeReproducedIsAbsentWithItsReasonNeverEm
 
   // A budget that a re-run on a busy machine might exceed does not apply to it.
   const std::string tight = (work_dir() / "tight.toml").string();
-  {
-    std::string text = slurp(file);
-    text.replace(text.find("simulation.t_end=0.5"), 20, "simulation.t_end=0.5\", \"simulation.max_wall_time=1e-9");
-    std::ofstream(tight) << text;
-  }
+  fs::copy_file(file, tight, fs::copy_options::overwrite_existing);
+  set_t_end(tight, "0.5\", \"simulation.max_wall_time=1e-9");
   const Campaign ct = read_campaign(tight);
   RunResult series;
   Case kase;
@@ -294,13 +296,8 @@ TEST(HostileCampaign, TenMillionSamplesStartAtOnceStopOnASignalAndCheckpointOnly
   const std::string file = campaign_file("huge.toml", 10000000);
   const fs::path out = work_dir() / "huge.h5";
   fs::remove(out.string() + ".partial");
-  const pid_t pid = ::fork();
+  const pid_t pid = spawn_sweep(file, out, "2");
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    ::execl(TETHERSIM_BINARY, TETHERSIM_BINARY, "sweep", file.c_str(), "-o", out.c_str(), "--quiet", "--threads", "2",
-            static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
   ::sleep(3);
   const auto t0 = std::chrono::steady_clock::now();
   ::kill(pid, SIGINT);
@@ -338,18 +335,11 @@ TEST(HostileCampaign, KeptRunsAreStreamedToTheFileWhileTheSweepRuns) {
   const std::string file = campaign_file("stream.toml", 8, "keep_runs = 8\n", "[\"lumped\"]");
   const fs::path out = work_dir() / "stream.h5";
   // Long enough kept runs that the sweep is still running after the first ones.
-  std::string text = slurp(file);
-  text.replace(text.find("simulation.t_end=0.5"), 20, "simulation.t_end=4");
-  std::ofstream(file) << text;
+  set_t_end(file, "4");
   fs::remove(out);
   fs::remove(out.string() + ".partial");
-  const pid_t pid = ::fork();
+  const pid_t pid = spawn_sweep(file, out, "1");
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    ::execl(TETHERSIM_BINARY, TETHERSIM_BINARY, "sweep", file.c_str(), "-o", out.c_str(), "--quiet", "--threads", "1",
-            static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
   // Wait for the checkpoint to hold 4 samples, then look at the temporary campaign file.
   const Campaign c = read_campaign(file);
   long long rows = 0;
@@ -535,19 +525,12 @@ TEST(HostileCampaign, TheLossLeavesFailedRunsOutAndCheckpointsAreNeverDiscardedS
   EXPECT_DOUBLE_EQ(loss_of(counts).p, 0.4);  // 4 of 10 that ran, where 4 of 17 would be 0.235
 
   const std::string file = campaign_file("lock.toml", 200);
-  std::string text = slurp(file);
-  text.replace(text.find("simulation.t_end=0.5"), 20, "simulation.t_end=2");
-  std::ofstream(file) << text;
+  set_t_end(file, "2");
   const fs::path out = work_dir() / "lock.h5";
   fs::remove(out);
   fs::remove(out.string() + ".partial");
-  const pid_t pid = ::fork();
+  const pid_t pid = spawn_sweep(file, out, "1");
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    ::execl(TETHERSIM_BINARY, TETHERSIM_BINARY, "sweep", file.c_str(), "-o", out.c_str(), "--quiet", "--threads", "1",
-            static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
   for (int k = 0; k < 200 && !fs::exists(out.string() + ".partial"); ++k) ::usleep(20000);
   ::usleep(300000);
   // A second sweep on the same output: without --resume it would discard the checkpoint; with it, it is locked.

@@ -25,6 +25,9 @@ struct CheckpointHeader {
   uint32_t arms = 0, fields = 0, inputs = 0;
 };
 
+/// The header a sweep of samples [begin, end) of campaign c writes and expects.
+CheckpointHeader checkpoint_header_of(const Campaign& c, long long begin, long long end);
+
 /// One finished sample: its draw (grid point, inputs) and its result per arm.
 struct CheckpointRow {
   long long index = 0;
