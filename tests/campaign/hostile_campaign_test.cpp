@@ -33,6 +33,15 @@ using testing::slurp;
 
 fs::path work_dir() { return testing::scratch_dir("hostile_campaign"); }
 
+/// The children whose peak memory is measured keep no freed memory for
+/// AddressSanitizer's quarantine (in a sanitizer build; ignored otherwise):
+/// their memory is the program's, not the sanitizer's.
+[[maybe_unused]] const bool kSmallQuarantine = [] {
+  const char* was = std::getenv("ASAN_OPTIONS");
+  const std::string opts = std::string(was ? was : "") + (was && *was ? ":" : "") + "quarantine_size_mb=1";
+  return ::setenv("ASAN_OPTIONS", opts.c_str(), 1) == 0;
+}();
+
 CliResult cli(const std::string& args, const std::string& stdout_to = "") {
   return testing::run_cli(args, work_dir(), stdout_to);
 }
@@ -380,23 +389,31 @@ TEST(HostileCampaign, XdmfIsStreamedAndNeverFollowsAPlantedLink) {
   std::ofstream(target) << "victim";
   fs::remove(link);
   fs::create_symlink(target, link);
-  const pid_t pid = ::fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    ::execl(TETHERSIM_BINARY, TETHERSIM_BINARY, "xdmf", run.c_str(), static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
-  int status = 0;
-  struct rusage ru {};
-  ASSERT_EQ(::wait4(pid, &status, 0, &ru), pid);
-  ASSERT_TRUE(WIFEXITED(status));
-  ASSERT_EQ(WEXITSTATUS(status), 0);
+  // Peak memory of `xdmf` at stride 4 and at stride 1, which writes 4 times the XML.
+  auto peak_kib = [&](const char* stride, const fs::path& side) {
+    const pid_t pid = ::fork();
+    if (pid == 0) {
+      ::execl(TETHERSIM_BINARY, TETHERSIM_BINARY, "xdmf", run.c_str(), "--stride", stride, "-o", side.c_str(),
+              static_cast<char*>(nullptr));
+      ::_exit(127);
+    }
+    int status = 0;
+    struct rusage ru {};
+    if (pid < 0 || ::wait4(pid, &status, 0, &ru) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) return -1L;
+    return static_cast<long>(ru.ru_maxrss);
+  };
+  const long quarter = peak_kib("4", work_dir() / "quarter.xdmf");
+  const long whole = peak_kib("1", work_dir() / "long.xdmf");
+  ASSERT_GT(quarter, 0);
+  ASSERT_GT(whole, 0);
   EXPECT_EQ(slurp(target), "victim");
   EXPECT_TRUE(fs::is_symlink(link));
   const uintmax_t size = fs::file_size(work_dir() / "long.xdmf");
   EXPECT_GT(size, 40u << 20) << "a sidecar large enough to tell a streamed writer from one that holds the XML";
-  // Held whole, the XML alone would be the sidecar's size twice over.
-  EXPECT_LT(static_cast<uintmax_t>(ru.ru_maxrss) * 1024u, size / 2) << "peak resident set " << ru.ru_maxrss << " KiB";
+  // Held whole (and copied once, as before), the extra 3/4 of the XML would
+  // add 1.5 times the sidecar's size; streamed, the peak does not grow with it.
+  EXPECT_LT(static_cast<double>(whole - quarter) * 1024.0, static_cast<double>(size) / 8.0)
+      << "peak resident set " << whole << " KiB at stride 1, " << quarter << " KiB at stride 4";
   EXPECT_TRUE(no_temp_files(work_dir()));
 }
 
