@@ -88,6 +88,7 @@ void BM_Sweep(benchmark::State& state) {
   Campaign c = read_campaign(testing::source_path("cases/mc_robustness.toml"), 8);
   c.case_set.push_back("simulation.t_end=5");
   SweepOptions opt;
+  opt.force = true;  // a checkpoint left by an interrupted benchmark is discarded
   opt.threads = static_cast<int>(state.range(0));
   opt.output = (std::filesystem::temp_directory_path() / ("tethersim_bench_sweep_" + std::to_string(opt.threads) + ".h5")).string();
   double wall = 0.0;
@@ -101,6 +102,27 @@ void BM_Sweep(benchmark::State& state) {
   state.counters["samples_per_s"] = wall > 0.0 ? static_cast<double>(samples) / wall : 0.0;
 }
 BENCHMARK(BM_Sweep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+
+// The campaign machinery of one sample without its runs: the draw, and per
+// arm (cases/mc_robustness.toml: both models) its overrides applied to the
+// base case, the case validated, and (first argument 1) the plant built
+// (check_start). Second argument: 0 parses the base case's text for every
+// arm, as before ParsedCase; 1 applies the overrides to the table parsed
+// once (what the sweep does). The goal is 1 ms a sample.
+void BM_SampleOverhead(benchmark::State& state) {
+  const Campaign c = read_campaign(testing::source_path("cases/mc_robustness.toml"), 1000);
+  long long i = 0;
+  for (auto _ : state) {
+    for (const Arm& arm : c.arms) {
+      const Case k = state.range(1) ? c.parsed_case->with(sample_overrides(c, i, arm))
+                                    : parse_case(c.case_text, c.case_path, sample_overrides(c, i, arm));
+      if (state.range(0)) check_start(k);
+      benchmark::DoNotOptimize(k.model.target.mass);
+    }
+    i = (i + 1) % c.total_samples();
+  }
+}
+BENCHMARK(BM_SampleOverhead)->Args({0, 0})->Args({0, 1})->Args({1, 1})->Unit(benchmark::kMicrosecond);
 
 // One residual and one Jacobian evaluation for N segments: cost per step is O(N).
 void BM_Jacobian(benchmark::State& state) {

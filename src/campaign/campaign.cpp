@@ -335,7 +335,8 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
   }
   try {
     c.case_text = case_text ? *case_text : read_input_file(c.case_path, "case file");
-    parse_case(c.case_text, c.case_path);  // the base case itself must be valid
+    c.parsed_case.emplace(c.case_text, c.case_path);
+    c.parsed_case->with({});  // the base case itself must be valid
   } catch (const InputError& e) {
     throw InputError(origin + ": key 'campaign.case': " + e.what());
   }

@@ -601,7 +601,7 @@ SampleResult run_sample(const Campaign& c, long long i, const Arm& arm, const st
   const std::vector<std::string> set = sample_overrides(c, i, arm);
   Case kase;
   try {
-    kase = parse_case(c.case_text, c.case_path, set);
+    kase = c.parsed_case ? c.parsed_case->with(set) : parse_case(c.case_text, c.case_path, set);
   } catch (const InputError& e) {
     s.status = RunStatus::InvalidInput;
     s.outcome = Outcome::InvalidDraw;

@@ -218,17 +218,44 @@ void cross_check(const Case& c, const Origins& o) {
 
 }  // namespace
 
-Case parse_case(const std::string& toml_text, const std::string& origin,
-                const std::vector<std::string>& overrides) {
-  const std::string shown = printable(origin);
-  toml::table root;
+namespace {
+
+toml::table parse_toml(const std::string& toml_text, const std::string& origin) {
   try {
-    root = toml::parse(toml_text, std::string_view{origin});
+    return toml::parse(toml_text, std::string_view{origin});
   } catch (const toml::parse_error& e) {
     const auto& where = e.source().begin;
-    throw InputError(shown + ":" + std::to_string(where.line) + ":" + std::to_string(where.column) +
+    throw InputError(printable(origin) + ":" + std::to_string(where.line) + ":" + std::to_string(where.column) +
                      ": TOML syntax error: " + printable(e.description()));
   }
+}
+
+/// The case of a parsed TOML table (taken by value: the overrides go into it).
+Case case_of(toml::table root, const std::string& origin, const std::vector<std::string>& overrides);
+
+}  // namespace
+
+Case parse_case(const std::string& toml_text, const std::string& origin,
+                const std::vector<std::string>& overrides) {
+  return case_of(parse_toml(toml_text, origin), origin, overrides);
+}
+
+struct ParsedCase::Impl {
+  toml::table root;
+  std::string origin;
+};
+
+ParsedCase::ParsedCase(const std::string& toml_text, const std::string& origin)
+    : impl_(std::make_shared<const Impl>(Impl{parse_toml(toml_text, origin), origin})) {}
+
+Case ParsedCase::with(const std::vector<std::string>& overrides) const {
+  return case_of(impl_->root, impl_->origin, overrides);
+}
+
+namespace {
+
+Case case_of(toml::table root, const std::string& origin, const std::vector<std::string>& overrides) {
+  const std::string shown = printable(origin);
   Origins origins(shown);
   for (const std::string& o : overrides) apply_override(root, o, origins);
 
@@ -273,6 +300,8 @@ Case parse_case(const std::string& toml_text, const std::string& origin,
   c.toml = text.str();
   return c;
 }
+
+}  // namespace
 
 long long check_input_regular_file(const std::string& path, const std::string& what) {
   const std::string shown = printable(path);

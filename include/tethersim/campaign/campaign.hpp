@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "tethersim/analysis/statistics.hpp"
+#include "tethersim/io/case_reader.hpp"
 #include "tethersim/numerics/simulation.hpp"
 
 namespace tethersim {
@@ -89,6 +90,7 @@ struct Campaign {
   std::string toml;          ///< its text
   std::string case_path;     ///< the base case, resolved against the campaign's directory
   std::string case_text;     ///< its text
+  std::optional<ParsedCase> parsed_case;  ///< case_text parsed once: every sample's case is parsed_case->with(overrides)
   std::vector<std::string> case_set;  ///< [campaign] set: overrides of the base case
   long long samples = 1;     ///< Monte Carlo repeats per grid point
   uint64_t seed = 1;

@@ -3,6 +3,7 @@
 /// Strict TOML case reading: an unknown or missing key, a wrong type, a
 /// non-finite or out-of-range value is an InputError naming the file, the key
 /// and what was expected. `--set KEY=VALUE` overrides are applied first.
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,21 @@ namespace tethersim {
 /// Reads and validates a case file. `overrides` are "KEY=VALUE" strings whose
 /// VALUE is a TOML value ("64", "[-2.0, 0, 0]", "true").
 Case read_case(const std::string& path, const std::vector<std::string>& overrides = {});
+
+/// A case file's TOML parsed once, for many cases that differ by their
+/// overrides (a campaign's samples): with(o) is parse_case(text, origin, o),
+/// the same case and the same messages, without parsing the text again.
+/// Copies share the parsed table; with() may be called from several threads.
+class ParsedCase {
+ public:
+  /// InputError on a TOML syntax error, as parse_case.
+  ParsedCase(const std::string& toml_text, const std::string& origin);
+  Case with(const std::vector<std::string>& overrides) const;
+
+ private:
+  struct Impl;
+  std::shared_ptr<const Impl> impl_;
+};
 
 /// The key of a "KEY=VALUE" override as the reader applies it: the text
 /// before the first '=', spaces around it trimmed.
