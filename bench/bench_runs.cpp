@@ -82,6 +82,30 @@ void BM_PaperClosedLoop200Hz(benchmark::State& state) {
 }
 BENCHMARK(BM_PaperClosedLoop200Hz)->Arg(1)->Arg(50)->Unit(benchmark::kMillisecond)->Iterations(1);
 
+// The realistic sample: cases/mc_robustness.toml's fixed settings (30 s,
+// 200 Hz, the 12 V limit, 0.2 N and 0.01 m/s sensor noise) on the Fig. 4
+// case, N segments; reports IDA steps per 5 ms hold, re-initialisations
+// and events besides the counters. The goal is 10 steps per hold at every N.
+void BM_RealisticSample(benchmark::State& state) {
+  const Case c = read_case(testing::source_path("cases/paper_closed_loop.toml"),
+                           {"tether.segments=" + std::to_string(state.range(0)), "controller.sample_rate_hz=200",
+                            "motor.voltage_limit=12", "sensors.tension_noise_std=0.2",
+                            "sensors.delta_v_noise_std=0.01", "simulation.t_end=30"});
+  RunOptions opt;
+  opt.store_series = false;
+  RunResult r;
+  for (auto _ : state) {
+    r = simulate(c, opt);
+    benchmark::DoNotOptimize(r.metrics.peak_tension_N);
+  }
+  report(state, r);
+  const double holds = c.solver.t_end * c.model.controller.sample_rate_hz;
+  state.counters["steps_per_hold"] = static_cast<double>(r.counters.steps) / holds;
+  state.counters["reinits"] = static_cast<double>(r.counters.reinits);
+  state.counters["events"] = static_cast<double>(r.events.size());
+}
+BENCHMARK(BM_RealisticSample)->Arg(1)->Arg(10)->Arg(50)->Unit(benchmark::kMillisecond)->Iterations(1);
+
 // A campaign on `threads` threads: cases/mc_robustness.toml cut to 8 samples
 // of 5 s (both models); reports samples per second.
 void BM_Sweep(benchmark::State& state) {
