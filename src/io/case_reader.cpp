@@ -260,9 +260,9 @@ Case case_of(toml::table root, const std::string& origin, const std::vector<std:
   for (const std::string& o : overrides) apply_override(root, o, origins);
 
   // Unknown sections and keys first: a typo must never fall back to a default.
+  const std::vector<std::string> sections = case_sections();
   for (auto&& [sec_key, sec_node] : root) {
     const std::string sec(sec_key.str());
-    const auto sections = case_sections();
     if (std::find(sections.begin(), sections.end(), sec) == sections.end())
       throw InputError(shown + ": unknown section or key '" + printable(sec) + "'; sections are " + list_sections());
     const toml::table* t = sec_node.as_table();
