@@ -148,6 +148,28 @@ void BM_SampleOverhead(benchmark::State& state) {
 }
 BENCHMARK(BM_SampleOverhead)->Args({0, 0})->Args({0, 1})->Args({1, 1})->Unit(benchmark::kMicrosecond);
 
+// A fixed slice of bench/mc_realistic.toml (the realistic campaign with 50
+// lumped segments): samples 0 and 1, both models, on 2 threads.
+void BM_SweepRealistic(benchmark::State& state) {
+  const Campaign c = read_campaign(testing::source_path("bench/mc_realistic.toml"));
+  SweepOptions opt;
+  opt.force = true;
+  opt.threads = 2;
+  opt.range_begin = 0;
+  opt.range_end = 2;
+  opt.output = (std::filesystem::temp_directory_path() / "tethersim_bench_realistic.h5").string();
+  double wall = 0.0;
+  long long samples = 0;
+  for (auto _ : state) {
+    const SweepSummary s = run_sweep(c, opt);
+    wall += s.wall_time_s;
+    samples += s.run_now;
+  }
+  std::filesystem::remove(opt.output);
+  state.counters["samples_per_s"] = wall > 0.0 ? static_cast<double>(samples) / wall : 0.0;
+}
+BENCHMARK(BM_SweepRealistic)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+
 // One residual and one Jacobian evaluation for N segments: cost per step is O(N).
 void BM_Jacobian(benchmark::State& state) {
   const int N = static_cast<int>(state.range(0));
