@@ -114,7 +114,8 @@ class Journal {
  public:
   /// The checkpoint `path`: resumed (it must exist; its records go into
   /// `p`), or started anew (refused over an existing one unless `force`).
-  Journal(const std::string& path, const CheckpointHeader& h, bool resume, bool force, Progress& p)
+  Journal(const std::string& path, const CheckpointHeader& h, bool resume, bool force, Progress& p,
+          const std::atomic<bool>* cancel = nullptr)
       : path_(path), header_(h) {
     struct stat st {};
     const bool exists = ::lstat(path.c_str(), &st) == 0;
@@ -132,8 +133,14 @@ class Journal {
       throw InputError("'" + printable(path) + "': another sweep is writing this campaign's checkpoint (it is "
                        "locked); wait for it, or give another -o");
     if (resume) {
+      // A long checkpoint (2.5 GB for 1e7 samples) is read with an ear for signals.
       const CheckpointScan scan = scan_checkpoint(reader(), static_cast<uint64_t>(st.st_size), path, h,
-                                                  [&](CheckpointRow&& r, uint64_t at) { p.add(r, at); });
+                                                  [&](CheckpointRow&& r, uint64_t at) {
+                                                    if (cancel && cancel->load())
+                                                      throw InterruptedError("interrupted while reading the checkpoint '" +
+                                                                             printable(path) + "'; it is unchanged");
+                                                    p.add(r, at);
+                                                  });
       end_ = scan.good_bytes;
       if (scan.torn_tail) {
         std::fprintf(stderr, "tethersim sweep: '%s': dropped a record cut short at byte %llu (its sample runs again)\n",
@@ -724,7 +731,7 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   check_output_path(opt.output, {c.path, c.case_path});
   check_output_path(partial, {c.path, c.case_path, opt.output});
   Progress p(c, begin, end);
-  Journal journal(partial, checkpoint_header_of(c, begin, end), opt.resume, opt.force, p);
+  Journal journal(partial, checkpoint_header_of(c, begin, end), opt.resume, opt.force, p, opt.cancel);
   // The campaign file of a sweep killed while it was being written, left
   // under its temporary name: this sweep, holding the lock, writes it anew.
   if (const int stale = remove_stale_temporaries(opt.output))
