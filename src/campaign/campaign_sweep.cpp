@@ -134,7 +134,8 @@ class Journal {
                        "locked); wait for it, or give another -o");
     if (resume) {
       // A long checkpoint (2.5 GB for 1e7 samples) is read with an ear for signals.
-      const CheckpointScan scan = scan_checkpoint(reader(), static_cast<uint64_t>(st.st_size), path, h,
+      const CheckpointScan scan = scan_checkpoint(buffered_reader(reader(), static_cast<uint64_t>(st.st_size)),
+                                                  static_cast<uint64_t>(st.st_size), path, h,
                                                   [&](CheckpointRow&& r, uint64_t at) {
                                                     if (cancel && cancel->load())
                                                       throw InterruptedError("interrupted while reading the checkpoint '" +

@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cstring>
 #include <fstream>
+#include <memory>
+#include <vector>
 
 #include "tethersim/errors.hpp"
 #include "tethersim/io/case_reader.hpp"
@@ -15,6 +17,7 @@
 namespace tethersim {
 namespace {
 
+constexpr size_t kReadWindow = 1u << 20;  ///< buffered_reader's window
 constexpr char kMagic[8] = {'T', 'S', 'I', 'M', 'C', 'K', 'P', '1'};
 
 uint32_t crc_of(const std::string& payload) {
@@ -152,6 +155,29 @@ CheckpointHeader parse_header(const ByteReader& read, uint64_t size, const std::
 
 }  // namespace
 
+ByteReader buffered_reader(ByteReader raw, uint64_t size) {
+  struct Window {
+    std::vector<char> bytes;
+    uint64_t start = 0;
+  };
+  auto w = std::make_shared<Window>();
+  return [raw = std::move(raw), size, w](uint64_t at, void* buf, size_t n) {
+    if (n > kReadWindow) return raw(at, buf, n);
+    if (at < w->start || at + n > w->start + w->bytes.size()) {
+      if (at >= size) return false;
+      w->bytes.resize(static_cast<size_t>(std::min<uint64_t>(kReadWindow, size - at)));
+      w->start = at;
+      if (!raw(at, w->bytes.data(), w->bytes.size())) {
+        w->bytes.clear();
+        return false;
+      }
+      if (at + n > w->start + w->bytes.size()) return false;
+    }
+    std::memcpy(buf, w->bytes.data() + (at - w->start), n);
+    return true;
+  };
+}
+
 CheckpointHeader read_checkpoint_header(const ByteReader& read, uint64_t size, const std::string& origin) {
   uint64_t bytes = 0;
   return parse_header(read, size, printable(origin), bytes);
@@ -173,8 +199,10 @@ CheckpointSummary summarize_checkpoint_file(const std::string& path) {
     return static_cast<size_t>(in.gcount()) == n;
   };
   CheckpointSummary s;
-  s.header = read_checkpoint_header(read, static_cast<uint64_t>(size), path);
-  const CheckpointScan scan = scan_checkpoint(read, static_cast<uint64_t>(size), path, s.header, [](CheckpointRow&&, uint64_t) {});
+  const ByteReader read_fast = buffered_reader(read, static_cast<uint64_t>(size));
+  s.header = read_checkpoint_header(read_fast, static_cast<uint64_t>(size), path);
+  const CheckpointScan scan =
+      scan_checkpoint(read_fast, static_cast<uint64_t>(size), path, s.header, [](CheckpointRow&&, uint64_t) {});
   s.rows = scan.rows;
   s.torn_tail = scan.torn_tail;
   return s;

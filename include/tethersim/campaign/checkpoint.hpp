@@ -54,6 +54,10 @@ void check_sample_result(const SampleResult& r, size_t fields, const std::string
 /// Reads `size` bytes at `offset` into `buf`; false when fewer are there.
 using ByteReader = std::function<bool(uint64_t offset, void* buf, size_t size)>;
 
+/// `raw` read through a 1 MiB window: a scan's many small reads become a
+/// few large ones. Not for several threads at once.
+ByteReader buffered_reader(ByteReader raw, uint64_t size);
+
 struct CheckpointScan {
   CheckpointHeader header;
   uint64_t good_bytes = 0;  ///< where the last whole record ends
