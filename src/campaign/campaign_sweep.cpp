@@ -79,7 +79,6 @@ constexpr const char* kLossDefinition =
     "capture lost (slack_after_capture, all tether paid out included, collision or rupture) among the runs that "
     "reached their end (status 0); failed runs and invalid draws are left out of the denominator";
 
-
 /// The samples of a sweep's range as the sweep holds them: where each
 /// finished sample's record is in the checkpoint (0: not finished; the
 /// header is at 0), and the counts the statistics need. Memory: 8 bytes a
@@ -440,7 +439,7 @@ std::vector<VariantComparison> CampaignWriter::finish(const Campaign& c, const P
   {
     // /samples, slab by slab, from the journal's records in sample order.
     Handle sg = group(f, "samples");
-    const std::string status_units = "0 ok, 1 invalid input, 2 solver failure, 3 budget exceeded, -1 not run";
+    const std::string status_units = "0 ok, 1 invalid input, 2 solver failure, 3 budget exceeded";
     SlabDataset index_ds(sg.get(), "index", H5T_NATIVE_LLONG, n, "-");
     SlabDataset done_ds(sg.get(), "done", H5T_NATIVE_LLONG, n, "1: finished");
     std::optional<SlabDataset> grid_ds;
