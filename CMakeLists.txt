@@ -153,8 +153,10 @@ if(TETHERSIM_FUZZ)
   target_link_libraries(checkpoint_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus ZLIB::ZLIB)
   target_compile_options(checkpoint_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(checkpoint_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-  # Merging edited shards: the whole library, instrumented in this build.
-  target_compile_options(tethersim_core PRIVATE -fsanitize=fuzzer-no-link,address,undefined -g)
+  # Merging edited shards: the whole library, instrumented for coverage in
+  # this build (its memory errors are the sanitizer suite's: scripts/test-sanitizers.sh
+  # merges edited shards under AddressSanitizer).
+  target_compile_options(tethersim_core PRIVATE -fsanitize=fuzzer-no-link)
   add_executable(shard_fuzz tests/fuzz/shard_fuzz.cpp)
   target_include_directories(shard_fuzz PRIVATE ${HDF5_C_INCLUDE_DIRS})
   target_compile_definitions(shard_fuzz PRIVATE TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
