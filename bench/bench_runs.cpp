@@ -106,15 +106,9 @@ void BM_RealisticSample(benchmark::State& state) {
 }
 BENCHMARK(BM_RealisticSample)->Arg(1)->Arg(10)->Arg(50)->Unit(benchmark::kMillisecond)->Iterations(1);
 
-// A campaign on `threads` threads: cases/mc_robustness.toml cut to 8 samples
-// of 5 s (both models); reports samples per second.
-void BM_Sweep(benchmark::State& state) {
-  Campaign c = read_campaign(testing::source_path("cases/mc_robustness.toml"), 8);
-  c.case_set.push_back("simulation.t_end=5");
-  SweepOptions opt;
-  opt.force = true;  // a checkpoint left by an interrupted benchmark is discarded
-  opt.threads = static_cast<int>(state.range(0));
-  opt.output = (std::filesystem::temp_directory_path() / ("tethersim_bench_sweep_" + std::to_string(opt.threads) + ".h5")).string();
+// Runs the sweep once per iteration and reports samples per second of its
+// own wall time; the campaign file is removed at the end.
+void time_sweep(benchmark::State& state, const Campaign& c, const SweepOptions& opt) {
   double wall = 0.0;
   long long samples = 0;
   for (auto _ : state) {
@@ -124,6 +118,18 @@ void BM_Sweep(benchmark::State& state) {
   }
   std::filesystem::remove(opt.output);
   state.counters["samples_per_s"] = wall > 0.0 ? static_cast<double>(samples) / wall : 0.0;
+}
+
+// A campaign on `threads` threads: cases/mc_robustness.toml cut to 8 samples
+// of 5 s (both models); reports samples per second.
+void BM_Sweep(benchmark::State& state) {
+  Campaign c = read_campaign(testing::source_path("cases/mc_robustness.toml"), 8);
+  c.case_set.push_back("simulation.t_end=5");
+  SweepOptions opt;
+  opt.force = true;  // a checkpoint left by an interrupted benchmark is discarded
+  opt.threads = static_cast<int>(state.range(0));
+  opt.output = (std::filesystem::temp_directory_path() / ("tethersim_bench_sweep_" + std::to_string(opt.threads) + ".h5")).string();
+  time_sweep(state, c, opt);
 }
 BENCHMARK(BM_Sweep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
@@ -158,15 +164,7 @@ void BM_SweepRealistic(benchmark::State& state) {
   opt.range_begin = 0;
   opt.range_end = 2;
   opt.output = (std::filesystem::temp_directory_path() / "tethersim_bench_realistic.h5").string();
-  double wall = 0.0;
-  long long samples = 0;
-  for (auto _ : state) {
-    const SweepSummary s = run_sweep(c, opt);
-    wall += s.wall_time_s;
-    samples += s.run_now;
-  }
-  std::filesystem::remove(opt.output);
-  state.counters["samples_per_s"] = wall > 0.0 ? static_cast<double>(samples) / wall : 0.0;
+  time_sweep(state, c, opt);
 }
 BENCHMARK(BM_SweepRealistic)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
