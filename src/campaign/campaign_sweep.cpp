@@ -247,7 +247,7 @@ long long runs_ended(const std::vector<long long>& counts) {
 namespace {
 
 /// Statistics from the columns of /samples, read back one or two at a time
-/// (memory: a few columns of the range, never every row).
+/// (memory: a few columns of the range and a bit a sample per arm, never every row).
 void write_statistics(hid_t file, const Campaign& c, const Progress& p, const std::vector<VariantComparison>& comps,
                       const std::atomic<bool>* cancel) {
   const auto& fields = metric_fields();
@@ -264,13 +264,18 @@ void write_statistics(hid_t file, const Campaign& c, const Progress& p, const st
     return v;
   };
   // A metric of the runs that reached their end; NaN elsewhere.
+  // Which runs of each arm reached their end, read once (a bit a sample and arm).
+  std::vector<std::vector<bool>> ended(c.arms.size());
+  for (size_t m = 0; m < c.arms.size(); ++m) {
+    const std::vector<long long> status = column_ints("samples/" + c.arms[m].name + "/status");
+    ended[m].resize(n);
+    for (size_t i = 0; i < n; ++i) ended[m][i] = status[i] == static_cast<long long>(RunStatus::Ok);
+  }
   auto metric = [&](size_t m, size_t k) {
     interrupted_check(cancel);
-    const std::string g = "samples/" + c.arms[m].name + "/";
-    const std::vector<long long> status = column_ints(g + "status");
-    std::vector<double> v = column(g + fields[k].name);
+    std::vector<double> v = column("samples/" + c.arms[m].name + "/" + fields[k].name);
     for (size_t i = 0; i < n; ++i)
-      if (status[i] != static_cast<long long>(RunStatus::Ok)) v[i] = kNaN;
+      if (!ended[m][i]) v[i] = kNaN;
     return v;
   };
   for (size_t m = 0; m < c.arms.size(); ++m) {
