@@ -14,8 +14,6 @@
 #include <omp.h>
 #include <unistd.h>
 #include <filesystem>
-#include <fstream>
-#include <sys/stat.h>
 #include "tethersim/analysis/statistics.hpp"
 
 #include "tethersim/campaign/campaign.hpp"
@@ -44,19 +42,6 @@ void emit(const std::string& text) {
   std::cout.flush();
   if (!std::cout || std::fflush(stdout) != 0 || std::ferror(stdout))
     throw tethersim::RunError(std::string("cannot write to standard output: ") + std::strerror(errno));
-}
-
-/// Whether `path` is a regular file that begins as a sweep's checkpoint does.
-bool looks_like_checkpoint(const std::string& path) {
-  struct stat st {};
-  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;
-  std::ifstream in(path, std::ios::binary);
-  const tethersim::ByteReader read = [&](uint64_t at, void* buf, size_t n) {
-    in.seekg(static_cast<std::streamoff>(at));
-    in.read(static_cast<char*>(buf), static_cast<std::streamsize>(n));
-    return static_cast<size_t>(in.gcount()) == n;
-  };
-  return in && tethersim::is_checkpoint(read, static_cast<uint64_t>(st.st_size));
 }
 
 /// RUN.h5 -> RUN.xdmf beside it.
@@ -295,7 +280,7 @@ int cmd_merge(const std::vector<std::string>& shards, const std::string& out, bo
 
 int cmd_check(const std::string& case_path, const std::vector<std::string>& sets, bool json) {
   using namespace tethersim;
-  if (looks_like_checkpoint(case_path)) {
+  if (is_checkpoint_file(case_path)) {
     if (!sets.empty()) throw InputError("--set applies to cases, not to a checkpoint");
     const CheckpointSummary s = summarize_checkpoint_file(case_path);
     const long long n = s.header.end - s.header.begin;

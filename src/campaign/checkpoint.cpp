@@ -2,6 +2,7 @@
 // read back.
 #include "tethersim/campaign/checkpoint.hpp"
 
+#include <sys/stat.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -188,16 +189,32 @@ bool is_checkpoint(const ByteReader& read, uint64_t size) {
   return size >= sizeof magic && read(0, magic, sizeof magic) && std::memcmp(magic, kMagic, sizeof magic) == 0;
 }
 
-CheckpointSummary summarize_checkpoint_file(const std::string& path) {
-  const long long size = check_input_regular_file(path, "checkpoint");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(printable(path) + ": cannot open the checkpoint");
-  const ByteReader read = [&](uint64_t at, void* buf, size_t n) {
+namespace {
+
+/// Reads of an open file stream at any offset.
+ByteReader stream_reader(std::ifstream& in) {
+  return [&in](uint64_t at, void* buf, size_t n) {
     in.clear();
     in.seekg(static_cast<std::streamoff>(at));
     in.read(static_cast<char*>(buf), static_cast<std::streamsize>(n));
     return static_cast<size_t>(in.gcount()) == n;
   };
+}
+
+}  // namespace
+
+bool is_checkpoint_file(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;
+  std::ifstream in(path, std::ios::binary);
+  return in && is_checkpoint(stream_reader(in), static_cast<uint64_t>(st.st_size));
+}
+
+CheckpointSummary summarize_checkpoint_file(const std::string& path) {
+  const long long size = check_input_regular_file(path, "checkpoint");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(printable(path) + ": cannot open the checkpoint");
+  const ByteReader read = stream_reader(in);
   CheckpointSummary s;
   const ByteReader read_fast = buffered_reader(read, static_cast<uint64_t>(size));
   s.header = read_checkpoint_header(read_fast, static_cast<uint64_t>(size), path);

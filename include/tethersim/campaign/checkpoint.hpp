@@ -83,6 +83,9 @@ CheckpointHeader read_checkpoint_header(const ByteReader& read, uint64_t size, c
 /// Whether the first bytes are a checkpoint's.
 bool is_checkpoint(const ByteReader& read, uint64_t size);
 
+/// Whether `path` is a regular file that begins as a checkpoint does.
+bool is_checkpoint_file(const std::string& path);
+
 /// A checkpoint file on disk, read whole with scan_checkpoint against its own
 /// header: what it holds, for `tethersim check`.
 struct CheckpointSummary {
