@@ -169,7 +169,7 @@ void cross_check(const Case& c, const Origins& o) {
                                                static_cast<int>(m.tether.segments));
   if (values > kMaxOutputValues)
     fail("simulation.output_dt",
-         "the time series would hold " + std::to_string(values) + " values (limit " +
+         "the time series would hold " + number_text(values, 6) + " values (limit " +
              std::to_string(static_cast<long long>(kMaxOutputValues)) +
              "): raise output_dt or lower tether.segments");
   const bool sampled = m.controller.sample_rate_hz > 0.0;

@@ -18,6 +18,9 @@ constexpr double kMinLengthFraction = 1e-9;
 /// Relative elongation below which a segment counts as exactly at rest length
 /// when deciding its initial mode.
 constexpr double kAtRestFraction = 1e-12;
+/// Rounding of a chord length, in units of the larger node coordinate: the
+/// difference of two coordinates and the norm of three such differences.
+constexpr double kChordRoundingUlps = 8.0;
 /// Below this separation (fraction of the initial deployed length) the line
 /// between the bodies has no reliable direction; the initial one is used.
 constexpr double kDirectionFraction = 1e-6;
@@ -33,7 +36,7 @@ constexpr double kModeHysteresis = 1e-9;
 
 }  // namespace
 
-Plant::Plant(const Model& model, int active_segments)
+Plant::Plant(const Model& model, int active_segments, double segment_length)
     : model_(model),
       layout_(active_segments > 0 ? active_segments : model.tether.segments,
               StateLayout(model).controller_states()) {
@@ -44,7 +47,7 @@ Plant::Plant(const Model& model, int active_segments)
   orbit_n_ = model_.orbit.n();
   massive_ = tp.segments > 1;
   mu_ = massive_ ? tp.linear_density() : 0.0;
-  fixed_rest_length_ = tp.deployed_length / tp.segments;
+  fixed_rest_length_ = std::isnan(segment_length) ? tp.deployed_length / tp.segments : segment_length;
   min_rest_length_ = kReelInLimitFraction * fixed_rest_length_;
   const Vec3 d = model_.platform.position - model_.target.position;
   line_of_sight_ = d / d.norm();
@@ -232,7 +235,13 @@ SegmentMode Plant::mode_from_state(const double* y, int s) const {
   const SegmentKinematics k = kinematics(y, s);
   const double h = tethersim::kelvin_force(k, kelvin_coefficients(EA_, sigma_, l));
   if (k.delta > 0.0 && h > 0.0) return SegmentMode::Taut;
-  if (std::abs(k.delta) <= kAtRestFraction * l && k.delta_dot > 0.0) return SegmentMode::Taut;
+  // At rest length within the rounding of the chord: |r_b - r_a| is a
+  // difference of coordinates up to the bodies' distance from the origin
+  // (150 m: 7e-14 m), which at N = 20000 (7.5 mm segments) is 1e-11 of l.
+  const double chord_rounding = kChordRoundingUlps * std::numeric_limits<double>::epsilon() *
+                                (node_pos(y, s).lpNorm<Eigen::Infinity>() + node_pos(y, s + 1).lpNorm<Eigen::Infinity>());
+  if (std::abs(k.delta) <= std::max(kAtRestFraction * l, chord_rounding) && k.delta_dot > 0.0)
+    return SegmentMode::Taut;
   return SegmentMode::Slack;
 }
 
@@ -639,6 +648,13 @@ std::pair<double, double> Plant::segment_switch_function(const double* y, const 
   const double lddot = s == 0 ? -model_.drum.radius * yp[layout_.drum_rate()] : 0.0;
   const SegmentKinematics k = kinematics(y, s);
   const KelvinCoefficients kc = kelvin_coefficients(EA_, sigma_, l);
+  if (!(k.length > kMinLengthFraction * l)) {
+    // Two beads of a slack stretch on top of each other (a pile paid out
+    // faster than it is pulled away): delta'' has no value. Such a segment is
+    // a whole rest length from taut; no switch is predicted.
+    const double h = tethersim::kelvin_force(k, kc);
+    return {mode == SegmentMode::Taut ? h + epsT : epsT - std::min(kc.k * k.delta, h), 0.0};
+  }
   const Vec3 a = Eigen::Map<const Vec3>(yp + layout_.vel(s + 1)) - Eigen::Map<const Vec3>(yp + layout_.vel(s));
   // delta'' = e.(a_b - a_a) + (|w|^2 - (e.w)^2)/|d| - l''
   const double ew = k.e.dot(k.w);
@@ -650,6 +666,14 @@ std::pair<double, double> Plant::segment_switch_function(const double* y, const 
   if (mode == SegmentMode::Taut) return {h + epsT, hdot};
   const double kd = kc.k * k.delta, kd_dot = kdot * k.delta + kc.k * k.delta_dot;
   return kd < h ? std::make_pair(epsT - kd, -kd_dot) : std::make_pair(epsT - h, -hdot);
+}
+
+int Plant::release_beads_for(const double* y) const {
+  const double V = rest_length_rate(y, 0);
+  const double m = std::ceil(V * kMinReleaseInterval / fixed_rest_length_);
+  const int room = kMaxActiveSegments - layout_.segments();
+  if (!(m > 1.0)) return 1;  // reel-in, slow pay-out, or NaN
+  return static_cast<int>(std::min<double>(m, std::max(room, 1)));
 }
 
 void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double* g) const {
@@ -687,7 +711,7 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
   // Node activation at the drum (lumped tether only): segment 0 lives in
   // [l/2, 2l). At 2l it splits into l (drum side) and l with a new bead
   // between; at l/2 it merges with segment 1, whose inner bead is absorbed.
-  g[2 * N + 3] = massive_ && N < kMaxActiveSegments ? kSplitFactor * l - l0 : 1.0;
+  g[2 * N + 3] = massive_ && N + ds.release_beads <= kMaxActiveSegments ? split_length(ds) - l0 : 1.0;
   g[2 * N + 4] = massive_ && N > 1 ? l0 - kMergeFactor * l : 1.0;
   // Closest approach of the bodies (d.w rising through 0) with a contact
   // distance: IDA sees |d| - c change sign only between step ends, and a long

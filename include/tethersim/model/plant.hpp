@@ -23,6 +23,7 @@
 /// The Plant is built once from the Model and never changes: threads share
 /// it. Everything a run changes lives in a DiscreteState owned by the caller.
 #include <cstdint>
+#include <limits>
 #include <utility>
 #include <vector>
 
@@ -45,6 +46,9 @@ struct DiscreteState {
   double held_reference = 0.0;        ///< F_Tref [N]
   double held_tension = 0.0;          ///< measured F_T [N]
   double held_delta_v = 0.0;          ///< measured delta v [m/s]
+  /// Lumped tether: beads the next release at the drum puts out at once
+  /// (segment 0 splits at (release_beads + 1) l; see Plant::split_length).
+  int release_beads = 1;
 };
 
 /// What the root functions mean, in order (see Plant::roots). Every root
@@ -70,9 +74,23 @@ struct RootInfo {
 };
 
 /// Node activation at the drum: segment 0 (at the drum) lives between
-/// kMergeFactor and kSplitFactor times the nominal segment length.
+/// kMergeFactor and kSplitFactor times the nominal segment length l while
+/// one bead at a time is released. A faster pay-out releases m beads at once,
+/// when segment 0 reaches (m + kSplitFactor - 1) l, with m chosen at each
+/// release so the next one is at least kMinReleaseInterval away at the
+/// pay-out rate of that instant: segment 0 then lives in
+/// [kMergeFactor l, (m + 1) l) with m = ceil(V kMinReleaseInterval / l).
 inline constexpr double kSplitFactor = 2.0;
 inline constexpr double kMergeFactor = 0.5;
+/// Shortest interval between releases at a steady pay-out rate [s]: at most
+/// 100 topology changes (each a new plant, a KLU analysis and an IDA restart)
+/// per simulated second however fast the drum pays out.
+inline constexpr double kMinReleaseInterval = 0.01;
+/// A lumped tether paid out to kCoarsenFactor times the case's segment count
+/// is coarsened: every other bead is absorbed by its neighbours and the
+/// segments take twice the length, so it keeps between N and about 2N
+/// segments of the case however far the drum pays out.
+inline constexpr int kCoarsenFactor = 2;
 /// Most segments a lumped tether may activate by paying out.
 inline constexpr int kMaxActiveSegments = 40000;
 
@@ -80,7 +98,10 @@ class Plant {
  public:
   /// `active_segments`: the current topology of a lumped tether (segments
   /// released or absorbed at the drum); -1 for the case's own.
-  explicit Plant(const Model& model, int active_segments = -1);
+  /// `segment_length`: rest length of segments 1..N-1 [m]; NaN for the
+  /// case's deployed_length / segments (a coarsened tether has a multiple).
+  explicit Plant(const Model& model, int active_segments = -1,
+                 double segment_length = std::numeric_limits<double>::quiet_NaN());
 
   const Model& model() const { return model_; }
   const StateLayout& layout() const { return layout_; }
@@ -154,6 +175,13 @@ class Plant {
   double jacobi_integral(const double* y, const DiscreteState& ds) const;
   double orbit_mean_motion() const { return orbit_n_; }  ///< n [rad/s], 0 in free space
   double nominal_segment_length() const { return fixed_rest_length_; }  ///< [m]
+  /// Rest length of segment 0 at which it splits, releasing ds.release_beads beads [m].
+  double split_length(const DiscreteState& ds) const {
+    return (ds.release_beads + kSplitFactor - 1.0) * fixed_rest_length_;
+  }
+  /// Beads to release at once next, for a pay-out rate dl0/dt from state y
+  /// (one for reel-in or a pay-out slower than l / kMinReleaseInterval).
+  int release_beads_for(const double* y) const;
   bool massive() const { return massive_; }
   /// Unit vector of the initial line of sight, from the target to the platform.
   const Vec3& line_of_sight() const { return line_of_sight_; }

@@ -86,7 +86,8 @@ enum class EventKind : uint8_t {
   BeadAbsorbed,
   VoltageLimit,
   VoltageLinear,
-  ReelInLimit
+  ReelInLimit,
+  TetherCoarsened  ///< a paid-out lumped tether regridded to segments of twice the length
 };
 const char* event_kind_name(EventKind k);
 
