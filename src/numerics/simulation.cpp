@@ -262,9 +262,10 @@ class SampledController {
 /// term's momentum, sum_j m_j (1 - f_j) dl0/dt e, is taken from the platform,
 /// which pushes the tether out (on average mu V^2 / 2 at a steady rate V):
 /// mass and momentum stay exact. A fixed platform keeps its zero velocity.
+/// A slack segment 0 (`taut` false) has no tension to keep: linear only.
 /// Merge: bead 1 (mass mu (l0 + l)/2) goes mu l/2 to the platform and mu l0/2
 /// to its outer neighbour, each an inelastic, momentum-conserving accretion.
-std::vector<double> retopologise(const Plant& from, const Plant& to, const double* y) {
+std::vector<double> retopologise(const Plant& from, const Plant& to, const double* y, bool taut) {
   const StateLayout& A = from.layout();
   const StateLayout& B = to.layout();
   std::vector<double> z(static_cast<size_t>(B.size()), 0.0);
@@ -280,9 +281,9 @@ std::vector<double> retopologise(const Plant& from, const Plant& to, const doubl
   if (k >= 1) {
     const Vec3 r0 = get(A.pos(0)), r1 = get(A.pos(1)), v0 = get(A.vel(0)), v1 = get(A.vel(1));
     const double chord = (r1 - r0).norm();
-    // A slack segment 0 may have no direction (a pile at the drum): its beads
-    // then take the linear velocity only, as it has no strain rate to keep.
-    const Vec3 e = chord > 0.0 ? Vec3((r1 - r0) / chord) : Vec3::Zero();
+    // A slack segment 0 carries no tension to keep (and may have no
+    // direction, a pile at the drum): its beads take the linear velocity.
+    const Vec3 e = taut && chord > 0.0 ? Vec3((r1 - r0) / chord) : Vec3::Zero();
     const double ldot = from.rest_length_rate(y, 0);
     put(B.pos(0), r0);
     for (int n = 1; n <= A.target_node(); ++n) {
@@ -723,7 +724,7 @@ void Run::change_topology(double t, int delta) {
   const DiscreteState& ds = st_.ds;
   Stage next;
   next.plant = std::make_unique<Plant>(c_.model, plant.layout().segments() + delta, plant.nominal_segment_length());
-  std::vector<double> z = retopologise(plant, *next.plant, ys_.data());
+  std::vector<double> z = retopologise(plant, *next.plant, ys_.data(), ds.segment[0] == SegmentMode::Taut);
   next.ds = ds;
   if (delta > 0) {
     next.ds.segment.insert(next.ds.segment.begin() + 1, static_cast<size_t>(delta), ds.segment[0]);
