@@ -149,7 +149,7 @@ def main():
                         img[iy, ix] = rel[i]
                         dis[iy, ix] = disagree[i]
                     cmap = matplotlib.colormaps["RdBu_r"].copy()
-                    cmap.set_bad("0.8")  # no value: a run failed
+                    cmap.set_bad("0.8")  # no value: a run failed, or the metric has none (never settled)
                     im = ax.pcolormesh(np.arange(xs.size + 1), np.arange(ys.size + 1), np.ma.masked_invalid(img),
                                        cmap=cmap, vmin=-1.0, vmax=1.0, shading="flat")
                     for iy in range(ys.size):
