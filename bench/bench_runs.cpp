@@ -59,11 +59,15 @@ void BM_LumpedRelease(benchmark::State& state) {
 }
 // Args: N, t_end [ms]. 3 s is the case (every segment goes slack near
 // 0.87 s, one event each); 0.8 s stops before, with the tether taut throughout.
+// N = 2000 and 20000 (7.5 mm segments, the largest allowed): the cost of the
+// finest tether against one ten times coarser over the same 3 s.
 BENCHMARK(BM_LumpedRelease)
     ->Args({10, 3000})
     ->Args({100, 3000})
     ->Args({400, 3000})
     ->Args({1600, 3000})
+    ->Args({2000, 3000})
+    ->Args({20000, 3000})
     ->Args({100, 800})
     ->Args({400, 800})
     ->Unit(benchmark::kMillisecond);
