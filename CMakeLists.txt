@@ -81,6 +81,7 @@ add_library(tethersim_core
   src/control/sensors.cpp
   src/model/kelvin.cpp
   src/model/plant.cpp
+  src/model/topology.cpp
   src/model/sparse_pattern.cpp
   src/model/state_layout.cpp
   src/numerics/ida_integrator.cpp
