@@ -589,16 +589,15 @@ const std::vector<MetricField>& metric_fields() {
       {"max_motor_current_A", "A", [](const RunResult& r) { return r.metrics.max_motor_current_A; }},
       {"t_final_s", "s", [](const RunResult& r) { return r.metrics.t_final_s; }},
       {"events", "-", [](const RunResult& r) { return static_cast<double>(r.events.size()); }},
-      {"steps", "-", [](const RunResult& r) { return static_cast<double>(r.counters.steps); }},
-      {"residual_evals", "-", [](const RunResult& r) { return static_cast<double>(r.counters.residual_evals); }},
-      {"jacobian_evals", "-", [](const RunResult& r) { return static_cast<double>(r.counters.jacobian_evals); }},
-      {"nonlinear_iters", "-", [](const RunResult& r) { return static_cast<double>(r.counters.nonlinear_iters); }},
-      {"error_test_fails", "-", [](const RunResult& r) { return static_cast<double>(r.counters.error_test_fails); }},
-      {"nonlinear_conv_fails", "-",
-       [](const RunResult& r) { return static_cast<double>(r.counters.nonlinear_conv_fails); }},
-      {"reinits", "-", [](const RunResult& r) { return static_cast<double>(r.counters.reinits); }},
   };
-  return fields;
+  static const std::vector<MetricField> with_counters = [] {
+    std::vector<MetricField> all = fields;
+    for (const SolverCounterField& f : kSolverCounterFields)
+      if (f.summarised)
+        all.push_back({f.name, "-", [m = f.member](const RunResult& r) { return static_cast<double>(r.counters.*m); }});
+    return all;
+  }();
+  return with_counters;
 }
 
 }  // namespace tethersim

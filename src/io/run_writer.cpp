@@ -55,15 +55,8 @@ void write_events(hid_t file, const std::vector<Event>& events) {
 
 void write_solver(hid_t loc, const SolverCounters& k, double wall_time_s) {
   Handle g = group(loc, "solver");
-  number_attribute(g.get(), "steps", static_cast<long long>(k.steps));
-  number_attribute(g.get(), "residual_evals", static_cast<long long>(k.residual_evals));
-  number_attribute(g.get(), "jacobian_evals", static_cast<long long>(k.jacobian_evals));
-  number_attribute(g.get(), "nonlinear_iters", static_cast<long long>(k.nonlinear_iters));
-  number_attribute(g.get(), "nonlinear_conv_fails", static_cast<long long>(k.nonlinear_conv_fails));
-  number_attribute(g.get(), "error_test_fails", static_cast<long long>(k.error_test_fails));
-  number_attribute(g.get(), "linear_setups", static_cast<long long>(k.linear_setups));
-  number_attribute(g.get(), "root_evals", static_cast<long long>(k.root_evals));
-  number_attribute(g.get(), "reinits", static_cast<long long>(k.reinits));
+  for (const SolverCounterField& f : kSolverCounterFields)
+    number_attribute(g.get(), f.name, static_cast<long long>(k.*f.member));
   number_attribute(g.get(), "wall_time_s", wall_time_s);
   string_attribute(g.get(), "units", "counts; wall_time_s in s");
 }

@@ -49,13 +49,9 @@ nlohmann::json run_summary_json(const Case& c, const RunResult& r) {
   j["event_records"] = r.events.size();
   j["wall_time_s"] = r.wall_time_s;
   const SolverCounters& k = r.counters;
-  j["solver"] = {{"steps", k.steps},
-                 {"residual_evals", k.residual_evals},
-                 {"jacobian_evals", k.jacobian_evals},
-                 {"nonlinear_iters", k.nonlinear_iters},
-                 {"error_test_fails", k.error_test_fails},
-                 {"nonlinear_conv_fails", k.nonlinear_conv_fails},
-                 {"reinits", k.reinits}};
+  nlohmann::json& solver = j["solver"] = nlohmann::json::object();
+  for (const SolverCounterField& f : kSolverCounterFields)
+    if (f.summarised) solver[f.name] = k.*f.member;
   return j;
 }
 

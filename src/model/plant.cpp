@@ -52,21 +52,26 @@ Plant::Plant(const Model& model, int active_segments, double segment_length)
   const Vec3 d = model_.platform.position - model_.target.position;
   line_of_sight_ = d / d.norm();
 
+  // Root functions: a mode and a rupture root per segment (g[s], g[N + s]),
+  // then the scalar ones, each written through scalar_root_.
   for (int s = 0; s < N; ++s) roots_.push_back({RootKind::SegmentMode, s});
   for (int s = 0; s < N; ++s) roots_.push_back({RootKind::SegmentRupture, s});
-  roots_.push_back({RootKind::Collision, -1});
-  roots_.push_back({RootKind::TetherEnd, -1});
-  roots_.push_back({RootKind::ReelInLimit, -1});
-  roots_.push_back({RootKind::SegmentSplit, -1});
-  roots_.push_back({RootKind::SegmentMerge, -1});
-  roots_.push_back({RootKind::ClosestApproach, -1});
+  scalar_root_.fill(-1);
+  for (RootKind k : {RootKind::Collision, RootKind::TetherEnd, RootKind::ReelInLimit, RootKind::SegmentSplit,
+                     RootKind::SegmentMerge, RootKind::ClosestApproach})
+    add_scalar_root(k);
   continuous_control_ = model_.controller.enabled && model_.controller.sample_rate_hz == 0.0;
   has_filter_ = continuous_control_ && model_.controller.kd > 0.0;
   if (continuous_control_ && std::isfinite(model_.motor.voltage_limit)) {
-    roots_.push_back({RootKind::VoltageHigh, -1});
-    roots_.push_back({RootKind::VoltageLow, -1});
+    add_scalar_root(RootKind::VoltageHigh);
+    add_scalar_root(RootKind::VoltageLow);
   }
   build_pattern();
+}
+
+void Plant::add_scalar_root(RootKind k) {
+  scalar_root_[static_cast<size_t>(k)] = static_cast<int>(roots_.size());
+  roots_.push_back({k, -1});
 }
 
 void Plant::build_pattern() {
@@ -703,32 +708,37 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
       g[N + s] = Tf;
     }
   }
-  g[2 * N] = collision_function(y);
-  g[2 * N + 1] = ds.drum_locked ? 1.0 : y[layout_.drum_angle()] * model_.drum.radius;
+  auto set = [&](RootKind k, double v) {
+    const int at = scalar_root_[static_cast<size_t>(k)];
+    if (at >= 0) g[at] = v;
+  };
+  set(RootKind::Collision, collision_function(y));
+  set(RootKind::TetherEnd, ds.drum_locked ? 1.0 : y[layout_.drum_angle()] * model_.drum.radius);
   const double l0 = rest_length(y, 0), l = fixed_rest_length_;
   // Reel-in stops the run once no bead is left to remove.
-  g[2 * N + 2] = N == 1 ? l0 - min_rest_length_ : 1.0;
+  set(RootKind::ReelInLimit, N == 1 ? l0 - min_rest_length_ : 1.0);
   // Node activation at the drum (lumped tether only): segment 0 lives in
-  // [l/2, 2l). At 2l it splits into l (drum side) and l with a new bead
-  // between; at l/2 it merges with segment 1, whose inner bead is absorbed.
-  g[2 * N + 3] = massive_ && N + ds.release_beads <= kMaxActiveSegments ? split_length(ds) - l0 : 1.0;
-  g[2 * N + 4] = massive_ && N > 1 ? l0 - kMergeFactor * l : 1.0;
+  // [l/2, split_length): there it releases ds.release_beads beads; at l/2 it
+  // merges with segment 1, whose inner bead is absorbed.
+  set(RootKind::SegmentSplit,
+      massive_ && N + ds.release_beads <= kMaxActiveSegments ? split_length(ds) - l0 : 1.0);
+  set(RootKind::SegmentMerge, massive_ && N > 1 ? l0 - kMergeFactor * l : 1.0);
   // Closest approach of the bodies (d.w rising through 0) with a contact
   // distance: IDA sees |d| - c change sign only between step ends, and a long
   // step of free flight can pass the whole contact interval. This function
   // changes sign there, and IDA's search onto its zero finds |d| - c < 0.
   if (model_.platform.contact_distance > 0.0) {
     const Vec3 d = node_pos(y, 0) - node_pos(y, N), w = node_vel(y, 0) - node_vel(y, N);
-    g[2 * N + 5] = -d.dot(w);
+    set(RootKind::ClosestApproach, -d.dot(w));
   } else {
-    g[2 * N + 5] = 1.0;
+    set(RootKind::ClosestApproach, 1.0);
   }
-  if (num_roots() > 2 * N + 6) {
+  if (scalar_root_[static_cast<size_t>(RootKind::VoltageHigh)] >= 0) {
     const double u = voltage_command(y, ds), lim = model_.motor.voltage_limit;
     const double epsU = kModeHysteresis * lim;
     // Linear: leave at +-U_max. Saturated: return once U_cmd is eps inside the limit.
-    g[2 * N + 6] = ds.voltage_mode == 0 ? lim - u : (ds.voltage_mode > 0 ? u - lim + epsU : 1.0);
-    g[2 * N + 7] = ds.voltage_mode == 0 ? u + lim : (ds.voltage_mode < 0 ? -lim + epsU - u : 1.0);
+    set(RootKind::VoltageHigh, ds.voltage_mode == 0 ? lim - u : (ds.voltage_mode > 0 ? u - lim + epsU : 1.0));
+    set(RootKind::VoltageLow, ds.voltage_mode == 0 ? u + lim : (ds.voltage_mode < 0 ? -lim + epsU - u : 1.0));
   }
 }
 

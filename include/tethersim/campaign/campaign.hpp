@@ -135,7 +135,7 @@ Draw draw_sample(const Campaign& c, long long i);
 struct MetricField {
   const char* name;
   const char* unit;
-  double (*get)(const RunResult&);
+  std::function<double(const RunResult&)> get;
 };
 /// Metrics a campaign stores for every run: the `run --json` numbers and the
 /// solver counters. One line each: JSON, HDF5 and statistics use this table.

@@ -22,6 +22,7 @@
 ///
 /// The Plant is built once from the Model and never changes: threads share
 /// it. Everything a run changes lives in a DiscreteState owned by the caller.
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <utility>
@@ -67,6 +68,8 @@ enum class RootKind {
   VoltageHigh,
   VoltageLow
 };
+
+inline constexpr int kRootKindCount = static_cast<int>(RootKind::VoltageLow) + 1;
 
 struct RootInfo {
   RootKind kind;
@@ -227,6 +230,10 @@ class Plant {
   double mu_ = 0.0;                      ///< linear density of a massive tether [kg/m]
   Vec3 line_of_sight_;
   std::vector<RootInfo> roots_;
+  /// Where each scalar (non-segment) root sits in roots_, -1 when absent:
+  /// roots() writes through it, so the order of the list is stated once.
+  std::array<int, kRootKindCount> scalar_root_;
+  void add_scalar_root(RootKind k);
   std::vector<SegmentSlots> seg_slots_;
   struct NodeSlots {
     int pp[3];  ///< (pos, pos) diagonal

@@ -4,6 +4,7 @@
 /// knows nothing of the physics. Only ida_integrator.cpp (and its vector
 /// kernels, serial_vector_ops.cpp) include SUNDIALS.
 /// One integrator (and its SUNContext) per thread.
+#include <array>
 #include <exception>
 #include <memory>
 #include <string>
@@ -45,19 +46,34 @@ struct SolverCounters {
   double current_time = 0.0;  ///< time reached [s]
 
   /// Adds the counts of `o` (last_step and current_time stay).
-  SolverCounters& operator+=(const SolverCounters& o) {
-    steps += o.steps;
-    residual_evals += o.residual_evals;
-    jacobian_evals += o.jacobian_evals;
-    nonlinear_iters += o.nonlinear_iters;
-    nonlinear_conv_fails += o.nonlinear_conv_fails;
-    error_test_fails += o.error_test_fails;
-    linear_setups += o.linear_setups;
-    root_evals += o.root_evals;
-    reinits += o.reinits;
-    return *this;
-  }
+  SolverCounters& operator+=(const SolverCounters& o);
 };
+
+/// One count of SolverCounters, by the name the run file, `run --json` and a
+/// campaign's per-run datasets give it.
+struct SolverCounterField {
+  const char* name;
+  long SolverCounters::*member;
+  bool summarised;  ///< in `run --json` and a campaign's per-run metrics too
+};
+
+/// Every count, in the order of a campaign's datasets (the run file has all).
+inline constexpr std::array<SolverCounterField, 9> kSolverCounterFields{{
+    {"steps", &SolverCounters::steps, true},
+    {"residual_evals", &SolverCounters::residual_evals, true},
+    {"jacobian_evals", &SolverCounters::jacobian_evals, true},
+    {"nonlinear_iters", &SolverCounters::nonlinear_iters, true},
+    {"error_test_fails", &SolverCounters::error_test_fails, true},
+    {"nonlinear_conv_fails", &SolverCounters::nonlinear_conv_fails, true},
+    {"reinits", &SolverCounters::reinits, true},
+    {"linear_setups", &SolverCounters::linear_setups, false},
+    {"root_evals", &SolverCounters::root_evals, false},
+}};
+
+inline SolverCounters& SolverCounters::operator+=(const SolverCounters& o) {
+  for (const SolverCounterField& f : kSolverCounterFields) this->*f.member += o.*f.member;
+  return *this;
+}
 
 enum class StepStatus { Ok, StopTime, Root };
 
