@@ -86,6 +86,8 @@ add_library(tethersim_core
   src/model/state_layout.cpp
   src/numerics/ida_integrator.cpp
   src/numerics/simulation.cpp
+  src/numerics/run_metrics.cpp
+  src/numerics/time_series.cpp
   src/numerics/hold_response.cpp
   src/numerics/serial_vector_ops.cpp
   src/analysis/linearize.cpp

@@ -15,6 +15,8 @@
 #include "tethersim/errors.hpp"
 #include "tethersim/model/plant.hpp"
 #include "tethersim/model/topology.hpp"
+#include "run_metrics.hpp"
+#include "time_series.hpp"
 #include "tethersim/control/sensors.hpp"
 #include "tethersim/text.hpp"
 
@@ -65,8 +67,6 @@ class PlantDae final : public DaeSystem {
 
 /// A fraction of output_dt within which an output time counts as reached.
 constexpr double kOutputTimeSlack = 1e-9;
-/// A tension this far below its running maximum (relative) marks the first peak.
-constexpr double kPeakDropFraction = 1e-3;
 /// Mode switches of other segments due within this time of a switch are
 /// taken with it. A slack wave can reach hundreds of segments within 1e-8 s
 /// (all of them at zero force together), and each restart of IDA costs O(N).
@@ -99,105 +99,6 @@ struct Stage {
   HoldResponse hold;  ///< u(t) of the current epoch (sampled control)
   std::unique_ptr<PlantDae> dae;
   std::unique_ptr<IdaIntegrator> ida;
-};
-
-void record_sample(const Plant& p, double t, const double* y, const DiscreteState& ds, double L_dep0, TimeSeries& s) {
-  const StateLayout& L = p.layout();
-  s.time.push_back(t);
-  auto push3 = [&](std::vector<double>& v, int idx) { v.insert(v.end(), y + idx, y + idx + 3); };
-  push3(s.platform_position, L.pos(0));
-  push3(s.platform_velocity, L.vel(0));
-  s.platform_mass.push_back(p.platform_total_mass(y));
-  push3(s.target_position, L.pos(L.target_node()));
-  push3(s.target_velocity, L.vel(L.target_node()));
-  s.tension_drum.push_back(p.tension(y, ds, 0));
-  s.tension_target.push_back(p.tension(y, ds, L.segments() - 1));
-  s.deployed_length.push_back(p.deployed_length(y));
-  s.drum_angle.push_back(y[L.drum_angle()]);
-  s.drum_rate.push_back(y[L.drum_rate()]);
-  s.motor_current.push_back(y[L.current()]);
-  s.motor_voltage.push_back(p.motor_voltage(t, y, ds));
-  s.tension_ref.push_back(p.tension_reference(y, ds));
-  s.delta_v.push_back(p.delta_v(y));
-  const bool sampled = p.sampled_control();
-  s.measured_tension.push_back(sampled ? ds.held_tension : p.measured_tension(y, ds));
-  s.measured_delta_v.push_back(sampled ? ds.held_delta_v : p.delta_v(y));
-  s.measured_paid_out.push_back(measured_length(p.model().sensors, p.deployed_length(y) - L_dep0));
-  s.total_mass.push_back(p.total_mass(y));
-  const Vec3 P = p.total_momentum(y);
-  s.momentum.insert(s.momentum.end(), P.data(), P.data() + 3);
-  s.segment_count.push_back(L.segments());
-  s.segments = std::max(s.segments, L.segments());
-  s.beads = std::max(s.beads, L.beads());
-  if (p.massive()) {
-    for (int n = 1; n <= L.beads(); ++n) {
-      push3(s.node_position, L.pos(n));
-      push3(s.node_velocity, L.vel(n));
-      s.node_mass.push_back(p.node_mass(y, n));
-    }
-    for (int k = 0; k < L.segments(); ++k) {
-      s.segment_rest_length.push_back(p.rest_length(y, k));
-      s.segment_tension.push_back(p.tension(y, ds, k));
-    }
-  }
-}
-
-/// Running metrics, observed at every internal step, output and event.
-class MetricsTracker {
- public:
-  void observe(const Plant& p, double t, const double* y, const DiscreteState& ds) {
-    const int N = p.layout().segments();
-    double T = 0.0, Tmin = std::numeric_limits<double>::infinity(), T_drum = 0.0, T_target = 0.0;
-    for (int s = 0; s < N; ++s) {
-      const double Ts = p.tension(y, ds, s);
-      T = std::max(T, Ts);
-      Tmin = std::min(Tmin, Ts);
-      if (s == 0) T_drum = Ts;
-      if (s == N - 1) T_target = Ts;
-    }
-    if (T > m.peak_tension_N) {
-      m.peak_tension_N = T;
-      m.t_peak_tension_s = t;
-    }
-    // First peak: the first running maximum the tension falls measurably below.
-    if (!first_peak_found_) {
-      if (T > running_max_) {
-        running_max_ = T;
-        min_since_max_ = std::numeric_limits<double>::infinity();
-      } else {
-        min_since_max_ = std::min(min_since_max_, Tmin);
-        if (running_max_ > 0.0 && T < (1.0 - kPeakDropFraction) * running_max_) {
-          first_peak_found_ = true;
-          m.min_tension_after_first_peak_N = min_since_max_;
-        }
-      }
-    } else {
-      m.min_tension_after_first_peak_N = std::min(*m.min_tension_after_first_peak_N, Tmin);
-    }
-    m.peak_tension_drum_N = std::max(m.peak_tension_drum_N, T_drum);
-    m.peak_tension_target_N = std::max(m.peak_tension_target_N, T_target);
-    // Settling: the first observation after the last one outside the band.
-    const double dv_signed = p.delta_v(y), dv = std::abs(dv_signed);
-    if (!dv0_) {
-      dv0_ = dv;
-      m.initial_delta_v_mps = dv_signed;
-    }
-    if (dv > kSettlingFraction * *dv0_) {
-      m.settling_time_s.reset();
-    } else if (!m.settling_time_s) {
-      m.settling_time_s = t;
-    }
-    m.max_motor_voltage_V = std::max(m.max_motor_voltage_V, std::abs(p.motor_voltage(t, y, ds)));
-    m.max_motor_current_A = std::max(m.max_motor_current_A, std::abs(y[p.layout().current()]));
-  }
-
-  RunMetrics m;
-
- private:
-  bool first_peak_found_ = false;
-  std::optional<double> dv0_;  ///< |delta v| at t = 0 [m/s]
-  double running_max_ = 0.0;
-  double min_since_max_ = std::numeric_limits<double>::infinity();
 };
 
 /// Sampled-data control with zero-order hold: sensors and the discrete PID
@@ -753,75 +654,6 @@ void located(Run& run, Steps steps) {
 }
 
 }  // namespace
-
-namespace {
-
-/// The series of s by what one sample adds to them: one value, three values
-/// (a vector), and per bead or per segment (the ragged ones). S is TimeSeries
-/// or const TimeSeries.
-template <class S>
-using SeriesOf = std::conditional_t<std::is_const_v<S>, const std::vector<double>, std::vector<double>>;
-template <class S>
-std::array<SeriesOf<S>*, 15> scalar_series(S& s) {
-  return {&s.time, &s.platform_mass, &s.tension_drum, &s.tension_target, &s.deployed_length, &s.drum_angle,
-          &s.drum_rate, &s.motor_current, &s.motor_voltage, &s.tension_ref, &s.delta_v, &s.measured_tension,
-          &s.measured_delta_v, &s.measured_paid_out, &s.total_mass};
-}
-template <class S>
-std::array<SeriesOf<S>*, 5> vector_series(S& s) {
-  return {&s.platform_position, &s.platform_velocity, &s.target_position, &s.target_velocity, &s.momentum};
-}
-template <class S>
-std::array<SeriesOf<S>*, 5> ragged_series(S& s) {
-  return {&s.node_position, &s.node_velocity, &s.node_mass, &s.segment_rest_length, &s.segment_tension};
-}
-
-}  // namespace
-
-void TimeSeries::reserve(size_t n, int nb, int ns) {
-  for (std::vector<double>* v : scalar_series(*this)) v->reserve(n);
-  for (std::vector<double>* v : vector_series(*this)) v->reserve(3 * n);
-  segment_count.reserve(n);
-  if (nb <= 0) return;
-  const size_t beads = static_cast<size_t>(nb), segs = static_cast<size_t>(ns);
-  node_position.reserve(3 * n * beads);
-  node_velocity.reserve(3 * n * beads);
-  node_mass.reserve(n * beads);
-  segment_rest_length.reserve(n * segs);
-  segment_tension.reserve(n * segs);
-}
-
-void TimeSeries::reserve_like(const TimeSeries& other) {
-  auto like = [](auto mine, auto theirs) {
-    for (size_t i = 0; i < mine.size(); ++i) mine[i]->reserve(theirs[i]->capacity());
-  };
-  like(scalar_series(*this), scalar_series(other));
-  like(vector_series(*this), vector_series(other));
-  like(ragged_series(*this), ragged_series(other));
-  segment_count.reserve(other.segment_count.capacity());
-}
-
-void TimeSeries::clear_samples() {
-  for (std::vector<double>* v : scalar_series(*this)) v->clear();
-  for (std::vector<double>* v : vector_series(*this)) v->clear();
-  for (std::vector<double>* v : ragged_series(*this)) v->clear();
-  segment_count.clear();
-}
-
-std::vector<double> TimeSeries::padded(const std::vector<double>& ragged, int width, int comps,
-                                       int offset_per_sample) const {
-  std::vector<double> out(samples() * static_cast<size_t>(width) * static_cast<size_t>(comps),
-                          std::numeric_limits<double>::quiet_NaN());
-  size_t src = 0;
-  for (size_t i = 0; i < samples(); ++i) {
-    const size_t n = static_cast<size_t>(segment_count[i] + offset_per_sample) * static_cast<size_t>(comps);
-    std::copy(ragged.begin() + static_cast<long>(src), ragged.begin() + static_cast<long>(src + n),
-              out.begin() + static_cast<long>(i * static_cast<size_t>(width * comps)));
-    src += n;
-  }
-  return out;
-}
-
 
 RunResult simulate(const Case& c, const RunOptions& opt) {
   Run run(c, opt);

@@ -1,0 +1,60 @@
+#include "run_metrics.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace tethersim {
+namespace {
+
+/// A tension this far below its running maximum (relative) marks the first peak.
+constexpr double kPeakDropFraction = 1e-3;
+
+}  // namespace
+
+void MetricsTracker::observe(const Plant& p, double t, const double* y, const DiscreteState& ds) {
+  const int N = p.layout().segments();
+  double T = 0.0, Tmin = std::numeric_limits<double>::infinity(), T_drum = 0.0, T_target = 0.0;
+  for (int s = 0; s < N; ++s) {
+    const double Ts = p.tension(y, ds, s);
+    T = std::max(T, Ts);
+    Tmin = std::min(Tmin, Ts);
+    if (s == 0) T_drum = Ts;
+    if (s == N - 1) T_target = Ts;
+  }
+  if (T > m.peak_tension_N) {
+    m.peak_tension_N = T;
+    m.t_peak_tension_s = t;
+  }
+  // First peak: the first running maximum the tension falls measurably below.
+  if (!first_peak_found_) {
+    if (T > running_max_) {
+      running_max_ = T;
+      min_since_max_ = std::numeric_limits<double>::infinity();
+    } else {
+      min_since_max_ = std::min(min_since_max_, Tmin);
+      if (running_max_ > 0.0 && T < (1.0 - kPeakDropFraction) * running_max_) {
+        first_peak_found_ = true;
+        m.min_tension_after_first_peak_N = min_since_max_;
+      }
+    }
+  } else {
+    m.min_tension_after_first_peak_N = std::min(*m.min_tension_after_first_peak_N, Tmin);
+  }
+  m.peak_tension_drum_N = std::max(m.peak_tension_drum_N, T_drum);
+  m.peak_tension_target_N = std::max(m.peak_tension_target_N, T_target);
+  // Settling: the first observation after the last one outside the band.
+  const double dv_signed = p.delta_v(y), dv = std::abs(dv_signed);
+  if (!dv0_) {
+    dv0_ = dv;
+    m.initial_delta_v_mps = dv_signed;
+  }
+  if (dv > kSettlingFraction * *dv0_) {
+    m.settling_time_s.reset();
+  } else if (!m.settling_time_s) {
+    m.settling_time_s = t;
+  }
+  m.max_motor_voltage_V = std::max(m.max_motor_voltage_V, std::abs(p.motor_voltage(t, y, ds)));
+  m.max_motor_current_A = std::max(m.max_motor_current_A, std::abs(y[p.layout().current()]));
+}
+
+}  // namespace tethersim

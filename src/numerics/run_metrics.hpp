@@ -1,0 +1,27 @@
+#pragma once
+/// @file run_metrics.hpp
+/// The metrics of a run (RunMetrics), kept up to date from every internal
+/// step, output and event of the integration.
+#include <limits>
+#include <optional>
+
+#include "tethersim/model/plant.hpp"
+#include "tethersim/numerics/simulation.hpp"
+
+namespace tethersim {
+
+/// Running metrics, observed at every internal step, output and event.
+class MetricsTracker {
+ public:
+  void observe(const Plant& p, double t, const double* y, const DiscreteState& ds);
+
+  RunMetrics m;
+
+ private:
+  bool first_peak_found_ = false;
+  std::optional<double> dv0_;  ///< |delta v| at t = 0 [m/s]
+  double running_max_ = 0.0;
+  double min_since_max_ = std::numeric_limits<double>::infinity();
+};
+
+}  // namespace tethersim
