@@ -390,10 +390,8 @@ void Plant::consistent_derivatives(double t, const double* y, const DiscreteStat
   yp[L.current()] /= model_.motor.inductance;
 }
 
-int Plant::residual(double t, const double* y, const double* yp, const DiscreteState& ds, double* F) const {
+void Plant::node_rows(const double* y, const double* yp, double* F) const {
   const StateLayout& L = layout_;
-  const DrumParams& dr = model_.drum;
-  const MotorParams& mo = model_.motor;
   for (int n = 0; n < L.nodes(); ++n) {
     const double m = node_free(n) ? node_mass(y, n) : 1.0;
     for (int i = 0; i < 3; ++i) {
@@ -414,7 +412,11 @@ int Plant::residual(double t, const double* y, const double* yp, const DiscreteS
     const double mdot1 = 0.5 * mu_ * rest_length_rate(y, 0);
     for (int i = 0; i < 3; ++i) F[L.vel(1, i)] -= mdot1 * (y[L.vel(0, i)] - y[L.vel(1, i)]);
   }
-  double T0 = 0.0;
+}
+
+int Plant::segment_forces(const double* y, const DiscreteState& ds, double* F, double& T0) const {
+  const StateLayout& L = layout_;
+  T0 = 0.0;
   for (int s = 0; s < L.segments(); ++s) {
     const double l = rest_length(y, s);
     if (!(l > 0.0)) return 1;
@@ -436,6 +438,14 @@ int Plant::residual(double t, const double* y, const double* yp, const DiscreteS
       F[L.vel(s + 1, i)] += T * k.e[i];
     }
   }
+  return 0;
+}
+
+void Plant::drum_motor_rows(double t, const double* y, const double* yp, const DiscreteState& ds, double T0,
+                            double* F) const {
+  const StateLayout& L = layout_;
+  const DrumParams& dr = model_.drum;
+  const MotorParams& mo = model_.motor;
   const double omega = y[L.drum_rate()];
   const double Ia = y[L.current()];
   F[L.drum_angle()] = yp[L.drum_angle()] - omega;
@@ -458,6 +468,16 @@ int Plant::residual(double t, const double* y, const double* yp, const DiscreteS
     F[L.controller(0)] = yp[L.controller(0)] - dz;
     if (has_filter_) F[L.controller(1)] = yp[L.controller(1)] - (e - y[L.controller(1)]) / c.derivative_filter;
   }
+}
+
+int Plant::residual(double t, const double* y, const double* yp, const DiscreteState& ds, double* F) const {
+  // The bodies' and beads' rows first, then the tether's forces added into
+  // them, then the drum, motor and controller rows (which take the first
+  // segment's tension): the order of every sum is the one of the equations.
+  node_rows(y, yp, F);
+  double T0 = 0.0;
+  if (segment_forces(y, ds, F, T0) != 0) return 1;
+  drum_motor_rows(t, y, yp, ds, T0, F);
   return 0;
 }
 

@@ -214,6 +214,16 @@ class Plant {
     int drum_row[4][3];   ///< segment 0 only: row omega x cols (pos a, pos b, vel a, vel b)
   };
   void build_pattern();
+  // The residual's parts, in the order residual() calls them.
+  /// Kinematic rows r' - v and the inertial rows m v' (with the Hill terms
+  /// and the pay-out's mass flux into node 1).
+  void node_rows(const double* y, const double* yp, double* F) const;
+  /// Adds each taut segment's pull (and the thrust) into the velocity rows;
+  /// T0 is the first segment's tension. Non-zero outside the domain.
+  int segment_forces(const double* y, const DiscreteState& ds, double* F, double& T0) const;
+  /// The drum (eq. 3, 7), armature (eq. 4) and continuous PID rows.
+  void drum_motor_rows(double t, const double* y, const double* yp, const DiscreteState& ds, double T0,
+                       double* F) const;
   void controller_jacobian(double cj, const double* y, const DiscreteState& ds, const Eigen::RowVector3d& dT0_dd,
                            const Eigen::RowVector3d& dT0_dw, double dT0_dphi, double dT0_domega, double* J) const;
   Vec3 node_pos(const double* y, int n) const { return Eigen::Map<const Vec3>(y + layout_.pos(n)); }
