@@ -167,6 +167,12 @@ class Run {
     int topology = 0;       ///< k > 0 release k beads, -1 absorb one
   };
   Roots handle_roots(double t);
+  /// One root IDA reported at t, on the state y handle_roots took.
+  void on_root(double t, const RootInfo& info, double* y, Roots& r);
+  void on_collision(double t, const double* y);
+  /// The continuous controller's voltage reached (side = +1, -1) or left the
+  /// limit; whether the mode changed.
+  bool on_voltage_limit(double t, int side);
   void change_topology(double t, int delta);
   /// Coarsens the stage a release has just built (plant, discrete state and
   /// its state z) to every other bead, segments of twice the length.
@@ -396,84 +402,96 @@ void Run::record_outputs(double t) {
 }
 
 Run::Roots Run::handle_roots(double t) {
-  IdaIntegrator& ida = *st_.ida;
   const Plant& plant = *st_.plant;
-  const StateLayout& L = plant.layout();
-  DiscreteState& ds = st_.ds;
-  const std::vector<int> found = ida.roots_found();
+  const std::vector<int> found = st_.ida->roots_found();
   Roots r;
   double* y = state();  // restart_after_switch and change_topology go on from it
   for (int i = 0; i < static_cast<int>(found.size()); ++i) {
     // Every root function is set up so that its event is a falling crossing
     // (IDASetRootDirection -1): any reported root is an event.
-    if (found[static_cast<size_t>(i)] == 0) continue;
-    const RootInfo& info = plant.root_info(i);
-    const int s = info.segment;
-    SegmentMode* mode = s >= 0 ? &ds.segment[static_cast<size_t>(s)] : nullptr;
-    switch (info.kind) {
-      case RootKind::SegmentMode:
-        if (*mode != SegmentMode::Broken) {
-          toggle_segment(t, s, "");
-          r.changed = true;
-        }
-        break;
-      case RootKind::SegmentRupture:
-        if (*mode == SegmentMode::Taut) r.changed |= break_overloaded(t, y, ds, plant);
-        break;
-      case RootKind::Collision:
-        // Point bodies (contact_distance 0): the root is the crossing of the
-        // plane normal to the initial line of sight; a pass at a distance is no collision.
-        if (!plant.in_contact(y)) break;
-        metrics_.m.collision = true;
-        metrics_.m.collision_time_s = t;
-        event(t, EventKind::Collision, "relative speed " + fmt(std::abs(plant.delta_v(y))) + " m/s, distance " +
-                                  fmt(plant.distance(y)) + " m");
-        result_.end_reason = EndReason::Collision;
-        stop_ = true;
-        break;
-      case RootKind::ClosestApproach:
-        // No event of its own. A step of free flight can pass the whole
-        // interval where |d| < c with |d| - c positive at both ends; this
-        // root changes sign there, and IDA's root search, narrowing onto it,
-        // finds |d| - c negative inside and reports the collision instead.
-        break;
-      case RootKind::TetherEnd:
-        if (!ds.drum_locked) {
-          event(t, EventKind::TetherEnd,
-                "all tether off the drum; end fixed, drum stopped from " + fmt(y[L.drum_rate()]) + " rad/s");
-          ds.drum_locked = true;
-          y[L.drum_rate()] = 0.0;
-          r.changed = true;
-        }
-        break;
-      case RootKind::ReelInLimit:
-        event(t, EventKind::ReelInLimit, "first segment reeled in to its minimum length");
-        result_.end_reason = EndReason::ReelInLimit;
-        stop_ = true;
-        break;
-      case RootKind::SegmentSplit:
-        r.topology = ds.release_beads;
-        break;
-      case RootKind::SegmentMerge:
-        r.topology = -1;
-        break;
-      case RootKind::VoltageHigh:
-      case RootKind::VoltageLow: {
-        const int side = info.kind == RootKind::VoltageHigh ? 1 : -1;
-        if (ds.voltage_mode == 0) {
-          ds.voltage_mode = side;
-          r.changed = true;
-          event(t, EventKind::VoltageLimit, side > 0 ? "U = +U_max" : "U = -U_max");
-        } else if (ds.voltage_mode == side) {
-          ds.voltage_mode = 0;
-          r.changed = true;
-          event(t, EventKind::VoltageLinear, "U back inside the limit");
-        }
-        break;
-      }
-    }
+    if (found[static_cast<size_t>(i)] != 0) on_root(t, plant.root_info(i), y, r);
   }
   return r;
+}
+
+void Run::on_root(double t, const RootInfo& info, double* y, Roots& r) {
+  const Plant& plant = *st_.plant;
+  DiscreteState& ds = st_.ds;
+  const int s = info.segment;
+  SegmentMode* mode = s >= 0 ? &ds.segment[static_cast<size_t>(s)] : nullptr;
+  switch (info.kind) {
+    case RootKind::SegmentMode:
+      if (*mode != SegmentMode::Broken) {
+        toggle_segment(t, s, "");
+        r.changed = true;
+      }
+      break;
+    case RootKind::SegmentRupture:
+      if (*mode == SegmentMode::Taut) r.changed |= break_overloaded(t, y, ds, plant);
+      break;
+    case RootKind::Collision:
+      on_collision(t, y);
+      break;
+    case RootKind::ClosestApproach:
+      // No event of its own. A step of free flight can pass the whole
+      // interval where |d| < c with |d| - c positive at both ends; this
+      // root changes sign there, and IDA's root search, narrowing onto it,
+      // finds |d| - c negative inside and reports the collision instead.
+      break;
+    case RootKind::TetherEnd:
+      if (!ds.drum_locked) {
+        const StateLayout& L = plant.layout();
+        event(t, EventKind::TetherEnd,
+              "all tether off the drum; end fixed, drum stopped from " + fmt(y[L.drum_rate()]) + " rad/s");
+        ds.drum_locked = true;
+        y[L.drum_rate()] = 0.0;
+        r.changed = true;
+      }
+      break;
+    case RootKind::ReelInLimit:
+      event(t, EventKind::ReelInLimit, "first segment reeled in to its minimum length");
+      result_.end_reason = EndReason::ReelInLimit;
+      stop_ = true;
+      break;
+    case RootKind::SegmentSplit:
+      r.topology = ds.release_beads;
+      break;
+    case RootKind::SegmentMerge:
+      r.topology = -1;
+      break;
+    case RootKind::VoltageHigh:
+    case RootKind::VoltageLow:
+      r.changed |= on_voltage_limit(t, info.kind == RootKind::VoltageHigh ? 1 : -1);
+      break;
+  }
+}
+
+void Run::on_collision(double t, const double* y) {
+  // Point bodies (contact_distance 0): the root is the crossing of the
+  // plane normal to the initial line of sight; a pass at a distance is no collision.
+  const Plant& plant = *st_.plant;
+  if (!plant.in_contact(y)) return;
+  metrics_.m.collision = true;
+  metrics_.m.collision_time_s = t;
+  event(t, EventKind::Collision, "relative speed " + fmt(std::abs(plant.delta_v(y))) + " m/s, distance " +
+                                     fmt(plant.distance(y)) + " m");
+  result_.end_reason = EndReason::Collision;
+  stop_ = true;
+}
+
+bool Run::on_voltage_limit(double t, int side) {
+  DiscreteState& ds = st_.ds;
+  if (ds.voltage_mode == 0) {
+    ds.voltage_mode = side;
+    event(t, EventKind::VoltageLimit, side > 0 ? "U = +U_max" : "U = -U_max");
+    return true;
+  }
+  if (ds.voltage_mode == side) {
+    ds.voltage_mode = 0;
+    event(t, EventKind::VoltageLinear, "U back inside the limit");
+    return true;
+  }
+  return false;
 }
 
 void Run::change_topology(double t, int delta) {
