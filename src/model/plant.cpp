@@ -481,12 +481,9 @@ int Plant::residual(double t, const double* y, const double* yp, const DiscreteS
   return 0;
 }
 
-int Plant::jacobian(double /*t*/, double cj, const double* y, const double* yp, const DiscreteState& ds,
-                    double* J) const {
+void Plant::node_jacobian(double cj, const double* y, const double* yp, double* J) const {
   const StateLayout& L = layout_;
   const DrumParams& dr = model_.drum;
-  const MotorParams& mo = model_.motor;
-  std::fill(J, J + pattern_.nnz(), 0.0);
   for (int n = 0; n < L.nodes(); ++n) {
     const NodeSlots& ns = node_slots_[static_cast<size_t>(n)];
     const double m = node_free(n) ? node_mass(y, n) : 1.0;
@@ -522,10 +519,12 @@ int Plant::jacobian(double /*t*/, double cj, const double* y, const double* yp, 
       J[s0.block[1][3][4 * i]] += mdot1;  // d/dv_1
     }
   }
+}
+
+int Plant::segment_jacobian(const double* y, const DiscreteState& ds, double* J, TensionGradient& g0) const {
+  const StateLayout& L = layout_;
+  const DrumParams& dr = model_.drum;
   const bool drum_free = !ds.drum_locked;
-  // Gradient of the first segment's tension over (r_0, r_1, v_0, v_1, phi, omega).
-  Eigen::RowVector3d dT0_dd = Eigen::RowVector3d::Zero(), dT0_dw = Eigen::RowVector3d::Zero();
-  double dT0_dphi = 0.0, dT0_domega = 0.0;
   for (int s = 0; s < L.segments(); ++s) {
     const SegmentSlots& ss = seg_slots_[static_cast<size_t>(s)];
     const double l = rest_length(y, s);
@@ -549,10 +548,10 @@ int Plant::jacobian(double /*t*/, double cj, const double* y, const double* yp, 
     const double T = tethersim::kelvin_force(k, kc);
     const SegmentForceJacobian fj = segment_force_jacobian(k, kc, l, T);
     if (s == 0) {
-      dT0_dd = fj.dT_dd;
-      dT0_dw = fj.dT_dw;
-      dT0_dphi = fj.dT_dl * (-dr.radius);
-      dT0_domega = fj.dT_dldot * (-dr.radius);
+      g0.dd = fj.dT_dd;
+      g0.dw = fj.dT_dw;
+      g0.dphi = fj.dT_dl * (-dr.radius);
+      g0.domega = fj.dT_dldot * (-dr.radius);
     }
     // Residual rows: node a carries -f, node b carries +f; d = r_b - r_a, w = v_b - v_a.
     const double row_sign[2] = {-1.0, 1.0};
@@ -585,6 +584,14 @@ int Plant::jacobian(double /*t*/, double cj, const double* y, const double* yp, 
       J[slot_omega_omega_] += dr.radius * fj.dT_dldot * (-dr.radius);
     }
   }
+  return 0;
+}
+
+void Plant::drum_motor_jacobian(double cj, const double* y, const DiscreteState& ds, double* J) const {
+  const StateLayout& L = layout_;
+  const DrumParams& dr = model_.drum;
+  const MotorParams& mo = model_.motor;
+  const bool drum_free = !ds.drum_locked;
   J[slot_phi_phi_] += cj;
   J[slot_phi_omega_] -= 1.0;
   if (drum_free) {
@@ -599,7 +606,18 @@ int Plant::jacobian(double /*t*/, double cj, const double* y, const double* yp, 
   }
   J[slot_I_I_] += cj * mo.inductance + mo.resistance;
   J[slot_I_omega_] += mo.reduction * mo.torque_constant;
-  if (continuous_control_) controller_jacobian(cj, y, ds, dT0_dd, dT0_dw, dT0_dphi, dT0_domega, J);
+}
+
+int Plant::jacobian(double /*t*/, double cj, const double* y, const double* yp, const DiscreteState& ds,
+                    double* J) const {
+  // In the residual's order: the nodes' rows, the segments' blocks (which
+  // give the first segment's tension gradient), the drum and motor, the PID.
+  std::fill(J, J + pattern_.nnz(), 0.0);
+  node_jacobian(cj, y, yp, J);
+  TensionGradient g0;
+  if (segment_jacobian(y, ds, J, g0) != 0) return 1;
+  drum_motor_jacobian(cj, y, ds, J);
+  if (continuous_control_) controller_jacobian(cj, y, ds, g0.dd, g0.dw, g0.dphi, g0.domega, J);
   return 0;
 }
 

@@ -224,6 +224,15 @@ class Plant {
   /// The drum (eq. 3, 7), armature (eq. 4) and continuous PID rows.
   void drum_motor_rows(double t, const double* y, const double* yp, const DiscreteState& ds, double T0,
                        double* F) const;
+  // The Jacobian's parts, in the order jacobian() calls them.
+  /// Gradient of the first segment's tension over (r_1 - r_0, v_1 - v_0, phi, omega).
+  struct TensionGradient {
+    Eigen::RowVector3d dd = Eigen::RowVector3d::Zero(), dw = Eigen::RowVector3d::Zero();
+    double dphi = 0.0, domega = 0.0;
+  };
+  void node_jacobian(double cj, const double* y, const double* yp, double* J) const;
+  int segment_jacobian(const double* y, const DiscreteState& ds, double* J, TensionGradient& g0) const;
+  void drum_motor_jacobian(double cj, const double* y, const DiscreteState& ds, double* J) const;
   void controller_jacobian(double cj, const double* y, const DiscreteState& ds, const Eigen::RowVector3d& dT0_dd,
                            const Eigen::RowVector3d& dT0_dw, double dT0_dphi, double dT0_domega, double* J) const;
   Vec3 node_pos(const double* y, int n) const { return Eigen::Map<const Vec3>(y + layout_.pos(n)); }
