@@ -64,7 +64,7 @@ TEST(PayOutRunaway, LightTargetRunsToTheTetherEndWithMassAndMomentumExact) {
 }
 
 /// The tension's own change per 0.5 ms sample near Fig. 4's first release
-/// is 6 mN; splitting with the linear velocity alone dropped it by 9.5 N.
+/// is 3 mN; splitting with the linear velocity alone dropped it by 9.5 N.
 constexpr double kSmoothTensionStep = 0.05;  // [N]
 
 TEST(PayOutRunaway, ReleasingABeadKeepsTheDrumTensionContinuous) {
