@@ -17,8 +17,10 @@
 /// rest length l. N = 1 is the paper's massless spring. For N > 1 the tether
 /// has mass: the platform carries the wound tether and half of segment 0,
 /// node 1 accretes paid-out mass with the momentum flux
-/// (mu/2) dl0/dt (v_0 - v_1), and the simulation releases or absorbs a bead at
-/// the drum when segment 0 leaves [l/2, 2l) (a new Plant for each topology).
+/// (mu/2) dl0/dt (v_0 - v_1), and the simulation releases beads at the drum
+/// when segment 0 reaches split_length() and absorbs one at l/2, and coarsens
+/// a tether paid out to twice its count (a new Plant for each topology; the
+/// state maps are in topology.hpp).
 ///
 /// The Plant is built once from the Model and never changes: threads share
 /// it. Everything a run changes lives in a DiscreteState owned by the caller.
