@@ -3,6 +3,15 @@
 #include <stdexcept>
 
 namespace tethersim {
+namespace {
+
+/// The states after the nodes (drum, motor, controller) are the same in
+/// every topology: copied from layout A's y to layout B's z.
+void copy_drum_and_controller(const StateLayout& A, const StateLayout& B, const double* y, std::vector<double>& z) {
+  for (int q = A.drum_angle(); q < A.size(); ++q) z[static_cast<size_t>(q - A.drum_angle() + B.drum_angle())] = y[q];
+}
+
+}  // namespace
 
 /// Maps the state of `from` to a topology with k more segments (k beads
 /// released at the drum) or one fewer (bead 1 absorbed), conserving mass
@@ -39,7 +48,7 @@ std::vector<double> retopologise(const Plant& from, const Plant& to, const doubl
   const double l0 = from.rest_length(y, 0);
   const int k = B.segments() - A.segments();
   // Drum, motor and controller first: the new node masses depend on phi.
-  for (int q = A.drum_angle(); q < A.size(); ++q) z[static_cast<size_t>(q - A.drum_angle() + B.drum_angle())] = y[q];
+  copy_drum_and_controller(A, B, y, z);
   if (k >= 1) {
     const Vec3 r0 = get(A.pos(0)), r1 = get(A.pos(1)), v0 = get(A.vel(0)), v1 = get(A.vel(1));
     const double chord = (r1 - r0).norm();
@@ -82,7 +91,6 @@ std::vector<double> retopologise(const Plant& from, const Plant& to, const doubl
   }
   return z;
 }
-
 
 /// The nodes a coarsening keeps (see kCoarsenFactor): the drum, the beads at
 /// even multiples of l from the target, and the target. Done right after a
@@ -143,9 +151,8 @@ std::vector<double> remove_beads(const Plant& from, const Plant& to, const doubl
       z[static_cast<size_t>(B.vel(dst, a))] = w[a];
     }
   }
-  for (int k = A.drum_angle(); k < A.size(); ++k) z[static_cast<size_t>(k - A.drum_angle() + B.drum_angle())] = y[k];
+  copy_drum_and_controller(A, B, y, z);
   return z;
 }
-
 
 }  // namespace tethersim
