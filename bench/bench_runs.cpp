@@ -141,22 +141,30 @@ BENCHMARK(BM_Sweep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime(
 // arm (cases/mc_robustness.toml: both models) its overrides applied to the
 // base case, the case validated, and (first argument 1) the plant built
 // (check_start). Second argument: 0 parses the base case's text for every
-// arm, as before ParsedCase; 1 applies the overrides to the table parsed
-// once (what the sweep does). The goal is 1 ms a sample.
+// arm; 1 applies the overrides as text to the table parsed once; 2 sets the
+// draw's typed values on the arm's base case read once (sample_case, what
+// the sweep does). The goal is 1 ms a sample.
 void BM_SampleOverhead(benchmark::State& state) {
   const Campaign c = read_campaign(testing::source_path("cases/mc_robustness.toml"), 1000);
   long long i = 0;
   for (auto _ : state) {
     for (const Arm& arm : c.arms) {
-      const Case k = state.range(1) ? c.parsed_case->with(sample_overrides(c, i, arm))
-                                    : parse_case(c.case_text, c.case_path, sample_overrides(c, i, arm));
+      const Case k = state.range(1) == 2   ? sample_case(c, i, arm, false)
+                     : state.range(1) == 1 ? c.parsed_case->with(sample_overrides(c, i, arm))
+                                           : parse_case(c.case_text, c.case_path, sample_overrides(c, i, arm));
       if (state.range(0)) check_start(k);
       benchmark::DoNotOptimize(k.model.target.mass);
     }
     i = (i + 1) % c.total_samples();
   }
 }
-BENCHMARK(BM_SampleOverhead)->Args({0, 0})->Args({0, 1})->Args({1, 1})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_SampleOverhead)
+    ->Args({0, 0})
+    ->Args({0, 1})
+    ->Args({0, 2})
+    ->Args({1, 1})
+    ->Args({1, 2})
+    ->Unit(benchmark::kMicrosecond);
 
 // A fixed slice of bench/mc_realistic.toml (the realistic campaign with 50
 // lumped segments): samples 0 and 1, both models, on 2 threads.

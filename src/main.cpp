@@ -304,7 +304,7 @@ int cmd_check(const std::string& case_path, const std::vector<std::string>& sets
     for (long long i = 0; i < probe; ++i)
       for (const Arm& arm : cam.arms) {
         try {
-          cam.parsed_case->with(sample_overrides(cam, i, arm));
+          sample_case(cam, i, arm, false);
           ++valid;
         } catch (const InputError& e) {
           if (first_error.empty()) first_error = "sample " + std::to_string(i) + ", " + arm.name + ": " + e.what();

@@ -265,7 +265,7 @@ static void parse_variants(const toml::table& root, const std::string& origin, C
     std::vector<std::string> all = c.case_set;
     all.insert(all.end(), v.set.begin(), v.set.end());
     try {
-      parse_case(c.case_text, c.case_path, all);  // the variant's base case must be valid
+      c.parsed_case->with(all);  // the variant's base case must be valid
     } catch (const InputError& err) {
       throw InputError(origin + ": key '" + where + ".set': " + err.what());
     }
@@ -273,20 +273,164 @@ static void parse_variants(const toml::table& root, const std::string& origin, C
   }
 }
 
-Campaign parse_campaign(const std::string& text, const std::string& path, long long samples_override,
-                        const std::string* case_text) {
-  Campaign c;
-  c.path = path;
-  c.toml = text;
-  const std::string origin = printable(path);
-  toml::table root;
-  try {
-    root = toml::parse(c.toml, std::string_view{path});
-  } catch (const toml::parse_error& e) {
-    const auto& w = e.source().begin;
-    throw InputError(origin + ":" + std::to_string(w.line) + ":" + std::to_string(w.column) +
-                     ": TOML syntax error: " + printable(e.description()));
+namespace {
+
+/// The keys dispersed or gridded so far: each at most once.
+struct KeyClaims {
+  std::string origin;
+  std::set<std::string> keys;
+  void claim(const std::string& where, const std::string& key) {
+    if (!keys.insert(key).second) fail(origin, where, "'" + printable(key) + "' is dispersed or gridded twice");
   }
+};
+
+/// A dispersion's distribution and its parameters, checked so that no draw is infinite.
+void parse_distribution(const toml::table& t, const std::string& origin, const std::string& where, Dispersion& d) {
+  const auto* dist = t.get_as<std::string>("distribution");
+  const std::string dn = dist ? dist->get() : "";
+  if (dn == "normal" || dn == "truncated_normal") {
+    d.distribution = dn == "normal" ? Distribution::Normal : Distribution::TruncatedNormal;
+    d.mean = get_number(t, origin, where, "mean");
+    d.std = get_number(t, origin, where, "std");
+    if (!(d.std > 0.0)) fail(origin, where + ".std", "expected a number > 0");
+    if (!std::isfinite(std::abs(d.mean) + 8.3 * d.std))
+      fail(origin, where + ".std", "mean + 8.3 std overflows a double (draws would be infinite)");
+    if (d.distribution == Distribution::TruncatedNormal) {
+      d.min = get_number(t, origin, where, "min");
+      d.max = get_number(t, origin, where, "max");
+      if (!(d.min < d.max)) fail(origin, where + ".max", "expected max > min");
+      // Resampling must accept often enough: at least 1e-3 of the mass inside.
+      const double pin = 0.5 * (std::erf((d.max - d.mean) / (d.std * std::sqrt(2.0))) -
+                                std::erf((d.min - d.mean) / (d.std * std::sqrt(2.0))));
+      if (!(pin >= 1e-3))
+        fail(origin, where, "[min, max] holds " + num(pin) + " of the normal's mass (at least 1e-3 needed)");
+    }
+  } else if (dn == "uniform") {
+    d.distribution = Distribution::Uniform;
+    d.min = get_number(t, origin, where, "min");
+    d.max = get_number(t, origin, where, "max");
+    if (!(d.min < d.max)) fail(origin, where + ".max", "expected max > min");
+    if (!std::isfinite(d.max - d.min))
+      fail(origin, where + ".max", "max - min overflows a double (every draw would be infinite)");
+  } else if (dn == "lognormal") {
+    d.distribution = Distribution::Lognormal;
+    d.mu = get_number(t, origin, where, "mu");
+    d.sigma = get_number(t, origin, where, "sigma");
+    if (!(d.sigma > 0.0)) fail(origin, where + ".sigma", "expected a number > 0 (std of ln X)");
+    // Draws reach mu + 8.3 sigma (a 53-bit uniform's extreme normal quantile).
+    if (!std::isfinite(std::exp(d.mu + 8.3 * d.sigma)))
+      fail(origin, where + ".sigma", "exp(mu + 8.3 sigma) overflows a double (draws would be infinite)");
+  } else if (dn == "choice") {
+    d.distribution = Distribution::Choice;
+    d.values = get_numbers(t, origin, where, "values");
+    if (d.values.empty()) fail(origin, where + ".values", "expected a non-empty array");
+  } else {
+    fail(origin, where + ".distribution",
+         "expected normal, truncated_normal, uniform, lognormal or choice, got '" + printable(dn) + "'");
+  }
+}
+
+Dispersion parse_dispersion(const toml::table& t, const std::string& origin, const std::string& where,
+                            KeyClaims& claims) {
+  only_keys(t, origin, where, {"key", "distribution", "mean", "std", "min", "max", "mu", "sigma", "values"});
+  Dispersion d;
+  const auto* k = t.get_as<std::string>("key");
+  if (!k) fail(origin, where + ".key", "missing; expected a case key such as \"target.mass\"");
+  d.key = k->get();
+  const KeySpec& spec = check_key(origin, where + ".key", d.key, d.case_key, d.component);
+  d.integer = spec.kind == KeyKind::Integer;
+  claims.claim(where + ".key", d.key);
+  parse_distribution(t, origin, where, d);
+  return d;
+}
+
+/// A grid axis's values: `values`, or `linspace`/`logspace` = [first, last, n].
+std::vector<double> grid_values(const toml::table& t, const std::string& origin, const std::string& where) {
+  std::vector<double> values;
+  const int given = t.contains("values") + t.contains("linspace") + t.contains("logspace");
+  if (given != 1) fail(origin, where, "expected exactly one of values, linspace = [a, b, n], logspace = [a, b, n]");
+  if (t.contains("values")) {
+    values = get_numbers(t, origin, where, "values");
+  } else {
+    const bool lg = t.contains("logspace");
+    const std::vector<double> p = get_numbers(t, origin, where, lg ? "logspace" : "linspace");
+    const std::string w = where + (lg ? ".logspace" : ".linspace");
+    if (p.size() != 3 || p[2] < 1 || p[2] != std::floor(p[2]) || p[2] > 100000)
+      fail(origin, w, "expected [first, last, n] with n a whole number in [1, 100000]");
+    if (lg && !(p[0] > 0.0 && p[1] > 0.0)) fail(origin, w, "expected positive first and last values");
+    const int m = static_cast<int>(p[2]);
+    for (int j = 0; j < m; ++j) {
+      const double f = m == 1 ? 0.0 : static_cast<double>(j) / (m - 1);
+      values.push_back(lg ? std::exp(std::log(p[0]) + f * (std::log(p[1]) - std::log(p[0])))
+                            : p[0] + f * (p[1] - p[0]));
+    }
+  }
+  if (values.empty()) fail(origin, where + ".values", "expected a non-empty array");
+  return values;
+}
+
+GridAxis parse_grid_axis(const toml::table& t, const std::string& origin, const std::string& where,
+                         KeyClaims& claims) {
+  only_keys(t, origin, where, {"key", "values", "linspace", "logspace", "link"});
+  GridAxis g;
+  const auto* k = t.get_as<std::string>("key");
+  if (!k) fail(origin, where + ".key", "missing; expected a case key");
+  g.key = k->get();
+  const KeySpec& spec = check_key(origin, where + ".key", g.key, g.case_key, g.component);
+  g.integer = spec.kind == KeyKind::Integer;
+  claims.claim(where + ".key", g.key);
+  g.values = grid_values(t, origin, where);
+  if (const toml::node* ln = t.get("link")) {
+    for (const std::string& key : get_strings(*ln, origin, where + ".link", "case keys")) {
+      LinkedKey lk;
+      lk.key = key;
+      const KeySpec& ls = check_key(origin, where + ".link", lk.key, lk.case_key, lk.component);
+      lk.integer = ls.kind == KeyKind::Integer;
+      claims.claim(where + ".link", lk.key);
+      g.links.push_back(lk);
+    }
+  }
+  return g;
+}
+
+/// The [[name]] tables of `root` (none when absent), each as `one` parses it.
+template <class T, class F>
+void parse_tables(const toml::table& root, const std::string& origin, const char* name, std::vector<T>& out, F one) {
+  const toml::node* n = root.get(name);
+  if (!n) return;
+  const toml::array* a = n->as_array();
+  if (!a) fail(origin, name, std::string("expected [[") + name + "]] tables");
+  int idx = 0;
+  for (const toml::node& e : *a) {
+    const std::string where = std::string(name) + "[" + std::to_string(idx++) + "]";
+    const toml::table* t = e.as_table();
+    if (!t) fail(origin, where, "expected a table");
+    out.push_back(one(*t, where));
+  }
+}
+
+std::vector<TetherModel> parse_models(const toml::table& cam, const std::string& origin) {
+  const toml::node* n = cam.get("models");
+  if (!n) return {TetherModel::SingleSpring, TetherModel::Lumped};
+  std::vector<TetherModel> models;
+  const toml::array* a = n->as_array();
+  if (!a || a->empty()) fail(origin, "campaign.models", "expected a non-empty array of \"single_spring\", \"lumped\"");
+  for (const toml::node& e : *a) {
+    const std::string m = e.is_string() ? e.as_string()->get() : "";
+    TetherModel mm;
+    if (m == "single_spring") mm = TetherModel::SingleSpring;
+    else if (m == "lumped") mm = TetherModel::Lumped;
+    else fail(origin, "campaign.models", "expected \"single_spring\" or \"lumped\", got '" + printable(m) + "'");
+    for (TetherModel x : models)
+      if (x == mm) fail(origin, "campaign.models", "'" + m + "' listed twice");
+    models.push_back(mm);
+  }
+  return models;
+}
+
+/// The [campaign] table's own keys (the base case's path, not its text).
+void parse_campaign_table(const toml::table& root, const std::string& path, long long samples_override, Campaign& c) {
+  const std::string origin = printable(path);
   const toml::table* cam = root.get_as<toml::table>("campaign");
   if (!cam)
     throw InputError(origin + ": not a campaign file: no [campaign] table (a case file runs with tethersim run)");
@@ -317,22 +461,11 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
     c.settle_fraction = v;
   }
   if (const toml::node* n = cam->get("set")) c.case_set = get_strings(*n, origin, "campaign.set", "\"KEY=VALUE\" strings");
-  if (const toml::node* n = cam->get("models")) {
-    const toml::array* a = n->as_array();
-    if (!a || a->empty()) fail(origin, "campaign.models", "expected a non-empty array of \"single_spring\", \"lumped\"");
-    for (const toml::node& e : *a) {
-      const std::string m = e.is_string() ? e.as_string()->get() : "";
-      TetherModel mm;
-      if (m == "single_spring") mm = TetherModel::SingleSpring;
-      else if (m == "lumped") mm = TetherModel::Lumped;
-      else fail(origin, "campaign.models", "expected \"single_spring\" or \"lumped\", got '" + printable(m) + "'");
-      for (TetherModel x : c.models)
-        if (x == mm) fail(origin, "campaign.models", "'" + m + "' listed twice");
-      c.models.push_back(mm);
-    }
-  } else {
-    c.models = {TetherModel::SingleSpring, TetherModel::Lumped};
-  }
+  c.models = parse_models(*cam, origin);
+}
+
+/// The base case's text, parsed once, valid alone and with [campaign] set.
+void load_base_case(Campaign& c, const std::string& origin, const std::string* case_text) {
   try {
     c.case_text = case_text ? *case_text : read_input_file(c.case_path, "case file");
     c.parsed_case.emplace(c.case_text, c.case_path);
@@ -341,124 +474,51 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
     throw InputError(origin + ": key 'campaign.case': " + e.what());
   }
   try {
-    parse_case(c.case_text, c.case_path, c.case_set);  // and with [campaign] set
+    c.parsed_case->with(c.case_set);  // and with [campaign] set
   } catch (const InputError& e) {
     throw InputError(origin + ": key 'campaign.set': " + e.what());
   }
+}
 
-  std::set<std::string> seen;
-  auto claim = [&](const std::string& where, const std::string& key) {
-    if (!seen.insert(key).second) fail(origin, where, "'" + printable(key) + "' is dispersed or gridded twice");
-  };
-  if (const toml::node* n = root.get("dispersion")) {
-    const toml::array* a = n->as_array();
-    if (!a) fail(origin, "dispersion", "expected [[dispersion]] tables");
-    int idx = 0;
-    for (const toml::node& e : *a) {
-      const std::string where = "dispersion[" + std::to_string(idx++) + "]";
-      const toml::table* t = e.as_table();
-      if (!t) fail(origin, where, "expected a table");
-      only_keys(*t, origin, where, {"key", "distribution", "mean", "std", "min", "max", "mu", "sigma", "values"});
-      Dispersion d;
-      const auto* k = t->get_as<std::string>("key");
-      if (!k) fail(origin, where + ".key", "missing; expected a case key such as \"target.mass\"");
-      d.key = k->get();
-      const KeySpec& spec = check_key(origin, where + ".key", d.key, d.case_key, d.component);
-      d.integer = spec.kind == KeyKind::Integer;
-      claim(where + ".key", d.key);
-      const auto* dist = t->get_as<std::string>("distribution");
-      const std::string dn = dist ? dist->get() : "";
-      if (dn == "normal" || dn == "truncated_normal") {
-        d.distribution = dn == "normal" ? Distribution::Normal : Distribution::TruncatedNormal;
-        d.mean = get_number(*t, origin, where, "mean");
-        d.std = get_number(*t, origin, where, "std");
-        if (!(d.std > 0.0)) fail(origin, where + ".std", "expected a number > 0");
-        if (!std::isfinite(std::abs(d.mean) + 8.3 * d.std))
-          fail(origin, where + ".std", "mean + 8.3 std overflows a double (draws would be infinite)");
-        if (d.distribution == Distribution::TruncatedNormal) {
-          d.min = get_number(*t, origin, where, "min");
-          d.max = get_number(*t, origin, where, "max");
-          if (!(d.min < d.max)) fail(origin, where + ".max", "expected max > min");
-          // Resampling must accept often enough: at least 1e-3 of the mass inside.
-          const double pin = 0.5 * (std::erf((d.max - d.mean) / (d.std * std::sqrt(2.0))) -
-                                    std::erf((d.min - d.mean) / (d.std * std::sqrt(2.0))));
-          if (!(pin >= 1e-3))
-            fail(origin, where, "[min, max] holds " + num(pin) + " of the normal's mass (at least 1e-3 needed)");
-        }
-      } else if (dn == "uniform") {
-        d.distribution = Distribution::Uniform;
-        d.min = get_number(*t, origin, where, "min");
-        d.max = get_number(*t, origin, where, "max");
-        if (!(d.min < d.max)) fail(origin, where + ".max", "expected max > min");
-        if (!std::isfinite(d.max - d.min))
-          fail(origin, where + ".max", "max - min overflows a double (every draw would be infinite)");
-      } else if (dn == "lognormal") {
-        d.distribution = Distribution::Lognormal;
-        d.mu = get_number(*t, origin, where, "mu");
-        d.sigma = get_number(*t, origin, where, "sigma");
-        if (!(d.sigma > 0.0)) fail(origin, where + ".sigma", "expected a number > 0 (std of ln X)");
-        // Draws reach mu + 8.3 sigma (a 53-bit uniform's extreme normal quantile).
-        if (!std::isfinite(std::exp(d.mu + 8.3 * d.sigma)))
-          fail(origin, where + ".sigma", "exp(mu + 8.3 sigma) overflows a double (draws would be infinite)");
-      } else if (dn == "choice") {
-        d.distribution = Distribution::Choice;
-        d.values = get_numbers(*t, origin, where, "values");
-        if (d.values.empty()) fail(origin, where + ".values", "expected a non-empty array");
-      } else {
-        fail(origin, where + ".distribution",
-             "expected normal, truncated_normal, uniform, lognormal or choice, got '" + printable(dn) + "'");
-      }
-      c.dispersions.push_back(d);
+/// Every variant under every model, variants outermost, each with its base case read once.
+void build_arms(Campaign& c) {
+  for (int v = 0; v < std::max<int>(1, static_cast<int>(c.variants.size())); ++v)
+    for (TetherModel m : c.models) {
+      Arm a;
+      a.model = m;
+      a.variant = c.variants.empty() ? -1 : v;
+      a.name = c.variants.empty() ? model_name(m) : c.variants[static_cast<size_t>(v)].name + "." + model_name(m);
+      a.base_overrides = arm_overrides(c, a);
+      a.base = c.parsed_case->overridden(a.base_overrides);
+      c.arms.push_back(a);
     }
+}
+
+}  // namespace
+
+Campaign parse_campaign(const std::string& text, const std::string& path, long long samples_override,
+                        const std::string* case_text) {
+  Campaign c;
+  c.path = path;
+  c.toml = text;
+  const std::string origin = printable(path);
+  toml::table root;
+  try {
+    root = toml::parse(c.toml, std::string_view{path});
+  } catch (const toml::parse_error& e) {
+    const auto& w = e.source().begin;
+    throw InputError(origin + ":" + std::to_string(w.line) + ":" + std::to_string(w.column) +
+                     ": TOML syntax error: " + printable(e.description()));
   }
-  if (const toml::node* n = root.get("grid")) {
-    const toml::array* a = n->as_array();
-    if (!a) fail(origin, "grid", "expected [[grid]] tables");
-    int idx = 0;
-    for (const toml::node& e : *a) {
-      const std::string where = "grid[" + std::to_string(idx++) + "]";
-      const toml::table* t = e.as_table();
-      if (!t) fail(origin, where, "expected a table");
-      only_keys(*t, origin, where, {"key", "values", "linspace", "logspace", "link"});
-      GridAxis g;
-      const auto* k = t->get_as<std::string>("key");
-      if (!k) fail(origin, where + ".key", "missing; expected a case key");
-      g.key = k->get();
-      const KeySpec& spec = check_key(origin, where + ".key", g.key, g.case_key, g.component);
-      g.integer = spec.kind == KeyKind::Integer;
-      claim(where + ".key", g.key);
-      const int given = t->contains("values") + t->contains("linspace") + t->contains("logspace");
-      if (given != 1) fail(origin, where, "expected exactly one of values, linspace = [a, b, n], logspace = [a, b, n]");
-      if (t->contains("values")) {
-        g.values = get_numbers(*t, origin, where, "values");
-      } else {
-        const bool lg = t->contains("logspace");
-        const std::vector<double> p = get_numbers(*t, origin, where, lg ? "logspace" : "linspace");
-        const std::string w = where + (lg ? ".logspace" : ".linspace");
-        if (p.size() != 3 || p[2] < 1 || p[2] != std::floor(p[2]) || p[2] > 100000)
-          fail(origin, w, "expected [first, last, n] with n a whole number in [1, 100000]");
-        if (lg && !(p[0] > 0.0 && p[1] > 0.0)) fail(origin, w, "expected positive first and last values");
-        const int m = static_cast<int>(p[2]);
-        for (int j = 0; j < m; ++j) {
-          const double f = m == 1 ? 0.0 : static_cast<double>(j) / (m - 1);
-          g.values.push_back(lg ? std::exp(std::log(p[0]) + f * (std::log(p[1]) - std::log(p[0])))
-                                : p[0] + f * (p[1] - p[0]));
-        }
-      }
-      if (g.values.empty()) fail(origin, where + ".values", "expected a non-empty array");
-      if (const toml::node* ln = t->get("link")) {
-        for (const std::string& key : get_strings(*ln, origin, where + ".link", "case keys")) {
-          LinkedKey lk;
-          lk.key = key;
-          const KeySpec& ls = check_key(origin, where + ".link", lk.key, lk.case_key, lk.component);
-          lk.integer = ls.kind == KeyKind::Integer;
-          claim(where + ".link", lk.key);
-          g.links.push_back(lk);
-        }
-      }
-      c.grid.push_back(g);
-    }
-  }
+  parse_campaign_table(root, path, samples_override, c);
+  load_base_case(c, origin, case_text);
+  KeyClaims claims{origin, {}};
+  parse_tables(root, origin, "dispersion", c.dispersions, [&](const toml::table& t, const std::string& where) {
+    return parse_dispersion(t, origin, where, claims);
+  });
+  parse_tables(root, origin, "grid", c.grid, [&](const toml::table& t, const std::string& where) {
+    return parse_grid_axis(t, origin, where, claims);
+  });
   for (const Dispersion& d : c.dispersions)
     if (d.component >= 0) c.base_vectors[d.case_key] = base_vector(c, d.case_key);
   for (const GridAxis& g : c.grid) {
@@ -467,17 +527,10 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
       if (l.component >= 0) c.base_vectors[l.case_key] = base_vector(c, l.case_key);
   }
   // Keys the models set themselves.
-  if (seen.count("tether.segments")) fail(origin, "dispersion", "tether.segments is set by the models");
-  refuse_overridden_keys(origin, "campaign.set", c.case_set, seen);
-  parse_variants(root, origin, c, seen);
-  for (int v = 0; v < std::max<int>(1, static_cast<int>(c.variants.size())); ++v)
-    for (TetherModel m : c.models) {
-      Arm a;
-      a.model = m;
-      a.variant = c.variants.empty() ? -1 : v;
-      a.name = c.variants.empty() ? model_name(m) : c.variants[static_cast<size_t>(v)].name + "." + model_name(m);
-      c.arms.push_back(a);
-    }
+  if (claims.keys.count("tether.segments")) fail(origin, "dispersion", "tether.segments is set by the models");
+  refuse_overridden_keys(origin, "campaign.set", c.case_set, claims.keys);
+  parse_variants(root, origin, c, claims.keys);
+  build_arms(c);
   double total = static_cast<double>(c.samples);  // in double: the product of the axes may overflow an integer
   for (const GridAxis& g : c.grid) total *= static_cast<double>(g.values.size());
   if (total > static_cast<double>(kMaxCampaignSamples))
@@ -486,14 +539,55 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
   return c;
 }
 
-Draw draw_sample(const Campaign& c, long long i) {
-  Draw d;
-  const uint64_t ui = static_cast<uint64_t>(i);
-  d.grid_point = i / c.samples;
-  std::map<std::string, Vec3> vectors;        // vector keys with one or more components set
+namespace {
+
+/// Dispersion ds's value for sample ui: Philox counters (seed, sample, key
+/// hash, attempt), so a draw depends on nothing else.
+double draw_value(const Campaign& c, const Dispersion& ds, uint64_t ui) {
+  const uint64_t kh = fnv1a(ds.key);
+  double v = kNaN;
+  switch (ds.distribution) {
+    case Distribution::Normal: {
+      const auto [a, b] = philox(c.seed, ui, kh, 0);
+      v = ds.mean + ds.std * r123::boxmuller(a, b).x;
+      break;
+    }
+    case Distribution::TruncatedNormal:
+      // Resampled, never clamped: the next attempt is a fresh counter.
+      for (uint32_t k = 0; k < static_cast<uint32_t>(kMaxTruncationAttempts); ++k) {
+        const auto [a, b] = philox(c.seed, ui, kh, k);
+        const double x = ds.mean + ds.std * r123::boxmuller(a, b).x;
+        if (x >= ds.min && x <= ds.max) {
+          v = x;
+          break;
+        }
+      }
+      break;
+    case Distribution::Uniform:
+      v = ds.min + (ds.max - ds.min) * uniform01(philox(c.seed, ui, kh, 0).first);
+      break;
+    case Distribution::Lognormal: {
+      const auto [a, b] = philox(c.seed, ui, kh, 0);
+      v = std::exp(ds.mu + ds.sigma * r123::boxmuller(a, b).x);
+      break;
+    }
+    case Distribution::Choice: {
+      const double u = uniform01(philox(c.seed, ui, kh, 0).first);
+      v = ds.values[std::min(ds.values.size() - 1, static_cast<size_t>(u * static_cast<double>(ds.values.size())))];
+      break;
+    }
+  }
+  return v;
+}
+
+/// The case keys a draw sets, a vector key's components gathered on its base value.
+struct DrawnKeys {
+  const Campaign& c;
+  std::map<std::string, Vec3> vectors;
   std::map<std::string, double> scalars;
   std::map<std::string, bool> integer_key;
-  auto put = [&](const std::string& case_key, int comp, bool integer, double v) {
+
+  void put(const std::string& case_key, int comp, bool integer, double v) {
     if (comp >= 0) {
       auto it = vectors.find(case_key);
       if (it == vectors.end()) it = vectors.emplace(case_key, c.base_vectors.at(case_key)).first;
@@ -502,44 +596,21 @@ Draw draw_sample(const Campaign& c, long long i) {
       scalars[case_key] = integer ? std::round(v) : v;
       integer_key[case_key] = integer;
     }
-  };
+  }
+};
+
+}  // namespace
+
+Draw draw_sample(const Campaign& c, long long i) {
+  Draw d;
+  const uint64_t ui = static_cast<uint64_t>(i);
+  d.grid_point = i / c.samples;
+  DrawnKeys keys{c, {}, {}, {}};
   for (const Dispersion& ds : c.dispersions) {
-    const uint64_t kh = fnv1a(ds.key);
-    double v = kNaN;
-    switch (ds.distribution) {
-      case Distribution::Normal: {
-        const auto [a, b] = philox(c.seed, ui, kh, 0);
-        v = ds.mean + ds.std * r123::boxmuller(a, b).x;
-        break;
-      }
-      case Distribution::TruncatedNormal:
-        // Resampled, never clamped: the next attempt is a fresh counter.
-        for (uint32_t k = 0; k < static_cast<uint32_t>(kMaxTruncationAttempts); ++k) {
-          const auto [a, b] = philox(c.seed, ui, kh, k);
-          const double x = ds.mean + ds.std * r123::boxmuller(a, b).x;
-          if (x >= ds.min && x <= ds.max) {
-            v = x;
-            break;
-          }
-        }
-        break;
-      case Distribution::Uniform:
-        v = ds.min + (ds.max - ds.min) * uniform01(philox(c.seed, ui, kh, 0).first);
-        break;
-      case Distribution::Lognormal: {
-        const auto [a, b] = philox(c.seed, ui, kh, 0);
-        v = std::exp(ds.mu + ds.sigma * r123::boxmuller(a, b).x);
-        break;
-      }
-      case Distribution::Choice: {
-        const double u = uniform01(philox(c.seed, ui, kh, 0).first);
-        v = ds.values[std::min(ds.values.size() - 1, static_cast<size_t>(u * static_cast<double>(ds.values.size())))];
-        break;
-      }
-    }
+    double v = draw_value(c, ds, ui);
     if (ds.integer) v = std::round(v);
     d.inputs.push_back(v);
-    put(ds.case_key, ds.component, ds.integer, v);
+    keys.put(ds.case_key, ds.component, ds.integer, v);
   }
   long long g = d.grid_point;
   std::vector<double> grid_values(c.grid.size());
@@ -551,21 +622,22 @@ Draw draw_sample(const Campaign& c, long long i) {
   for (size_t a = 0; a < c.grid.size(); ++a) {
     const double v = c.grid[a].integer ? std::round(grid_values[a]) : grid_values[a];
     d.inputs.push_back(v);
-    put(c.grid[a].case_key, c.grid[a].component, c.grid[a].integer, v);
-    for (const LinkedKey& l : c.grid[a].links) put(l.case_key, l.component, l.integer, v);
+    keys.put(c.grid[a].case_key, c.grid[a].component, c.grid[a].integer, v);
+    for (const LinkedKey& l : c.grid[a].links) keys.put(l.case_key, l.component, l.integer, v);
   }
   // A sample's sensor noise: its own seed from (seed, i), unless dispersed.
-  if (!scalars.count("sensors.seed")) {
+  if (!keys.scalars.count("sensors.seed")) {
     const uint64_t s = philox(c.seed, ui, fnv1a("sensors.seed"), 0).first >> 2;  // < 2^62 < 9e18
-    d.overrides.push_back("sensors.seed=" + std::to_string(s));
+    d.settings.push_back({"sensors.seed", static_cast<long long>(s)});
   }
-  for (const auto& [k, v] : scalars) {
-    if (integer_key[k] && std::isfinite(v))
-      d.overrides.push_back(k + "=" + std::to_string(static_cast<long long>(v)));
+  for (const auto& [k, v] : keys.scalars) {
+    if (keys.integer_key[k] && std::isfinite(v))
+      d.settings.push_back({k, static_cast<long long>(v)});
     else
-      d.overrides.push_back(k + "=" + num(v));  // nan: the case reader refuses it (an invalid draw)
+      d.settings.push_back({k, v});  // nan: the case reader refuses it (an invalid draw)
   }
-  for (const auto& [k, v] : vectors) d.overrides.push_back(k + "=[" + num(v[0]) + ", " + num(v[1]) + ", " + num(v[2]) + "]");
+  for (const auto& [k, v] : keys.vectors) d.settings.push_back({k, v});
+  for (const KeySetting& s : d.settings) d.overrides.push_back(setting_text(s));
   return d;
 }
 

@@ -1,6 +1,8 @@
 #include "tethersim/io/case_reader.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -233,33 +235,11 @@ toml::table parse_toml(const std::string& toml_text, const std::string& origin) 
 /// The case of a parsed TOML table (taken by value: the overrides go into it).
 Case case_of(toml::table root, const std::string& origin, const std::vector<std::string>& overrides);
 
-}  // namespace
-
-Case parse_case(const std::string& toml_text, const std::string& origin,
-                const std::vector<std::string>& overrides) {
-  return case_of(parse_toml(toml_text, origin), origin, overrides);
-}
-
-struct ParsedCase::Impl {
-  toml::table root;
-  std::string origin;
-};
-
-ParsedCase::ParsedCase(const std::string& toml_text, const std::string& origin)
-    : impl_(std::make_shared<const Impl>(Impl{parse_toml(toml_text, origin), origin})) {}
-
-Case ParsedCase::with(const std::vector<std::string>& overrides) const {
-  return case_of(impl_->root, impl_->origin, overrides);
-}
-
-namespace {
-
-Case case_of(toml::table root, const std::string& origin, const std::vector<std::string>& overrides) {
-  const std::string shown = printable(origin);
-  Origins origins(shown);
+/// Applies `overrides` to `root`, recording their origins, then refuses an
+/// unknown section or key: a typo must never fall back to a default.
+void apply_overrides(toml::table& root, const std::string& shown, const std::vector<std::string>& overrides,
+                     Origins& origins) {
   for (const std::string& o : overrides) apply_override(root, o, origins);
-
-  // Unknown sections and keys first: a typo must never fall back to a default.
   const std::vector<std::string> sections = case_sections();
   for (auto&& [sec_key, sec_node] : root) {
     const std::string sec(sec_key.str());
@@ -275,25 +255,162 @@ Case case_of(toml::table root, const std::string& origin, const std::vector<std:
       (void)node;
     }
   }
+}
 
+/// A case with nothing read yet but its name, from its file's.
+Case named_case(const std::string& origin) {
   Case c;
   c.source_path = origin;
   c.name = std::filesystem::path(origin).stem().string();
+  return c;
+}
+
+/// Reads every schema key of `root` into `c` (its default when absent),
+/// converted and range-checked, in schema order; `values`, when given,
+/// receives each key's value (nullopt: absent with no default).
+void read_keys(const toml::table& root, const std::string& shown, const Origins& origins, Case& c,
+               std::vector<std::optional<KeyValue>>* values) {
   for (const KeySpec& spec : case_schema()) {
     const std::string sec = spec.path.substr(0, spec.path.find('.'));
     const std::string leaf = spec.path.substr(spec.path.find('.') + 1);
     const toml::node* n = nullptr;
     if (const toml::table* t = root.get_as<toml::table>(sec)) n = t->get(leaf);
-    if (!n) {
-      if (spec.required()) fail(shown, spec.path, "missing; expected " + spec.expectation());
-      if (spec.default_value) spec.assign(c, *spec.default_value);
-      continue;
+    std::optional<KeyValue> v;
+    if (n) {
+      v = convert(spec, *n, origins.of(spec.path));
+      const std::string err = spec.range_error(*v);
+      if (!err.empty()) fail(origins.of(spec.path), spec.path, err);
+    } else if (spec.required()) {
+      fail(shown, spec.path, "missing; expected " + spec.expectation());
+    } else {
+      v = spec.default_value;
     }
-    const KeyValue v = convert(spec, *n, origins.of(spec.path));
-    const std::string err = spec.range_error(v);
-    if (!err.empty()) fail(origins.of(spec.path), spec.path, err);
-    spec.assign(c, v);
+    if (v) spec.assign(c, *v);
+    if (values) values->push_back(v);
   }
+}
+
+/// Whether `v` holds the alternative a key of `spec`'s kind takes.
+bool same_kind(const KeySpec& spec, const KeyValue& v) {
+  switch (spec.kind) {
+    case KeyKind::Real: return std::holds_alternative<double>(v);
+    case KeyKind::Integer: return std::holds_alternative<long long>(v);
+    case KeyKind::Bool: return std::holds_alternative<bool>(v);
+    case KeyKind::Vector3: return std::holds_alternative<Vec3>(v);
+  }
+  return false;
+}
+
+std::vector<std::string> joined(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+}  // namespace
+
+std::string setting_text(const KeySetting& s) {
+  auto full = [](double x) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.17g", x);
+    return std::string(b);
+  };
+  std::string v;
+  if (const double* d = std::get_if<double>(&s.value)) v = full(*d);
+  else if (const long long* i = std::get_if<long long>(&s.value)) v = std::to_string(*i);
+  else if (const bool* b = std::get_if<bool>(&s.value)) v = *b ? "true" : "false";
+  else {
+    const Vec3& x = std::get<Vec3>(s.value);
+    v = "[" + full(x[0]) + ", " + full(x[1]) + ", " + full(x[2]) + "]";
+  }
+  return s.key + "=" + v;
+}
+
+Case parse_case(const std::string& toml_text, const std::string& origin,
+                const std::vector<std::string>& overrides) {
+  return case_of(parse_toml(toml_text, origin), origin, overrides);
+}
+
+struct ParsedCase::Impl {
+  toml::table root;                ///< the file's table
+  std::string origin;
+  std::vector<std::string> fixed;  ///< overrides applied before every with()'s
+  /// root with `fixed`, read key by key (schema order); empty when that fails.
+  std::vector<std::optional<KeyValue>> values;
+
+  Impl(toml::table r, std::string o, std::vector<std::string> f)
+      : root(std::move(r)), origin(std::move(o)), fixed(std::move(f)) {
+    try {
+      toml::table t = root;
+      Origins origins(printable(origin));
+      apply_overrides(t, printable(origin), fixed, origins);
+      Case c = named_case(origin);
+      read_keys(t, printable(origin), origins, c, &values);
+    } catch (const InputError&) {
+      values.clear();  // with_settings() takes the text path, which gives the message
+    }
+  }
+};
+
+ParsedCase::ParsedCase(const std::string& toml_text, const std::string& origin)
+    : impl_(std::make_shared<const Impl>(parse_toml(toml_text, origin), origin, std::vector<std::string>{})) {}
+
+Case ParsedCase::with(const std::vector<std::string>& overrides) const {
+  return case_of(impl_->root, impl_->origin, joined(impl_->fixed, overrides));
+}
+
+ParsedCase ParsedCase::overridden(const std::vector<std::string>& fixed) const {
+  ParsedCase p = *this;
+  p.impl_ = std::make_shared<const Impl>(impl_->root, impl_->origin, joined(impl_->fixed, fixed));
+  return p;
+}
+
+Case ParsedCase::with_settings(const std::vector<KeySetting>& settings) const {
+  const Impl& m = *impl_;
+  const std::vector<KeySpec>& schema = case_schema();
+  std::vector<const KeySetting*> given(schema.size(), nullptr);
+  bool typed = !m.values.empty();
+  for (const KeySetting& s : settings) {
+    const KeySpec* spec = find_key(s.key);
+    if (!spec || !same_kind(*spec, s.value)) {
+      typed = false;
+      break;
+    }
+    given[static_cast<size_t>(spec - schema.data())] = &s;  // a later setting of a key wins, as a later --set
+  }
+  if (!typed) {
+    std::vector<std::string> texts;
+    for (const KeySetting& s : settings) texts.push_back(setting_text(s));
+    Case c = with(texts);
+    c.toml.clear();
+    return c;
+  }
+  const std::string shown = printable(m.origin);
+  Origins origins(shown);
+  for (const std::string& f : m.fixed) origins.set(override_key(f), f);
+  for (const KeySetting& s : settings) origins.set(s.key, setting_text(s));
+  Case c = named_case(m.origin);
+  for (size_t k = 0; k < schema.size(); ++k) {
+    const KeySpec& spec = schema[k];
+    if (given[k]) {
+      const std::string err = spec.range_error(given[k]->value);
+      if (!err.empty()) fail(origins.of(spec.path), spec.path, err);
+      spec.assign(c, given[k]->value);
+    } else if (m.values[k]) {
+      spec.assign(c, *m.values[k]);
+    }
+  }
+  cross_check(c, origins);
+  return c;
+}
+
+namespace {
+
+Case case_of(toml::table root, const std::string& origin, const std::vector<std::string>& overrides) {
+  const std::string shown = printable(origin);
+  Origins origins(shown);
+  apply_overrides(root, shown, overrides, origins);
+  Case c = named_case(origin);
+  read_keys(root, shown, origins, c, nullptr);
   cross_check(c, origins);
   std::ostringstream text;
   text << root;

@@ -212,6 +212,86 @@ values = [100, 5000000]
   }
 }
 
+TEST(Campaign, TypedDrawsGiveTheCaseAndTheMessageOfTheirTextOverrides) {
+  // sample_case sets a draw's typed values on the arm's base read once; the
+  // text path formats them as --set text and reads the base case's table
+  // again. Dispersed: a Real key that goes out of range (normal masses around
+  // 5 kg, std 10 kg), a vector component, an Integer key (the noise seed), a
+  // choice, and the deployed length up to beyond length_total (a cross-key
+  // check); a grid axis and a variant on top. Both paths must give the same
+  // case (the same run, metric for metric, bit for bit) or the same message.
+  const Campaign c = read_campaign(campaign_file("typed.toml", R"(samples = 12
+seed = 11
+lumped_segments = 3
+set = ["simulation.t_end=0.3", "controller.sample_rate_hz=200", "sensors.tension_noise_std=0.2"]
+[[dispersion]]
+key = "target.mass"
+distribution = "normal"
+mean = 5.0
+std = 10.0
+[[dispersion]]
+key = "target.velocity[1]"
+distribution = "normal"
+mean = 0.0
+std = 0.05
+[[dispersion]]
+key = "sensors.seed"
+distribution = "uniform"
+min = 1
+max = 1000000
+[[dispersion]]
+key = "sensors.delta_v_latency"
+distribution = "choice"
+values = [0.0, 0.01]
+[[dispersion]]
+key = "tether.deployed_length"
+distribution = "uniform"
+min = 5.0
+max = 400.0
+[[grid]]
+key = "tether.damping"
+values = [0.6, 1.2]
+[[variant]]
+name = "paper"
+[[variant]]
+name = "soft"
+set = ["controller.outer_gain=10"]
+)"));
+  int valid = 0, invalid = 0;
+  for (long long i = 0; i < c.total_samples(); ++i)
+    for (const Arm& arm : c.arms) {
+      std::string text_error, typed_error;
+      Case text, typed;
+      try {
+        text = sample_case(c, i, arm, true);
+      } catch (const InputError& e) {
+        text_error = e.what();
+      }
+      try {
+        typed = sample_case(c, i, arm, false);
+      } catch (const InputError& e) {
+        typed_error = e.what();
+      }
+      ASSERT_EQ(text_error, typed_error) << "sample " << i << ", " << arm.name;
+      if (!text_error.empty()) {
+        ++invalid;
+        continue;
+      }
+      ++valid;
+      EXPECT_FALSE(text.toml.empty());
+      EXPECT_TRUE(typed.toml.empty());  // a case to be written asks for its text
+      EXPECT_EQ(typed.model.sensors.seed, text.model.sensors.seed);
+      EXPECT_EQ(typed.model.tether.segments, text.model.tether.segments);
+      const RunResult a = simulate(text), b = simulate(typed);
+      for (const MetricField& f : metric_fields()) {
+        const double x = f.get(a), y = f.get(b);
+        EXPECT_TRUE(std::memcmp(&x, &y, sizeof x) == 0) << "sample " << i << ", " << arm.name << ": " << f.name;
+      }
+    }
+  EXPECT_GT(valid, 10);   // both outcomes are exercised
+  EXPECT_GT(invalid, 10);
+}
+
 TEST(Campaign, BadCampaignFilesAreInputErrorsNamingTheKey) {
   const std::vector<std::pair<std::string, std::string>> bad = {
       {"samples = 0\n", "campaign.samples"},

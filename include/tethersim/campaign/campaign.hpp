@@ -70,6 +70,11 @@ struct Arm {
   TetherModel model = TetherModel::SingleSpring;
   int variant = -1;  ///< index into Campaign::variants, -1 without variants
   std::string name;
+  /// The base case with arm_overrides() applied, read once (ParsedCase::overridden),
+  /// and the overrides it was built from: a draw sets its typed values on it
+  /// while the campaign's arm_overrides() are still these.
+  std::optional<ParsedCase> base;
+  std::vector<std::string> base_overrides;
 };
 
 /// Outcome of one run of a sample (stored as its integer value).
@@ -127,7 +132,8 @@ bool is_campaign_file(const std::string& path);
 struct Draw {
   long long grid_point = 0;
   std::vector<double> inputs;
-  std::vector<std::string> overrides;  ///< "key=value", numbers at full precision
+  std::vector<KeySetting> settings;    ///< the keys it sets, typed
+  std::vector<std::string> overrides;  ///< the same as "key=value" (setting_text)
 };
 Draw draw_sample(const Campaign& c, long long i);
 
@@ -151,6 +157,14 @@ struct SampleResult {
 /// The overrides of arm `a` on sample i, in the order they apply:
 /// [campaign] set, the variant's set, the draw, the model's tether.segments.
 std::vector<std::string> sample_overrides(const Campaign& c, long long i, const Arm& a);
+/// The overrides of arm `a` that every sample shares: sample_overrides()
+/// without the draw (no key of which they set).
+std::vector<std::string> arm_overrides(const Campaign& c, const Arm& a);
+/// The case of arm `a` on sample i: sample_overrides() applied to the base
+/// case, with Case::toml when `with_text` (a case to be written), otherwise
+/// the draw's typed values on the arm's base (ParsedCase::with_settings).
+/// InputError for an invalid draw.
+Case sample_case(const Campaign& c, long long i, const Arm& a, bool with_text);
 
 /// Runs arm a on sample i: builds the case from the draw and classifies
 /// the run. Never throws. `series` keeps the time series when asked.

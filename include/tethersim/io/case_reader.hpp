@@ -7,9 +7,22 @@
 #include <string>
 #include <vector>
 
+#include "tethersim/io/case_schema.hpp"
 #include "tethersim/model.hpp"
 
 namespace tethersim {
+
+/// A typed value of one case key, as a campaign's draw gives it: the same as
+/// `--set KEY=setting_text(...)`, without the text.
+struct KeySetting {
+  std::string key;  ///< "section.key"
+  KeyValue value;   ///< of the key's kind (double for a Real key, long long for an Integer, ...)
+};
+
+/// The "KEY=VALUE" text of a setting as `--set` takes it: numbers at full
+/// precision (%.17g, which reads back to the same double), integers exact,
+/// vectors as "[x, y, z]".
+std::string setting_text(const KeySetting& s);
 
 /// Reads and validates a case file. `overrides` are "KEY=VALUE" strings whose
 /// VALUE is a TOML value ("64", "[-2.0, 0, 0]", "true").
@@ -24,6 +37,18 @@ class ParsedCase {
   /// InputError on a TOML syntax error, as parse_case.
   ParsedCase(const std::string& toml_text, const std::string& origin);
   Case with(const std::vector<std::string>& overrides) const;
+
+  /// This case with `fixed` applied before every later override: the base
+  /// of one campaign arm. Its keys are read and range-checked here, once, so
+  /// that with_settings() only checks the settings and the cross-key rules.
+  ParsedCase overridden(const std::vector<std::string>& fixed) const;
+
+  /// with(texts of `settings`), without formatting, parsing or printing TOML:
+  /// the same case, the same checks and the same messages, except that
+  /// Case::toml is left empty (ask with() for a case that is to be written).
+  /// A setting of the wrong kind or an unknown key, or a base that is not
+  /// valid on its own, takes the text path and gives its message.
+  Case with_settings(const std::vector<KeySetting>& settings) const;
 
  private:
   struct Impl;
