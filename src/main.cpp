@@ -6,6 +6,7 @@
 #include <csignal>
 #include <cerrno>
 #include <cmath>
+#include <functional>
 #include <cstdio>
 #include <exception>
 #include <cstring>
@@ -134,48 +135,31 @@ struct SweepArgs {
   double checkpoint_s = 5.0;
 };
 
-/// `mpi`: this process is one rank of an MPI job; rank 0 alone checks and
-/// writes files and speaks on stderr and stdout.
-int cmd_sweep(const SweepArgs& a, const tethersim::MpiSession* mpi) {
-  using namespace tethersim;
-  const Campaign c = read_campaign(a.campaign, a.samples);
-  const bool worker = mpi && mpi->rank() != 0;
-  SweepOptions opt;
-  opt.output = a.out.empty() ? std::filesystem::path(a.campaign).stem().string() + ".h5" : a.out;
-  if (!worker) {
-    check_output_path(opt.output, {a.campaign, c.case_path});
-    // The checkpoint is written over too: it must be none of the inputs either.
-    check_output_path(opt.output + ".partial", {a.campaign, c.case_path, opt.output});
+/// The sample range of `--range START:END`, checked against the campaign's size.
+void parse_range(const std::string& range, long long total, tethersim::SweepOptions& opt) {
+  using tethersim::InputError;
+  using tethersim::printable;
+  const auto colon = range.find(':');
+  try {
+    size_t p1 = 0, p2 = 0;
+    if (colon == std::string::npos) throw std::invalid_argument("no colon");
+    opt.range_begin = std::stoll(range.substr(0, colon), &p1);
+    opt.range_end = std::stoll(range.substr(colon + 1), &p2);
+    if (p1 != colon || p2 != range.size() - colon - 1) throw std::invalid_argument("trailing text");
+  } catch (const std::exception&) {
+    throw InputError("--range '" + printable(range) + "': expected START:END, e.g. --range 0:100");
   }
-  if (!std::isfinite(a.checkpoint_s))
-    throw InputError("--checkpoint-interval: expected a finite number of seconds in [0, 86400]");
-  if (a.resume && a.force) throw InputError("--resume and --force: choose one (continue the checkpoint, or discard it)");
-  opt.threads = a.threads > 0 ? a.threads : omp_get_max_threads();
-  opt.resume = a.resume;
-  opt.force = a.force;
-  opt.cancel = &g_cancel;
-  opt.checkpoint_interval_s = a.checkpoint_s;
-  if (!a.range.empty()) {
-    const auto colon = a.range.find(':');
-    try {
-      size_t p1 = 0, p2 = 0;
-      if (colon == std::string::npos) throw std::invalid_argument("no colon");
-      opt.range_begin = std::stoll(a.range.substr(0, colon), &p1);
-      opt.range_end = std::stoll(a.range.substr(colon + 1), &p2);
-      if (p1 != colon || p2 != a.range.size() - colon - 1) throw std::invalid_argument("trailing text");
-    } catch (const std::exception&) {
-      throw InputError("--range '" + printable(a.range) + "': expected START:END, e.g. --range 0:100");
-    }
-    if (opt.range_begin < 0 || opt.range_end <= opt.range_begin || opt.range_end > c.total_samples())
-      throw InputError("--range '" + printable(a.range) + "': expected 0 <= START < END <= " +
-                       std::to_string(c.total_samples()) + " samples");
-  }
+  if (opt.range_begin < 0 || opt.range_end <= opt.range_begin || opt.range_end > total)
+    throw InputError("--range '" + printable(range) + "': expected 0 <= START < END <= " + std::to_string(total) +
+                     " samples");
+}
+
+/// The sweep's progress on stderr: a bar redrawn every 0.5 s on a terminal,
+/// a line every 30 s otherwise; the rate counts the samples run now.
+std::function<void(long long, long long, long long, double)> progress_printer() {
   const bool tty = ::isatty(2) == 1;
-  double last = -1e300;
-  long long before = -1;  // samples finished before this process started (a resume)
-  opt.progress = [&](long long done, long long total, long long failures, double el) {
+  return [tty, last = -1e300, before = -1LL](long long done, long long total, long long failures, double el) mutable {
     if (before < 0) before = done - 1;
-    if (a.quiet) return;
     const double every = tty ? 0.5 : 30.0;
     if (el - last < every && done < total) return;
     last = el;
@@ -192,23 +176,12 @@ int cmd_sweep(const SweepArgs& a, const tethersim::MpiSession* mpi) {
                    total, rate, eta, failures);
     }
   };
-  if (worker) {
-    const SweepSummary s = run_sweep_mpi(c, opt, *mpi);
-    return s.peer_error ? s.peer_error : (s.interrupted ? 1 : 0);
-  }
-  const SweepSummary s = mpi ? run_sweep_mpi(c, opt, *mpi) : run_sweep(c, opt);
-  if (s.interrupted) {
-    const std::string why = s.interruption.empty() ? "interrupted" : "interrupted (" + s.interruption + ")";
-    const std::string msg = why + " after " + std::to_string(s.done) + " of " + std::to_string(s.total) +
-                            " samples; the checkpoint '" + printable(opt.output) + ".partial' resumes with --resume" +
-                            (mpi ? " (on any number of ranks)" : "");
-    if (mpi && !s.interruption.empty()) {
-      // A lost rank: MPI_Finalize would wait for it forever.
-      std::cerr << "tethersim: run failed: " << msg << "\n";
-      mpi->abort(1);
-    }
-    throw RunError(msg);
-  }
+}
+
+/// `sweep --json`: the outcome counts with their intervals, per arm, and the variants' comparisons.
+nlohmann::json sweep_json(const SweepArgs& a, const tethersim::Campaign& c, const tethersim::SweepSummary& s,
+                          const tethersim::SweepOptions& opt, const tethersim::MpiSession* mpi) {
+  using namespace tethersim;
   nlohmann::json j;
   j["campaign"] = a.campaign;
   j["output"] = opt.output;
@@ -243,25 +216,74 @@ int cmd_sweep(const SweepArgs& a, const tethersim::MpiSession* mpi) {
       vj["means"][f[k].name] = {{"reference", v.mean_a[k]}, {"variant", v.mean_b[k]}, {"units", f[k].unit}};
     j["variants"][v.name] = vj;
   }
-  if (!a.quiet) {
-    std::fprintf(stderr,
-                 "tethersim sweep: %lld samples (%lld run now) in %.1f s, %.2f samples/s, %d rank(s) x %d threads; "
-                 "wrote %s\n",
-                 s.total, s.run_now, s.wall_time_s, j["samples_per_s"].get<double>(), mpi ? mpi->size() : 1,
-                 opt.threads, printable(opt.output).c_str());
-    for (size_t m = 0; m < c.arms.size(); ++m) {
-      std::fprintf(stderr, "  %-14s", c.arms[m].name.c_str());
-      for (int o = 0; o < kOutcomes; ++o)
-        if (s.counts[m][static_cast<size_t>(o)])
-          std::fprintf(stderr, " %s %lld", outcome_name(static_cast<Outcome>(o)), s.counts[m][static_cast<size_t>(o)]);
-      std::fprintf(stderr, "\n");
-    }
-    for (const VariantComparison& v : s.comparisons)
-      std::fprintf(stderr, "  %s: loss %.3f -> %.3f, difference %+.3f [%+.3f, %+.3f] (95 %%), McNemar p = %.2g, %zu pairs\n",
-                   v.name.c_str(), v.loss.pa, v.loss.pb, v.loss.difference, v.loss.lo, v.loss.hi, v.loss.mcnemar_p,
-                   v.loss.n);
+  return j;
+}
+
+/// The sweep's summary on stderr: rate, outcome counts per arm, the variants' loss differences.
+void print_sweep_summary(const tethersim::Campaign& c, const tethersim::SweepSummary& s,
+                         const tethersim::SweepOptions& opt, const tethersim::MpiSession* mpi) {
+  using namespace tethersim;
+  const double rate = s.wall_time_s > 0.0 ? s.run_now / s.wall_time_s : 0.0;
+  std::fprintf(stderr,
+               "tethersim sweep: %lld samples (%lld run now) in %.1f s, %.2f samples/s, %d rank(s) x %d threads; "
+               "wrote %s\n",
+               s.total, s.run_now, s.wall_time_s, rate, mpi ? mpi->size() : 1,
+               opt.threads, printable(opt.output).c_str());
+  for (size_t m = 0; m < c.arms.size(); ++m) {
+    std::fprintf(stderr, "  %-14s", c.arms[m].name.c_str());
+    for (int o = 0; o < kOutcomes; ++o)
+      if (s.counts[m][static_cast<size_t>(o)])
+        std::fprintf(stderr, " %s %lld", outcome_name(static_cast<Outcome>(o)), s.counts[m][static_cast<size_t>(o)]);
+    std::fprintf(stderr, "\n");
   }
-  if (a.json) emit(j.dump(2) + "\n");
+  for (const VariantComparison& v : s.comparisons)
+    std::fprintf(stderr, "  %s: loss %.3f -> %.3f, difference %+.3f [%+.3f, %+.3f] (95 %%), McNemar p = %.2g, %zu pairs\n",
+                 v.name.c_str(), v.loss.pa, v.loss.pb, v.loss.difference, v.loss.lo, v.loss.hi, v.loss.mcnemar_p,
+                 v.loss.n);
+}
+
+/// `mpi`: this process is one rank of an MPI job; rank 0 alone checks and
+/// writes files and speaks on stderr and stdout.
+int cmd_sweep(const SweepArgs& a, const tethersim::MpiSession* mpi) {
+  using namespace tethersim;
+  const Campaign c = read_campaign(a.campaign, a.samples);
+  const bool worker = mpi && mpi->rank() != 0;
+  SweepOptions opt;
+  opt.output = a.out.empty() ? std::filesystem::path(a.campaign).stem().string() + ".h5" : a.out;
+  if (!worker) {
+    check_output_path(opt.output, {a.campaign, c.case_path});
+    // The checkpoint is written over too: it must be none of the inputs either.
+    check_output_path(opt.output + ".partial", {a.campaign, c.case_path, opt.output});
+  }
+  if (!std::isfinite(a.checkpoint_s))
+    throw InputError("--checkpoint-interval: expected a finite number of seconds in [0, 86400]");
+  if (a.resume && a.force) throw InputError("--resume and --force: choose one (continue the checkpoint, or discard it)");
+  opt.threads = a.threads > 0 ? a.threads : omp_get_max_threads();
+  opt.resume = a.resume;
+  opt.force = a.force;
+  opt.cancel = &g_cancel;
+  opt.checkpoint_interval_s = a.checkpoint_s;
+  if (!a.range.empty()) parse_range(a.range, c.total_samples(), opt);
+  if (!a.quiet) opt.progress = progress_printer();
+  if (worker) {
+    const SweepSummary s = run_sweep_mpi(c, opt, *mpi);
+    return s.peer_error ? s.peer_error : (s.interrupted ? 1 : 0);
+  }
+  const SweepSummary s = mpi ? run_sweep_mpi(c, opt, *mpi) : run_sweep(c, opt);
+  if (s.interrupted) {
+    const std::string why = s.interruption.empty() ? "interrupted" : "interrupted (" + s.interruption + ")";
+    const std::string msg = why + " after " + std::to_string(s.done) + " of " + std::to_string(s.total) +
+                            " samples; the checkpoint '" + printable(opt.output) + ".partial' resumes with --resume" +
+                            (mpi ? " (on any number of ranks)" : "");
+    if (mpi && !s.interruption.empty()) {
+      // A lost rank: MPI_Finalize would wait for it forever.
+      std::cerr << "tethersim: run failed: " << msg << "\n";
+      mpi->abort(1);
+    }
+    throw RunError(msg);
+  }
+  if (!a.quiet) print_sweep_summary(c, s, opt, mpi);
+  if (a.json) emit(sweep_json(a, c, s, opt, mpi).dump(2) + "\n");
   return 0;
 }
 
@@ -354,91 +376,95 @@ static int exit_status_of(std::exception_ptr p, int rank = 0) {
   return 1;
 }
 
-int main(int argc, char** argv) {
-  // From the start: an interrupt ends a run with exit 1 and no output file.
-  // A closed terminal (SIGHUP) is an interrupt too.
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
-  std::signal(SIGHUP, on_signal);
-  tethersim::prepare_hdf5();
-  tethersim::process_umask();  // read once, before anything could run in threads
-  CLI::App app{"tethersim: anti-impact tension control of a space-tethered combination"};
-  app.require_subcommand(1);
-  app.set_version_flag("--version", tethersim::version());
-  app.footer(
-      "Exit status: 0 ok (a collision or a rupture is a result, not a failure); 2 bad input (the message names the "
-      "file or flag, the key and what was expected); 1 run failure (solver, I/O, step or wall-time budget, "
-      "interrupt).\nCase keys: tethersim keys. Examples of cases and campaigns: the cases folder "
-      "(/usr/share/tethersim/cases when installed).");
+namespace {
 
+/// Every command's arguments, as the command line gives them.
+struct Args {
   std::string case_path, out;
   std::vector<std::string> sets;
-  bool json = false;
-
-  auto* run = app.add_subcommand("run", "simulate a case; write HDF5 with -o");
-  run->add_option("case", case_path, "case file (TOML)")->required();
-  auto* run_out = run->add_option("-o,--output", out, "HDF5 run file to write");
-  run->add_option("--set", sets, "override a case key: KEY=VALUE (TOML value)")->take_all();
-  run->add_flag("--json", json, "print the run summary as one JSON object on stdout");
-  bool run_xdmf = false;
-  run->add_flag("--xdmf", run_xdmf, "also write RUN.xdmf beside the run file, for ParaView (tether.segments > 1)");
-
+  bool json = false, run_xdmf = false;
   std::string xdmf_in, xdmf_out;
   int xdmf_stride = 1;
-  auto* xdmf = app.add_subcommand("xdmf", "write the XDMF sidecar of a run file, for ParaView (no copy of the data)");
-  xdmf->add_option("run", xdmf_in, "run file (HDF5, tether.segments > 1)")->required();
-  xdmf->add_option("-o,--output", xdmf_out, "XDMF file (default: RUN.xdmf beside the run file)");
-  xdmf->add_option("--stride", xdmf_stride, "every K-th stored sample (default 1)")->check(CLI::Range(1, 1000000));
-
-  auto* lin = app.add_subcommand("linearize", "linearised model, controllability, observability, W(s) (paper §3)");
-  lin->add_option("case", case_path, "case file (TOML)")->required();
-  auto* lin_out = lin->add_option("-o,--output", out, "HDF5 file for the Bode data of W(s)");
-  lin->add_option("--set", sets, "override a case key: KEY=VALUE")->take_all();
-  lin->add_flag("--json", json, "print the analysis as one JSON object on stdout");
-
-  auto* check = app.add_subcommand("check", "validate a case, run nothing");
-  check->add_option("case", case_path, "case or campaign file (TOML), or a sweep's checkpoint OUT.h5.partial")->required();
-  check->add_option("--set", sets, "override a case key: KEY=VALUE")->take_all();
-  check->add_flag("--json", json, "print {\"valid\": true} on success");
-
-  auto* keys = app.add_subcommand("keys", "print the case-key reference as a Markdown table");
-
   std::vector<std::string> shards;
   std::string merge_out;
   bool merge_quiet = false;
-  auto* merge = app.add_subcommand("merge", "join sweep --range shards of one campaign into one campaign file");
-  merge->add_option("shards", shards, "shard files (any order)")->required();
-  merge->add_option("-o,--output", merge_out, "campaign HDF5 file to write")->required();
-  merge->add_flag("--quiet", merge_quiet, "no summary on stderr");
-  merge->add_flag("--json", json, "print a JSON summary on stdout");
-
   SweepArgs sw;
-  auto* sweep = app.add_subcommand("sweep", "run a Monte Carlo / grid campaign over OpenMP threads (and MPI ranks under mpirun, MPI build) into HDF5");
-  sweep->add_option("campaign", sw.campaign, "campaign file (TOML)")->required();
-  auto* sweep_out = sweep->add_option("-o,--output", sw.out, "campaign HDF5 file (default: CAMPAIGN stem .h5)");
-  sweep->add_option("--samples", sw.samples, "Monte Carlo repeats per grid point (replaces [campaign] samples)")
-      ->check(CLI::Range(1LL, 10000000LL));
-  sweep->add_option("--threads", sw.threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 1024));
-  sweep->add_flag("--resume", sw.resume, "continue from OUT.h5.partial without redoing finished samples");
-  sweep->add_flag("--force", sw.force, "start anew over an existing checkpoint OUT.h5.partial, discarding it");
-  sweep->add_flag("--quiet", sw.quiet, "no progress or summary on stderr");
-  sweep->add_flag("--json", sw.json, "print outcome counts and probabilities as one JSON object on stdout");
-  sweep->add_option("--range", sw.range, "run samples START:END only (a shard)");
-  sweep->add_option("--checkpoint-interval", sw.checkpoint_s,
-                    "seconds between syncs of the checkpoint OUT.h5.partial to disk; every finished sample is "
-                    "appended to it at once (default 5)")
-      ->check(CLI::Range(0.0, 86400.0));
+};
 
-  // Help and the version on a stdout that cannot take them (a full disk,
-  // /dev/full, a closed pipe) fail, as every other output does.
-  auto printed = [](int code) {
-    std::cout.flush();
-    if (!std::cout || std::fflush(stdout) != 0 || std::ferror(stdout)) {
-      std::cerr << "tethersim: cannot write to standard output: " << std::strerror(errno) << "\n";
-      return 1;
-    }
-    return code;
-  };
+/// The subcommands, and the -o options whose presence with an empty path is an error.
+struct Commands {
+  CLI::App *run = nullptr, *xdmf = nullptr, *lin = nullptr, *check = nullptr, *keys = nullptr, *merge = nullptr,
+           *sweep = nullptr;
+  CLI::Option *run_out = nullptr, *lin_out = nullptr, *sweep_out = nullptr;
+};
+
+/// run, xdmf, linearize, check and keys: the commands on one case.
+void add_case_commands(CLI::App& app, Args& a, Commands& k) {
+  k.run = app.add_subcommand("run", "simulate a case; write HDF5 with -o");
+  k.run->add_option("case", a.case_path, "case file (TOML)")->required();
+  k.run_out = k.run->add_option("-o,--output", a.out, "HDF5 run file to write");
+  k.run->add_option("--set", a.sets, "override a case key: KEY=VALUE (TOML value)")->take_all();
+  k.run->add_flag("--json", a.json, "print the run summary as one JSON object on stdout");
+  k.run->add_flag("--xdmf", a.run_xdmf, "also write RUN.xdmf beside the run file, for ParaView (tether.segments > 1)");
+
+  k.xdmf = app.add_subcommand("xdmf", "write the XDMF sidecar of a run file, for ParaView (no copy of the data)");
+  k.xdmf->add_option("run", a.xdmf_in, "run file (HDF5, tether.segments > 1)")->required();
+  k.xdmf->add_option("-o,--output", a.xdmf_out, "XDMF file (default: RUN.xdmf beside the run file)");
+  k.xdmf->add_option("--stride", a.xdmf_stride, "every K-th stored sample (default 1)")->check(CLI::Range(1, 1000000));
+
+  k.lin = app.add_subcommand("linearize", "linearised model, controllability, observability, W(s) (paper §3)");
+  k.lin->add_option("case", a.case_path, "case file (TOML)")->required();
+  k.lin_out = k.lin->add_option("-o,--output", a.out, "HDF5 file for the Bode data of W(s)");
+  k.lin->add_option("--set", a.sets, "override a case key: KEY=VALUE")->take_all();
+  k.lin->add_flag("--json", a.json, "print the analysis as one JSON object on stdout");
+
+  k.check = app.add_subcommand("check", "validate a case, run nothing");
+  k.check->add_option("case", a.case_path, "case or campaign file (TOML), or a sweep's checkpoint OUT.h5.partial")->required();
+  k.check->add_option("--set", a.sets, "override a case key: KEY=VALUE")->take_all();
+  k.check->add_flag("--json", a.json, "print {\"valid\": true} on success");
+
+  k.keys = app.add_subcommand("keys", "print the case-key reference as a Markdown table");
+}
+
+/// merge and sweep: the commands on a campaign.
+void add_campaign_commands(CLI::App& app, Args& a, Commands& k) {
+  k.merge = app.add_subcommand("merge", "join sweep --range shards of one campaign into one campaign file");
+  k.merge->add_option("shards", a.shards, "shard files (any order)")->required();
+  k.merge->add_option("-o,--output", a.merge_out, "campaign HDF5 file to write")->required();
+  k.merge->add_flag("--quiet", a.merge_quiet, "no summary on stderr");
+  k.merge->add_flag("--json", a.json, "print a JSON summary on stdout");
+
+  k.sweep = app.add_subcommand("sweep", "run a Monte Carlo / grid campaign over OpenMP threads (and MPI ranks under mpirun, MPI build) into HDF5");
+  k.sweep->add_option("campaign", a.sw.campaign, "campaign file (TOML)")->required();
+  k.sweep_out = k.sweep->add_option("-o,--output", a.sw.out, "campaign HDF5 file (default: CAMPAIGN stem .h5)");
+  k.sweep->add_option("--samples", a.sw.samples, "Monte Carlo repeats per grid point (replaces [campaign] samples)")
+      ->check(CLI::Range(1LL, 10000000LL));
+  k.sweep->add_option("--threads", a.sw.threads, "OpenMP threads (default: all cores)")->check(CLI::Range(1, 1024));
+  k.sweep->add_flag("--resume", a.sw.resume, "continue from OUT.h5.partial without redoing finished samples");
+  k.sweep->add_flag("--force", a.sw.force, "start anew over an existing checkpoint OUT.h5.partial, discarding it");
+  k.sweep->add_flag("--quiet", a.sw.quiet, "no progress or summary on stderr");
+  k.sweep->add_flag("--json", a.sw.json, "print outcome counts and probabilities as one JSON object on stdout");
+  k.sweep->add_option("--range", a.sw.range, "run samples START:END only (a shard)");
+  k.sweep->add_option("--checkpoint-interval", a.sw.checkpoint_s,
+                      "seconds between syncs of the checkpoint OUT.h5.partial to disk; every finished sample is "
+                      "appended to it at once (default 5)")
+      ->check(CLI::Range(0.0, 86400.0));
+}
+
+/// Help and the version on a stdout that cannot take them (a full disk,
+/// /dev/full, a closed pipe) fail, as every other output does.
+int printed(int code) {
+  std::cout.flush();
+  if (!std::cout || std::fflush(stdout) != 0 || std::ferror(stdout)) {
+    std::cerr << "tethersim: cannot write to standard output: " << std::strerror(errno) << "\n";
+    return 1;
+  }
+  return code;
+}
+
+/// Parses the command line; the exit status when that ends the process
+/// (help, the version, an unknown command, a bad option).
+std::optional<int> parse_command_line(CLI::App& app, int argc, char** argv) {
   if (argc > 1 && argv[1][0] != '-') {
     const std::string word = argv[1];
     bool known = false;
@@ -463,57 +489,93 @@ int main(int argc, char** argv) {
     std::cerr << "tethersim: " << tethersim::printable(e.what(), 2000) << "\n(see tethersim --help)\n";
     return 2;
   }
+  return std::nullopt;
+}
+
+int cmd_xdmf(const Args& a) {
+  const std::string target = a.xdmf_out.empty() ? xdmf_beside(a.xdmf_in) : a.xdmf_out;
+  tethersim::check_input_regular_file(a.xdmf_in, "run file");
+  tethersim::check_output_path(target, {a.xdmf_in});
+  tethersim::write_xdmf(a.xdmf_in, target, a.xdmf_stride, &g_cancel);
+  std::cerr << "tethersim: wrote " << tethersim::printable(target) << " (open it in ParaView)\n";
+  return 0;
+}
+
+/// sweep, alone or as one rank of an MPI job.
+int launch_sweep(const SweepArgs& sw, int* argc, char*** argv) {
+  const tethersim::LaunchedAs job = tethersim::launched_as();
+  if (job.size == 1) return cmd_sweep(sw, nullptr);
+  if (!tethersim::mpi_built()) {
+    // Every copy would run the whole campaign into the same file.
+    if (job.rank == 0)
+      std::cerr << "tethersim: error: started as " << job.size << " MPI ranks, but this tethersim was built "
+                << "without MPI; rebuild with cmake -DTETHERSIM_MPI=ON, or split the campaign with "
+                << "sweep --range and merge\n";
+    return 2;
+  }
+  const tethersim::MpiSession mpi(argc, argv);
+  int code = 0;
   try {
-    if ((run_out->count() > 0 || lin_out->count() > 0) && out.empty())
-      throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
-    if (sweep_out->count() > 0 && sw.out.empty())
-      throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
-    if (*run) return cmd_run(case_path, sets, out, json, run_xdmf);
-    if (*xdmf) {
-      const std::string target = xdmf_out.empty() ? xdmf_beside(xdmf_in) : xdmf_out;
-      tethersim::check_input_regular_file(xdmf_in, "run file");
-      tethersim::check_output_path(target, {xdmf_in});
-      tethersim::write_xdmf(xdmf_in, target, xdmf_stride, &g_cancel);
-      std::cerr << "tethersim: wrote " << tethersim::printable(target) << " (open it in ParaView)\n";
-      return 0;
+    code = cmd_sweep(sw, &mpi);
+  } catch (...) {
+    code = exit_status_of(std::current_exception(), mpi.rank());
+  }
+  if (code != 0) {
+    try {
+      mpi.release_peers(code);
+    } catch (const std::exception&) {
+      mpi.abort(code);
     }
-    if (*check) return cmd_check(case_path, sets, json);
-    if (*sweep) {
-      const tethersim::LaunchedAs job = tethersim::launched_as();
-      if (job.size == 1) return cmd_sweep(sw, nullptr);
-      if (!tethersim::mpi_built()) {
-        // Every copy would run the whole campaign into the same file.
-        if (job.rank == 0)
-          std::cerr << "tethersim: error: started as " << job.size << " MPI ranks, but this tethersim was built "
-                    << "without MPI; rebuild with cmake -DTETHERSIM_MPI=ON, or split the campaign with "
-                    << "sweep --range and merge\n";
-        return 2;
-      }
-      const tethersim::MpiSession mpi(&argc, &argv);
-      int code = 0;
-      try {
-        code = cmd_sweep(sw, &mpi);
-      } catch (...) {
-        code = exit_status_of(std::current_exception(), mpi.rank());
-      }
-      if (code != 0) {
-        try {
-          mpi.release_peers(code);
-        } catch (const std::exception&) {
-          mpi.abort(code);
-        }
-        if (mpi.failed()) mpi.abort(code);  // a lost peer: MPI_Finalize would wait for it
-      }
-      return code;
-    }
-    if (*merge) return cmd_merge(shards, merge_out, merge_quiet, json);
-    if (*lin) return cmd_linearize(case_path, sets, out, json);
-    if (*keys) {
-      emit(tethersim::schema_markdown());
-      return 0;
-    }
+    if (mpi.failed()) mpi.abort(code);  // a lost peer: MPI_Finalize would wait for it
+  }
+  return code;
+}
+
+/// The parsed command, run.
+int dispatch(const Commands& k, const Args& a, int* argc, char*** argv) {
+  if ((k.run_out->count() > 0 || k.lin_out->count() > 0) && a.out.empty())
+    throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
+  if (k.sweep_out->count() > 0 && a.sw.out.empty())
+    throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
+  if (*k.run) return cmd_run(a.case_path, a.sets, a.out, a.json, a.run_xdmf);
+  if (*k.xdmf) return cmd_xdmf(a);
+  if (*k.check) return cmd_check(a.case_path, a.sets, a.json);
+  if (*k.sweep) return launch_sweep(a.sw, argc, argv);
+  if (*k.merge) return cmd_merge(a.shards, a.merge_out, a.merge_quiet, a.json);
+  if (*k.lin) return cmd_linearize(a.case_path, a.sets, a.out, a.json);
+  if (*k.keys) {
+    emit(tethersim::schema_markdown());
+    return 0;
+  }
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // From the start: an interrupt ends a run with exit 1 and no output file.
+  // A closed terminal (SIGHUP) is an interrupt too.
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  std::signal(SIGHUP, on_signal);
+  tethersim::prepare_hdf5();
+  tethersim::process_umask();  // read once, before anything could run in threads
+  CLI::App app{"tethersim: anti-impact tension control of a space-tethered combination"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", tethersim::version());
+  app.footer(
+      "Exit status: 0 ok (a collision or a rupture is a result, not a failure); 2 bad input (the message names the "
+      "file or flag, the key and what was expected); 1 run failure (solver, I/O, step or wall-time budget, "
+      "interrupt).\nCase keys: tethersim keys. Examples of cases and campaigns: the cases folder "
+      "(/usr/share/tethersim/cases when installed).");
+  Args a;
+  Commands k;
+  add_case_commands(app, a, k);
+  add_campaign_commands(app, a, k);
+  if (const std::optional<int> code = parse_command_line(app, argc, argv)) return *code;
+  try {
+    return dispatch(k, a, &argc, &argv);
   } catch (...) {
     return exit_status_of(std::current_exception());
   }
-  return 2;
 }
