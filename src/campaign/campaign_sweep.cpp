@@ -248,38 +248,26 @@ namespace {
 
 /// Statistics from the columns of /samples, read back one or two at a time
 /// (memory: a few columns of the range and a bit a sample per arm, never every row).
-void write_statistics(hid_t file, const Campaign& c, const Progress& p, const std::vector<VariantComparison>& comps,
-                      const std::atomic<bool>* cancel) {
-  const auto& fields = metric_fields();
-  const size_t n = p.size();
-  Handle st = group(file, "statistics");
-  auto column_ints = [&](const std::string& path) {
-    std::vector<long long> v(n);
-    read_slab(file, path, H5T_NATIVE_LLONG, 0, n, v.data());
-    return v;
-  };
-  auto column = [&](const std::string& path) {
-    std::vector<double> v(n);
-    read_slab(file, path, H5T_NATIVE_DOUBLE, 0, n, v.data());
-    return v;
-  };
-  // A metric of the runs that reached their end; NaN elsewhere.
-  // Which runs of each arm reached their end, read once (a bit a sample and arm).
-  std::vector<std::vector<bool>> ended(c.arms.size());
-  for (size_t m = 0; m < c.arms.size(); ++m) {
-    const std::vector<long long> status = column_ints("samples/" + c.arms[m].name + "/status");
-    ended[m].resize(n);
-    for (size_t i = 0; i < n; ++i) ended[m][i] = status[i] == static_cast<long long>(RunStatus::Ok);
+/// The statistics group of a campaign file, from its sample columns: the
+/// metrics of the runs that reached their end (NaN elsewhere), per arm.
+class StatisticsWriter {
+ public:
+  StatisticsWriter(hid_t file, const Campaign& c, size_t n, const std::atomic<bool>* cancel)
+      : file_(file), c_(c), n_(n), cancel_(cancel), ended_(c.arms.size()) {
+    // Which runs of each arm reached their end, read once (a bit a sample and arm).
+    for (size_t m = 0; m < c.arms.size(); ++m) {
+      const std::vector<long long> status = column_ints("samples/" + c.arms[m].name + "/status");
+      ended_[m].resize(n);
+      for (size_t i = 0; i < n; ++i) ended_[m][i] = status[i] == static_cast<long long>(RunStatus::Ok);
+    }
   }
-  auto metric = [&](size_t m, size_t k) {
-    interrupted_check(cancel);
-    std::vector<double> v = column("samples/" + c.arms[m].name + "/" + fields[k].name);
-    for (size_t i = 0; i < n; ++i)
-      if (!ended[m][i]) v[i] = kNaN;
-    return v;
-  };
-  for (size_t m = 0; m < c.arms.size(); ++m) {
-    Handle mg = group(st.get(), c.arms[m].name.c_str());
+
+  /// Summaries of every metric of arm m, its outcome probabilities and its loss.
+  void write_arm(hid_t st, size_t m, const std::vector<long long>& counts) const {
+    const auto& fields = metric_fields();
+    const Campaign& c = c_;
+    const size_t n = n_;
+    Handle mg = group(st, c.arms[m].name.c_str());
     for (size_t k = 0; k < fields.size(); ++k) {
       const Summary s = summarize(metric(m, k));
       Handle g = group(mg.get(), fields[k].name);
@@ -289,7 +277,6 @@ void write_statistics(hid_t file, const Campaign& c, const Progress& p, const st
         number_attribute(g.get(), name, v);
       string_attribute(g.get(), "units", fields[k].unit);
     }
-    const std::vector<long long>& counts = p.counts[m];
     std::vector<double> table;
     for (int o = 0; o < kOutcomes; ++o) {
       const Interval w = wilson(static_cast<size_t>(counts[static_cast<size_t>(o)]), n);
@@ -306,8 +293,11 @@ void write_statistics(hid_t file, const Campaign& c, const Progress& p, const st
     string_attribute(ls.get(), "definition", kLossDefinition);
     number_attribute(ls.get(), "runs", runs_ended(counts));
   }
-  if (c.variants.size() >= 2) {
-    Handle vg = group(st.get(), "variants");
+
+  /// Each variant against the first: the loss difference and the metrics' means over the pairs.
+  void write_variants(hid_t st, const std::vector<VariantComparison>& comps) const {
+    const auto& fields = metric_fields();
+    Handle vg = group(st, "variants");
     string_attribute(vg.get(), "definition",
                      "each variant against the first on the samples where both runs reached their end (status 0): "
                      "loss = slack_after_capture, collision or rupture; difference = variant - reference, 95 % "
@@ -332,12 +322,13 @@ void write_statistics(hid_t file, const Campaign& c, const Progress& p, const st
       }
     }
   }
-  // Paired differences lumped - single_spring on the same draws.
-  const auto ss = std::find(c.models.begin(), c.models.end(), TetherModel::SingleSpring);
-  const auto lu = std::find(c.models.begin(), c.models.end(), TetherModel::Lumped);
-  if (ss != c.models.end() && lu != c.models.end()) {
-    const size_t a = static_cast<size_t>(ss - c.models.begin()), b = static_cast<size_t>(lu - c.models.begin());
-    Handle pg = group(st.get(), "paired");
+
+  /// Paired differences lumped - single_spring on the same draws (arms a and b).
+  void write_paired(hid_t st, size_t a, size_t b) const {
+    const auto& fields = metric_fields();
+    const Campaign& c = c_;
+    const size_t n = n_;
+    Handle pg = group(st, "paired");
     size_t disagree = 0;
     {
       const std::vector<long long> oa = column_ints("samples/" + c.arms[a].name + "/outcome");
@@ -361,10 +352,12 @@ void write_statistics(hid_t file, const Campaign& c, const Progress& p, const st
       string_attribute(g.get(), "units", fields[k].unit);
     }
   }
-  // Spearman rank correlation of every input with every metric.
-  const std::vector<std::string> names = c.input_names();
-  if (!names.empty()) {
-    Handle sg = group(st.get(), "sensitivity");
+
+  /// Spearman rank correlation of every input with every metric, per arm.
+  void write_sensitivity(hid_t st, const std::vector<std::string>& names) const {
+    const auto& fields = metric_fields();
+    const Campaign& c = c_;
+    Handle sg = group(st, "sensitivity");
     string_attribute(sg.get(), "inputs", comma_list(names, [](const std::string& x) { return x; }));
     string_attribute(sg.get(), "metrics", comma_list(fields, [](const MetricField& f) { return f.name; }));
     for (size_t m = 0; m < c.arms.size(); ++m) {
@@ -378,6 +371,47 @@ void write_statistics(hid_t file, const Campaign& c, const Progress& p, const st
               "Spearman rank correlation, rows: inputs, columns: metrics");
     }
   }
+
+ private:
+  std::vector<long long> column_ints(const std::string& path) const {
+    std::vector<long long> v(n_);
+    read_slab(file_, path, H5T_NATIVE_LLONG, 0, n_, v.data());
+    return v;
+  }
+  std::vector<double> column(const std::string& path) const {
+    std::vector<double> v(n_);
+    read_slab(file_, path, H5T_NATIVE_DOUBLE, 0, n_, v.data());
+    return v;
+  }
+  /// Metric k of arm m for the runs that reached their end; NaN elsewhere.
+  std::vector<double> metric(size_t m, size_t k) const {
+    interrupted_check(cancel_);
+    std::vector<double> v = column("samples/" + c_.arms[m].name + "/" + metric_fields()[k].name);
+    for (size_t i = 0; i < n_; ++i)
+      if (!ended_[m][i]) v[i] = kNaN;
+    return v;
+  }
+
+  hid_t file_;
+  const Campaign& c_;
+  size_t n_;
+  const std::atomic<bool>* cancel_;
+  std::vector<std::vector<bool>> ended_;
+};
+
+void write_statistics(hid_t file, const Campaign& c, const Progress& p, const std::vector<VariantComparison>& comps,
+                      const std::atomic<bool>* cancel) {
+  const StatisticsWriter w(file, c, p.size(), cancel);
+  Handle st = group(file, "statistics");
+  for (size_t m = 0; m < c.arms.size(); ++m) w.write_arm(st.get(), m, p.counts[m]);
+  if (c.variants.size() >= 2) w.write_variants(st.get(), comps);
+  // Paired differences lumped - single_spring on the same draws.
+  const auto ss = std::find(c.models.begin(), c.models.end(), TetherModel::SingleSpring);
+  const auto lu = std::find(c.models.begin(), c.models.end(), TetherModel::Lumped);
+  if (ss != c.models.end() && lu != c.models.end())
+    w.write_paired(st.get(), static_cast<size_t>(ss - c.models.begin()), static_cast<size_t>(lu - c.models.begin()));
+  const std::vector<std::string> names = c.input_names();
+  if (!names.empty()) w.write_sensitivity(st.get(), names);
 }
 
 /// Column buffers of one slab of samples, as the campaign file stores them.
@@ -387,12 +421,111 @@ struct Slab {
   std::vector<std::vector<long long>> status, outcome;   ///< [arm][k]
   std::vector<std::vector<char>> message;                ///< [arm] fixed-width bytes
   std::vector<std::vector<std::vector<double>>> metric;  ///< [arm][field][k]
+
+  /// Room for `cnt` rows of `inputs` inputs, and per arm its message width and `fields` metrics.
+  void reset(size_t cnt, size_t n_inputs, const std::vector<size_t>& message_width, size_t fields) {
+    const size_t arms = message_width.size();
+    index.assign(cnt, 0);
+    done.assign(cnt, 1);
+    grid_point.assign(cnt, 0);
+    inputs.assign(n_inputs, std::vector<double>(cnt));
+    status.assign(arms, std::vector<long long>(cnt));
+    outcome.assign(arms, std::vector<long long>(cnt));
+    message.resize(arms);
+    for (size_t m = 0; m < arms; ++m) message[m].assign(cnt * message_width[m], '\0');
+    metric.assign(arms, std::vector<std::vector<double>>(fields, std::vector<double>(cnt)));
+  }
+  /// Row k from a journal record.
+  void fill(size_t k, const CheckpointRow& r, const std::vector<size_t>& message_width) {
+    index[k] = r.index;
+    grid_point[k] = r.grid_point;
+    for (size_t q = 0; q < inputs.size(); ++q) inputs[q][k] = r.inputs[q];
+    for (size_t m = 0; m < status.size(); ++m) {
+      const SampleResult& a = r.arms[m];
+      status[m][k] = static_cast<long long>(a.status);
+      outcome[m][k] = static_cast<long long>(a.outcome);
+      std::memcpy(message[m].data() + k * message_width[m], a.message.data(),
+                  std::min(a.message.size(), message_width[m]));
+      for (size_t q = 0; q < metric[m].size(); ++q) metric[m][q][k] = a.metrics[q];
+    }
+  }
 };
 
 /// Paired loss and means of one variant comparison, summed in sample order.
 struct VariantSums {
   std::vector<unsigned char> la, lb;
   std::vector<double> sa, sb, count;
+
+  explicit VariantSums(size_t fields) : sa(fields, 0.0), sb(fields, 0.0), count(fields, 0.0) {}
+  /// One sample's pair of runs, when both reached their end.
+  void add(const SampleResult& a, const SampleResult& b) {
+    if (a.status != RunStatus::Ok || b.status != RunStatus::Ok) return;
+    la.push_back(capture_lost(a.outcome));
+    lb.push_back(capture_lost(b.outcome));
+    for (size_t q = 0; q < sa.size(); ++q)
+      if (std::isfinite(a.metrics[q]) && std::isfinite(b.metrics[q])) {
+        sa[q] += a.metrics[q];
+        sb[q] += b.metrics[q];
+        count[q] += 1.0;
+      }
+  }
+  /// The comparison's loss difference and means from the sums.
+  void into(VariantComparison& v) const {
+    v.loss = paired_proportions(la, lb);
+    for (size_t q = 0; q < sa.size(); ++q) {
+      v.mean_a.push_back(count[q] > 0 ? sa[q] / count[q] : kNaN);
+      v.mean_b.push_back(count[q] > 0 ? sb[q] / count[q] : kNaN);
+    }
+  }
+};
+
+/// The /samples datasets of a campaign file, written a slab at a time.
+class SampleDatasets {
+ public:
+  SampleDatasets(hid_t sg, const Campaign& c, const Progress& p) {
+    const auto& fields = metric_fields();
+    const hsize_t n = p.size();
+    const std::string status_units = "0 ok, 1 invalid input, 2 solver failure, 3 budget exceeded";
+    index_.emplace(sg, "index", H5T_NATIVE_LLONG, n, "-");
+    done_.emplace(sg, "done", H5T_NATIVE_LLONG, n, "1: finished");
+    if (!c.grid.empty()) grid_.emplace(sg, "grid_point", H5T_NATIVE_LLONG, n, "-");
+    {
+      Handle in = group(sg, "inputs");
+      for (const std::string& name : c.input_names()) {
+        const KeySpec* spec = find_key(name.substr(0, name.find('[')));
+        input_.emplace_back(in.get(), name.c_str(), H5T_NATIVE_DOUBLE, n, spec ? spec->unit : "-");
+      }
+    }
+    metric_.resize(c.arms.size());
+    for (size_t m = 0; m < c.arms.size(); ++m) {
+      Handle mg = group(sg, c.arms[m].name.c_str());
+      status_.emplace_back(mg.get(), "status", H5T_NATIVE_LLONG, n, status_units);
+      message_types_.push_back(string_type(p.message_width[m]));
+      message_.emplace_back(mg.get(), "message", message_types_.back().get(), n, "");
+      outcome_.emplace_back(mg.get(), "outcome", H5T_NATIVE_LLONG, n, "-");
+      string_attribute(outcome_.back().get(), "names", outcome_names());
+      for (const MetricField& f : fields) metric_[m].emplace_back(mg.get(), f.name, H5T_NATIVE_DOUBLE, n, f.unit);
+    }
+  }
+
+  void write(hsize_t s0, hsize_t cnt, const Slab& b) {
+    index_->write(s0, cnt, b.index.data());
+    done_->write(s0, cnt, b.done.data());
+    if (grid_) grid_->write(s0, cnt, b.grid_point.data());
+    for (size_t q = 0; q < input_.size(); ++q) input_[q].write(s0, cnt, b.inputs[q].data());
+    for (size_t m = 0; m < status_.size(); ++m) {
+      status_[m].write(s0, cnt, b.status[m].data());
+      message_[m].write(s0, cnt, b.message[m].data());
+      outcome_[m].write(s0, cnt, b.outcome[m].data());
+      for (size_t q = 0; q < metric_[m].size(); ++q) metric_[m][q].write(s0, cnt, b.metric[m][q].data());
+    }
+  }
+
+ private:
+  std::optional<SlabDataset> index_, done_, grid_;
+  std::vector<SlabDataset> input_, status_, message_, outcome_;
+  std::vector<std::vector<SlabDataset>> metric_;
+  std::vector<Handle> message_types_;
 };
 
 /// The campaign file of a finished range, written on disk beside `output`
@@ -432,9 +565,7 @@ class CampaignWriter {
 std::vector<VariantComparison> CampaignWriter::finish(const Campaign& c, const Progress& p, const Journal& j,
                                                       const std::atomic<bool>* cancel) {
   const hid_t f = file_.get();
-  const auto& fields = metric_fields();
-  const std::vector<std::string> names = c.input_names();
-  const size_t arms = c.arms.size(), nf = fields.size(), n = p.size();
+  const size_t nf = metric_fields().size(), n = p.size(), n_inputs = c.input_names().size();
   if (!missing_.empty()) {
     std::string all;
     for (const std::string& m : missing_) all += (all.empty() ? "" : "\n") + m;
@@ -444,94 +575,24 @@ std::vector<VariantComparison> CampaignWriter::finish(const Campaign& c, const P
   {
     // /samples, slab by slab, from the journal's records in sample order.
     Handle sg = group(f, "samples");
-    const std::string status_units = "0 ok, 1 invalid input, 2 solver failure, 3 budget exceeded";
-    SlabDataset index_ds(sg.get(), "index", H5T_NATIVE_LLONG, n, "-");
-    SlabDataset done_ds(sg.get(), "done", H5T_NATIVE_LLONG, n, "1: finished");
-    std::optional<SlabDataset> grid_ds;
-    if (!c.grid.empty()) grid_ds.emplace(sg.get(), "grid_point", H5T_NATIVE_LLONG, n, "-");
-    std::vector<SlabDataset> input_ds;
-    {
-      Handle in = group(sg.get(), "inputs");
-      for (const std::string& name : names) {
-        const KeySpec* spec = find_key(name.substr(0, name.find('[')));
-        input_ds.emplace_back(in.get(), name.c_str(), H5T_NATIVE_DOUBLE, n, spec ? spec->unit : "-");
-      }
-    }
-    std::vector<SlabDataset> status_ds, message_ds, outcome_ds;
-    std::vector<std::vector<SlabDataset>> metric_ds(arms);
-    std::vector<Handle> message_types;
-    for (size_t m = 0; m < arms; ++m) {
-      Handle mg = group(sg.get(), c.arms[m].name.c_str());
-      status_ds.emplace_back(mg.get(), "status", H5T_NATIVE_LLONG, n, status_units);
-      message_types.push_back(string_type(p.message_width[m]));
-      message_ds.emplace_back(mg.get(), "message", message_types.back().get(), n, "");
-      outcome_ds.emplace_back(mg.get(), "outcome", H5T_NATIVE_LLONG, n, "-");
-      string_attribute(outcome_ds.back().get(), "names", outcome_names());
-      for (size_t k = 0; k < nf; ++k) metric_ds[m].emplace_back(mg.get(), fields[k].name, H5T_NATIVE_DOUBLE, n, fields[k].unit);
-    }
-    std::vector<VariantSums> sums(comparisons.size());
-    for (VariantSums& v : sums) v.sa.assign(nf, 0.0), v.sb.assign(nf, 0.0), v.count.assign(nf, 0.0);
+    SampleDatasets out(sg.get(), c, p);
+    std::vector<VariantSums> sums(comparisons.size(), VariantSums(nf));
     Slab b;
     for (hsize_t s0 = 0; s0 < n; s0 += kSlabRows) {
       interrupted_check(cancel);
       const hsize_t cnt = std::min<hsize_t>(kSlabRows, n - s0);
-      b.index.assign(cnt, 0);
-      b.done.assign(cnt, 1);
-      b.grid_point.assign(cnt, 0);
-      b.inputs.assign(names.size(), std::vector<double>(cnt));
-      b.status.assign(arms, std::vector<long long>(cnt));
-      b.outcome.assign(arms, std::vector<long long>(cnt));
-      b.message.resize(arms);
-      for (size_t m = 0; m < arms; ++m) b.message[m].assign(cnt * p.message_width[m], '\0');
-      b.metric.assign(arms, std::vector<std::vector<double>>(nf, std::vector<double>(cnt)));
+      b.reset(cnt, n_inputs, p.message_width, nf);
       for (hsize_t k = 0; k < cnt; ++k) {
         const uint64_t at = p.offset[s0 + k];
         if (at == 0) throw RunError("sample " + std::to_string(p.begin + static_cast<long long>(s0 + k)) + " has no record");
         const CheckpointRow r = j.row_at(at);
-        b.index[k] = r.index;
-        b.grid_point[k] = r.grid_point;
-        for (size_t q = 0; q < names.size(); ++q) b.inputs[q][k] = r.inputs[q];
-        for (size_t m = 0; m < arms; ++m) {
-          const SampleResult& a = r.arms[m];
-          b.status[m][k] = static_cast<long long>(a.status);
-          b.outcome[m][k] = static_cast<long long>(a.outcome);
-          std::memcpy(b.message[m].data() + k * p.message_width[m], a.message.data(),
-                      std::min(a.message.size(), p.message_width[m]));
-          for (size_t q = 0; q < nf; ++q) b.metric[m][q][k] = a.metrics[q];
-        }
-        for (size_t v = 0; v < comparisons.size(); ++v) {
-          const SampleResult &a = r.arms[comparisons[v].arm_a], &bb = r.arms[comparisons[v].arm_b];
-          if (a.status != RunStatus::Ok || bb.status != RunStatus::Ok) continue;
-          VariantSums& vs = sums[v];
-          vs.la.push_back(capture_lost(a.outcome));
-          vs.lb.push_back(capture_lost(bb.outcome));
-          for (size_t q = 0; q < nf; ++q)
-            if (std::isfinite(a.metrics[q]) && std::isfinite(bb.metrics[q])) {
-              vs.sa[q] += a.metrics[q];
-              vs.sb[q] += bb.metrics[q];
-              vs.count[q] += 1.0;
-            }
-        }
+        b.fill(k, r, p.message_width);
+        for (size_t v = 0; v < comparisons.size(); ++v)
+          sums[v].add(r.arms[comparisons[v].arm_a], r.arms[comparisons[v].arm_b]);
       }
-      index_ds.write(s0, cnt, b.index.data());
-      done_ds.write(s0, cnt, b.done.data());
-      if (grid_ds) grid_ds->write(s0, cnt, b.grid_point.data());
-      for (size_t q = 0; q < names.size(); ++q) input_ds[q].write(s0, cnt, b.inputs[q].data());
-      for (size_t m = 0; m < arms; ++m) {
-        status_ds[m].write(s0, cnt, b.status[m].data());
-        message_ds[m].write(s0, cnt, b.message[m].data());
-        outcome_ds[m].write(s0, cnt, b.outcome[m].data());
-        for (size_t q = 0; q < nf; ++q) metric_ds[m][q].write(s0, cnt, b.metric[m][q].data());
-      }
+      out.write(s0, cnt, b);
     }
-    b = Slab{};
-    for (size_t v = 0; v < comparisons.size(); ++v) {
-      comparisons[v].loss = paired_proportions(sums[v].la, sums[v].lb);
-      for (size_t q = 0; q < nf; ++q) {
-        comparisons[v].mean_a.push_back(sums[v].count[q] > 0 ? sums[v].sa[q] / sums[v].count[q] : kNaN);
-        comparisons[v].mean_b.push_back(sums[v].count[q] > 0 ? sums[v].sb[q] / sums[v].count[q] : kNaN);
-      }
-    }
+    for (size_t v = 0; v < comparisons.size(); ++v) sums[v].into(comparisons[v]);
   }  // every dataset and group of /samples closed
   write_statistics(f, c, p, comparisons, cancel);
   write_root(f, c, p.begin, p.end);
@@ -737,9 +798,91 @@ void replay_kept_runs(const Campaign& c, const Progress& p, const Journal& j, Ca
 
 }  // namespace
 
+namespace {
+
+/// What becomes of every finished sample, on the thread that collects them:
+/// its row into the checkpoint and the progress, its kept runs into the
+/// campaign file, the checkpoint synced at its interval. An error (a full
+/// disk) is kept and stops the sweep: the samples running finish, no new
+/// ones start.
+class SampleSink {
+ public:
+  SampleSink(const Campaign& c, const SweepOptions& opt, Progress& p, Journal& journal,
+             std::optional<CampaignWriter>& out, std::function<double()> elapsed)
+      : c_(c), opt_(opt), p_(p), journal_(journal), out_(out), elapsed_(std::move(elapsed)) {}
+
+  void operator()(FinishedSample&& f) {
+    if (error) return;
+    try {
+      CheckpointRow row;
+      const Draw d = draw_sample(c_, f.index);
+      row.index = f.index;
+      row.grid_point = d.grid_point;
+      row.inputs = d.inputs;
+      row.arms = std::move(f.row);
+      p_.add(row, journal_.append(row));
+      for (size_t m = 0; m < f.series.size() && out_; ++m)
+        if (row.arms[m].status == RunStatus::Ok) out_->add_run(f.index, c_, m, f.series[m].first, f.series[m].second);
+      f.series.clear();
+      const double now = elapsed_();
+      if (opt_.progress) opt_.progress(p_.done, static_cast<long long>(p_.size()), p_.failures, now);
+      if (now - last_sync_ >= opt_.checkpoint_interval_s) {
+        journal_.sync();
+        last_sync_ = now;
+      }
+    } catch (...) {
+      error = std::current_exception();
+      stop = true;
+    }
+  }
+
+  std::atomic<bool> stop{false};
+  std::exception_ptr error;
+
+ private:
+  const Campaign& c_;
+  const SweepOptions& opt_;
+  Progress& p_;
+  Journal& journal_;
+  std::optional<CampaignWriter>& out_;
+  std::function<double()> elapsed_;
+  double last_sync_ = 0.0;
+};
+
+/// Runs `todo` on the threads (or the distributor) into `sink`; an error of
+/// either names the checkpoint that keeps what finished.
+Distributed run_samples(const Campaign& c, const SweepOptions& opt, const std::vector<long long>& todo,
+                        SampleSink& sink, Journal& journal, const Progress& p, const std::string& partial) {
+  const std::function<void(FinishedSample&&)> finished = [&sink](FinishedSample&& f) { sink(std::move(f)); };
+  Distributed d;
+  try {
+    d = opt.distribute ? opt.distribute(todo, sink.stop, finished)
+                       : run_on_threads(c, todo, opt.threads, opt.cancel, sink.stop, finished);
+  } catch (const std::exception& e) {
+    // A distributor that fails (a lost MPI rank) keeps what finished.
+    try {
+      journal.sync();
+    } catch (const std::exception&) {
+    }
+    throw RunError(std::string(e.what()) + "; " + std::to_string(p.done) + " of " + std::to_string(p.size()) +
+                   " samples are in the checkpoint '" + printable(partial) + "', which resumes with --resume");
+  }
+  if (sink.error) {
+    try {
+      std::rethrow_exception(sink.error);
+    } catch (const std::exception& e) {
+      throw RunError(std::string(e.what()) + "; the checkpoint '" + printable(partial) + "' holds " +
+                     std::to_string(p.done) + " of " + std::to_string(p.size()) + " samples and resumes with --resume");
+    }
+  }
+  return d;
+}
+
+}  // namespace
+
 SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
-  auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
+  auto elapsed = [wall0] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
   const long long total = c.total_samples();
   const long long begin = std::clamp(opt.range_begin, 0LL, total);
   const long long end = opt.range_end < 0 ? total : std::clamp(opt.range_end, begin, total);
@@ -755,9 +898,8 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   if (const int stale = remove_stale_temporaries(opt.output))
     std::fprintf(stderr, "tethersim sweep: removed %d temporary file(s) of '%s' left by a killed sweep\n", stale,
                  printable(opt.output).c_str());
-  const size_t n = p.size();
   SweepSummary sum;
-  sum.total = static_cast<long long>(n);
+  sum.total = static_cast<long long>(p.size());
   std::vector<long long> todo;
   for (long long i = begin; i < end; ++i)
     if (!p.finished(i)) todo.push_back(i);
@@ -767,57 +909,8 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   std::optional<CampaignWriter> out;
   const bool keeps_now = !todo.empty() && todo.front() < c.keep_runs;
   if (keeps_now) out.emplace(opt.output);
-
-  // A checkpoint that cannot be written (a full disk) stops the sweep: the
-  // samples running finish, no new ones start, and the error is reported.
-  std::atomic<bool> stop{false};
-  std::exception_ptr sink_error;
-  double last_sync = 0.0;
-  auto finished = [&](FinishedSample&& f) {
-    if (sink_error) return;
-    try {
-      CheckpointRow row;
-      const Draw d = draw_sample(c, f.index);
-      row.index = f.index;
-      row.grid_point = d.grid_point;
-      row.inputs = d.inputs;
-      row.arms = std::move(f.row);
-      p.add(row, journal.append(row));
-      for (size_t m = 0; m < f.series.size() && out; ++m)
-        if (row.arms[m].status == RunStatus::Ok) out->add_run(f.index, c, m, f.series[m].first, f.series[m].second);
-      f.series.clear();
-      const double now = elapsed();
-      if (opt.progress) opt.progress(p.done, static_cast<long long>(n), p.failures, now);
-      if (now - last_sync >= opt.checkpoint_interval_s) {
-        journal.sync();
-        last_sync = now;
-      }
-    } catch (...) {
-      sink_error = std::current_exception();
-      stop = true;
-    }
-  };
-  Distributed d;
-  try {
-    d = opt.distribute ? opt.distribute(todo, stop, finished)
-                       : run_on_threads(c, todo, opt.threads, opt.cancel, stop, finished);
-  } catch (const std::exception& e) {
-    // A distributor that fails (a lost MPI rank) keeps what finished.
-    try {
-      journal.sync();
-    } catch (const std::exception&) {
-    }
-    throw RunError(std::string(e.what()) + "; " + std::to_string(p.done) + " of " + std::to_string(n) +
-                   " samples are in the checkpoint '" + printable(partial) + "', which resumes with --resume");
-  }
-  if (sink_error) {
-    try {
-      std::rethrow_exception(sink_error);
-    } catch (const std::exception& e) {
-      throw RunError(std::string(e.what()) + "; the checkpoint '" + printable(partial) + "' holds " +
-                     std::to_string(p.done) + " of " + std::to_string(n) + " samples and resumes with --resume");
-    }
-  }
+  SampleSink sink(c, opt, p, journal, out, elapsed);
+  const Distributed d = run_samples(c, opt, todo, sink, journal, p, partial);
   const bool interrupted = d.interrupted || (opt.cancel && opt.cancel->load());
   sum.done = p.done;
   sum.run_now = p.done - done_before;
@@ -845,12 +938,8 @@ namespace {
 
 /// The rows of a complete shard, read in slabs and checked like a
 /// checkpoint's records; `row` takes each.
-void read_shard_rows(hid_t f, const std::string& path, const Campaign& c, long long begin, long long end,
-                     const std::function<void(CheckpointRow&&)>& row) {
-  const auto& fields = metric_fields();
-  const std::vector<std::string> names = c.input_names();
-  const size_t nf = fields.size();
-  const hsize_t n = static_cast<hsize_t>(end - begin);
+/// The fixed width of every arm's message strings in a shard.
+std::vector<size_t> message_widths(hid_t f, const Campaign& c) {
   std::vector<size_t> width(c.arms.size());
   for (size_t m = 0; m < c.arms.size(); ++m) {
     const std::string ds = "samples/" + c.arms[m].name + "/message";
@@ -861,107 +950,131 @@ void read_shard_rows(hid_t f, const std::string& path, const Campaign& c, long l
     width[m] = H5Tget_size(t.get());
     if (width[m] == 0 || width[m] > kMaxMessageBytes) throw RunError("dataset " + ds + " has strings of a bad width");
   }
+  return width;
+}
+
+/// Rows s0 .. s0 + cnt of a shard with their index, grid point and inputs,
+/// each checked against the shard's range and the campaign's grid.
+std::vector<CheckpointRow> read_slab_rows(hid_t f, const std::string& path, const Campaign& c, long long begin,
+                                          hsize_t s0, hsize_t cnt) {
+  const std::vector<std::string> names = c.input_names();
+  std::vector<long long> index(cnt), done(cnt), grid(cnt, 0);
+  read_slab(f, "samples/index", H5T_NATIVE_LLONG, s0, cnt, index.data());
+  read_slab(f, "samples/done", H5T_NATIVE_LLONG, s0, cnt, done.data());
+  if (!c.grid.empty()) read_slab(f, "samples/grid_point", H5T_NATIVE_LLONG, s0, cnt, grid.data());
+  std::vector<std::vector<double>> inputs(names.size(), std::vector<double>(cnt));
+  for (size_t q = 0; q < names.size(); ++q)
+    read_slab(f, "samples/inputs/" + names[q], H5T_NATIVE_DOUBLE, s0, cnt, inputs[q].data());
+  std::vector<CheckpointRow> rows(cnt);
+  for (hsize_t k = 0; k < cnt; ++k) {
+    const long long expect = begin + static_cast<long long>(s0 + k);
+    if (index[k] != expect)
+      throw InputError(printable(path) + ": samples/index[" + std::to_string(s0 + k) + "] = " +
+                       std::to_string(index[k]) + " where the shard's range gives " + std::to_string(expect));
+    if (done[k] != 1)
+      throw InputError(printable(path) + ": samples/done[" + std::to_string(s0 + k) + "] = " +
+                       std::to_string(done[k]) + " (a finished shard has 1 everywhere)");
+    const long long points = c.grid_points();
+    if (grid[k] < 0 || grid[k] >= points)
+      throw InputError(printable(path) + ": samples/grid_point[" + std::to_string(s0 + k) + "] = " +
+                       std::to_string(grid[k]) + " is not a grid point (0-" + std::to_string(points - 1) + ")");
+    rows[k].index = index[k];
+    rows[k].grid_point = grid[k];
+    rows[k].inputs.resize(names.size());
+    for (size_t q = 0; q < names.size(); ++q) rows[k].inputs[q] = inputs[q][k];
+    rows[k].arms.resize(c.arms.size());
+  }
+  return rows;
+}
+
+/// Arm m's results of rows s0 .. s0 + cnt, each checked as a checkpoint's.
+void read_slab_arm(hid_t f, const std::string& path, const Campaign& c, size_t m, size_t width, hsize_t s0,
+                   std::vector<CheckpointRow>& rows) {
+  const auto& fields = metric_fields();
+  const size_t nf = fields.size();
+  const hsize_t cnt = rows.size();
+  const std::string g = "samples/" + c.arms[m].name + "/";
+  std::vector<long long> status(cnt), outcome(cnt);
+  read_slab(f, g + "status", H5T_NATIVE_LLONG, s0, cnt, status.data());
+  read_slab(f, g + "outcome", H5T_NATIVE_LLONG, s0, cnt, outcome.data());
+  std::vector<char> text(cnt * width);
+  {
+    Handle t = string_type(width);
+    read_slab(f, g + "message", t.get(), s0, cnt, text.data());
+  }
+  std::vector<std::vector<double>> metrics(nf, std::vector<double>(cnt));
+  for (size_t q = 0; q < nf; ++q) read_slab(f, g + fields[q].name, H5T_NATIVE_DOUBLE, s0, cnt, metrics[q].data());
+  for (hsize_t k = 0; k < cnt; ++k) {
+    const std::string where = printable(path) + ": " + g + "[" + std::to_string(s0 + k) + "]";
+    for (auto [name, v, hi] : {std::tuple{"status", status[k], 3LL}, {"outcome", outcome[k], kOutcomes - 1LL}})
+      if (v < 0 || v > hi)
+        throw InputError(where + ": " + name + " " + std::to_string(v) + " is outside 0-" + std::to_string(hi));
+    SampleResult& r = rows[k].arms[m];
+    r.status = static_cast<RunStatus>(status[k]);
+    r.outcome = static_cast<Outcome>(outcome[k]);
+    const char* s = text.data() + k * width;
+    r.message.assign(s, strnlen(s, width));
+    r.metrics.resize(nf);
+    for (size_t q = 0; q < nf; ++q) r.metrics[q] = metrics[q][k];
+    check_sample_result(r, nf, where);
+  }
+}
+
+void read_shard_rows(hid_t f, const std::string& path, const Campaign& c, long long begin, long long end,
+                     const std::function<void(CheckpointRow&&)>& row) {
+  const hsize_t n = static_cast<hsize_t>(end - begin);
+  const std::vector<size_t> width = message_widths(f, c);
   for (hsize_t s0 = 0; s0 < n; s0 += kSlabRows) {
     const hsize_t cnt = std::min<hsize_t>(kSlabRows, n - s0);
-    std::vector<long long> index(cnt), done(cnt), grid(cnt, 0);
-    read_slab(f, "samples/index", H5T_NATIVE_LLONG, s0, cnt, index.data());
-    read_slab(f, "samples/done", H5T_NATIVE_LLONG, s0, cnt, done.data());
-    if (!c.grid.empty()) read_slab(f, "samples/grid_point", H5T_NATIVE_LLONG, s0, cnt, grid.data());
-    std::vector<std::vector<double>> inputs(names.size(), std::vector<double>(cnt));
-    for (size_t q = 0; q < names.size(); ++q)
-      read_slab(f, "samples/inputs/" + names[q], H5T_NATIVE_DOUBLE, s0, cnt, inputs[q].data());
-    std::vector<CheckpointRow> rows(cnt);
-    for (hsize_t k = 0; k < cnt; ++k) {
-      const long long expect = begin + static_cast<long long>(s0 + k);
-      if (index[k] != expect)
-        throw InputError(printable(path) + ": samples/index[" + std::to_string(s0 + k) + "] = " +
-                         std::to_string(index[k]) + " where the shard's range gives " + std::to_string(expect));
-      if (done[k] != 1)
-        throw InputError(printable(path) + ": samples/done[" + std::to_string(s0 + k) + "] = " +
-                         std::to_string(done[k]) + " (a finished shard has 1 everywhere)");
-      const long long points = c.grid_points();
-      if (grid[k] < 0 || grid[k] >= points)
-        throw InputError(printable(path) + ": samples/grid_point[" + std::to_string(s0 + k) + "] = " +
-                         std::to_string(grid[k]) + " is not a grid point (0-" + std::to_string(points - 1) + ")");
-      rows[k].index = index[k];
-      rows[k].grid_point = grid[k];
-      rows[k].inputs.resize(names.size());
-      for (size_t q = 0; q < names.size(); ++q) rows[k].inputs[q] = inputs[q][k];
-      rows[k].arms.resize(c.arms.size());
-    }
-    for (size_t m = 0; m < c.arms.size(); ++m) {
-      const std::string g = "samples/" + c.arms[m].name + "/";
-      std::vector<long long> status(cnt), outcome(cnt);
-      read_slab(f, g + "status", H5T_NATIVE_LLONG, s0, cnt, status.data());
-      read_slab(f, g + "outcome", H5T_NATIVE_LLONG, s0, cnt, outcome.data());
-      std::vector<char> text(cnt * width[m]);
-      {
-        Handle t = string_type(width[m]);
-        read_slab(f, g + "message", t.get(), s0, cnt, text.data());
-      }
-      std::vector<std::vector<double>> metrics(nf, std::vector<double>(cnt));
-      for (size_t q = 0; q < nf; ++q) read_slab(f, g + fields[q].name, H5T_NATIVE_DOUBLE, s0, cnt, metrics[q].data());
-      for (hsize_t k = 0; k < cnt; ++k) {
-        const std::string where = printable(path) + ": " + g + "[" + std::to_string(s0 + k) + "]";
-        for (auto [name, v, hi] : {std::tuple{"status", status[k], 3LL}, {"outcome", outcome[k], kOutcomes - 1LL}})
-          if (v < 0 || v > hi)
-            throw InputError(where + ": " + name + " " + std::to_string(v) + " is outside 0-" + std::to_string(hi));
-        SampleResult& r = rows[k].arms[m];
-        r.status = static_cast<RunStatus>(status[k]);
-        r.outcome = static_cast<Outcome>(outcome[k]);
-        const char* s = text.data() + k * width[m];
-        r.message.assign(s, strnlen(s, width[m]));
-        r.metrics.resize(nf);
-        for (size_t q = 0; q < nf; ++q) r.metrics[q] = metrics[q][k];
-        check_sample_result(r, nf, where);
-      }
-    }
+    std::vector<CheckpointRow> rows = read_slab_rows(f, path, c, begin, s0, cnt);
+    for (size_t m = 0; m < c.arms.size(); ++m) read_slab_arm(f, path, c, m, width[m], s0, rows);
     for (CheckpointRow& r : rows) row(std::move(r));
   }
 }
 
-}  // namespace
+/// One shard of a merge, as its root attributes describe it.
+struct Shard {
+  std::string path, hash;
+  long long begin, end;
+};
 
-SweepSummary merge_shards(const std::vector<std::string>& shards, const std::string& output,
-                          const std::atomic<bool>* cancel) {
-  const auto wall0 = std::chrono::steady_clock::now();
-  if (shards.empty()) throw InputError("merge: no shard files given");
-  struct Shard {
-    std::string path, hash;
-    long long begin, end;
-  };
-  std::vector<Shard> list;
+/// What the first shard says of the campaign all must belong to.
+struct ShardCampaign {
   std::string campaign_text, case_text, campaign_path;
   long long total = 0, samples = 0;
-  for (const std::string& p : shards) {
-    Shard s{p, "", 0, 0};
-    try {
-      Handle f = open_read(p);
-      s.hash = read_string_attribute(f.get(), ".", "campaign_hash");
-      if (read_int_attribute(f.get(), ".", "complete") != 1)
-        throw InputError(printable(p) + ": not a complete shard (a checkpoint? finish it with sweep --resume)");
-      s.begin = read_int_attribute(f.get(), ".", "range_begin");
-      s.end = read_int_attribute(f.get(), ".", "range_end");
-      const long long t = read_int_attribute(f.get(), ".", "samples_total");
-      if (list.empty()) {
-        campaign_text = read_string_attribute(f.get(), ".", "campaign");
-        case_text = read_string_attribute(f.get(), ".", "case");
-        campaign_path = read_string_attribute(f.get(), ".", "campaign_path");
-        total = t;
-        samples = read_int_attribute(f.get(), ".", "samples");
-      }
-      if (t != total || s.begin < 0 || s.end <= s.begin || s.end > total)
-        throw InputError(printable(p) + ": range_begin " + std::to_string(s.begin) + ", range_end " +
-                         std::to_string(s.end) + " and samples_total " + std::to_string(t) +
-                         " are not a range of the campaign's " + std::to_string(total) + " samples");
-    } catch (const RunError& e) {
-      throw InputError(printable(p) + ": not a campaign shard (" + e.what() + ")");
+};
+
+/// Shard p's range and hash, checked complete and a range of the campaign
+/// (read from it when `first`).
+Shard read_shard_header(const std::string& p, bool first, ShardCampaign& sc) {
+  Shard s{p, "", 0, 0};
+  try {
+    Handle f = open_read(p);
+    s.hash = read_string_attribute(f.get(), ".", "campaign_hash");
+    if (read_int_attribute(f.get(), ".", "complete") != 1)
+      throw InputError(printable(p) + ": not a complete shard (a checkpoint? finish it with sweep --resume)");
+    s.begin = read_int_attribute(f.get(), ".", "range_begin");
+    s.end = read_int_attribute(f.get(), ".", "range_end");
+    const long long t = read_int_attribute(f.get(), ".", "samples_total");
+    if (first) {
+      sc.campaign_text = read_string_attribute(f.get(), ".", "campaign");
+      sc.case_text = read_string_attribute(f.get(), ".", "case");
+      sc.campaign_path = read_string_attribute(f.get(), ".", "campaign_path");
+      sc.total = t;
+      sc.samples = read_int_attribute(f.get(), ".", "samples");
     }
-    if (!list.empty() && s.hash != list.front().hash)
-      throw InputError("merge: '" + printable(p) + "' belongs to another campaign than '" + printable(list.front().path) +
-                       "' (campaign_hash " + printable(s.hash) + " against " + printable(list.front().hash) + ")");
-    list.push_back(s);
+    if (t != sc.total || s.begin < 0 || s.end <= s.begin || s.end > sc.total)
+      throw InputError(printable(p) + ": range_begin " + std::to_string(s.begin) + ", range_end " +
+                       std::to_string(s.end) + " and samples_total " + std::to_string(t) +
+                       " are not a range of the campaign's " + std::to_string(sc.total) + " samples");
+  } catch (const RunError& e) {
+    throw InputError(printable(p) + ": not a campaign shard (" + e.what() + ")");
   }
+  return s;
+}
+
+/// Sorts the shards by range and refuses an overlap or a gap.
+void check_shard_cover(std::vector<Shard>& list, long long total) {
   std::sort(list.begin(), list.end(), [](const Shard& a, const Shard& b) { return a.begin < b.begin; });
   long long next = 0;
   for (size_t k = 0; k < list.size(); ++k) {
@@ -976,7 +1089,26 @@ SweepSummary merge_shards(const std::vector<std::string>& shards, const std::str
     next = s.end;
   }
   if (next != total) throw InputError("merge: samples " + std::to_string(next) + ":" + std::to_string(total) + " are in no shard");
-  const Campaign c = parse_campaign(campaign_text, campaign_path, samples, &case_text);
+}
+
+}  // namespace
+
+SweepSummary merge_shards(const std::vector<std::string>& shards, const std::string& output,
+                          const std::atomic<bool>* cancel) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  if (shards.empty()) throw InputError("merge: no shard files given");
+  std::vector<Shard> list;
+  ShardCampaign sc;
+  for (const std::string& p : shards) {
+    const Shard s = read_shard_header(p, list.empty(), sc);
+    if (!list.empty() && s.hash != list.front().hash)
+      throw InputError("merge: '" + printable(p) + "' belongs to another campaign than '" + printable(list.front().path) +
+                       "' (campaign_hash " + printable(s.hash) + " against " + printable(list.front().hash) + ")");
+    list.push_back(s);
+  }
+  const long long total = sc.total;
+  check_shard_cover(list, total);
+  const Campaign c = parse_campaign(sc.campaign_text, sc.campaign_path, sc.samples, &sc.case_text);
   if (c.hash() != list.front().hash)
     throw InputError("merge: the campaign stored in the shards does not reproduce their campaign_hash (another version?)");
   // The shards' rows go through a journal of their own beside the output,
