@@ -300,16 +300,122 @@ bool MpiSession::failed() const { return g_mpi_failed.load(); }
 
 namespace {
 
+/// Rank 0's side of the exchange, run by its thread 0: the samples not yet
+/// given (kept ones first to its own threads, the rest first to the other
+/// ranks), the ranks still running, and the stop.
+class Coordinator {
+ public:
+  Coordinator(const Campaign& c, const std::vector<long long>& todo, int threads, int ranks, LocalQueue& q,
+              std::atomic<bool>& interrupted, const std::function<void(FinishedSample&&)>& deliver)
+      : c_(c), threads_(threads), ranks_(ranks), q_(q), interrupted_(interrupted), deliver_(deliver),
+        running_(static_cast<size_t>(ranks), 1), live_(ranks - 1) {
+    // Samples whose time series the file keeps run here when they can:
+    // a kept sample run on another rank is run again for its series.
+    for (long long i : todo) (i < c.keep_runs ? kept_ : rest_).push_back(i);
+  }
+
+  /// Until every rank has ended and the local queue is drained, or the
+  /// ranks did not stop kStopWaitS after an interrupt (the note says which).
+  void run(const std::atomic<bool>* cancel, const std::atomic<bool>& stop, Distributed& out) {
+    for (;;) {
+      if (!stopping_ && (stop.load() || cancelled(cancel) || interrupted_.load())) {
+        stopping_ = true;
+        stop_deadline_ = std::chrono::steady_clock::now() +
+                         std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                             std::chrono::duration<double>(kStopWaitS));
+        q_.close(cancelled(cancel));
+      }
+      if (!stopping_) {
+        q_.add(give(q_.idle(threads_), true));
+        if (kept_.empty() && rest_.empty()) q_.close(false);
+      }
+      int flag = 0;
+      MPI_Status st;
+      check(MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st), "waiting for the ranks");
+      if (flag) {
+        answer(st);
+        continue;
+      }
+      if (live_ == 0 && q_.drained()) break;
+      if (stopping_ && cancelled(cancel) && std::chrono::steady_clock::now() > stop_deadline_) {
+        out.note = lost_ranks();
+        interrupted_ = true;
+        break;
+      }
+      std::this_thread::sleep_for(kPoll);
+    }
+  }
+
+ private:
+  /// Up to `want` samples, from the kept ones first when `local`.
+  std::vector<long long> give(int want, bool local) {
+    std::vector<long long> v;
+    auto& first = local ? kept_ : rest_;
+    auto& second = local ? rest_ : kept_;
+    for (; !stopping_ && want > 0 && !(first.empty() && second.empty()); --want) {
+      auto& from = first.empty() ? second : first;
+      v.push_back(from.front());
+      from.pop_front();
+    }
+    return v;
+  }
+
+  /// One message of another rank: a request for samples, a result, its end.
+  void answer(const MPI_Status& st) {
+    const int from = st.MPI_SOURCE;
+    if (st.MPI_TAG == kRequest) {
+      int want = 0;
+      check(MPI_Recv(&want, 1, MPI_INT, from, kRequest, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+            "receiving a request of rank " + std::to_string(from));
+      const std::vector<long long> v = give(want, false);
+      check(MPI_Send(v.data(), static_cast<int>(v.size()), MPI_LONG_LONG, from, kAssign, MPI_COMM_WORLD),
+            "sending samples to rank " + std::to_string(from));
+    } else if (st.MPI_TAG == kResult) {
+      int n = 0;
+      MPI_Get_count(&st, MPI_BYTE, &n);
+      std::vector<char> bytes(static_cast<size_t>(n));
+      check(MPI_Recv(bytes.data(), n, MPI_BYTE, from, kResult, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+            "receiving a result of rank " + std::to_string(from));
+      deliver_(decode(bytes, c_));
+    } else if (st.MPI_TAG == kDone) {
+      int was_interrupted = 0;
+      check(MPI_Recv(&was_interrupted, 1, MPI_INT, from, kDone, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+            "receiving the end of rank " + std::to_string(from));
+      if (was_interrupted) interrupted_ = true;
+      if (running_[static_cast<size_t>(from)]) --live_;
+      running_[static_cast<size_t>(from)] = 0;
+    }
+  }
+
+  std::string lost_ranks() const {
+    std::string lost;
+    for (int r = 1; r < ranks_; ++r)
+      if (running_[static_cast<size_t>(r)]) lost += (lost.empty() ? "" : ", ") + std::to_string(r);
+    return (lost.find(',') == std::string::npos ? "rank " : "ranks ") + lost + " had not stopped " +
+           std::to_string(kStopWaitS).substr(0, 3) + " s later: lost?";
+  }
+
+  const Campaign& c_;
+  int threads_, ranks_;
+  LocalQueue& q_;
+  std::atomic<bool>& interrupted_;
+  const std::function<void(FinishedSample&&)>& deliver_;
+  std::deque<long long> kept_, rest_;
+  std::vector<char> running_;
+  int live_;
+  bool stopping_ = false;
+  std::chrono::steady_clock::time_point stop_deadline_{};
+};
+
 /// Rank 0's distributor: feeds its own threads and answers the other ranks.
 Distributed coordinate(const Campaign& c, const std::vector<long long>& todo, int threads, const MpiSession& mpi,
                        const std::atomic<bool>* cancel, const std::atomic<bool>& stop,
                        const std::function<void(FinishedSample&&)>& finished) {
-  const int ranks = mpi.size();
   mpi.release_peers(0);
   LocalQueue q;
   std::mutex sink;
   std::atomic<bool> interrupted{false};
-  auto deliver = [&](FinishedSample&& f) {
+  const std::function<void(FinishedSample&&)> deliver = [&](FinishedSample&& f) {
     std::lock_guard<std::mutex> l(sink);
     finished(std::move(f));
   };
@@ -321,78 +427,7 @@ Distributed coordinate(const Campaign& c, const std::vector<long long>& todo, in
       run_queue(c, q, true, cancel, interrupted, deliver);
     } else {
       try {
-        // Samples whose time series the file keeps run here when they can:
-        // a kept sample run on another rank is run again for its series.
-        std::deque<long long> kept, rest;
-        for (long long i : todo) (i < c.keep_runs ? kept : rest).push_back(i);
-        std::vector<char> running(static_cast<size_t>(ranks), 1);
-        int live = ranks - 1;
-        std::chrono::steady_clock::time_point stop_deadline{};
-        bool stopping = false;
-        auto give = [&](int want, bool local) {
-          std::vector<long long> v;
-          auto& first = local ? kept : rest;
-          auto& second = local ? rest : kept;
-          for (; !stopping && want > 0 && !(first.empty() && second.empty()); --want) {
-            auto& from = first.empty() ? second : first;
-            v.push_back(from.front());
-            from.pop_front();
-          }
-          return v;
-        };
-        auto all_given = [&] { return kept.empty() && rest.empty(); };
-        for (;;) {
-          if (!stopping && (stop.load() || cancelled(cancel) || interrupted.load())) {
-            stopping = true;
-            stop_deadline = std::chrono::steady_clock::now() + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                                     std::chrono::duration<double>(kStopWaitS));
-            q.close(cancelled(cancel));
-          }
-          if (!stopping) {
-            q.add(give(q.idle(threads), true));
-            if (all_given()) q.close(false);
-          }
-          int flag = 0;
-          MPI_Status st;
-          check(MPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st), "waiting for the ranks");
-          if (flag) {
-            const int from = st.MPI_SOURCE;
-            if (st.MPI_TAG == kRequest) {
-              int want = 0;
-              check(MPI_Recv(&want, 1, MPI_INT, from, kRequest, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
-                    "receiving a request of rank " + std::to_string(from));
-              const std::vector<long long> v = give(want, false);
-              check(MPI_Send(v.data(), static_cast<int>(v.size()), MPI_LONG_LONG, from, kAssign, MPI_COMM_WORLD),
-                    "sending samples to rank " + std::to_string(from));
-            } else if (st.MPI_TAG == kResult) {
-              int n = 0;
-              MPI_Get_count(&st, MPI_BYTE, &n);
-              std::vector<char> bytes(static_cast<size_t>(n));
-              check(MPI_Recv(bytes.data(), n, MPI_BYTE, from, kResult, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
-                    "receiving a result of rank " + std::to_string(from));
-              deliver(decode(bytes, c));
-            } else if (st.MPI_TAG == kDone) {
-              int was_interrupted = 0;
-              check(MPI_Recv(&was_interrupted, 1, MPI_INT, from, kDone, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
-                    "receiving the end of rank " + std::to_string(from));
-              if (was_interrupted) interrupted = true;
-              if (running[static_cast<size_t>(from)]) --live;
-              running[static_cast<size_t>(from)] = 0;
-            }
-            continue;
-          }
-          if (live == 0 && q.drained()) break;
-          if (stopping && cancelled(cancel) && std::chrono::steady_clock::now() > stop_deadline) {
-            std::string lost;
-            for (int r = 1; r < ranks; ++r)
-              if (running[static_cast<size_t>(r)]) lost += (lost.empty() ? "" : ", ") + std::to_string(r);
-            out.note = (lost.find(',') == std::string::npos ? "rank " : "ranks ") + lost + " had not stopped " + std::to_string(kStopWaitS).substr(0, 3) +
-                       " s later: lost?";
-            interrupted = true;
-            break;
-          }
-          std::this_thread::sleep_for(kPoll);
-        }
+        Coordinator(c, todo, threads, mpi.size(), q, interrupted, deliver).run(cancel, stop, out);
       } catch (...) {
         error = std::current_exception();
         interrupted = true;
@@ -404,6 +439,75 @@ Distributed coordinate(const Campaign& c, const std::vector<long long>& todo, in
   out.interrupted = interrupted.load();
   return out;
 }
+
+/// A rank > 0's side of the exchange, run by its thread 0: results out to
+/// rank 0 as they finish, requests for as many samples as threads are idle.
+class Worker {
+ public:
+  Worker(int threads, LocalQueue& q, std::mutex& outbox_mutex, std::vector<std::vector<char>>& outbox)
+      : threads_(threads), q_(q), outbox_mutex_(outbox_mutex), outbox_(outbox) {}
+
+  /// Until rank 0 has no more samples and every result is sent.
+  void run(const std::atomic<bool>* cancel, const std::atomic<bool>& interrupted) {
+    for (;;) {
+      bool worked = send_results();
+      if (!no_more_ && cancelled(cancel)) {
+        no_more_ = true;
+        q_.close(true);
+      }
+      const int idle = no_more_ ? 0 : q_.idle(threads_);
+      if (idle > 0) {
+        request(idle);
+        worked = true;
+      }
+      if (no_more_ && q_.drained()) {
+        std::lock_guard<std::mutex> l(outbox_mutex_);
+        if (outbox_.empty()) break;
+        continue;
+      }
+      if (!worked) std::this_thread::sleep_for(kPoll);
+    }
+    int was_interrupted = interrupted.load() ? 1 : 0;
+    check(MPI_Send(&was_interrupted, 1, MPI_INT, 0, kDone, MPI_COMM_WORLD), "telling rank 0 the end");
+  }
+
+ private:
+  /// Sends the finished samples' results; whether there were any.
+  bool send_results() {
+    std::vector<std::vector<char>> send;
+    {
+      std::lock_guard<std::mutex> l(outbox_mutex_);
+      send.swap(outbox_);
+    }
+    for (const auto& b : send)
+      check(MPI_Send(b.data(), static_cast<int>(b.size()), MPI_BYTE, 0, kResult, MPI_COMM_WORLD),
+            "sending a result to rank 0");
+    return !send.empty();
+  }
+
+  /// Asks rank 0 for `idle` samples; none back: there are no more.
+  void request(int idle) {
+    check(MPI_Send(&idle, 1, MPI_INT, 0, kRequest, MPI_COMM_WORLD), "asking rank 0 for samples");
+    MPI_Status st = wait_for_rank0(kAssign, "waiting for rank 0");
+    int n = 0;
+    MPI_Get_count(&st, MPI_LONG_LONG, &n);
+    std::vector<long long> v(static_cast<size_t>(n));
+    check(MPI_Recv(v.data(), n, MPI_LONG_LONG, 0, kAssign, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
+          "receiving samples from rank 0");
+    if (v.empty()) {
+      no_more_ = true;
+      q_.close(false);
+    } else {
+      q_.add(v);
+    }
+  }
+
+  int threads_;
+  LocalQueue& q_;
+  std::mutex& outbox_mutex_;
+  std::vector<std::vector<char>>& outbox_;
+  bool no_more_ = false;
+};
 
 }  // namespace
 
@@ -443,48 +547,7 @@ SweepSummary run_sweep_mpi(const Campaign& c, const SweepOptions& opt_in, const 
       run_queue(c, q, false, opt_in.cancel, interrupted, keep);
     } else {
       try {
-        bool no_more = false;
-        for (;;) {
-          bool worked = false;
-          std::vector<std::vector<char>> send;
-          {
-            std::lock_guard<std::mutex> l(outbox_mutex);
-            send.swap(outbox);
-          }
-          for (const auto& b : send)
-            check(MPI_Send(b.data(), static_cast<int>(b.size()), MPI_BYTE, 0, kResult, MPI_COMM_WORLD),
-                  "sending a result to rank 0");
-          worked = !send.empty();
-          if (!no_more && cancelled(opt_in.cancel)) {
-            no_more = true;
-            q.close(true);
-          }
-          const int idle = no_more ? 0 : q.idle(threads);
-          if (idle > 0) {
-            check(MPI_Send(&idle, 1, MPI_INT, 0, kRequest, MPI_COMM_WORLD), "asking rank 0 for samples");
-            MPI_Status st = wait_for_rank0(kAssign, "waiting for rank 0");
-            int n = 0;
-            MPI_Get_count(&st, MPI_LONG_LONG, &n);
-            std::vector<long long> v(static_cast<size_t>(n));
-            check(MPI_Recv(v.data(), n, MPI_LONG_LONG, 0, kAssign, MPI_COMM_WORLD, MPI_STATUS_IGNORE),
-                  "receiving samples from rank 0");
-            if (v.empty()) {
-              no_more = true;
-              q.close(false);
-            } else {
-              q.add(v);
-            }
-            worked = true;
-          }
-          if (no_more && q.drained()) {
-            std::lock_guard<std::mutex> l(outbox_mutex);
-            if (outbox.empty()) break;
-            continue;
-          }
-          if (!worked) std::this_thread::sleep_for(kPoll);
-        }
-        int was_interrupted = interrupted.load() ? 1 : 0;
-        check(MPI_Send(&was_interrupted, 1, MPI_INT, 0, kDone, MPI_COMM_WORLD), "telling rank 0 the end");
+        Worker(threads, q, outbox_mutex, outbox).run(opt_in.cancel, interrupted);
       } catch (...) {
         error = std::current_exception();
       }

@@ -42,6 +42,94 @@ bool all_finite(const nlohmann::json& j) {
 
 }  // namespace
 
+namespace {
+
+/// The inner loop with the gains the sampled controller uses at the case's
+/// deployed length (unless controller.schedule_length is set), times `factor`.
+nlohmann::json tension_loop_json(const Case& c, const LinearModel& lm, double factor) {
+  const ControllerParams& cp = c.model.controller;
+  const PidGains g = scheduled_gains(c.model, c.model.tether.deployed_length).scaled(factor);
+  LoopGains k{g.kp, g.ki, g.kd, cp.derivative_filter, 0.0};
+  nlohmann::json t = {{"kp_V_per_N", k.kp}, {"ki_V_per_N_s", k.ki}, {"kd_V_s_per_N", k.kd},
+                      {"poles", complex_list(tension_loop_poles(lm, k))}};
+  k.outer_gain = cp.outer_gain;
+  t["double_loop_poles"] = complex_list(tension_loop_poles(lm, k));
+  // White noise on the measured tension reaches the tether through the
+  // closed loops; only sampled control has a sample period to give it.
+  // Null without sampling, and without a stationary variance.
+  const double gain = cp.sample_rate_hz > 0.0 ? tension_noise_gain(lm, k, 1.0 / cp.sample_rate_hz)
+                                              : std::numeric_limits<double>::quiet_NaN();
+  t["noise_gain"] = std::isfinite(gain) ? nlohmann::json(gain) : nlohmann::json(nullptr);
+  return t;
+}
+
+nlohmann::json rank_json(const RankReport& r) {
+  return nlohmann::json{{"rank", r.rank},
+                        {"singular_values_equilibrated", r.singular_values},
+                        {"singular_values_raw", r.raw_singular_values},
+                        {"tolerance", r.tolerance},
+                        {"method", "SVD after row/column max-norm equilibration; sigma > max(m,n) eps sigma_max"}};
+}
+
+/// W(s) (eq. 14) and its decoupler, into j.
+void transfer_json(const LinearModel& lm, nlohmann::json& j) {
+  const auto W = transfer_function(lm);
+  nlohmann::json tf = nlohmann::json::array();
+  for (int r = 0; r < 2; ++r) tf.push_back({rational_json(W[r][0]), rational_json(W[r][1])});
+  j["transfer_function"] = tf;
+  const Decoupler d = decoupler(W);
+  nlohmann::json K = nlohmann::json::array();
+  for (int r = 0; r < 2; ++r) K.push_back({rational_json(d.K[r][0]), rational_json(d.K[r][1])});
+  j["decoupler"] = {{"K", K},
+                    {"diagonal", rational_json(d.diagonal)},
+                    {"form", "K(s) = adj W(s) in series at the input: W K = det(W) I"}};
+}
+
+/// The analytic A against the plant's finite-difference Jacobian, and
+/// whether everything in j so far is finite.
+void jacobian_check_json(const Case& c, const LinearModel& lm, nlohmann::json& j) {
+  const Eigen::Matrix4d An = numerical_state_matrix(c.model);
+  double worst = 0.0;
+  const double scale = lm.A.cwiseAbs().maxCoeff();
+  for (int a = 0; a < 4; ++a)
+    for (int b = 0; b < 4; ++b)
+      worst = std::max(worst, std::abs(An(a, b) - lm.A(a, b)) / std::max(std::abs(lm.A(a, b)), 1e-9 * scale));
+  // A NaN anywhere fails the check (std::max would drop a NaN difference).
+  const bool finite = lm.A.allFinite() && lm.B.allFinite() && lm.C.allFinite() && An.allFinite() &&
+                      std::isfinite(worst) && all_finite(j);
+  j["finite"] = finite;
+  j["jacobian_check"] = {{"A_numerical", matrix_json(An)},
+                         {"max_relative_difference", finite ? nlohmann::json(worst) : nlohmann::json(nullptr)},
+                         {"tolerance", kLinearizationCheckTol},
+                         {"agrees", finite && worst <= kLinearizationCheckTol}};
+}
+
+/// Settings of the case that eq. 11 has no place for.
+nlohmann::json ignored_settings(const Case& c) {
+  nlohmann::json ignored = nlohmann::json::array();
+  if (c.model.tether.segments > 1)
+    ignored.push_back("tether.segments = " + std::to_string(c.model.tether.segments) +
+                      ": eq. 11 is the massless single spring (N = 1)");
+  if (c.model.drum.brake) ignored.push_back("drum.brake = true: eq. 11 has a free drum");
+  if (c.model.orbit.enabled) {
+    // Along the line of sight the gravity gradient adds at most the stiffness
+    // 3 n^2 m_r (radial line of sight) to the tether's k = EA/l; Coriolis acts
+    // across the line, which eq. 11 does not have.
+    const Model& m = c.model;
+    const double n = m.orbit.n(), mr = m.platform.mass * m.target.mass / (m.platform.mass + m.target.mass);
+    const double ratio = 3.0 * n * n * mr / (m.tether.EA() / m.tether.deployed_length);
+    char text[320];
+    std::snprintf(text, sizeof text,
+                  "orbit.enabled = true: along the line of sight the gravity gradient adds at most 3 n^2 m_r = %.3g N/m "
+                  "to k = EA/l, %.2g of it; the Coriolis coupling is across the line, outside eq. 11",
+                  3.0 * n * n * mr, ratio);
+    ignored.push_back(text);
+  }
+  return ignored;
+}
+
+}  // namespace
+
 nlohmann::json linearize_json(const Case& c) {
   const LinearModel lm = linear_model(c.model);
   nlohmann::json j;
@@ -62,28 +150,11 @@ nlohmann::json linearize_json(const Case& c) {
   j["poles"] = complex_list(poles);
   j["transmission_zeros"] = complex_list(transmission_zeros(lm));
   if (c.model.controller.enabled) {
-    // The inner loop with the gains the sampled controller uses at this
-    // deployed length (the case's, unless controller.schedule_length is set),
-    // and, with controller.hold_tension set, those of the hold phase.
+    // With controller.hold_tension set, the hold phase's loop too.
     const ControllerParams& cp = c.model.controller;
-    auto loop_json = [&](double factor) {
-      const PidGains g = scheduled_gains(c.model, c.model.tether.deployed_length).scaled(factor);
-      LoopGains k{g.kp, g.ki, g.kd, cp.derivative_filter, 0.0};
-      nlohmann::json t = {{"kp_V_per_N", k.kp}, {"ki_V_per_N_s", k.ki}, {"kd_V_s_per_N", k.kd},
-                          {"poles", complex_list(tension_loop_poles(lm, k))}};
-      k.outer_gain = cp.outer_gain;
-      t["double_loop_poles"] = complex_list(tension_loop_poles(lm, k));
-      // White noise on the measured tension reaches the tether through the
-      // closed loops; only sampled control has a sample period to give it.
-      // Null without sampling, and without a stationary variance.
-      const double gain = cp.sample_rate_hz > 0.0 ? tension_noise_gain(lm, k, 1.0 / cp.sample_rate_hz)
-                                                  : std::numeric_limits<double>::quiet_NaN();
-      t["noise_gain"] = std::isfinite(gain) ? nlohmann::json(gain) : nlohmann::json(nullptr);
-      return t;
-    };
-    j["tension_loop"] = loop_json(1.0);
+    j["tension_loop"] = tension_loop_json(c, lm, 1.0);
     if (cp.hold_tension > 0.0) {
-      j["hold_phase"] = loop_json(cp.hold_gain);
+      j["hold_phase"] = tension_loop_json(c, lm, cp.hold_gain);
       j["hold_phase"]["hold_tension_N"] = cp.hold_tension;
       j["hold_phase"]["hold_gain"] = cp.hold_gain;
     }
@@ -92,106 +163,42 @@ nlohmann::json linearize_json(const Case& c) {
   const RankReport ro = numerical_rank(observability_matrix(lm));
   j["controllability_rank"] = rc.rank;
   j["observability_rank"] = ro.rank;
-  auto rank_json = [](const RankReport& r) {
-    return nlohmann::json{{"rank", r.rank},
-                          {"singular_values_equilibrated", r.singular_values},
-                          {"singular_values_raw", r.raw_singular_values},
-                          {"tolerance", r.tolerance},
-                          {"method", "SVD after row/column max-norm equilibration; sigma > max(m,n) eps sigma_max"}};
-  };
   j["controllability"] = rank_json(rc);
   j["observability"] = rank_json(ro);
-  const auto W = transfer_function(lm);
-  nlohmann::json tf = nlohmann::json::array();
-  for (int r = 0; r < 2; ++r) tf.push_back({rational_json(W[r][0]), rational_json(W[r][1])});
-  j["transfer_function"] = tf;
-  const Decoupler d = decoupler(W);
-  nlohmann::json K = nlohmann::json::array();
-  for (int r = 0; r < 2; ++r) K.push_back({rational_json(d.K[r][0]), rational_json(d.K[r][1])});
-  j["decoupler"] = {{"K", K},
-                    {"diagonal", rational_json(d.diagonal)},
-                    {"form", "K(s) = adj W(s) in series at the input: W K = det(W) I"}};
-  const Eigen::Matrix4d An = numerical_state_matrix(c.model);
-  double worst = 0.0;
-  const double scale = lm.A.cwiseAbs().maxCoeff();
-  for (int a = 0; a < 4; ++a)
-    for (int b = 0; b < 4; ++b)
-      worst = std::max(worst, std::abs(An(a, b) - lm.A(a, b)) / std::max(std::abs(lm.A(a, b)), 1e-9 * scale));
-  // A NaN anywhere fails the check (std::max would drop a NaN difference).
-  const bool finite = lm.A.allFinite() && lm.B.allFinite() && lm.C.allFinite() && An.allFinite() &&
-                      std::isfinite(worst) && all_finite(j);
-  j["finite"] = finite;
-  j["jacobian_check"] = {{"A_numerical", matrix_json(An)},
-                         {"max_relative_difference", finite ? nlohmann::json(worst) : nlohmann::json(nullptr)},
-                         {"tolerance", kLinearizationCheckTol},
-                         {"agrees", finite && worst <= kLinearizationCheckTol}};
-  // Settings of the case that eq. 11 has no place for.
-  nlohmann::json ignored = nlohmann::json::array();
-  if (c.model.tether.segments > 1)
-    ignored.push_back("tether.segments = " + std::to_string(c.model.tether.segments) +
-                      ": eq. 11 is the massless single spring (N = 1)");
-  if (c.model.drum.brake) ignored.push_back("drum.brake = true: eq. 11 has a free drum");
-  if (c.model.orbit.enabled) {
-    // Along the line of sight the gravity gradient adds at most the stiffness
-    // 3 n^2 m_r (radial line of sight) to the tether's k = EA/l; Coriolis acts
-    // across the line, which eq. 11 does not have.
-    const Model& m = c.model;
-    const double n = m.orbit.n(), mr = m.platform.mass * m.target.mass / (m.platform.mass + m.target.mass);
-    const double ratio = 3.0 * n * n * mr / (m.tether.EA() / m.tether.deployed_length);
-    char text[320];
-    std::snprintf(text, sizeof text,
-                  "orbit.enabled = true: along the line of sight the gravity gradient adds at most 3 n^2 m_r = %.3g N/m "
-                  "to k = EA/l, %.2g of it; the Coriolis coupling is across the line, outside eq. 11",
-                  3.0 * n * n * mr, ratio);
-    ignored.push_back(text);
-  }
-  j["ignored_settings"] = ignored;
+  transfer_json(lm, j);
+  jacobian_check_json(c, lm, j);
+  j["ignored_settings"] = ignored_settings(c);
   return j;
 }
 
-std::string linearize_text(const nlohmann::json& j) {
-  std::ostringstream o;
-  o << std::setprecision(6);
-  auto complex_list_text = [&](const nlohmann::json& list) {
-    for (const auto& p : list) o << "  " << p[0].get<double>() << (p[1].get<double>() >= 0 ? "+" : "") << p[1].get<double>() << "j";
-  };
-  auto mat = [&](const char* name, const nlohmann::json& M) {
-    o << name << " =\n";
-    for (const auto& r : M) {
-      o << "  ";
-      for (const auto& v : r) o << std::setw(14) << v.get<double>();
-      o << "\n";
-    }
-  };
-  o << "linearised model of " << j["case"].get<std::string>() << " (paper eq. 11)\n";
-  o << "  x = [delta_dot, phi_dot, delta, i_a], u = [F, U_s], y = [delta_v, F_T]\n";
-  const auto& op = j["operating_point"];
-  o << "  k = " << op["k_N_per_m"].get<double>() << " N/m, c = " << op["c_N_s_per_m"].get<double>()
-    << " N/(m/s), phi_dot = " << op["drum_rate_rad_s"].get<double>() << " rad/s\n";
-  o << "  friction offset (eq. 10, corrected sign): I_a - i_a = " << op["current_offset_A"].get<double>()
-    << " A, U - U_s = " << op["voltage_offset_V"].get<double>() << " V\n";
-  mat("A", j["A"]);
-  mat("B", j["B"]);
-  mat("C", j["C"]);
-  o << "poles:";
-  complex_list_text(j["poles"]);
-  o << "\ntransmission zeros:";
-  complex_list_text(j["transmission_zeros"]);
-  auto loop_text = [&](const nlohmann::json& tl, const char* name) {
-    o << "\n" << name << " poles (PID kp " << tl["kp_V_per_N"].get<double>() << " V/N, ki "
-      << tl["ki_V_per_N_s"].get<double>() << " V/(N s), kd " << tl["kd_V_s_per_N"].get<double>()
-      << " V s/N; outer loop open) [1/s]:";
-    complex_list_text(tl["poles"]);
-    o << "\n  with the outer loop closed (eq. 16) [1/s]:";
-    complex_list_text(tl["double_loop_poles"]);
-    if (tl["noise_gain"].is_number())
-      o << "\n  tension noise per unit of white noise on the measured tension: " << tl["noise_gain"].get<double>();
-  };
-  if (j.contains("tension_loop")) loop_text(j["tension_loop"], "tension-loop");
-  if (j.contains("hold_phase"))
-    loop_text(j["hold_phase"], ("hold phase (below " + number_text(j["hold_phase"]["hold_tension_N"].get<double>()) +
-                                " N, gains x " + number_text(j["hold_phase"]["hold_gain"].get<double>()) + ")")
-                                   .c_str());
+namespace {
+
+void complex_list_text(std::ostream& o, const nlohmann::json& list) {
+  for (const auto& p : list) o << "  " << p[0].get<double>() << (p[1].get<double>() >= 0 ? "+" : "") << p[1].get<double>() << "j";
+}
+
+void matrix_text(std::ostream& o, const char* name, const nlohmann::json& M) {
+  o << name << " =\n";
+  for (const auto& r : M) {
+    o << "  ";
+    for (const auto& v : r) o << std::setw(14) << v.get<double>();
+    o << "\n";
+  }
+}
+
+void loop_text(std::ostream& o, const nlohmann::json& tl, const std::string& name) {
+  o << "\n" << name << " poles (PID kp " << tl["kp_V_per_N"].get<double>() << " V/N, ki "
+    << tl["ki_V_per_N_s"].get<double>() << " V/(N s), kd " << tl["kd_V_s_per_N"].get<double>()
+    << " V s/N; outer loop open) [1/s]:";
+  complex_list_text(o, tl["poles"]);
+  o << "\n  with the outer loop closed (eq. 16) [1/s]:";
+  complex_list_text(o, tl["double_loop_poles"]);
+  if (tl["noise_gain"].is_number())
+    o << "\n  tension noise per unit of white noise on the measured tension: " << tl["noise_gain"].get<double>();
+}
+
+/// The ranks and singular values, W(s) and the decoupler.
+void structure_text(std::ostream& o, const nlohmann::json& j) {
   o << "\ncontrollability rank " << j["controllability_rank"].get<int>() << ", observability rank "
     << j["observability_rank"].get<int>() << " (SVD of the equilibrated matrices; tolerance "
     << j["controllability"]["tolerance"].get<double>() << ")\n";
@@ -210,6 +217,32 @@ std::string linearize_text(const nlohmann::json& j) {
       o << " ], DC gain " << e["dc_gain"].get<double>() << "\n";
     }
   o << "decoupler: K(s) = adj W(s) in series at the input, W K = det(W) I\n";
+}
+
+}  // namespace
+
+std::string linearize_text(const nlohmann::json& j) {
+  std::ostringstream o;
+  o << std::setprecision(6);
+  o << "linearised model of " << j["case"].get<std::string>() << " (paper eq. 11)\n";
+  o << "  x = [delta_dot, phi_dot, delta, i_a], u = [F, U_s], y = [delta_v, F_T]\n";
+  const auto& op = j["operating_point"];
+  o << "  k = " << op["k_N_per_m"].get<double>() << " N/m, c = " << op["c_N_s_per_m"].get<double>()
+    << " N/(m/s), phi_dot = " << op["drum_rate_rad_s"].get<double>() << " rad/s\n";
+  o << "  friction offset (eq. 10, corrected sign): I_a - i_a = " << op["current_offset_A"].get<double>()
+    << " A, U - U_s = " << op["voltage_offset_V"].get<double>() << " V\n";
+  matrix_text(o, "A", j["A"]);
+  matrix_text(o, "B", j["B"]);
+  matrix_text(o, "C", j["C"]);
+  o << "poles:";
+  complex_list_text(o, j["poles"]);
+  o << "\ntransmission zeros:";
+  complex_list_text(o, j["transmission_zeros"]);
+  if (j.contains("tension_loop")) loop_text(o, j["tension_loop"], "tension-loop");
+  if (j.contains("hold_phase"))
+    loop_text(o, j["hold_phase"], "hold phase (below " + number_text(j["hold_phase"]["hold_tension_N"].get<double>()) +
+                                      " N, gains x " + number_text(j["hold_phase"]["hold_gain"].get<double>()) + ")");
+  structure_text(o, j);
   const auto& chk = j["jacobian_check"];
   o << "check: A vs central differences of the nonlinear residual: max relative difference ";
   if (chk["max_relative_difference"].is_number())
