@@ -250,74 +250,101 @@ Decoupler decoupler(const std::vector<std::vector<Rational>>& W) {
   return d;
 }
 
-Eigen::Matrix4d numerical_state_matrix(const Model& m0) {
-  // The N = 1 plant along x, drum free, at the operating point of linear_model().
-  Model m = m0;
-  m.tether.segments = 1;
-  m.drum.brake = false;
-  m.controller.enabled = false;
-  m.platform.thrust = 0.0;
-  m.platform.fixed = false;
-  m.platform.position = Vec3(m0.tether.deployed_length, 0, 0);
-  m.target.position = Vec3::Zero();
-  const LinearModel lm = linear_model(m0);
-  const Plant plant(m);
-  const StateLayout& L = plant.layout();
-  const double R = m.drum.radius, L0 = m.tether.length_total;
-  std::vector<double> y0, yp0;
-  DiscreteState ds;
-  plant.initial_state(y0, yp0, ds);
-  ds.segment[0] = SegmentMode::Taut;
-  ds.drum_locked = false;
-  const int n = L.size();
+namespace {
 
-  // y(x): target at rest at the origin (the centre-of-mass motion decouples).
-  auto y_of = [&](const Eigen::Vector4d& x) {
-    std::vector<double> y = y0;
-    const double phi = y0[static_cast<size_t>(L.drum_angle())];
-    const double omega = x[1];
-    y[static_cast<size_t>(L.pos(0))] = x[2] + L0 - phi * R;          // x1 - x2 = L0 - phi R + delta
-    y[static_cast<size_t>(L.vel(0))] = x[0] - R * omega;             // v1 - v2 = delta_dot - R phi_dot
-    y[static_cast<size_t>(L.pos(1))] = 0.0;
-    y[static_cast<size_t>(L.vel(1))] = 0.0;
-    y[static_cast<size_t>(L.drum_rate())] = omega;
-    y[static_cast<size_t>(L.current())] = x[3] + lm.current_offset;
-    return y;
-  };
-  // x'(x): y' from the residual, F = M y' - f(y) with M diagonal, then x' = T y'.
-  auto xdot = [&](const Eigen::Vector4d& x) {
+/// The N = 1 plant along x, drum free, at the operating point of
+/// linear_model(), seen through eq. 11's state x = [delta_dot, phi_dot,
+/// delta, i_a]: the target at rest at the origin (the centre-of-mass motion
+/// decouples).
+class ReducedPlant {
+ public:
+  explicit ReducedPlant(const Model& m0)
+      : m_(reduced(m0)), lm_(linear_model(m0)), plant_(m_), L_(plant_.layout()), n_(L_.size()) {
+    plant_.initial_state(y0_, yp0_, ds_);
+    ds_.segment[0] = SegmentMode::Taut;
+    ds_.drum_locked = false;
+  }
+
+  const LinearModel& linear() const { return lm_; }
+
+  /// x'(x): y' from the residual, F = M y' - f(y) with M diagonal, then x' = T y'.
+  Eigen::Vector4d xdot(const Eigen::Vector4d& x) const {
     const std::vector<double> y = y_of(x);
-    std::vector<double> zero(static_cast<size_t>(n), 0.0), F(static_cast<size_t>(n)), Fe(static_cast<size_t>(n));
-    plant.residual(0.0, y.data(), zero.data(), ds, F.data());
-    std::vector<double> yp(static_cast<size_t>(n));
-    for (int i = 0; i < n; ++i) {
+    const size_t n = static_cast<size_t>(n_);
+    std::vector<double> zero(n, 0.0), F(n), Fe(n), yp(n);
+    plant_.residual(0.0, y.data(), zero.data(), ds_, F.data());
+    for (size_t i = 0; i < n; ++i) {
       std::vector<double> e = zero;
-      e[static_cast<size_t>(i)] = 1.0;
-      plant.residual(0.0, y.data(), e.data(), ds, Fe.data());
-      const double Mii = Fe[static_cast<size_t>(i)] - F[static_cast<size_t>(i)];
-      yp[static_cast<size_t>(i)] = -F[static_cast<size_t>(i)] / Mii;
+      e[i] = 1.0;
+      plant_.residual(0.0, y.data(), e.data(), ds_, Fe.data());
+      const double Mii = Fe[i] - F[i];
+      yp[i] = -F[i] / Mii;
     }
+    const double R = m_.drum.radius;
+    auto at = [&](int k) { return yp[static_cast<size_t>(k)]; };
     Eigen::Vector4d d;
-    d[0] = yp[static_cast<size_t>(L.vel(0))] - yp[static_cast<size_t>(L.vel(1))] + R * yp[static_cast<size_t>(L.drum_rate())];
-    d[1] = yp[static_cast<size_t>(L.drum_rate())];
-    d[2] = yp[static_cast<size_t>(L.pos(0))] - yp[static_cast<size_t>(L.pos(1))] + R * yp[static_cast<size_t>(L.drum_angle())];
-    d[3] = yp[static_cast<size_t>(L.current())];
+    d[0] = at(L_.vel(0)) - at(L_.vel(1)) + R * at(L_.drum_rate());
+    d[1] = at(L_.drum_rate());
+    d[2] = at(L_.pos(0)) - at(L_.pos(1)) + R * at(L_.drum_angle());
+    d[3] = at(L_.current());
     return d;
-  };
+  }
+
+ private:
+  static Model reduced(const Model& m0) {
+    Model m = m0;
+    m.tether.segments = 1;
+    m.drum.brake = false;
+    m.controller.enabled = false;
+    m.platform.thrust = 0.0;
+    m.platform.fixed = false;
+    m.platform.position = Vec3(m0.tether.deployed_length, 0, 0);
+    m.target.position = Vec3::Zero();
+    return m;
+  }
+
+  std::vector<double> y_of(const Eigen::Vector4d& x) const {
+    std::vector<double> y = y0_;
+    const double R = m_.drum.radius, L0 = m_.tether.length_total;
+    const double phi = y0_[static_cast<size_t>(L_.drum_angle())];
+    const double omega = x[1];
+    y[static_cast<size_t>(L_.pos(0))] = x[2] + L0 - phi * R;  // x1 - x2 = L0 - phi R + delta
+    y[static_cast<size_t>(L_.vel(0))] = x[0] - R * omega;     // v1 - v2 = delta_dot - R phi_dot
+    y[static_cast<size_t>(L_.pos(1))] = 0.0;
+    y[static_cast<size_t>(L_.vel(1))] = 0.0;
+    y[static_cast<size_t>(L_.drum_rate())] = omega;
+    y[static_cast<size_t>(L_.current())] = x[3] + lm_.current_offset;
+    return y;
+  }
+
+  Model m_;
+  LinearModel lm_;
+  Plant plant_;
+  const StateLayout& L_;
+  int n_;
+  std::vector<double> y0_, yp0_;
+  DiscreteState ds_;
+};
+
+}  // namespace
+
+Eigen::Matrix4d numerical_state_matrix(const Model& m0) {
+  const ReducedPlant p(m0);
   // Operating point: taut at rest length with no strain rate, paying out at lm.drum_rate.
-  const Eigen::Vector4d x0(0.0, lm.drum_rate, 0.0, 0.0);
+  const double drum_rate = p.linear().drum_rate;
+  const Eigen::Vector4d x0(0.0, drum_rate, 0.0, 0.0);
   Eigen::Matrix4d An;
   // The reduced map is affine in x except for the regularised Coulomb sign,
   // flat away from omega = 0: differences as large as 1e-3 of each state's
   // scale carry no truncation error and keep rounding (eps |x'| / h, with
   // |x'| ~ 3e4 A/s in the current row) near 1e-9.
-  const double scale[4] = {1.0, std::max(1.0, std::abs(lm.drum_rate)), 0.1, 1.0};
+  const double scale[4] = {1.0, std::max(1.0, std::abs(drum_rate)), 0.1, 1.0};
   for (int j = 0; j < 4; ++j) {
     const double h = 1e-3 * scale[j];
     Eigen::Vector4d xp = x0, xm = x0;
     xp[j] += h;
     xm[j] -= h;
-    An.col(j) = (xdot(xp) - xdot(xm)) / (2 * h);
+    An.col(j) = (p.xdot(xp) - p.xdot(xm)) / (2 * h);
   }
   return An;
 }

@@ -91,85 +91,128 @@ std::string slab(const std::string& file, const std::string& path, const std::ve
 
 }  // namespace
 
-void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int stride,
-                const std::atomic<bool>* cancel) {
-  if (stride < 1) throw InputError("--stride: expected a positive integer");
-  check_input_regular_file(run_h5, "run file");
+namespace {
+
+/// What the sidecar needs of a run file: its times, segment counts and the
+/// shapes of the series it points into.
+struct RunShape {
   std::vector<double> time, count;
   std::vector<hsize_t> node_dims, seg_dims, body_dims;
+};
+
+RunShape read_run_shape(const std::string& run_h5) {
+  RunShape r;
   try {
     h5::Handle f = h5::open_read(run_h5);
-    time = h5::read_doubles(f.get(), "time");
-    body_dims = h5::dataset_dims(f.get(), "platform/position");
+    r.time = h5::read_doubles(f.get(), "time");
+    r.body_dims = h5::dataset_dims(f.get(), "platform/position");
     if (!h5::exists(f.get(), "tether/segments/count"))
       throw InputError(printable(run_h5) + ": a single-spring run (N = 1) has no beads for ParaView to draw; "
                        "run with tether.segments > 1");
-    count = h5::read_doubles(f.get(), "tether/segments/count");
-    node_dims = h5::dataset_dims(f.get(), "tether/nodes/position");
-    seg_dims = h5::dataset_dims(f.get(), "tether/segments/tension");
+    r.count = h5::read_doubles(f.get(), "tether/segments/count");
+    r.node_dims = h5::dataset_dims(f.get(), "tether/nodes/position");
+    r.seg_dims = h5::dataset_dims(f.get(), "tether/segments/tension");
   } catch (const RunError& e) {
     throw InputError(printable(run_h5) + ": not a tethersim run file (" + e.what() + ")");
   }
-  if (count.size() != time.size() || body_dims.empty() || body_dims[0] != time.size())
+  if (r.count.size() != r.time.size() || r.body_dims.empty() || r.body_dims[0] != r.time.size())
     throw InputError(printable(run_h5) + ": not a tethersim run file (its series have different lengths)");
-  // The sidecar names the run file relative to its own directory, escaped as XML text.
-  const fs::path run_abs = fs::absolute(run_h5).lexically_normal();
-  const fs::path side_dir = fs::absolute(xdmf_path).lexically_normal().parent_path();
-  fs::path rel = run_abs.lexically_relative(side_dir);
-  if (rel.empty()) rel = run_abs;
-  const std::string file = xml_escaped(rel.string());
-  h5::AtomicFile sink(xdmf_path);
-  StreamedText x(sink);
-  x << "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"2.0\">\n <Domain>\n";
-  // Line cells 0-1, 1-2, ... for each segment count that occurs.
+  return r;
+}
+
+/// The segment counts of every stride-th sample, each checked against the file.
+std::set<int> segment_counts(const RunShape& r, int stride, const std::string& run_h5) {
   std::set<int> counts;
-  for (size_t i = 0; i < count.size(); i += static_cast<size_t>(stride)) {
-    if (!(count[i] >= 1.0) || count[i] > static_cast<double>(seg_dims.size() > 1 ? seg_dims[1] : 0))
-      throw InputError(printable(run_h5) + ": tether/segments/count[" + std::to_string(i) + "] = " + num(count[i]) +
+  for (size_t i = 0; i < r.count.size(); i += static_cast<size_t>(stride)) {
+    if (!(r.count[i] >= 1.0) || r.count[i] > static_cast<double>(r.seg_dims.size() > 1 ? r.seg_dims[1] : 0))
+      throw InputError(printable(run_h5) + ": tether/segments/count[" + std::to_string(i) + "] = " + num(r.count[i]) +
                        " is not a segment count of the run file");
-    counts.insert(static_cast<int>(count[i]));
+    counts.insert(static_cast<int>(r.count[i]));
   }
-  for (int n : counts) {
-    x << "  <DataItem Name=\"lines" << n << "\" Dimensions=\"" << n << " 2\" NumberType=\"Int\" Format=\"XML\">";
-    for (int k = 0; k < n; ++k) x << (k ? " " : "") << k << " " << k + 1;
-    x << "</DataItem>\n";
+  return counts;
+}
+
+/// The sidecar's XML for one run file (`file`: its name as the sidecar gives it).
+class XdmfText {
+ public:
+  XdmfText(const RunShape& r, std::string file) : r_(r), file_(std::move(file)) {}
+
+  /// Line cells 0-1, 1-2, ... for each segment count that occurs.
+  void topologies(StreamedText& x, const std::set<int>& counts) const {
+    for (int n : counts) {
+      x << "  <DataItem Name=\"lines" << n << "\" Dimensions=\"" << n << " 2\" NumberType=\"Int\" Format=\"XML\">";
+      for (int k = 0; k < n; ++k) x << (k ? " " : "") << k << " " << k + 1;
+      x << "</DataItem>\n";
+    }
   }
-  auto interrupted = [&] { return cancel && cancel->load(); };
-  auto joined = [&](const char* body_path, const char* node_path, size_t i, int n, const char* indent) {
-    std::ostringstream j;
-    const std::string in(indent);
-    // All beads absorbed (one live segment): the platform and the target only.
-    j << in << "<DataItem ItemType=\"Function\" Function=\"" << (n > 1 ? "JOIN($0; $1; $2)" : "JOIN($0; $1)")
-      << "\" Dimensions=\"" << n + 1 << " 3\">\n";
-    j << slab(file, std::string("platform/") + body_path, body_dims, i, 3, (in + "  ").c_str());
-    if (n > 1) j << slab(file, node_path, node_dims, i, static_cast<size_t>(n - 1), (in + "  ").c_str());
-    j << slab(file, std::string("target/") + body_path, body_dims, i, 3, (in + "  ").c_str());
-    j << in << "</DataItem>\n";
-    return j.str();
-  };
-  x << "  <Grid Name=\"tether\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
-  for (size_t i = 0; i < time.size(); i += static_cast<size_t>(stride)) {
-    if (interrupted()) throw RunError("interrupted while writing '" + printable(xdmf_path) + "'; nothing written");
-    const int n = static_cast<int>(count[i]);
-    x << "   <Grid Name=\"t" << i << "\" GridType=\"Uniform\">\n    <Time Value=\"" << num(time[i]) << "\"/>\n"
+
+  /// Sample i of the tether: its polyline, the tension per segment, the velocity per node.
+  void tether_grid(StreamedText& x, size_t i) const {
+    const int n = static_cast<int>(r_.count[i]);
+    x << "   <Grid Name=\"t" << i << "\" GridType=\"Uniform\">\n    <Time Value=\"" << num(r_.time[i]) << "\"/>\n"
       << "    <Topology TopologyType=\"Polyline\" NodesPerElement=\"2\" NumberOfElements=\"" << n << "\">\n"
       << "     <DataItem Reference=\"XML\">/Xdmf/Domain/DataItem[@Name=\"lines" << n << "\"]</DataItem>\n"
       << "    </Topology>\n    <Geometry GeometryType=\"XYZ\">\n"
       << joined("position", "tether/nodes/position", i, n, "     ") << "    </Geometry>\n"
       << "    <Attribute Name=\"tension\" AttributeType=\"Scalar\" Center=\"Cell\">\n"
-      << slab(file, "tether/segments/tension", seg_dims, i, static_cast<size_t>(n), "     ") << "    </Attribute>\n"
+      << slab(file_, "tether/segments/tension", r_.seg_dims, i, static_cast<size_t>(n), "     ") << "    </Attribute>\n"
       << "    <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\">\n"
       << joined("velocity", "tether/nodes/velocity", i, n, "     ") << "    </Attribute>\n   </Grid>\n";
   }
-  x << "  </Grid>\n  <Grid Name=\"bodies\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
-  for (size_t i = 0; i < time.size(); i += static_cast<size_t>(stride)) {
-    x << "   <Grid Name=\"b" << i << "\" GridType=\"Uniform\">\n    <Time Value=\"" << num(time[i]) << "\"/>\n"
+
+  /// Sample i of the two bodies, as points.
+  void body_grid(StreamedText& x, size_t i) const {
+    x << "   <Grid Name=\"b" << i << "\" GridType=\"Uniform\">\n    <Time Value=\"" << num(r_.time[i]) << "\"/>\n"
       << "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"2\" NodesPerElement=\"1\"/>\n"
       << "    <Geometry GeometryType=\"XYZ\">\n"
       << "     <DataItem ItemType=\"Function\" Function=\"JOIN($0; $1)\" Dimensions=\"2 3\">\n"
-      << slab(file, "platform/position", body_dims, i, 3, "      ")
-      << slab(file, "target/position", body_dims, i, 3, "      ") << "     </DataItem>\n    </Geometry>\n   </Grid>\n";
+      << slab(file_, "platform/position", r_.body_dims, i, 3, "      ")
+      << slab(file_, "target/position", r_.body_dims, i, 3, "      ") << "     </DataItem>\n    </Geometry>\n   </Grid>\n";
   }
+
+ private:
+  /// The platform, the n - 1 beads and the target of sample i, joined.
+  std::string joined(const char* body_path, const char* node_path, size_t i, int n, const char* indent) const {
+    std::ostringstream j;
+    const std::string in(indent);
+    // All beads absorbed (one live segment): the platform and the target only.
+    j << in << "<DataItem ItemType=\"Function\" Function=\"" << (n > 1 ? "JOIN($0; $1; $2)" : "JOIN($0; $1)")
+      << "\" Dimensions=\"" << n + 1 << " 3\">\n";
+    j << slab(file_, std::string("platform/") + body_path, r_.body_dims, i, 3, (in + "  ").c_str());
+    if (n > 1) j << slab(file_, node_path, r_.node_dims, i, static_cast<size_t>(n - 1), (in + "  ").c_str());
+    j << slab(file_, std::string("target/") + body_path, r_.body_dims, i, 3, (in + "  ").c_str());
+    j << in << "</DataItem>\n";
+    return j.str();
+  }
+
+  const RunShape& r_;
+  std::string file_;
+};
+
+}  // namespace
+
+void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int stride,
+                const std::atomic<bool>* cancel) {
+  if (stride < 1) throw InputError("--stride: expected a positive integer");
+  check_input_regular_file(run_h5, "run file");
+  const RunShape r = read_run_shape(run_h5);
+  // The sidecar names the run file relative to its own directory, escaped as XML text.
+  const fs::path run_abs = fs::absolute(run_h5).lexically_normal();
+  const fs::path side_dir = fs::absolute(xdmf_path).lexically_normal().parent_path();
+  fs::path rel = run_abs.lexically_relative(side_dir);
+  if (rel.empty()) rel = run_abs;
+  const XdmfText text(r, xml_escaped(rel.string()));
+  h5::AtomicFile sink(xdmf_path);
+  StreamedText x(sink);
+  x << "<?xml version=\"1.0\" ?>\n<!DOCTYPE Xdmf SYSTEM \"Xdmf.dtd\" []>\n<Xdmf Version=\"2.0\">\n <Domain>\n";
+  text.topologies(x, segment_counts(r, stride, run_h5));
+  x << "  <Grid Name=\"tether\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+  for (size_t i = 0; i < r.time.size(); i += static_cast<size_t>(stride)) {
+    if (cancel && cancel->load()) throw RunError("interrupted while writing '" + printable(xdmf_path) + "'; nothing written");
+    text.tether_grid(x, i);
+  }
+  x << "  </Grid>\n  <Grid Name=\"bodies\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+  for (size_t i = 0; i < r.time.size(); i += static_cast<size_t>(stride)) text.body_grid(x, i);
   x << "  </Grid>\n </Domain>\n</Xdmf>\n";
   x.flush();
   sink.commit(cancel);
