@@ -147,33 +147,10 @@ void apply_override(toml::table& root, const std::string& text, Origins& origins
   origins.set(key, text);
 }
 
-void cross_check(const Case& c, const Origins& o) {
+/// The controller's keys against each other and the sampling they need.
+void check_controller(const Case& c, const Origins& o) {
   const Model& m = c.model;
-  // Each failure names the source of the key it blames.
   auto fail = [&](const std::string& key, const std::string& what) { tethersim::fail(o.of(key), key, what); };
-  if (m.tether.deployed_length > m.tether.length_total)
-    fail(o.blame("tether.deployed_length", "tether.length_total"),
-         "expected at most tether.length_total = " + std::to_string(m.tether.length_total) + " m");
-  if (c.solver.output_dt > c.solver.t_end)
-    fail(o.blame("simulation.output_dt", "simulation.t_end"), "expected at most simulation.t_end");
-  const double sep = (m.platform.position - m.target.position).norm();
-  if (!(sep > m.platform.contact_distance))
-    fail(o.blame(o.blame("platform.position", "target.position"), "platform.contact_distance"),
-         "the bodies start in contact: the separation of platform.position and target.position, " +
-             std::to_string(sep) + " m, must exceed platform.contact_distance");
-  const double samples = c.solver.t_end / c.solver.output_dt + 1.0;
-  if (samples > kMaxOutputSamples)
-    fail("simulation.output_dt",
-         "t_end/output_dt = " + std::to_string(samples) + " samples exceeds the limit of " +
-             std::to_string(static_cast<long long>(kMaxOutputSamples)));
-  // The run checks again as pay-out adds segments.
-  const double values = expected_stored_values(c.solver.t_end, c.solver.output_dt, m.tether.segments > 1,
-                                               static_cast<int>(m.tether.segments));
-  if (values > kMaxOutputValues)
-    fail("simulation.output_dt",
-         "the time series would hold " + number_text(values, 6) + " values (limit " +
-             std::to_string(static_cast<long long>(kMaxOutputValues)) +
-             "): raise output_dt or lower tether.segments");
   const bool sampled = m.controller.sample_rate_hz > 0.0;
   if (!sampled && m.sensors.noisy())
     fail(m.sensors.tension_noise_std > 0.0 ? "sensors.tension_noise_std" : "sensors.delta_v_noise_std",
@@ -209,6 +186,36 @@ void cross_check(const Case& c, const Origins& o) {
              "each other (eq. 17)");
   if (m.controller.enabled && m.drum.brake)
     fail("controller.enabled", "the controller cannot act with drum.brake = true");
+}
+
+void cross_check(const Case& c, const Origins& o) {
+  const Model& m = c.model;
+  // Each failure names the source of the key it blames.
+  auto fail = [&](const std::string& key, const std::string& what) { tethersim::fail(o.of(key), key, what); };
+  if (m.tether.deployed_length > m.tether.length_total)
+    fail(o.blame("tether.deployed_length", "tether.length_total"),
+         "expected at most tether.length_total = " + std::to_string(m.tether.length_total) + " m");
+  if (c.solver.output_dt > c.solver.t_end)
+    fail(o.blame("simulation.output_dt", "simulation.t_end"), "expected at most simulation.t_end");
+  const double sep = (m.platform.position - m.target.position).norm();
+  if (!(sep > m.platform.contact_distance))
+    fail(o.blame(o.blame("platform.position", "target.position"), "platform.contact_distance"),
+         "the bodies start in contact: the separation of platform.position and target.position, " +
+             std::to_string(sep) + " m, must exceed platform.contact_distance");
+  const double samples = c.solver.t_end / c.solver.output_dt + 1.0;
+  if (samples > kMaxOutputSamples)
+    fail("simulation.output_dt",
+         "t_end/output_dt = " + std::to_string(samples) + " samples exceeds the limit of " +
+             std::to_string(static_cast<long long>(kMaxOutputSamples)));
+  // The run checks again as pay-out adds segments.
+  const double values = expected_stored_values(c.solver.t_end, c.solver.output_dt, m.tether.segments > 1,
+                                               static_cast<int>(m.tether.segments));
+  if (values > kMaxOutputValues)
+    fail("simulation.output_dt",
+         "the time series would hold " + number_text(values, 6) + " values (limit " +
+             std::to_string(static_cast<long long>(kMaxOutputValues)) +
+             "): raise output_dt or lower tether.segments");
+  check_controller(c, o);
   const bool has_n = std::isfinite(m.orbit.mean_motion), has_h = std::isfinite(m.orbit.altitude);
   if (m.orbit.enabled && has_n == has_h)
     fail(has_n ? o.blame("orbit.mean_motion", "orbit.altitude") : "orbit.enabled",

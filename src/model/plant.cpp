@@ -75,9 +75,20 @@ void Plant::add_scalar_root(RootKind k) {
 }
 
 void Plant::build_pattern() {
+  pattern_ = SparsePattern(layout_.size());
+  add_chain_entries();
+  add_drum_motor_entries();
+  if (continuous_control_) add_controller_entries();
+  pattern_.finalize();
+  if (continuous_control_) find_controller_slots();
+  find_node_slots();
+  find_segment_slots();
+  find_drum_motor_slots();
+}
+
+void Plant::add_chain_entries() {
   const StateLayout& L = layout_;
-  pattern_ = SparsePattern(L.size());
-  const int phi = L.drum_angle(), om = L.drum_rate(), I = L.current();
+  const int phi = L.drum_angle(), om = L.drum_rate();
   for (int n = 0; n < L.nodes(); ++n)
     for (int i = 0; i < 3; ++i) {
       pattern_.add(L.pos(n, i), L.pos(n, i));
@@ -99,6 +110,10 @@ void Plant::build_pattern() {
         pattern_.add_block(om, L.vel(a), 1, 3);
       }
   }
+}
+
+void Plant::add_drum_motor_entries() {
+  const int phi = layout_.drum_angle(), om = layout_.drum_rate(), I = layout_.current();
   pattern_.add(phi, phi);
   pattern_.add(phi, om);
   pattern_.add(om, om);
@@ -106,32 +121,38 @@ void Plant::build_pattern() {
   pattern_.add(om, I);
   pattern_.add(I, I);
   pattern_.add(I, om);
-  if (continuous_control_) {
-    // The tension error depends on the first segment (nodes 0, 1, phi, omega)
-    // and on delta v (platform and target); the PID on its own states.
-    const int nodes[3] = {0, 1, L.target_node()};
-    for (int n : nodes)
-      for (int i = 0; i < 3; ++i) {
-        ctrl_cols_.push_back(L.pos(n, i));
-        ctrl_cols_.push_back(L.vel(n, i));
-      }
-    ctrl_cols_.push_back(phi);
-    ctrl_cols_.push_back(om);
-    for (int k = 0; k < L.controller_states(); ++k) ctrl_cols_.push_back(L.controller(k));
-    for (int r = 0; r < 1 + L.controller_states(); ++r) {
-      const int row = r == 0 ? I : L.controller(r - 1);
-      for (int col : ctrl_cols_) pattern_.add(row, col);
-    }
-  }
-  pattern_.finalize();
-  if (continuous_control_) {
-    ctrl_slots_.resize(static_cast<size_t>(1 + L.controller_states()));
-    for (int r = 0; r < 1 + L.controller_states(); ++r) {
-      const int row = r == 0 ? I : L.controller(r - 1);
-      for (int col : ctrl_cols_) ctrl_slots_[static_cast<size_t>(r)].push_back(pattern_.slot(row, col));
-    }
-  }
+}
 
+void Plant::add_controller_entries() {
+  const StateLayout& L = layout_;
+  // The tension error depends on the first segment (nodes 0, 1, phi, omega)
+  // and on delta v (platform and target); the PID on its own states.
+  const int nodes[3] = {0, 1, L.target_node()};
+  for (int n : nodes)
+    for (int i = 0; i < 3; ++i) {
+      ctrl_cols_.push_back(L.pos(n, i));
+      ctrl_cols_.push_back(L.vel(n, i));
+    }
+  ctrl_cols_.push_back(L.drum_angle());
+  ctrl_cols_.push_back(L.drum_rate());
+  for (int k = 0; k < L.controller_states(); ++k) ctrl_cols_.push_back(L.controller(k));
+  for (int r = 0; r < 1 + L.controller_states(); ++r) {
+    const int row = r == 0 ? L.current() : L.controller(r - 1);
+    for (int col : ctrl_cols_) pattern_.add(row, col);
+  }
+}
+
+void Plant::find_controller_slots() {
+  const StateLayout& L = layout_;
+  ctrl_slots_.resize(static_cast<size_t>(1 + L.controller_states()));
+  for (int r = 0; r < 1 + L.controller_states(); ++r) {
+    const int row = r == 0 ? L.current() : L.controller(r - 1);
+    for (int col : ctrl_cols_) ctrl_slots_[static_cast<size_t>(r)].push_back(pattern_.slot(row, col));
+  }
+}
+
+void Plant::find_node_slots() {
+  const StateLayout& L = layout_;
   node_slots_.resize(static_cast<size_t>(L.nodes()));
   for (int n = 0; n < L.nodes(); ++n)
     for (int i = 0; i < 3; ++i) {
@@ -147,6 +168,11 @@ void Plant::build_pattern() {
     h[2] = pattern_.slot(L.vel(n, 1), L.vel(n, 0));
     h[3] = pattern_.slot(L.vel(n, 2), L.pos(n, 2));
   }
+}
+
+void Plant::find_segment_slots() {
+  const StateLayout& L = layout_;
+  const int phi = L.drum_angle(), om = L.drum_rate();
   seg_slots_.resize(static_cast<size_t>(L.segments()));
   for (int s = 0; s < L.segments(); ++s) {
     SegmentSlots& ss = seg_slots_[static_cast<size_t>(s)];
@@ -166,6 +192,10 @@ void Plant::build_pattern() {
         for (int j = 0; j < 3; ++j) ss.drum_row[c][j] = pattern_.slot(om, cols[c] + j);
     }
   }
+}
+
+void Plant::find_drum_motor_slots() {
+  const int phi = layout_.drum_angle(), om = layout_.drum_rate(), I = layout_.current();
   slot_phi_phi_ = pattern_.slot(phi, phi);
   slot_phi_omega_ = pattern_.slot(phi, om);
   slot_omega_omega_ = pattern_.slot(om, om);
@@ -524,7 +554,6 @@ void Plant::node_jacobian(double cj, const double* y, const double* yp, double* 
 int Plant::segment_jacobian(const double* y, const DiscreteState& ds, double* J, TensionGradient& g0) const {
   const StateLayout& L = layout_;
   const DrumParams& dr = model_.drum;
-  const bool drum_free = !ds.drum_locked;
   for (int s = 0; s < L.segments(); ++s) {
     const SegmentSlots& ss = seg_slots_[static_cast<size_t>(s)];
     const double l = rest_length(y, s);
@@ -534,15 +563,7 @@ int Plant::segment_jacobian(const double* y, const DiscreteState& ds, double* J,
     const bool taut = ds.segment[static_cast<size_t>(s)] == SegmentMode::Taut;
     const bool thrust_here = s == 0 && free_row[0] && model_.platform.thrust != 0.0;
     if ((taut || thrust_here) && !(k.length > kMinLengthFraction * l)) return 1;
-    if (thrust_here) {
-      // d(F e)/dd = F (I - e e^T)/|d|, d = r_1 - r_0; the residual carries +F e.
-      const Mat3 P = model_.platform.thrust * (Mat3::Identity() - k.e * k.e.transpose()) / k.length;
-      for (int j = 0; j < 3; ++j)
-        for (int i = 0; i < 3; ++i) {
-          J[ss.block[0][0][3 * j + i]] -= P(i, j);
-          J[ss.block[0][1][3 * j + i]] += P(i, j);
-        }
-    }
+    if (thrust_here) thrust_jacobian(ss, k, J);
     if (!taut) continue;
     const KelvinCoefficients kc = kelvin_coefficients(EA_, sigma_, l);
     const double T = tethersim::kelvin_force(k, kc);
@@ -553,38 +574,55 @@ int Plant::segment_jacobian(const double* y, const DiscreteState& ds, double* J,
       g0.dphi = fj.dT_dl * (-dr.radius);
       g0.domega = fj.dT_dldot * (-dr.radius);
     }
-    // Residual rows: node a carries -f, node b carries +f; d = r_b - r_a, w = v_b - v_a.
-    const double row_sign[2] = {-1.0, 1.0};
-    const double col_sign[2] = {-1.0, 1.0};  // d/dr_a = -d/dd, d/dr_b = +d/dd
-    for (int r = 0; r < 2; ++r) {
-      if (!free_row[r]) continue;
-      for (int c = 0; c < 2; ++c) {
-        const double sgn = row_sign[r] * col_sign[c];
-        for (int j = 0; j < 3; ++j)
-          for (int i = 0; i < 3; ++i) {
-            J[ss.block[r][c][3 * j + i]] += sgn * fj.df_dd(i, j);
-            J[ss.block[r][2 + c][3 * j + i]] += sgn * fj.df_dw(i, j);
-          }
-      }
-      if (s == 0) {
-        // l_0 = L0 - phi R - sum(others), dl_0/dt = -R omega.
-        for (int i = 0; i < 3; ++i) {
-          J[ss.drum_col[r][0][i]] += row_sign[r] * fj.df_dl[i] * (-dr.radius);
-          J[ss.drum_col[r][1][i]] += row_sign[r] * fj.df_dldot[i] * (-dr.radius);
-        }
-      }
-    }
-    if (s == 0 && drum_free) {
-      for (int c = 0; c < 2; ++c)
-        for (int j = 0; j < 3; ++j) {
-          J[ss.drum_row[c][j]] += dr.radius * col_sign[c] * fj.dT_dd[j];
-          J[ss.drum_row[2 + c][j]] += dr.radius * col_sign[c] * fj.dT_dw[j];
-        }
-      J[slot_omega_phi_] += dr.radius * fj.dT_dl * (-dr.radius);
-      J[slot_omega_omega_] += dr.radius * fj.dT_dldot * (-dr.radius);
-    }
+    kelvin_jacobian(s, fj, free_row, !ds.drum_locked, J);
   }
   return 0;
+}
+
+void Plant::thrust_jacobian(const SegmentSlots& ss, const SegmentKinematics& k, double* J) const {
+  // d(F e)/dd = F (I - e e^T)/|d|, d = r_1 - r_0.
+  const Mat3 P = model_.platform.thrust * (Mat3::Identity() - k.e * k.e.transpose()) / k.length;
+  for (int j = 0; j < 3; ++j)
+    for (int i = 0; i < 3; ++i) {
+      J[ss.block[0][0][3 * j + i]] -= P(i, j);
+      J[ss.block[0][1][3 * j + i]] += P(i, j);
+    }
+}
+
+void Plant::kelvin_jacobian(int s, const SegmentForceJacobian& fj, const bool free_row[2], bool drum_free,
+                            double* J) const {
+  const SegmentSlots& ss = seg_slots_[static_cast<size_t>(s)];
+  const double R = model_.drum.radius;
+  // Residual rows: node a carries -f, node b carries +f; d = r_b - r_a, w = v_b - v_a.
+  const double row_sign[2] = {-1.0, 1.0};
+  const double col_sign[2] = {-1.0, 1.0};  // d/dr_a = -d/dd, d/dr_b = +d/dd
+  for (int r = 0; r < 2; ++r) {
+    if (!free_row[r]) continue;
+    for (int c = 0; c < 2; ++c) {
+      const double sgn = row_sign[r] * col_sign[c];
+      for (int j = 0; j < 3; ++j)
+        for (int i = 0; i < 3; ++i) {
+          J[ss.block[r][c][3 * j + i]] += sgn * fj.df_dd(i, j);
+          J[ss.block[r][2 + c][3 * j + i]] += sgn * fj.df_dw(i, j);
+        }
+    }
+    if (s == 0) {
+      // l_0 = L0 - phi R - sum(others), dl_0/dt = -R omega.
+      for (int i = 0; i < 3; ++i) {
+        J[ss.drum_col[r][0][i]] += row_sign[r] * fj.df_dl[i] * (-R);
+        J[ss.drum_col[r][1][i]] += row_sign[r] * fj.df_dldot[i] * (-R);
+      }
+    }
+  }
+  if (s == 0 && drum_free) {
+    for (int c = 0; c < 2; ++c)
+      for (int j = 0; j < 3; ++j) {
+        J[ss.drum_row[c][j]] += R * col_sign[c] * fj.dT_dd[j];
+        J[ss.drum_row[2 + c][j]] += R * col_sign[c] * fj.dT_dw[j];
+      }
+    J[slot_omega_phi_] += R * fj.dT_dl * (-R);
+    J[slot_omega_omega_] += R * fj.dT_dldot * (-R);
+  }
 }
 
 void Plant::drum_motor_jacobian(double cj, const double* y, const DiscreteState& ds, double* J) const {

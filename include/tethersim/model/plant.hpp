@@ -215,7 +215,15 @@ class Plant {
     int drum_col[2][2][3];///< segment 0 only: rows (vel a, vel b) x cols (phi, omega)
     int drum_row[4][3];   ///< segment 0 only: row omega x cols (pos a, pos b, vel a, vel b)
   };
+  /// The Jacobian's pattern and every slot the evaluation writes, in the parts below.
   void build_pattern();
+  void add_chain_entries();        ///< nodes' own entries and each segment's blocks
+  void add_drum_motor_entries();   ///< phi, omega and i_a rows
+  void add_controller_entries();   ///< continuous control: its rows' columns (ctrl_cols_)
+  void find_controller_slots();
+  void find_node_slots();
+  void find_segment_slots();
+  void find_drum_motor_slots();
   // The residual's parts, in the order residual() calls them.
   /// Kinematic rows r' - v and the inertial rows m v' (with the Hill terms
   /// and the pay-out's mass flux into node 1).
@@ -234,6 +242,12 @@ class Plant {
   };
   void node_jacobian(double cj, const double* y, const double* yp, double* J) const;
   int segment_jacobian(const double* y, const DiscreteState& ds, double* J, TensionGradient& g0) const;
+  /// The thrust's share of segment 0's rows: d(F e)/dd (the residual carries +F e).
+  void thrust_jacobian(const SegmentSlots& ss, const SegmentKinematics& k, double* J) const;
+  /// Taut segment s's Kelvin force into its free nodes' rows; for segment 0
+  /// also into the drum's columns and, with the drum free, its row.
+  void kelvin_jacobian(int s, const SegmentForceJacobian& fj, const bool free_row[2], bool drum_free,
+                       double* J) const;
   void drum_motor_jacobian(double cj, const double* y, const DiscreteState& ds, double* J) const;
   void controller_jacobian(double cj, const double* y, const DiscreteState& ds, const Eigen::RowVector3d& dT0_dd,
                            const Eigen::RowVector3d& dT0_dw, double dT0_dphi, double dT0_domega, double* J) const;
