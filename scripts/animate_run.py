@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
 from mpl_toolkits.mplot3d.art3d import Line3DCollection  # noqa: E402,F401  (registers 3-D axes)
+from atomic_output import replaced, run_main  # noqa: E402
 
 
 def main():
@@ -82,9 +83,10 @@ def main():
 
     anim = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
     writer = animation.PillowWriter(fps=a.fps) if use_gif else animation.FFMpegWriter(fps=a.fps, bitrate=1800)
-    anim.save(out, writer=writer, dpi=90)
+    with replaced(out) as tmp:
+        anim.save(tmp, writer=writer, dpi=90)
     print(f"animate_run: wrote {out} ({len(frames)} frames)")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main, "animate_run"))

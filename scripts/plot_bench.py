@@ -15,6 +15,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from atomic_output import run_main, save_figure  # noqa: E402
 
 SERIES = [  # (label, regex on the run name with N as group 1, fixed suffix)
     ("BM_LumpedRelease/N/3000 (whole run, 3 s)", r"^BM_LumpedRelease/(\d+)/3000$"),
@@ -55,9 +56,9 @@ def main():
     ax.legend(fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(a.output, dpi=110)
+    save_figure(fig, a.output, dpi=110)
     print(f"plot_bench: wrote {a.output}")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main, "plot_bench"))

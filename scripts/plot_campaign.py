@@ -22,6 +22,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from atomic_output import run_main, save_figure  # noqa: E402
 
 METRICS = [
     ("peak_tension_N", "peak tension, any segment [N]"),
@@ -73,7 +74,7 @@ def main():
             ax.legend(fontsize=7)
     fig.suptitle(f"{title}: metrics per model")
     fig.tight_layout()
-    fig.savefig(os.path.join(a.output, "histograms.png"), dpi=110)
+    save_figure(fig, os.path.join(a.output, "histograms.png"), dpi=110)
     plt.close(fig)
 
     # Outcome probabilities with Wilson intervals.
@@ -91,7 +92,7 @@ def main():
     ax.legend()
     ax.set_title(f"{title}: outcomes of {s['index'].shape[0]} samples")
     fig.tight_layout()
-    fig.savefig(os.path.join(a.output, "outcomes.png"), dpi=110)
+    save_figure(fig, os.path.join(a.output, "outcomes.png"), dpi=110)
     plt.close(fig)
 
     # Inputs against the peak tension, coloured by outcome.
@@ -117,7 +118,7 @@ def main():
         axes.flat[0].legend(fontsize=7)
         fig.suptitle(f"{title}: inputs against the peak tension, coloured by outcome")
         fig.tight_layout()
-        fig.savefig(os.path.join(a.output, "scatter.png"), dpi=110)
+        save_figure(fig, os.path.join(a.output, "scatter.png"), dpi=110)
         plt.close(fig)
 
     # Breakdown map over the first two grid axes (later axes: one row each value).
@@ -170,10 +171,10 @@ def main():
                     fig.colorbar(im, ax=ax, fraction=0.046)
             fig.suptitle(f"{title}: where the single spring breaks down (outlined: the models disagree on the outcome)")
             fig.tight_layout()
-            fig.savefig(os.path.join(a.output, "breakdown.png"), dpi=110)
+            save_figure(fig, os.path.join(a.output, "breakdown.png"), dpi=110)
             plt.close(fig)
     print(f"plot_campaign: wrote {a.output}")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main, "plot_campaign"))

@@ -18,6 +18,7 @@ import sys
 
 import h5py
 import numpy as np
+from atomic_output import run_main, save_figure  # noqa: E402
 
 
 def wilson(k, n, z=1.959963984540054):
@@ -174,7 +175,7 @@ def main():
     else:
         ax2.set_title("no kept runs (campaign keep_runs = 0)")
     fig.tight_layout()
-    fig.savefig(a.output, dpi=110)
+    save_figure(fig, a.output, dpi=110)
 
     # The table.
     print("| draws | model | variant | P(lost) [95 %] | lost after settling | paired difference vs " + ref +
@@ -225,4 +226,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main, "plot_controllers"))

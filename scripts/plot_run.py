@@ -18,6 +18,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from atomic_output import run_main, save_figure  # noqa: E402
 
 
 def slack_intervals(t, tension):
@@ -122,10 +123,10 @@ def main(argv=None):
         a.set_xlabel("time [s]")
         a.grid(alpha=0.3)
     fig.suptitle(title, fontsize=10)
-    fig.savefig(args.output, dpi=110)
+    save_figure(fig, args.output, dpi=110)
     print(f"plot_run: wrote {args.output}", file=sys.stderr)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main, "plot_run"))

@@ -4,6 +4,7 @@ delta v, the tether's pitch from the along-track axis, and the pair's
 centre in the Hill frame.
    scripts/plot_towing.py ORBIT.h5 FREE.h5 -o FIGURE.png"""
 import argparse
+import sys
 
 import h5py
 import matplotlib
@@ -11,6 +12,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from atomic_output import run_main, save_figure  # noqa: E402
 
 
 def load(path):
@@ -48,9 +50,9 @@ def main():
         x.legend(fontsize=8)
     fig.suptitle("cases/orbit_towing.toml: Fig. 4 capture, then 20 min of towing at F = 10 N on 1 km")
     fig.tight_layout()
-    fig.savefig(a.output, dpi=110)
+    save_figure(fig, a.output, dpi=110)
     print(f"plot_towing: wrote {a.output}")
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main, "plot_towing"))

@@ -16,4 +16,33 @@ done
 if /usr/bin/python3 "$root/scripts/plot_run.py" "$work/missing.h5" -o "$work/x.png" 2>/dev/null; then
   echo "missing input accepted"; exit 1
 fi
+# A figure is written whole or not at all: a device node is refused (exit 2)
+# and left alone, a failed write (a bad input) leaves the previous figure as
+# it was, and no temporary stays beside it.
+if /usr/bin/python3 "$root/scripts/plot_run.py" "$work/cl.h5" -o /dev/full 2>"$work/err"; then
+  echo "a device node accepted as the figure"; exit 1
+fi
+grep -q "not a regular file" "$work/err" || { echo "no reason given: $(cat "$work/err")"; exit 1; }
+[[ -c /dev/full ]] || { echo "/dev/full replaced"; exit 1; }
+cp "$work/cl.png" "$work/before.png"
+printf 'not hdf5' > "$work/bad.h5"
+if /usr/bin/python3 "$root/scripts/plot_run.py" "$work/bad.h5" -o "$work/cl.png" 2>/dev/null; then
+  echo "a bad run file accepted"; exit 1
+fi
+cmp -s "$work/cl.png" "$work/before.png" || { echo "the previous figure was changed by a failed plot"; exit 1; }
+# A write that fails inside savefig (an unknown format) removes its temporary
+# and keeps the previous figure.
+if PYTHONPATH="$root/scripts" /usr/bin/python3 - "$work/cl.png" <<'PY' 2>/dev/null
+import sys
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+from atomic_output import save_figure
+save_figure(plt.figure(), sys.argv[1], format="no-such-format")
+PY
+then
+  echo "a failed savefig reported success"; exit 1
+fi
+cmp -s "$work/cl.png" "$work/before.png" || { echo "the previous figure was changed by a failed write"; exit 1; }
+if ls -A "$work" | grep -q '^\.'; then echo "temporaries left: $(ls -A "$work")"; exit 1; fi
 echo "plot_test: ok"
