@@ -94,6 +94,7 @@ add_library(tethersim_core
   src/analysis/statistics.cpp
   src/io/case_reader.cpp
   src/io/case_schema.cpp
+  src/io/strict_toml.cpp
   src/io/hdf5_io.cpp
   src/io/linearize_report.cpp
   src/io/run_writer.cpp
@@ -135,14 +136,14 @@ target_compile_options(tethersim PRIVATE -Wall -Wextra -Wpedantic)
 option(TETHERSIM_FUZZ "Build the libFuzzer targets (needs clang with libclang-rt)" OFF)
 if(TETHERSIM_FUZZ)
   add_executable(case_parser_fuzz tests/fuzz/case_parser_fuzz.cpp src/io/case_reader.cpp src/io/case_schema.cpp
-                                  src/text.cpp)
-  target_include_directories(case_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+                                  src/io/strict_toml.cpp src/text.cpp)
+  target_include_directories(case_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(case_parser_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus)
   target_compile_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   add_executable(campaign_parser_fuzz tests/fuzz/campaign_parser_fuzz.cpp src/campaign/campaign.cpp
-                                      src/io/case_reader.cpp src/io/case_schema.cpp src/text.cpp)
-  target_include_directories(campaign_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${RANDOM123_INCLUDE_DIR})
+                                      src/io/case_reader.cpp src/io/case_schema.cpp src/io/strict_toml.cpp src/text.cpp)
+  target_include_directories(campaign_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src ${RANDOM123_INCLUDE_DIR})
   target_compile_definitions(campaign_parser_fuzz PRIVATE TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              TETHERSIM_VERSION="${PROJECT_VERSION}")
   target_link_libraries(campaign_parser_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus)
@@ -150,8 +151,8 @@ if(TETHERSIM_FUZZ)
   target_link_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   # The checkpoint journal's reader on its own.
   add_executable(checkpoint_fuzz tests/fuzz/checkpoint_fuzz.cpp src/campaign/checkpoint.cpp src/campaign/campaign.cpp
-                                 src/io/case_reader.cpp src/io/case_schema.cpp src/text.cpp)
-  target_include_directories(checkpoint_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${RANDOM123_INCLUDE_DIR})
+                                 src/io/case_reader.cpp src/io/case_schema.cpp src/io/strict_toml.cpp src/text.cpp)
+  target_include_directories(checkpoint_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src ${RANDOM123_INCLUDE_DIR})
   target_compile_definitions(checkpoint_fuzz PRIVATE TETHERSIM_VERSION="${PROJECT_VERSION}")
   target_link_libraries(checkpoint_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus ZLIB::ZLIB)
   target_compile_options(checkpoint_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)

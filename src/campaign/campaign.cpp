@@ -14,8 +14,7 @@
 #include <map>
 #include <set>
 
-#define TOML_EXCEPTIONS 1
-#include <toml++/toml.h>
+#include "io/strict_toml.hpp"
 
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/io/case_schema.hpp"
@@ -62,9 +61,8 @@ std::string num(double x) {
   return b;
 }
 
-[[noreturn]] void fail(const std::string& origin, const std::string& key, const std::string& what) {
-  throw InputError(origin + ": key '" + printable(key) + "': " + what);
-}
+using strict_toml::fail;
+using strict_toml::only_keys;
 
 /// Splits "target.velocity[1]" into the case key and the component.
 std::pair<std::string, int> split_component(const std::string& key) {
@@ -88,57 +86,6 @@ const KeySpec& check_key(const std::string& origin, const std::string& where, co
   case_key = ck;
   component = comp;
   return *spec;
-}
-
-double get_number(const toml::table& t, const std::string& origin, const std::string& where, const char* name) {
-  const toml::node* n = t.get(name);
-  if (!n) fail(origin, where + "." + name, "missing; expected a finite number");
-  double v = kNaN;
-  if (auto f = n->as_floating_point()) v = f->get();
-  if (auto i = n->as_integer()) v = static_cast<double>(i->get());
-  if (!std::isfinite(v)) fail(origin, where + "." + name, "expected a finite number");
-  return v;
-}
-
-std::vector<double> get_numbers(const toml::table& t, const std::string& origin, const std::string& where,
-                                const char* name) {
-  const toml::array* a = t.get_as<toml::array>(name);
-  if (!a) fail(origin, where + "." + name, "expected an array of finite numbers");
-  std::vector<double> v;
-  for (const toml::node& n : *a) {
-    double x = kNaN;
-    if (auto f = n.as_floating_point()) x = f->get();
-    if (auto i = n.as_integer()) x = static_cast<double>(i->get());
-    if (!std::isfinite(x)) fail(origin, where + "." + name, "expected an array of finite numbers");
-    v.push_back(x);
-  }
-  return v;
-}
-
-/// The strings of the array at `n`; InputError naming `key` and `what` otherwise.
-std::vector<std::string> get_strings(const toml::node& n, const std::string& origin, const std::string& key,
-                                     const std::string& what) {
-  const toml::array* a = n.as_array();
-  if (!a) fail(origin, key, "expected an array of " + what);
-  std::vector<std::string> v;
-  for (const toml::node& e : *a) {
-    if (!e.is_string()) fail(origin, key, "expected an array of " + what);
-    v.push_back(e.as_string()->get());
-  }
-  return v;
-}
-
-void only_keys(const toml::table& t, const std::string& origin, const std::string& where,
-               const std::set<std::string>& allowed) {
-  for (auto&& [k, v] : t) {
-    (void)v;
-    if (!allowed.count(std::string(k.str()))) {
-      std::string list;
-      for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
-      throw InputError(origin + ": unknown key '" + printable((where.empty() ? "" : where + ".") + std::string(k.str())) +
-                       "'; keys are " + list);
-    }
-  }
 }
 
 /// The base value of a vector key in the base case.
@@ -259,7 +206,7 @@ static void parse_variants(const toml::table& root, const std::string& origin, C
     for (const Variant& w : c.variants)
       if (w.name == v.name) fail(origin, where + ".name", "'" + v.name + "' names two variants");
     if (const toml::node* sn = t->get("set")) {
-      v.set = get_strings(*sn, origin, where + ".set", "\"KEY=VALUE\" strings");
+      v.set = strict_toml::strings(*sn, origin, where + ".set", "\"KEY=VALUE\" strings");
       refuse_overridden_keys(origin, where + ".set", v.set, drawn);
     }
     std::vector<std::string> all = c.case_set;
@@ -290,14 +237,14 @@ void parse_distribution(const toml::table& t, const std::string& origin, const s
   const std::string dn = dist ? dist->get() : "";
   if (dn == "normal" || dn == "truncated_normal") {
     d.distribution = dn == "normal" ? Distribution::Normal : Distribution::TruncatedNormal;
-    d.mean = get_number(t, origin, where, "mean");
-    d.std = get_number(t, origin, where, "std");
+    d.mean = strict_toml::number(t, origin, where, "mean");
+    d.std = strict_toml::number(t, origin, where, "std");
     if (!(d.std > 0.0)) fail(origin, where + ".std", "expected a number > 0");
     if (!std::isfinite(std::abs(d.mean) + 8.3 * d.std))
       fail(origin, where + ".std", "mean + 8.3 std overflows a double (draws would be infinite)");
     if (d.distribution == Distribution::TruncatedNormal) {
-      d.min = get_number(t, origin, where, "min");
-      d.max = get_number(t, origin, where, "max");
+      d.min = strict_toml::number(t, origin, where, "min");
+      d.max = strict_toml::number(t, origin, where, "max");
       if (!(d.min < d.max)) fail(origin, where + ".max", "expected max > min");
       // Resampling must accept often enough: at least 1e-3 of the mass inside.
       const double pin = 0.5 * (std::erf((d.max - d.mean) / (d.std * std::sqrt(2.0))) -
@@ -307,22 +254,22 @@ void parse_distribution(const toml::table& t, const std::string& origin, const s
     }
   } else if (dn == "uniform") {
     d.distribution = Distribution::Uniform;
-    d.min = get_number(t, origin, where, "min");
-    d.max = get_number(t, origin, where, "max");
+    d.min = strict_toml::number(t, origin, where, "min");
+    d.max = strict_toml::number(t, origin, where, "max");
     if (!(d.min < d.max)) fail(origin, where + ".max", "expected max > min");
     if (!std::isfinite(d.max - d.min))
       fail(origin, where + ".max", "max - min overflows a double (every draw would be infinite)");
   } else if (dn == "lognormal") {
     d.distribution = Distribution::Lognormal;
-    d.mu = get_number(t, origin, where, "mu");
-    d.sigma = get_number(t, origin, where, "sigma");
+    d.mu = strict_toml::number(t, origin, where, "mu");
+    d.sigma = strict_toml::number(t, origin, where, "sigma");
     if (!(d.sigma > 0.0)) fail(origin, where + ".sigma", "expected a number > 0 (std of ln X)");
     // Draws reach mu + 8.3 sigma (a 53-bit uniform's extreme normal quantile).
     if (!std::isfinite(std::exp(d.mu + 8.3 * d.sigma)))
       fail(origin, where + ".sigma", "exp(mu + 8.3 sigma) overflows a double (draws would be infinite)");
   } else if (dn == "choice") {
     d.distribution = Distribution::Choice;
-    d.values = get_numbers(t, origin, where, "values");
+    d.values = strict_toml::numbers(t, origin, where, "values");
     if (d.values.empty()) fail(origin, where + ".values", "expected a non-empty array");
   } else {
     fail(origin, where + ".distribution",
@@ -350,10 +297,10 @@ std::vector<double> grid_values(const toml::table& t, const std::string& origin,
   const int given = t.contains("values") + t.contains("linspace") + t.contains("logspace");
   if (given != 1) fail(origin, where, "expected exactly one of values, linspace = [a, b, n], logspace = [a, b, n]");
   if (t.contains("values")) {
-    values = get_numbers(t, origin, where, "values");
+    values = strict_toml::numbers(t, origin, where, "values");
   } else {
     const bool lg = t.contains("logspace");
-    const std::vector<double> p = get_numbers(t, origin, where, lg ? "logspace" : "linspace");
+    const std::vector<double> p = strict_toml::numbers(t, origin, where, lg ? "logspace" : "linspace");
     const std::string w = where + (lg ? ".logspace" : ".linspace");
     if (p.size() != 3 || p[2] < 1 || p[2] != std::floor(p[2]) || p[2] > 100000)
       fail(origin, w, "expected [first, last, n] with n a whole number in [1, 100000]");
@@ -381,7 +328,7 @@ GridAxis parse_grid_axis(const toml::table& t, const std::string& origin, const 
   claims.claim(where + ".key", g.key);
   g.values = grid_values(t, origin, where);
   if (const toml::node* ln = t.get("link")) {
-    for (const std::string& key : get_strings(*ln, origin, where + ".link", "case keys")) {
+    for (const std::string& key : strict_toml::strings(*ln, origin, where + ".link", "case keys")) {
       LinkedKey lk;
       lk.key = key;
       const KeySpec& ls = check_key(origin, where + ".link", lk.key, lk.case_key, lk.component);
@@ -460,7 +407,7 @@ void parse_campaign_table(const toml::table& root, const std::string& path, long
     if (!(v > 0.0 && v <= 1.0)) fail(origin, "campaign.settle_fraction", "expected a number in (0, 1]");
     c.settle_fraction = v;
   }
-  if (const toml::node* n = cam->get("set")) c.case_set = get_strings(*n, origin, "campaign.set", "\"KEY=VALUE\" strings");
+  if (const toml::node* n = cam->get("set")) c.case_set = strict_toml::strings(*n, origin, "campaign.set", "\"KEY=VALUE\" strings");
   c.models = parse_models(*cam, origin);
 }
 
@@ -502,14 +449,7 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
   c.path = path;
   c.toml = text;
   const std::string origin = printable(path);
-  toml::table root;
-  try {
-    root = toml::parse(c.toml, std::string_view{path});
-  } catch (const toml::parse_error& e) {
-    const auto& w = e.source().begin;
-    throw InputError(origin + ":" + std::to_string(w.line) + ":" + std::to_string(w.column) +
-                     ": TOML syntax error: " + printable(e.description()));
-  }
+  const toml::table root = strict_toml::parse(c.toml, path);
   parse_campaign_table(root, path, samples_override, c);
   load_base_case(c, origin, case_text);
   KeyClaims claims{origin, {}};

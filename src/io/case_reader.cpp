@@ -11,8 +11,7 @@
 #include <cerrno>
 #include <cstring>
 
-#define TOML_EXCEPTIONS 1
-#include <toml++/toml.h>
+#include "io/strict_toml.hpp"
 
 #include "tethersim/io/case_schema.hpp"
 #include "tethersim/numerics/simulation.hpp"
@@ -22,21 +21,8 @@
 namespace tethersim {
 namespace {
 
-std::string type_name(const toml::node& n) {
-  switch (n.type()) {
-    case toml::node_type::string: return "a string";
-    case toml::node_type::integer: return "an integer";
-    case toml::node_type::floating_point: return "a number";
-    case toml::node_type::boolean: return "a boolean";
-    case toml::node_type::array: return "an array";
-    case toml::node_type::table: return "a table";
-    default: return "a date or time";
-  }
-}
-
-[[noreturn]] void fail(const std::string& origin, const std::string& key, const std::string& what) {
-  throw InputError(origin + ": key '" + printable(key) + "': " + what);
-}
+using strict_toml::fail;
+using strict_toml::type_name;
 
 /// Where each key's value came from: the case file, or the --set that gave it.
 class Origins {
@@ -230,13 +216,7 @@ void cross_check(const Case& c, const Origins& o) {
 namespace {
 
 toml::table parse_toml(const std::string& toml_text, const std::string& origin) {
-  try {
-    return toml::parse(toml_text, std::string_view{origin});
-  } catch (const toml::parse_error& e) {
-    const auto& where = e.source().begin;
-    throw InputError(printable(origin) + ":" + std::to_string(where.line) + ":" + std::to_string(where.column) +
-                     ": TOML syntax error: " + printable(e.description()));
-  }
+  return strict_toml::parse(toml_text, origin);
 }
 
 /// The case of a parsed TOML table (taken by value: the overrides go into it).
