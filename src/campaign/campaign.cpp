@@ -229,6 +229,17 @@ struct KeyClaims {
   void claim(const std::string& where, const std::string& key) {
     if (!keys.insert(key).second) fail(origin, where, "'" + printable(key) + "' is dispersed or gridded twice");
   }
+  /// The `key` of table t at `where` (`missing`: the message without it),
+  /// checked against the case schema and claimed; whether it is an Integer key.
+  bool read_key(const toml::table& t, const std::string& where, const char* missing, std::string& key,
+                std::string& case_key, int& component) {
+    const auto* k = t.get_as<std::string>("key");
+    if (!k) fail(origin, where + ".key", missing);
+    key = k->get();
+    const KeySpec& spec = check_key(origin, where + ".key", key, case_key, component);
+    claim(where + ".key", key);
+    return spec.kind == KeyKind::Integer;
+  }
 };
 
 /// A dispersion's distribution and its parameters, checked so that no draw is infinite.
@@ -281,12 +292,8 @@ Dispersion parse_dispersion(const toml::table& t, const std::string& origin, con
                             KeyClaims& claims) {
   only_keys(t, origin, where, {"key", "distribution", "mean", "std", "min", "max", "mu", "sigma", "values"});
   Dispersion d;
-  const auto* k = t.get_as<std::string>("key");
-  if (!k) fail(origin, where + ".key", "missing; expected a case key such as \"target.mass\"");
-  d.key = k->get();
-  const KeySpec& spec = check_key(origin, where + ".key", d.key, d.case_key, d.component);
-  d.integer = spec.kind == KeyKind::Integer;
-  claims.claim(where + ".key", d.key);
+  d.integer = claims.read_key(t, where, "missing; expected a case key such as \"target.mass\"", d.key, d.case_key,
+                              d.component);
   parse_distribution(t, origin, where, d);
   return d;
 }
@@ -320,12 +327,7 @@ GridAxis parse_grid_axis(const toml::table& t, const std::string& origin, const 
                          KeyClaims& claims) {
   only_keys(t, origin, where, {"key", "values", "linspace", "logspace", "link"});
   GridAxis g;
-  const auto* k = t.get_as<std::string>("key");
-  if (!k) fail(origin, where + ".key", "missing; expected a case key");
-  g.key = k->get();
-  const KeySpec& spec = check_key(origin, where + ".key", g.key, g.case_key, g.component);
-  g.integer = spec.kind == KeyKind::Integer;
-  claims.claim(where + ".key", g.key);
+  g.integer = claims.read_key(t, where, "missing; expected a case key", g.key, g.case_key, g.component);
   g.values = grid_values(t, origin, where);
   if (const toml::node* ln = t.get("link")) {
     for (const std::string& key : strict_toml::strings(*ln, origin, where + ".link", "case keys")) {
@@ -579,6 +581,32 @@ Draw draw_sample(const Campaign& c, long long i) {
   for (const auto& [k, v] : keys.vectors) d.settings.push_back({k, v});
   for (const KeySetting& s : d.settings) d.overrides.push_back(setting_text(s));
   return d;
+}
+
+std::vector<std::string> arm_overrides(const Campaign& c, const Arm& a) {
+  std::vector<std::string> set = c.case_set;
+  if (a.variant >= 0) {
+    const std::vector<std::string>& v = c.variants.at(static_cast<size_t>(a.variant)).set;
+    set.insert(set.end(), v.begin(), v.end());
+  }
+  set.push_back("tether.segments=" + std::to_string(a.model == TetherModel::Lumped ? c.lumped_segments : 1));
+  return set;
+}
+
+std::vector<std::string> sample_overrides(const Campaign& c, long long i, const Arm& a) {
+  std::vector<std::string> set = arm_overrides(c, a);
+  const std::string segments = set.back();
+  set.pop_back();
+  const Draw d = draw_sample(c, i);
+  set.insert(set.end(), d.overrides.begin(), d.overrides.end());
+  set.push_back(segments);
+  return set;
+}
+
+Case sample_case(const Campaign& c, long long i, const Arm& a, bool with_text) {
+  if (!with_text && a.base && a.base_overrides == arm_overrides(c, a)) return a.base->with_settings(draw_sample(c, i).settings);
+  const std::vector<std::string> set = sample_overrides(c, i, a);
+  return c.parsed_case ? c.parsed_case->with(set) : parse_case(c.case_text, c.case_path, set);
 }
 
 const std::vector<MetricField>& metric_fields() {

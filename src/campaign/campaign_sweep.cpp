@@ -655,32 +655,6 @@ std::vector<VariantComparison> compare_variants(const Campaign& c, const std::ve
   return out;
 }
 
-std::vector<std::string> arm_overrides(const Campaign& c, const Arm& a) {
-  std::vector<std::string> set = c.case_set;
-  if (a.variant >= 0) {
-    const std::vector<std::string>& v = c.variants.at(static_cast<size_t>(a.variant)).set;
-    set.insert(set.end(), v.begin(), v.end());
-  }
-  set.push_back("tether.segments=" + std::to_string(a.model == TetherModel::Lumped ? c.lumped_segments : 1));
-  return set;
-}
-
-std::vector<std::string> sample_overrides(const Campaign& c, long long i, const Arm& a) {
-  std::vector<std::string> set = arm_overrides(c, a);
-  const std::string segments = set.back();
-  set.pop_back();
-  const Draw d = draw_sample(c, i);
-  set.insert(set.end(), d.overrides.begin(), d.overrides.end());
-  set.push_back(segments);
-  return set;
-}
-
-Case sample_case(const Campaign& c, long long i, const Arm& a, bool with_text) {
-  if (!with_text && a.base && a.base_overrides == arm_overrides(c, a)) return a.base->with_settings(draw_sample(c, i).settings);
-  const std::vector<std::string> set = sample_overrides(c, i, a);
-  return c.parsed_case ? c.parsed_case->with(set) : parse_case(c.case_text, c.case_path, set);
-}
-
 SampleResult run_sample(const Campaign& c, long long i, const Arm& arm, const std::atomic<bool>* cancel,
                         RunResult* series, Case* case_out, bool lift_wall_time) {
   SampleResult s;
