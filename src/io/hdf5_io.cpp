@@ -62,9 +62,8 @@ Handle group(hid_t parent, const char* name) {
 namespace {
 
 /// zlib level of every chunked dataset: level 1 deflates the run files'
-/// doubles to within 1 % of level 4's size (32.03 against 31.76 MB for the
-/// N = 6400 release), and takes 5 % off the process of a short run with -o
-/// (the N = 100 release, 81.7 against 77.4 ms, medians of 41).
+/// doubles to within 1 % of level 4's size, in less time (measured: README,
+/// "Benchmarks", process and output).
 constexpr unsigned kDeflateLevel = 1;
 
 /// Rows of a chunk: at most 64 Ki values (512 KiB of doubles) and no more

@@ -336,9 +336,9 @@ RunFileWriter::~RunFileWriter() = default;
 void RunFileWriter::append(TimeSeries& block) { impl_->hand_over(block); }
 
 double RunFileWriter::block_values(double expected_values) {
-  // At most half the default block: two in flight hold what one did (the
-  // N = 6400 release peaks at 106-112 MB against 110 MB from the run's thread).
-  // A run in 8 blocks measured faster than in 32 (per-block overhead).
+  // At most half the default block: two in flight hold what one did. A run
+  // in 8 blocks rather than 32: each block has an overhead (peak memory and
+  // timings measured: README, "Benchmarks", process and output).
   constexpr double kMin = 1 << 14, kMax = kSinkBlockValues / 2, kBlocksPerRun = 8.0;
   if (!(expected_values > 0.0)) return kMax;
   return std::clamp(expected_values / kBlocksPerRun, kMin, kMax);

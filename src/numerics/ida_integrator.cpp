@@ -166,9 +166,7 @@ IdaIntegrator::IdaIntegrator(DaeSystem& sys, const SolverOptions& opt, double t0
   if (!m.LS) throw RunError("SUNLinSol_KLU failed");
   m.LS->ops->initialize = klu_initialize_keep_analysis;
   // AMD rather than SUNDIALS' default COLAMD: on the tether's block-banded
-  // pattern it factors with less fill. Measured (benchmarks, medians of 3 in
-  // one run): the lumped release N = 100 in 10.7 ms against 14.3 ms, N = 1600
-  // in 180 against 208 ms, the N = 50 Fig. 4 case in 105 against 135 ms.
+  // pattern it factors with less fill (measured: README, "Benchmarks").
   m.check(SUNLinSol_KLUSetOrdering(m.LS, kKluOrderingAmd), "SUNLinSol_KLUSetOrdering");
   m.check(IDASetLinearSolver(m.mem, m.LS, m.A), "IDASetLinearSolver");
   m.check(IDASetJacFn(m.mem, jacobian_cb), "IDASetJacFn");
