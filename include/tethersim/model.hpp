@@ -3,6 +3,11 @@
 /// The physical model of the space-tethered combination (paper §2, Table 1),
 /// built once from a case and never changed by a run, and the integrator
 /// options, kept apart from the physics.
+///
+/// Defaults are the case schema's (`tethersim keys`, src/io/case_schema.cpp):
+/// a case read from a file gets every default from there. An initializer
+/// below equals the schema's default where the key has one, and is a
+/// placeholder where the key is required.
 #include <Eigen/Core>
 #include <cmath>
 #include <limits>
@@ -32,7 +37,7 @@ struct TetherParams {
   double length_total = 0.0;          ///< total tether length L0 [m]
   double deployed_length = 0.0;       ///< initial unstretched length off the drum L0 - xi0 [m]
   double radius = 0.0;                ///< tether radius [m]
-  double density = 0.0;               ///< tether material density rho [kg/m^3]
+  double density = 1440.0;            ///< tether material density rho [kg/m^3]
   double youngs_modulus = 0.0;        ///< elastic modulus E [Pa]
   double damping = 0.0;               ///< damping coefficient c at the initial deployed length [N/(m/s)]
   double fracture_tension = 0.0;      ///< tension at which the tether breaks [N]
