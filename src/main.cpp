@@ -410,7 +410,7 @@ void add_case_commands(CLI::App& app, Args& a, Commands& k) {
   k.xdmf = app.add_subcommand("xdmf", "write the XDMF sidecar of a run file, for ParaView (no copy of the data)");
   k.xdmf->add_option("run", a.xdmf_in, "run file (HDF5, tether.segments > 1)")->required();
   k.xdmf->add_option("-o,--output", a.xdmf_out, "XDMF file (default: RUN.xdmf beside the run file)");
-  k.xdmf->add_option("--stride", a.xdmf_stride, "every K-th stored sample (default 1)")->check(CLI::Range(1, 1000000));
+  k.xdmf->add_option("--stride", a.xdmf_stride, "every K-th record (default 1)")->check(CLI::Range(1, 1000000));
 
   k.lin = app.add_subcommand("linearize", "linearised model, controllability, observability, W(s) (paper §3)");
   k.lin->add_option("case", a.case_path, "case file (TOML)")->required();

@@ -55,7 +55,7 @@ nlohmann::json tension_loop_json(const Case& c, const LinearModel& lm, double fa
   k.outer_gain = cp.outer_gain;
   t["double_loop_poles"] = complex_list(tension_loop_poles(lm, k));
   // White noise on the measured tension reaches the tether through the
-  // closed loops; only sampled control has a sample period to give it.
+  // closed loops; only sampled control has a control period to give it.
   // Null without sampling, and without a stationary variance.
   const double gain = cp.sample_rate_hz > 0.0 ? tension_noise_gain(lm, k, 1.0 / cp.sample_rate_hz)
                                               : std::numeric_limits<double>::quiet_NaN();

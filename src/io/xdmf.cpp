@@ -64,7 +64,7 @@ std::string num(double x) {
   return b;
 }
 
-/// Stored sample i of a dataset whose first axis is time: along its second
+/// Record i of a dataset whose first axis is time: along its second
 /// axis the first `count` entries, all of any further axis. The item's shape
 /// is the slab's without the time axis: (count), or (count, 3).
 std::string slab(const std::string& file, const std::string& path, const std::vector<hsize_t>& dims, size_t i,

@@ -75,7 +75,7 @@ constexpr double kOutputTimeSlack = 1e-9;
 /// 150 m): switching that much early moves a force by |dT/dt| 1e-7 s, about
 /// 0.1 mN in the paper's cases.
 constexpr double kEventBatchWindow = 1e-7;
-/// Sample instants after which the held voltage's response u is re-based
+/// Control steps after which the held voltage's response u is re-based
 /// (y_r = y, a new linearisation, an IDA restart). u is exact for the
 /// linearisation of its epoch; as the state drifts from it, the part of u's
 /// response the plant does not share comes back into y_r at every voltage
@@ -186,7 +186,7 @@ class Run {
   void event(double t, EventKind kind, std::string detail);
   void record_outputs(double t);
   void sample(double t, const double* y);
-  /// A sample instant of sampled control: the sensors, the PID and a new held voltage.
+  /// A control step of sampled control: the sensors, the PID and a new held voltage.
   void new_hold(double t);
   void observe(double t, const double* y) { metrics_.observe(*st_.plant, t, y, st_.ds); }
   void check_budgets(double t);
@@ -224,7 +224,7 @@ class Run {
   double block_values_ = 0.0;  ///< values stored since the last block went to the series sink
   std::vector<double> buf_;
   std::vector<double> ys_, yps_;  ///< state(): y and y' of the DAE
-  int holds_in_epoch_ = 0;        ///< sample instants since the held voltage's response was re-based
+  int holds_in_epoch_ = 0;        ///< control steps since the held voltage's response was re-based
 };
 
 double* Run::state(bool rates) {
@@ -582,7 +582,7 @@ void Run::restart_after_switch(double t) {
 }
 
 void Run::new_hold(double t) {
-  // IDA stopped exactly at the sample instant t (its stop time). The new
+  // IDA stopped exactly at the control step t (its stop time). The new
   // voltage enters through u(t) (hold_response.hpp), which stays continuous,
   // so IDA goes on without re-initialisation.
   const double U_old = st_.ds.held_voltage;

@@ -13,7 +13,7 @@ namespace tethersim {
 
 /// Writes `xdmf_path` for the run file `run_h5` (referenced by its path
 /// relative to the sidecar's directory, so move the two together), every
-/// `stride`-th stored sample. The XML is streamed to a temporary file beside
+/// `stride`-th record. The XML is streamed to a temporary file beside
 /// `xdmf_path` and renamed over it when complete. InputError when `run_h5`
 /// is not a regular file or not a run file; RunError on a failed write or
 /// when `cancel` became true.

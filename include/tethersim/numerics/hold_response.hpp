@@ -3,7 +3,7 @@
 /// The drum and motor's linear response to the zero-order-held voltage of
 /// sampled control, taken out of what IDA integrates.
 ///
-/// At every sample instant t_k the held voltage U jumps. In the armature
+/// At every control step t_k the held voltage U jumps. In the armature
 /// equation L dI/dt = U - r I - n K_t omega the jump starts a transient of
 /// L/r = 0.13 ms, and through the drum's inertia and the tether's damping
 /// (R^2 c, the fastest of the drum's terms) it puts kinks in I and omega.
@@ -22,7 +22,7 @@
 /// buys is smoothness: u carries every jump of U and its fast response, and
 /// y_r sees only the residual nonlinearity, a smooth function of the state.
 /// u is continuous at t_k (only its input jumps), so IDA is never restarted
-/// at a sample instant.
+/// at a control step.
 ///
 /// u is propagated in the eigenbasis of A = -M^-1 G: q = V^-1 u, each mode
 /// exactly q_i(s) = e^{lambda_i s} q_i(0) + s phi_1(lambda_i s) beta_i dU.

@@ -19,7 +19,7 @@ inline constexpr double kMaxOutputSamples = 2.0e7;
 /// Largest number of stored output values (samples x per-sample values).
 inline constexpr double kMaxOutputValues = 2.0e8;
 
-/// Values one stored sample holds (record_sample): 31, and for a lumped
+/// Values one record holds (record_sample): 31, and for a lumped
 /// tether 7 per bead (position, velocity, mass) and 2 per segment.
 inline double stored_values_per_sample(bool lumped, int segments) {
   return 31.0 + (lumped ? 7.0 * (segments - 1) + 2.0 * segments : 0.0);
