@@ -10,6 +10,12 @@
 
 namespace tethersim {
 
+std::string exact_number_text(double x) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.17g", x);
+  return b;
+}
+
 std::string number_text(double x, int precision) {
   if (std::isinf(x)) return x > 0 ? "inf" : "-inf";
   std::ostringstream s;

@@ -55,12 +55,6 @@ std::pair<uint64_t, uint64_t> philox(uint64_t seed, uint64_t sample, uint64_t ke
 
 double uniform01(uint64_t u) { return (static_cast<double>(u >> 11) + 0.5) * 0x1.0p-53; }  // in (0, 1)
 
-std::string num(double x) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.17g", x);
-  return b;
-}
-
 using strict_toml::fail;
 using strict_toml::only_keys;
 
@@ -90,7 +84,7 @@ const KeySpec& check_key(const std::string& origin, const std::string& where, co
 
 /// The base value of a vector key in the base case.
 Vec3 base_vector(const Campaign& c, const std::string& case_key) {
-  const Case base = parse_case(c.case_text, c.case_path, c.case_set);
+  const Case base = c.parsed_case->with(c.case_set);
   const toml::table t = toml::parse(base.toml);
   const auto dot = case_key.find('.');
   const toml::array* a = nullptr;
@@ -261,7 +255,7 @@ void parse_distribution(const toml::table& t, const std::string& origin, const s
       const double pin = 0.5 * (std::erf((d.max - d.mean) / (d.std * std::sqrt(2.0))) -
                                 std::erf((d.min - d.mean) / (d.std * std::sqrt(2.0))));
       if (!(pin >= 1e-3))
-        fail(origin, where, "[min, max] holds " + num(pin) + " of the normal's mass (at least 1e-3 needed)");
+        fail(origin, where, "[min, max] holds " + exact_number_text(pin) + " of the normal's mass (at least 1e-3 needed)");
     }
   } else if (dn == "uniform") {
     d.distribution = Distribution::Uniform;
@@ -476,7 +470,7 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
   double total = static_cast<double>(c.samples);  // in double: the product of the axes may overflow an integer
   for (const GridAxis& g : c.grid) total *= static_cast<double>(g.values.size());
   if (total > static_cast<double>(kMaxCampaignSamples))
-    fail(origin, "campaign.samples", "grid points x samples = " + num(total) + " exceeds the limit of " +
+    fail(origin, "campaign.samples", "grid points x samples = " + exact_number_text(total) + " exceeds the limit of " +
                                          std::to_string(kMaxCampaignSamples));
   return c;
 }
@@ -579,7 +573,6 @@ Draw draw_sample(const Campaign& c, long long i) {
       d.settings.push_back({k, v});  // nan: the case reader refuses it (an invalid draw)
   }
   for (const auto& [k, v] : keys.vectors) d.settings.push_back({k, v});
-  for (const KeySetting& s : d.settings) d.overrides.push_back(setting_text(s));
   return d;
 }
 
@@ -597,8 +590,7 @@ std::vector<std::string> sample_overrides(const Campaign& c, long long i, const 
   std::vector<std::string> set = arm_overrides(c, a);
   const std::string segments = set.back();
   set.pop_back();
-  const Draw d = draw_sample(c, i);
-  set.insert(set.end(), d.overrides.begin(), d.overrides.end());
+  for (const KeySetting& s : draw_sample(c, i).settings) set.push_back(setting_text(s));
   set.push_back(segments);
   return set;
 }

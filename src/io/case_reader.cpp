@@ -215,10 +215,6 @@ void cross_check(const Case& c, const Origins& o) {
 
 namespace {
 
-toml::table parse_toml(const std::string& toml_text, const std::string& origin) {
-  return strict_toml::parse(toml_text, origin);
-}
-
 /// The case of a parsed TOML table (taken by value: the overrides go into it).
 Case case_of(toml::table root, const std::string& origin, const std::vector<std::string>& overrides);
 
@@ -296,25 +292,20 @@ std::vector<std::string> joined(std::vector<std::string> a, const std::vector<st
 }  // namespace
 
 std::string setting_text(const KeySetting& s) {
-  auto full = [](double x) {
-    char b[32];
-    std::snprintf(b, sizeof b, "%.17g", x);
-    return std::string(b);
-  };
   std::string v;
-  if (const double* d = std::get_if<double>(&s.value)) v = full(*d);
+  if (const double* d = std::get_if<double>(&s.value)) v = exact_number_text(*d);
   else if (const long long* i = std::get_if<long long>(&s.value)) v = std::to_string(*i);
   else if (const bool* b = std::get_if<bool>(&s.value)) v = *b ? "true" : "false";
   else {
     const Vec3& x = std::get<Vec3>(s.value);
-    v = "[" + full(x[0]) + ", " + full(x[1]) + ", " + full(x[2]) + "]";
+    v = "[" + exact_number_text(x[0]) + ", " + exact_number_text(x[1]) + ", " + exact_number_text(x[2]) + "]";
   }
   return s.key + "=" + v;
 }
 
 Case parse_case(const std::string& toml_text, const std::string& origin,
                 const std::vector<std::string>& overrides) {
-  return case_of(parse_toml(toml_text, origin), origin, overrides);
+  return case_of(strict_toml::parse(toml_text, origin), origin, overrides);
 }
 
 struct ParsedCase::Impl {
@@ -339,7 +330,7 @@ struct ParsedCase::Impl {
 };
 
 ParsedCase::ParsedCase(const std::string& toml_text, const std::string& origin)
-    : impl_(std::make_shared<const Impl>(parse_toml(toml_text, origin), origin, std::vector<std::string>{})) {}
+    : impl_(std::make_shared<const Impl>(strict_toml::parse(toml_text, origin), origin, std::vector<std::string>{})) {}
 
 Case ParsedCase::with(const std::vector<std::string>& overrides) const {
   return case_of(impl_->root, impl_->origin, joined(impl_->fixed, overrides));

@@ -58,12 +58,6 @@ class StreamedText {
   std::string buf_;
 };
 
-std::string num(double x) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%.17g", x);
-  return b;
-}
-
 /// Record i of a dataset whose first axis is time: along its second
 /// axis the first `count` entries, all of any further axis. The item's shape
 /// is the slab's without the time axis: (count), or (count, 3).
@@ -125,7 +119,7 @@ std::set<int> segment_counts(const RunShape& r, int stride, const std::string& r
   std::set<int> counts;
   for (size_t i = 0; i < r.count.size(); i += static_cast<size_t>(stride)) {
     if (!(r.count[i] >= 1.0) || r.count[i] > static_cast<double>(r.seg_dims.size() > 1 ? r.seg_dims[1] : 0))
-      throw InputError(printable(run_h5) + ": tether/segments/count[" + std::to_string(i) + "] = " + num(r.count[i]) +
+      throw InputError(printable(run_h5) + ": tether/segments/count[" + std::to_string(i) + "] = " + exact_number_text(r.count[i]) +
                        " is not a segment count of the run file");
     counts.insert(static_cast<int>(r.count[i]));
   }
@@ -149,7 +143,7 @@ class XdmfText {
   /// Sample i of the tether: its polyline, the tension per segment, the velocity per node.
   void tether_grid(StreamedText& x, size_t i) const {
     const int n = static_cast<int>(r_.count[i]);
-    x << "   <Grid Name=\"t" << i << "\" GridType=\"Uniform\">\n    <Time Value=\"" << num(r_.time[i]) << "\"/>\n"
+    x << "   <Grid Name=\"t" << i << "\" GridType=\"Uniform\">\n    <Time Value=\"" << exact_number_text(r_.time[i]) << "\"/>\n"
       << "    <Topology TopologyType=\"Polyline\" NodesPerElement=\"2\" NumberOfElements=\"" << n << "\">\n"
       << "     <DataItem Reference=\"XML\">/Xdmf/Domain/DataItem[@Name=\"lines" << n << "\"]</DataItem>\n"
       << "    </Topology>\n    <Geometry GeometryType=\"XYZ\">\n"
@@ -162,7 +156,7 @@ class XdmfText {
 
   /// Sample i of the two bodies, as points.
   void body_grid(StreamedText& x, size_t i) const {
-    x << "   <Grid Name=\"b" << i << "\" GridType=\"Uniform\">\n    <Time Value=\"" << num(r_.time[i]) << "\"/>\n"
+    x << "   <Grid Name=\"b" << i << "\" GridType=\"Uniform\">\n    <Time Value=\"" << exact_number_text(r_.time[i]) << "\"/>\n"
       << "    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"2\" NodesPerElement=\"1\"/>\n"
       << "    <Geometry GeometryType=\"XYZ\">\n"
       << "     <DataItem ItemType=\"Function\" Function=\"JOIN($0; $1)\" Dimensions=\"2 3\">\n"

@@ -22,7 +22,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       const tethersim::Draw d = tethersim::draw_sample(c, i);
       if (d.inputs.size() != c.input_names().size()) std::abort();
       std::vector<std::string> set = c.case_set;
-      set.insert(set.end(), d.overrides.begin(), d.overrides.end());
+      for (const tethersim::KeySetting& s : d.settings) set.push_back(tethersim::setting_text(s));
       try {
         tethersim::parse_case(c.case_text, c.case_path, set);
       } catch (const tethersim::InputError&) {

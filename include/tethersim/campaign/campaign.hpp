@@ -132,8 +132,7 @@ bool is_campaign_file(const std::string& path);
 struct Draw {
   long long grid_point = 0;
   std::vector<double> inputs;
-  std::vector<KeySetting> settings;    ///< the keys it sets, typed
-  std::vector<std::string> overrides;  ///< the same as "key=value" (setting_text)
+  std::vector<KeySetting> settings;  ///< the keys it sets, typed (as text: setting_text)
 };
 Draw draw_sample(const Campaign& c, long long i);
 
