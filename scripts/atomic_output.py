@@ -8,6 +8,7 @@ directory, a FIFO) is refused rather than replaced."""
 import contextlib
 import os
 import stat
+import sys
 import tempfile
 
 
@@ -65,7 +66,6 @@ def save_figure(fig, path, **kwargs):
 def run_main(main, prog):
     """main()'s exit status; a refused target exits 2, a write that failed
     (a full disk, no permission) 1, each with one line on stderr."""
-    import sys
     try:
         return main()
     except OutputError as e:

@@ -178,6 +178,11 @@ std::function<void(long long, long long, long long, double)> progress_printer() 
   };
 }
 
+/// The samples run now per second of the sweep's wall time (0 before any time passed).
+double samples_per_s(const tethersim::SweepSummary& s) {
+  return s.wall_time_s > 0.0 ? s.run_now / s.wall_time_s : 0.0;
+}
+
 /// `sweep --json`: the outcome counts with their intervals, per arm, and the variants' comparisons.
 nlohmann::json sweep_json(const SweepArgs& a, const tethersim::Campaign& c, const tethersim::SweepSummary& s,
                           const tethersim::SweepOptions& opt, const tethersim::MpiSession* mpi) {
@@ -188,7 +193,7 @@ nlohmann::json sweep_json(const SweepArgs& a, const tethersim::Campaign& c, cons
   j["samples"] = s.total;
   j["samples_run_now"] = s.run_now;
   j["wall_time_s"] = s.wall_time_s;
-  j["samples_per_s"] = s.wall_time_s > 0.0 ? s.run_now / s.wall_time_s : 0.0;
+  j["samples_per_s"] = samples_per_s(s);
   j["threads"] = opt.threads;
   j["ranks"] = mpi ? mpi->size() : 1;
   for (size_t m = 0; m < c.arms.size(); ++m) {
@@ -223,11 +228,10 @@ nlohmann::json sweep_json(const SweepArgs& a, const tethersim::Campaign& c, cons
 void print_sweep_summary(const tethersim::Campaign& c, const tethersim::SweepSummary& s,
                          const tethersim::SweepOptions& opt, const tethersim::MpiSession* mpi) {
   using namespace tethersim;
-  const double rate = s.wall_time_s > 0.0 ? s.run_now / s.wall_time_s : 0.0;
   std::fprintf(stderr,
                "tethersim sweep: %lld samples (%lld run now) in %.1f s, %.2f samples/s, %d rank(s) x %d threads; "
                "wrote %s\n",
-               s.total, s.run_now, s.wall_time_s, rate, mpi ? mpi->size() : 1,
+               s.total, s.run_now, s.wall_time_s, samples_per_s(s), mpi ? mpi->size() : 1,
                opt.threads, printable(opt.output).c_str());
   for (size_t m = 0; m < c.arms.size(); ++m) {
     std::fprintf(stderr, "  %-14s", c.arms[m].name.c_str());
