@@ -74,16 +74,15 @@ add_custom_target(tethersim_version_header
   COMMENT "tethersim version from git"
   VERBATIM)
 
+# The plant's parts are one file each (src/model/parts.hpp): the model's
+# sources are the directory's.
+file(GLOB TETHERSIM_MODEL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/model/*.cpp)
 add_library(tethersim_core
   src/text.cpp
   src/version.cpp
   src/control/controller.cpp
   src/control/sensors.cpp
-  src/model/kelvin.cpp
-  src/model/plant.cpp
-  src/model/topology.cpp
-  src/model/sparse_pattern.cpp
-  src/model/state_layout.cpp
+  ${TETHERSIM_MODEL_SOURCES}
   src/numerics/ida_integrator.cpp
   src/numerics/simulation.cpp
   src/numerics/run_metrics.cpp

@@ -463,6 +463,8 @@ void Run::on_root(double t, const RootInfo& info, double* y, Roots& r) {
     case RootKind::VoltageLow:
       r.changed |= on_voltage_limit(t, info.kind == RootKind::VoltageHigh ? 1 : -1);
       break;
+    case RootKind::Count:  // not a kind
+      break;
   }
 }
 

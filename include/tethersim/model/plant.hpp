@@ -27,9 +27,11 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <utility>
 #include <vector>
 
+#include "tethersim/model/assembly.hpp"
 #include "tethersim/model/kelvin.hpp"
 #include "tethersim/model.hpp"
 #include "tethersim/model/sparse_pattern.hpp"
@@ -68,10 +70,11 @@ enum class RootKind {
   SegmentMerge,
   ClosestApproach,  ///< platform.contact_distance > 0: d.(v_1 - v_2) rising through 0
   VoltageHigh,
-  VoltageLow
+  VoltageLow,
+  Count  ///< the number of kinds: a new kind goes before it
 };
 
-inline constexpr int kRootKindCount = static_cast<int>(RootKind::VoltageLow) + 1;
+inline constexpr int kRootKindCount = static_cast<int>(RootKind::Count);
 
 struct RootInfo {
   RootKind kind;
@@ -99,6 +102,12 @@ inline constexpr int kCoarsenFactor = 2;
 /// Most segments a lumped tether may activate by paying out.
 inline constexpr int kMaxActiveSegments = 40000;
 
+class Part;
+
+/// The plant is assembled from parts (src/model/parts.hpp: the nodes'
+/// inertia, the orbit's and the thrust's loads, the pay-out's mass flux, the
+/// Kelvin chain, the drum and motor, continuous control), each owning its
+/// terms of F and their Jacobian blocks on one Assembly.
 class Plant {
  public:
   /// `active_segments`: the current topology of a lumped tether (segments
@@ -107,10 +116,15 @@ class Plant {
   /// case's deployed_length / segments (a coarsened tether has a multiple).
   explicit Plant(const Model& model, int active_segments = -1,
                  double segment_length = std::numeric_limits<double>::quiet_NaN());
+  ~Plant();
+  Plant(Plant&&) noexcept;
+  Plant(const Plant&) = delete;
+  Plant& operator=(const Plant&) = delete;
 
   const Model& model() const { return model_; }
   const StateLayout& layout() const { return layout_; }
-  const SparsePattern& pattern() const { return pattern_; }
+  const Assembly& assembly() const { return assembly_; }
+  const SparsePattern& pattern() const { return assembly_.pattern(); }
   int size() const { return layout_.size(); }
 
   /// Initial state from the case: the tether straight between the bodies,
@@ -147,6 +161,8 @@ class Plant {
   double deployed_length(const double* y) const;                   ///< L0 - phi R [m]
   SegmentKinematics kinematics(const double* y, int segment) const;
   double kelvin_force(const double* y, int segment) const;         ///< k delta + c delta_dot [N]
+  /// Derivatives of a taut segment's force (its Kelvin force as the tension).
+  SegmentForceJacobian segment_force_jacobian(const double* y, int segment) const;
   double tension(const double* y, const DiscreteState& ds, int segment) const;  ///< [N]
   double motor_voltage(double t, const double* y, const DiscreteState& ds) const;  ///< U [V]
   /// F_Tref of eq. 16 [N]; NaN without the controller.
@@ -159,6 +175,8 @@ class Plant {
   double voltage_command(const double* y, const DiscreteState& ds) const;
   bool continuous_control() const { return continuous_control_; }
   bool sampled_control() const { return model_.controller.enabled && !continuous_control_; }
+  /// Continuous control with kd > 0: the derivative filter's state.
+  bool has_derivative_filter() const { return has_filter_; }
   /// Voltage-saturation mode from the state (continuous control).
   int voltage_mode_from_state(const double* y, const DiscreteState& ds) const;
   /// Mass of node n: the end bodies carry the half segments next to them and
@@ -188,6 +206,11 @@ class Plant {
   /// (one for reel-in or a pay-out slower than l / kMinReleaseInterval).
   int release_beads_for(const double* y) const;
   bool massive() const { return massive_; }
+  double linear_density() const { return mu_; }  ///< of a lumped tether, 0 for N = 1 [kg/m]
+  Vec3 node_pos(const double* y, int n) const { return Eigen::Map<const Vec3>(y + layout_.pos(n)); }  ///< [m]
+  Vec3 node_vel(const double* y, int n) const { return Eigen::Map<const Vec3>(y + layout_.vel(n)); }  ///< [m/s]
+  /// Whether node n moves (a fixed platform does not).
+  bool node_free(int n) const { return !(n == 0 && model_.platform.fixed); }
   /// Unit vector of the initial line of sight, from the target to the platform.
   const Vec3& line_of_sight() const { return line_of_sight_; }
   /// Distance |r_platform - r_target| [m].
@@ -210,54 +233,10 @@ class Plant {
   double EA() const { return EA_; }
 
  private:
-  struct SegmentSlots {
-    int block[2][4][9];   ///< rows (vel a, vel b) x cols (pos a, pos b, vel a, vel b), column-major 3x3
-    int drum_col[2][2][3];///< segment 0 only: rows (vel a, vel b) x cols (phi, omega)
-    int drum_row[4][3];   ///< segment 0 only: row omega x cols (pos a, pos b, vel a, vel b)
-  };
-  /// The Jacobian's pattern and every slot the evaluation writes, in the parts below.
-  void build_pattern();
-  void add_chain_entries();        ///< nodes' own entries and each segment's blocks
-  void add_drum_motor_entries();   ///< phi, omega and i_a rows
-  void add_controller_entries();   ///< continuous control: its rows' columns (ctrl_cols_)
-  void find_controller_slots();
-  void find_node_slots();
-  void find_segment_slots();
-  void find_drum_motor_slots();
-  // The residual's parts, in the order residual() calls them.
-  /// Kinematic rows r' - v and the inertial rows m v' (with the Hill terms
-  /// and the pay-out's mass flux into node 1).
-  void node_rows(const double* y, const double* yp, double* F) const;
-  /// Adds each taut segment's pull (and the thrust) into the velocity rows;
-  /// T0 is the first segment's tension. Non-zero outside the domain.
-  int segment_forces(const double* y, const DiscreteState& ds, double* F, double& T0) const;
-  /// The drum (eq. 3, 7), armature (eq. 4) and continuous PID rows.
-  void drum_motor_rows(double t, const double* y, const double* yp, const DiscreteState& ds, double T0,
-                       double* F) const;
-  // The Jacobian's parts, in the order jacobian() calls them.
-  /// Gradient of the first segment's tension over (r_1 - r_0, v_1 - v_0, phi, omega).
-  struct TensionGradient {
-    Eigen::RowVector3d dd = Eigen::RowVector3d::Zero(), dw = Eigen::RowVector3d::Zero();
-    double dphi = 0.0, domega = 0.0;
-  };
-  void node_jacobian(double cj, const double* y, const double* yp, double* J) const;
-  int segment_jacobian(const double* y, const DiscreteState& ds, double* J, TensionGradient& g0) const;
-  /// The thrust's share of segment 0's rows: d(F e)/dd (the residual carries +F e).
-  void thrust_jacobian(const SegmentSlots& ss, const SegmentKinematics& k, double* J) const;
-  /// Taut segment s's Kelvin force into its free nodes' rows; for segment 0
-  /// also into the drum's columns and, with the drum free, its row.
-  void kelvin_jacobian(int s, const SegmentForceJacobian& fj, const bool free_row[2], bool drum_free,
-                       double* J) const;
-  void drum_motor_jacobian(double cj, const double* y, const DiscreteState& ds, double* J) const;
-  void controller_jacobian(double cj, const double* y, const DiscreteState& ds, const Eigen::RowVector3d& dT0_dd,
-                           const Eigen::RowVector3d& dT0_dw, double dT0_dphi, double dT0_domega, double* J) const;
-  Vec3 node_pos(const double* y, int n) const { return Eigen::Map<const Vec3>(y + layout_.pos(n)); }
-  Vec3 node_vel(const double* y, int n) const { return Eigen::Map<const Vec3>(y + layout_.vel(n)); }
-  bool node_free(int n) const { return !(n == 0 && model_.platform.fixed); }
-
   Model model_;
   StateLayout layout_;
-  SparsePattern pattern_;
+  Assembly assembly_;
+  std::vector<std::unique_ptr<Part>> parts_;  ///< in the order of plant_parts()
   double EA_ = 0.0, sigma_ = 0.0;
   double fixed_rest_length_ = 0.0;       ///< rest length of segments 1..N-1 [m]
   double min_rest_length_ = 0.0;         ///< reel-in limit of the first segment [m]
@@ -269,21 +248,9 @@ class Plant {
   /// roots() writes through it, so the order of the list is stated once.
   std::array<int, kRootKindCount> scalar_root_;
   void add_scalar_root(RootKind k);
-  std::vector<SegmentSlots> seg_slots_;
-  struct NodeSlots {
-    int pp[3];  ///< (pos, pos) diagonal
-    int pv[3];  ///< (pos, vel) diagonal
-    int vv[3];  ///< (vel, vel) diagonal
-    int hill[4];  ///< orbit: (v_x, x), (v_x, v_y), (v_y, v_x), (v_z, z)
-  };
   double orbit_n_ = 0.0;                 ///< mean motion of the Hill frame; 0 in free space [rad/s]
-  std::vector<NodeSlots> node_slots_;
   bool continuous_control_ = false;
   bool has_filter_ = false;
-  /// Columns the tension error depends on (controller rows), and their slots per row.
-  std::vector<int> ctrl_cols_;
-  std::vector<std::vector<int>> ctrl_slots_;  ///< [row: I, z, x_d][k]
-  int slot_phi_phi_, slot_phi_omega_, slot_omega_omega_, slot_omega_phi_, slot_omega_I_, slot_I_I_, slot_I_omega_;
 };
 
 }  // namespace tethersim

@@ -1,0 +1,107 @@
+/// External loads on the nodes: the Hill frame's terms in orbit and the
+/// platform's thrust along the tether.
+#include "parts.hpp"
+
+namespace tethersim {
+namespace {
+
+/// -m_n a(r_n, v_n) on every free node, with a the Hill-frame acceleration
+/// (Plant::orbit_acceleration); on a lumped tether m_0 and m_1 depend on phi.
+class OrbitLoad final : public Part {
+ public:
+  OrbitLoad(const Plant& p, Assembly& a) {
+    const StateLayout& L = p.layout();
+    for (int n = 0; n < L.nodes(); ++n) {
+      hill_.push_back(a.entries({{L.vel(n, 0), L.pos(n, 0)},
+                                 {L.vel(n, 0), L.vel(n, 1)},
+                                 {L.vel(n, 1), L.vel(n, 0)},
+                                 {L.vel(n, 2), L.pos(n, 2)}}));
+    }
+    if (p.massive())
+      for (int n = 0; n < 2; ++n) mass_rate_.push_back(a.dense(axes(L.vel(n)), {L.drum_angle()}));
+  }
+
+  int residual(const Plant& p, const Evaluation& e, double* F) const override {
+    const StateLayout& L = p.layout();
+    for (int n = 0; n < L.nodes(); ++n) {
+      if (!p.node_free(n)) continue;
+      const double m = p.node_mass(e.y, n);
+      const Vec3 acc = p.orbit_acceleration(p.node_pos(e.y, n), p.node_vel(e.y, n));
+      for (int i = 0; i < 3; ++i) F[L.vel(n, i)] -= m * acc[i];
+    }
+    return 0;
+  }
+
+  int jacobian(const Plant& p, const Evaluation& e, double* J) const override {
+    const StateLayout& L = p.layout();
+    const Assembly& a = p.assembly();
+    const double w = p.orbit_mean_motion();
+    for (int n = 0; n < L.nodes(); ++n) {
+      if (!p.node_free(n)) continue;
+      const Block& h = hill_[static_cast<size_t>(n)];
+      const double mw = p.node_mass(e.y, n) * w;
+      // (v_x, x), (v_x, v_y), (v_y, v_x), (v_z, z)
+      J[a.slot(h, 0)] -= 3.0 * mw * w;
+      J[a.slot(h, 1)] -= 2.0 * mw;
+      J[a.slot(h, 2)] += 2.0 * mw;
+      J[a.slot(h, 3)] += mw * w;
+      if (n < static_cast<int>(mass_rate_.size())) {
+        const Vec3 acc = p.orbit_acceleration(p.node_pos(e.y, n), p.node_vel(e.y, n));
+        for (int i = 0; i < 3; ++i)
+          J[a.slot(mass_rate_[static_cast<size_t>(n)], i)] -= p.node_mass_rate_phi(n) * acc[i];
+      }
+    }
+    return 0;
+  }
+
+ private:
+  std::vector<Block> hill_;       ///< per node: (v_x, x), (v_x, v_y), (v_y, v_x), (v_z, z)
+  std::vector<Block> mass_rate_;  ///< lumped tether, nodes 0 and 1: (vel, phi)
+};
+
+/// The platform's thrust F along the first segment, e = (r_1 - r_0)/|r_1 - r_0|.
+class Thrust final : public Part {
+ public:
+  Thrust(const Plant& p, Assembly& a) {
+    const StateLayout& L = p.layout();
+    block_ = a.dense(axes(L.vel(0)), concat({axes(L.pos(0)), axes(L.pos(1))}));
+  }
+
+  int residual(const Plant& p, const Evaluation& e, double* F) const override {
+    const SegmentKinematics k = p.kinematics(e.y, 0);
+    if (!(k.length > kMinLengthFraction * p.rest_length(e.y, 0))) return 1;
+    const double thrust = p.model().platform.thrust;
+    for (int i = 0; i < 3; ++i) F[p.layout().vel(0, i)] += thrust * k.e[i];
+    return 0;
+  }
+
+  int jacobian(const Plant& p, const Evaluation& e, double* J) const override {
+    const SegmentKinematics k = p.kinematics(e.y, 0);
+    if (!(k.length > kMinLengthFraction * p.rest_length(e.y, 0))) return 1;
+    const Assembly& a = p.assembly();
+    // d(F e)/dd = F (I - e e^T)/|d|, d = r_1 - r_0.
+    const Mat3 P = p.model().platform.thrust * (Mat3::Identity() - k.e * k.e.transpose()) / k.length;
+    for (int j = 0; j < 3; ++j)
+      for (int i = 0; i < 3; ++i) {
+        J[a.slot(block_, i, j)] -= P(i, j);
+        J[a.slot(block_, i, 3 + j)] += P(i, j);
+      }
+    return 0;
+  }
+
+ private:
+  Block block_;  ///< rows v_0, columns (r_0, r_1)
+};
+
+}  // namespace
+
+PartPtr make_orbit_load(const Plant& p, Assembly& a) {
+  return p.orbit_mean_motion() > 0.0 ? std::make_unique<OrbitLoad>(p, a) : nullptr;
+}
+
+PartPtr make_thrust(const Plant& p, Assembly& a) {
+  const bool on = p.node_free(0) && p.model().platform.thrust != 0.0;
+  return on ? std::make_unique<Thrust>(p, a) : nullptr;
+}
+
+}  // namespace tethersim
