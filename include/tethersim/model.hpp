@@ -22,6 +22,17 @@ struct BodyParams {
   double mass = 0.0;                  ///< dry mass [kg]
   Vec3 position = Vec3::Zero();       ///< initial position [m]
   Vec3 velocity = Vec3::Zero();       ///< initial velocity [m/s]
+  /// Principal moments of inertia [Ixx, Iyy, Izz] about the centre of mass,
+  /// in the body frame [kg m^2]; zero: a point mass (no attitude).
+  Vec3 inertia = Vec3::Zero();
+  /// Initial attitude, the unit quaternion [w, x, y, z] from the body frame to the inertial one [-].
+  Eigen::Vector4d attitude = Eigen::Vector4d(1.0, 0.0, 0.0, 0.0);
+  Vec3 angular_velocity = Vec3::Zero();  ///< initial angular velocity, body frame [rad/s]
+  /// Where the tether is held, from the centre of mass, body frame [m]
+  /// (the platform's: the tether's exit point).
+  Vec3 attachment = Vec3::Zero();
+
+  bool rigid() const { return inertia.maxCoeff() > 0.0; }  ///< a rigid body with attitude
 };
 
 /// The platform: a body that may carry thrust or be held fixed.

@@ -62,11 +62,14 @@ KeyValue convert(const KeySpec& spec, const toml::node& n, const std::string& or
     case KeyKind::Real:
       if (!n.is_number()) fail(origin, spec.path, wrong);
       return number(n);
-    case KeyKind::Vector3: {
+    case KeyKind::Vector3:
+    case KeyKind::Vector4: {
+      const size_t size = spec.kind == KeyKind::Vector3 ? 3 : 4;
       auto a = n.as_array();
-      if (!a || a->size() != 3) fail(origin, spec.path, wrong + (a ? " of " + std::to_string(a->size()) : std::string()));
-      Vec3 v;
-      for (int j = 0; j < 3; ++j) v[j] = number(*a->get(static_cast<size_t>(j)));
+      if (!a || a->size() != size) fail(origin, spec.path, wrong + (a ? " of " + std::to_string(a->size()) : std::string()));
+      Vec4 v = Vec4::Zero();
+      for (size_t j = 0; j < size; ++j) v[static_cast<int>(j)] = number(*a->get(j));
+      if (size == 3) return Vec3(v.head<3>());
       return v;
     }
   }
@@ -174,8 +177,34 @@ void check_controller(const Case& c, const Origins& o) {
     fail("controller.enabled", "the controller cannot act with drum.brake = true");
 }
 
+/// A body's attitude keys against each other.
+void check_rigid_body(const Case& c, const Origins& o, const std::string& name, const BodyParams& b) {
+  auto fail = [&](const std::string& key, const std::string& what) { tethersim::fail(o.of(key), key, what); };
+  const std::string k = name + ".";
+  const Vec3& I = b.inertia;
+  if (!b.rigid()) {
+    if (I.maxCoeff() > 0.0 || I.minCoeff() < 0.0)
+      fail(k + "inertia", "a rigid body needs three positive principal moments (all zero: a point mass)");
+    for (const auto& [key, set] : {std::pair{"angular_velocity", !b.angular_velocity.isZero(0.0)},
+                                   {"attachment", !b.attachment.isZero(0.0)},
+                                   {"attitude", b.attitude != Vec4(1.0, 0.0, 0.0, 0.0)}})
+      if (set) fail(k + key, "a point-mass " + name + " has no attitude: set " + k + "inertia [kg m^2] to make it a rigid body");
+    return;
+  }
+  if (I.minCoeff() <= 0.0) fail(k + "inertia", "a rigid body needs three positive principal moments");
+  for (int i = 0; i < 3; ++i)
+    if (I[i] > I[(i + 1) % 3] + I[(i + 2) % 3])
+      fail(k + "inertia", "principal moments must satisfy the triangle inequality (I_i <= I_j + I_k) of a real body");
+  if (std::abs(b.attitude.norm() - 1.0) > 1e-6)
+    fail(k + "attitude", "expected a unit quaternion [w, x, y, z]; its norm is " + number_text(b.attitude.norm()));
+  if (c.model.orbit.enabled)
+    fail(o.blame(k + "inertia", "orbit.enabled"),
+         "a rigid body in orbit needs the gravity-gradient torque, which is not modelled yet: use free space");
+}
+
 void cross_check(const Case& c, const Origins& o) {
   const Model& m = c.model;
+  check_rigid_body(c, o, "target", m.target);
   // Each failure names the source of the key it blames.
   auto fail = [&](const std::string& key, const std::string& what) { tethersim::fail(o.of(key), key, what); };
   if (m.tether.deployed_length > m.tether.length_total)
@@ -280,6 +309,7 @@ bool same_kind(const KeySpec& spec, const KeyValue& v) {
     case KeyKind::Integer: return std::holds_alternative<long long>(v);
     case KeyKind::Bool: return std::holds_alternative<bool>(v);
     case KeyKind::Vector3: return std::holds_alternative<Vec3>(v);
+    case KeyKind::Vector4: return std::holds_alternative<Vec4>(v);
   }
   return false;
 }
@@ -296,9 +326,12 @@ std::string setting_text(const KeySetting& s) {
   if (const double* d = std::get_if<double>(&s.value)) v = exact_number_text(*d);
   else if (const long long* i = std::get_if<long long>(&s.value)) v = std::to_string(*i);
   else if (const bool* b = std::get_if<bool>(&s.value)) v = *b ? "true" : "false";
+  else if (const Vec3* x = std::get_if<Vec3>(&s.value))
+    v = "[" + exact_number_text((*x)[0]) + ", " + exact_number_text((*x)[1]) + ", " + exact_number_text((*x)[2]) + "]";
   else {
-    const Vec3& x = std::get<Vec3>(s.value);
-    v = "[" + exact_number_text(x[0]) + ", " + exact_number_text(x[1]) + ", " + exact_number_text(x[2]) + "]";
+    const Vec4& q = std::get<Vec4>(s.value);
+    v = "[" + exact_number_text(q[0]) + ", " + exact_number_text(q[1]) + ", " + exact_number_text(q[2]) + ", " +
+        exact_number_text(q[3]) + "]";
   }
   return s.key + "=" + v;
 }

@@ -15,8 +15,9 @@ std::string value_text(const KeyValue& v) {
   if (auto d = std::get_if<double>(&v)) return fmt(*d);
   if (auto i = std::get_if<long long>(&v)) return std::to_string(*i);
   if (auto b = std::get_if<bool>(&v)) return *b ? "true" : "false";
-  const Vec3& x = std::get<Vec3>(v);
-  return "[" + fmt(x[0]) + ", " + fmt(x[1]) + ", " + fmt(x[2]) + "]";
+  if (auto x = std::get_if<Vec3>(&v)) return "[" + fmt((*x)[0]) + ", " + fmt((*x)[1]) + ", " + fmt((*x)[2]) + "]";
+  const Vec4& q = std::get<Vec4>(v);
+  return "[" + fmt(q[0]) + ", " + fmt(q[1]) + ", " + fmt(q[2]) + ", " + fmt(q[3]) + "]";
 }
 
 // Builders keep the table below readable.
@@ -96,6 +97,27 @@ KeySpec vector3(std::string path, std::string unit, double bound, std::string do
   return k;
 }
 
+KeySpec vector3(std::string path, std::string unit, double bound, Vec3 def, std::string doc,
+                std::function<void(Case&, const Vec3&)> set) {
+  KeySpec k = vector3(std::move(path), std::move(unit), bound, std::move(doc), std::move(set));
+  k.default_value = KeyValue{def};
+  return k;
+}
+
+KeySpec vector4(std::string path, std::string unit, double bound, std::optional<Vec4> def, std::string doc,
+                std::function<void(Case&, const Vec4&)> set) {
+  KeySpec k;
+  k.path = std::move(path);
+  k.kind = KeyKind::Vector4;
+  k.unit = std::move(unit);
+  k.lo = -bound;
+  k.hi = bound;
+  if (def) k.default_value = KeyValue{*def};
+  k.doc = std::move(doc);
+  k.assign = [set](Case& c, const KeyValue& v) { set(c, std::get<Vec4>(v)); };
+  return k;
+}
+
 std::vector<KeySpec> build_schema() {
   std::vector<KeySpec> s;
   // [simulation]
@@ -146,6 +168,17 @@ std::vector<KeySpec> build_schema() {
                       [](Case& c, const Vec3& v) { c.model.target.position = v; }));
   s.push_back(vector3("target.velocity", "m/s", 1e5, "initial velocity v2",
                       [](Case& c, const Vec3& v) { c.model.target.velocity = v; }));
+  s.push_back(vector3("target.inertia", "kg m^2", 1e12, Vec3::Zero(),
+                      "principal moments of inertia [Ixx, Iyy, Izz] about the centre of mass; all zero: a point mass",
+                      [](Case& c, const Vec3& v) { c.model.target.inertia = v; }));
+  s.push_back(vector4("target.attitude", "-", 1.0, Vec4(1.0, 0.0, 0.0, 0.0),
+                      "initial attitude, unit quaternion [w, x, y, z] from the body frame to the inertial one",
+                      [](Case& c, const Vec4& v) { c.model.target.attitude = v; }));
+  s.push_back(vector3("target.angular_velocity", "rad/s", 1e3, Vec3::Zero(), "initial angular velocity, body frame",
+                      [](Case& c, const Vec3& v) { c.model.target.angular_velocity = v; }));
+  s.push_back(vector3("target.attachment", "m", 1e4, Vec3::Zero(),
+                      "where the tether is held, from the centre of mass, body frame",
+                      [](Case& c, const Vec3& v) { c.model.target.attachment = v; }));
   // [tether]
   s.push_back(integer("tether.segments", 1, kMaxSegments, 1,
                       "Kelvin segments N (1 = the paper's massless spring)",
@@ -306,6 +339,8 @@ std::string KeySpec::expectation() const {
              (hi_open ? ")" : "]") + " " + unit;
     case KeyKind::Vector3:
       return "an array of 3 finite numbers, each in [" + fmt(lo) + ", " + fmt(hi) + "] " + unit;
+    case KeyKind::Vector4:
+      return "an array of 4 finite numbers, each in [" + fmt(lo) + ", " + fmt(hi) + "] " + unit;
   }
   return "";
 }
@@ -322,6 +357,8 @@ std::string KeySpec::range_error(const KeyValue& v) const {
   if (auto i = std::get_if<long long>(&v)) bad = *i < ilo || *i > ihi;  // as integers, never through a double
   if (auto x = std::get_if<Vec3>(&v))
     for (int j = 0; j < 3; ++j) bad = bad || out_of_range((*x)[j]);
+  if (auto x = std::get_if<Vec4>(&v))
+    for (int j = 0; j < 4; ++j) bad = bad || out_of_range((*x)[j]);
   if (!bad) return "";
   return "expected " + expectation() + ", got " + value_text(v);
 }
@@ -359,6 +396,7 @@ std::string schema_markdown() {
         range = std::string(k.lo_open ? "(" : "[") + fmt(k.lo) + ", " + fmt(k.hi) + (k.hi_open ? ")" : "]");
         break;
       case KeyKind::Vector3: range = "3 numbers in [" + fmt(k.lo) + ", " + fmt(k.hi) + "]"; break;
+      case KeyKind::Vector4: range = "4 numbers in [" + fmt(k.lo) + ", " + fmt(k.hi) + "]"; break;
     }
     std::string def = k.default_value ? value_text(*k.default_value)
                                       : (k.optional_unset ? "unset" : "**required**");

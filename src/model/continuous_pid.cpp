@@ -26,6 +26,9 @@ class ContinuousPid final : public Part {
     cols.push_back(L.drum_angle());
     cols.push_back(L.drum_rate());
     for (int k = 0; k < L.controller_states(); ++k) cols.push_back(L.controller(k));
+    // A rigid body holding the first segment: its attitude and rate.
+    const std::vector<int> seg = p.segment_columns(0);
+    if (p.held_by_body(0)) cols.insert(cols.end(), seg.begin() + 12, seg.end() - 2);
     std::vector<int> rows{L.current()};
     for (int k = 0; k < L.controller_states(); ++k) rows.push_back(L.controller(k));
     block_ = a.dense(rows, cols);
@@ -48,16 +51,17 @@ class ContinuousPid final : public Part {
 
  private:
   /// Columns of block_: 6 per node (0, 1, target) interleaved (pos x, vel x, pos y, ...), then phi, omega, the states.
+  /// (then, with a rigid body holding the first segment, its q and omega).
   static constexpr int kPhi = 18, kOmega = 19, kIntegral = 20, kFilter = 21;
-  using Gradient = std::array<double, 22>;
+  using Gradient = std::vector<double>;
   /// de/dy over the block's columns.
-  static Gradient error_gradient(const Plant& p, const Evaluation& e);
+  Gradient error_gradient(const Plant& p, const Evaluation& e) const;
   Block block_;  ///< rows (I_a, z, x_d), columns as above
 };
 
-ContinuousPid::Gradient ContinuousPid::error_gradient(const Plant& p, const Evaluation& e) {
+ContinuousPid::Gradient ContinuousPid::error_gradient(const Plant& p, const Evaluation& e) const {
   const StateLayout& L = p.layout();
-  Gradient ge{};
+  Gradient ge(static_cast<size_t>(block_.cols), 0.0);
   auto at = [&](int node_slot, int i, bool vel) -> double& {
     return ge[static_cast<size_t>(6 * node_slot + 2 * i + (vel ? 1 : 0))];
   };
@@ -73,6 +77,11 @@ ContinuousPid::Gradient ContinuousPid::error_gradient(const Plant& p, const Eval
     }
     ge[kPhi] -= fj.dT_dl * (-R);
     ge[kOmega] -= fj.dT_dldot * (-R);
+    if (p.held_by_body(0)) {
+      const Eigen::RowVectorXd dT = p.segment_gradient(e.y, 0).dT;
+      const int first = 20 + L.controller_states();  // after phi, omega and the states
+      for (int c = 12; c < dT.size() - 2; ++c) ge[static_cast<size_t>(first + c - 12)] -= dT(c);
+    }
   }
   const Vec3 d = p.node_pos(e.y, 0) - p.node_pos(e.y, L.target_node());
   const double n = d.norm();
@@ -103,7 +112,7 @@ int ContinuousPid::jacobian(const Plant& p, const Evaluation& e, double* J) cons
   const Gradient ge = error_gradient(p, e);
   // dU_cmd/dy
   const double kd_tau = filter ? c.kd / c.derivative_filter : 0.0;
-  Gradient gu{};
+  Gradient gu(ge.size(), 0.0);
   for (int k = 0; k < block_.cols; ++k) gu[static_cast<size_t>(k)] = (c.kp + kd_tau) * ge[static_cast<size_t>(k)];
   gu[kIntegral] += c.ki;
   if (filter) gu[kFilter] -= kd_tau;

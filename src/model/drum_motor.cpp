@@ -16,6 +16,7 @@ class DrumMotor final : public Part {
     const int phi = L.drum_angle(), om = L.drum_rate(), I = L.current();
     own_ = a.entries({{phi, phi}, {phi, om}, {om, om}, {om, phi}, {om, I}, {I, I}, {I, om}});
     pull_ = a.dense({om}, concat({axes(L.pos(0)), axes(L.pos(1)), axes(L.vel(0)), axes(L.vel(1))}));
+    if (p.held_by_body(0)) held_pull_ = a.dense({om}, p.segment_columns(0));
   }
 
   int residual(const Plant& p, const Evaluation& e, double* F) const override {
@@ -45,7 +46,12 @@ class DrumMotor final : public Part {
     const DrumParams& dr = p.model().drum;
     const MotorParams& mo = p.model().motor;
     const bool drum_free = !e.ds.drum_locked;
-    if (drum_free && e.ds.segment[0] == SegmentMode::Taut) add_pull(p, p.segment_force_jacobian(e.y, 0), J);
+    if (drum_free && e.ds.segment[0] == SegmentMode::Taut) {
+      if (p.held_by_body(0))
+        add_held_pull(p, e.y, J);
+      else
+        add_pull(p, p.segment_force_jacobian(e.y, 0), J);
+    }
     J[a.slot(own_, kPhiPhi)] += e.cj;
     J[a.slot(own_, kPhiOmega)] -= 1.0;
     if (drum_free) {
@@ -80,8 +86,17 @@ class DrumMotor final : public Part {
     J[a.slot(own_, kOmegaOmega)] += R * fj.dT_dldot * (-R);
   }
 
-  Block own_;   ///< the entries named by the enum above
-  Block pull_;  ///< row omega, columns (r_0, r_1, v_0, v_1)
+  /// d(R F_T)/dy over Plant::segment_columns(0), a rigid body holding the first segment.
+  void add_held_pull(const Plant& p, const double* y, double* J) const {
+    const Assembly& a = p.assembly();
+    const double R = p.model().drum.radius;
+    const Eigen::RowVectorXd dT = p.segment_gradient(y, 0).dT;
+    for (int c = 0; c < held_pull_.cols; ++c) J[a.slot(held_pull_, 0, c)] += R * dT(c);
+  }
+
+  Block own_;        ///< the entries named by the enum above
+  Block pull_;       ///< row omega, columns (r_0, r_1, v_0, v_1)
+  Block held_pull_;  ///< row omega, columns Plant::segment_columns(0) (a rigid body holds segment 0)
 };
 
 }  // namespace

@@ -1,4 +1,6 @@
 /// The tether: N Kelvin segments between consecutive nodes (kelvin.hpp).
+#include <map>
+
 #include "parts.hpp"
 
 namespace tethersim {
@@ -7,6 +9,9 @@ namespace {
 /// Each taut segment s pulls node s by +f and node s + 1 by -f, f = T e;
 /// the residual rows carry -f and +f. Segment 0's rest length is
 /// l_0 = L0 - phi R - (N - 1) l, so its force also depends on phi and omega.
+/// A segment held by a rigid body pulls at the body's attachment point a
+/// (Plant::anchor_pos), and the pull is also a torque a x R^T(pull) in the
+/// body's rate rows.
 class KelvinChain final : public Part {
  public:
   KelvinChain(const Plant& p, Assembly& a) {
@@ -15,6 +20,17 @@ class KelvinChain final : public Part {
       const std::vector<int> rows = concat({axes(L.vel(s)), axes(L.vel(s + 1))});
       blocks_.push_back(a.dense(rows, concat({axes(L.pos(s)), axes(L.pos(s + 1)), axes(L.vel(s)), axes(L.vel(s + 1))})));
       if (s == 0) drum_ = a.dense(rows, {L.drum_angle(), L.drum_rate()});
+    }
+    for (int s : {0, L.segments() - 1}) {
+      if (!p.held_by_body(s) || held_.count(s)) continue;
+      Held h;
+      const std::vector<int> cols = p.segment_columns(s);
+      h.all = a.dense(concat({axes(L.vel(s)), axes(L.vel(s + 1))}), cols);
+      for (int end = 0; end < 2; ++end) {
+        const int b = L.rigid_body_at(s + end);
+        if (b >= 0) h.torque[end] = a.dense(axes(L.body_rate(b)), cols);
+      }
+      held_[s] = h;
     }
   }
 
@@ -33,6 +49,7 @@ class KelvinChain final : public Part {
         if (p.node_free(s)) F[L.vel(s, i)] -= T * k.e[i];
         F[L.vel(s + 1, i)] += T * k.e[i];
       }
+      if (held_.count(s)) add_torques(p, e.y, s, T * k.e, F);
     }
     return 0;
   }
@@ -44,12 +61,34 @@ class KelvinChain final : public Part {
       if (!(l > 0.0)) return 1;
       if (e.ds.segment[static_cast<size_t>(s)] != SegmentMode::Taut) continue;
       if (!(p.kinematics(e.y, s).length > kMinLengthFraction * l)) return 1;
-      add_segment(p, s, p.segment_force_jacobian(e.y, s), J);
+      const auto h = held_.find(s);
+      if (h == held_.end())
+        add_segment(p, s, p.segment_force_jacobian(e.y, s), J);
+      else
+        add_held_segment(p, e.y, s, h->second, J);
     }
     return 0;
   }
 
  private:
+  /// Blocks of a segment held by a rigid body, over Plant::segment_columns.
+  struct Held {
+    Block all;        ///< rows (v_a, v_b)
+    Block torque[2];  ///< the rate rows of a rigid end a, b
+  };
+
+  /// The torque residual a x R^T(rho) of each rigid end, rho = -f at end a and +f at end b.
+  static void add_torques(const Plant& p, const double* y, int s, const Vec3& f, double* F) {
+    const StateLayout& L = p.layout();
+    for (int end = 0; end < 2; ++end) {
+      const int b = L.rigid_body_at(s + end);
+      if (b < 0) continue;
+      const Vec3 rho = end == 0 ? Vec3(-f) : f;
+      const Vec3 tau = p.body(b).attachment.cross(rotate_back(p.body_attitude(y, b), rho));
+      for (int i = 0; i < 3; ++i) F[L.body_rate(b, i)] += tau[i];
+    }
+  }
+
   /// Taut segment s's force into its free nodes' rows; segment 0's also into
   /// the drum's columns.
   void add_segment(const Plant& p, int s, const SegmentForceJacobian& fj, double* J) const {
@@ -78,8 +117,40 @@ class KelvinChain final : public Part {
     }
   }
 
+  /// A segment held by a rigid body: its force over every column it depends
+  /// on, into the nodes' rows and as a torque into the bodies' rate rows.
+  void add_held_segment(const Plant& p, const double* y, int s, const Held& h, double* J) const {
+    const Assembly& a = p.assembly();
+    const StateLayout& L = p.layout();
+    const Plant::SegmentGradient g = p.segment_gradient(y, s);
+    const int n = static_cast<int>(g.df.cols());
+    for (int r = 0; r < 2; ++r) {
+      if (!p.node_free(s + r)) continue;
+      const double sgn = r == 0 ? -1.0 : 1.0;
+      for (int c = 0; c < n; ++c)
+        for (int i = 0; i < 3; ++i) J[a.slot(h.all, 3 * r + i, c)] += sgn * g.df(i, c);
+    }
+    const SegmentKinematics k = p.kinematics(y, s);
+    const double T = kelvin_force(k, kelvin_coefficients(p.EA(), p.sigma(), p.rest_length(y, s)));
+    int qcol = 12;  // the first rigid end's attitude column in segment_columns
+    for (int end = 0; end < 2; ++end) {
+      const int b = L.rigid_body_at(s + end);
+      if (b < 0) continue;
+      const double sgn = end == 0 ? -1.0 : 1.0;
+      const Quat q = p.body_attitude(y, b);
+      const Mat3 A = cross_matrix(p.body(b).attachment);
+      // d(a x R^T rho)/dy = [a]x R^T d rho/dy, and [a]x dR^T/dq rho on the body's own q.
+      Eigen::Matrix<double, 3, Eigen::Dynamic> G = sgn * (A * rotation_matrix(q).transpose() * g.df);
+      G.block<3, 4>(0, qcol) += A * rotate_back_jacobian(q, sgn * T * k.e);
+      for (int c = 0; c < n; ++c)
+        for (int i = 0; i < 3; ++i) J[a.slot(h.torque[end], i, c)] += G(i, c);
+      qcol += 7;
+    }
+  }
+
   std::vector<Block> blocks_;  ///< per segment: rows (v_a, v_b), columns (r_a, r_b, v_a, v_b)
   Block drum_;                 ///< segment 0: rows (v_0, v_1), columns (phi, omega)
+  std::map<int, Held> held_;   ///< the segments a rigid body holds
 };
 
 }  // namespace

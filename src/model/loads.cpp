@@ -65,6 +65,11 @@ class Thrust final : public Part {
   Thrust(const Plant& p, Assembly& a) {
     const StateLayout& L = p.layout();
     block_ = a.dense(axes(L.vel(0)), concat({axes(L.pos(0)), axes(L.pos(1))}));
+    for (int end = 0; end < 2; ++end) {
+      const int b = L.rigid_body_at(end);
+      if (b >= 0)
+        attitude_[end] = a.dense(axes(L.vel(0)), {L.attitude(b, 0), L.attitude(b, 1), L.attitude(b, 2), L.attitude(b, 3)});
+    }
   }
 
   int residual(const Plant& p, const Evaluation& e, double* F) const override {
@@ -86,11 +91,20 @@ class Thrust final : public Part {
         J[a.slot(block_, i, j)] -= P(i, j);
         J[a.slot(block_, i, 3 + j)] += P(i, j);
       }
+    // A rigid body holding the first segment moves its end with its attitude.
+    for (int end = 0; end < 2; ++end) {
+      const int b = p.layout().rigid_body_at(end);
+      if (b < 0) continue;
+      const Mat34 G = (end == 0 ? -1.0 : 1.0) * P * p.anchor_jacobian(e.y, b).dP_dq;
+      for (int j = 0; j < 4; ++j)
+        for (int i = 0; i < 3; ++i) J[a.slot(attitude_[end], i, j)] += G(i, j);
+    }
     return 0;
   }
 
  private:
-  Block block_;  ///< rows v_0, columns (r_0, r_1)
+  Block block_;        ///< rows v_0, columns (r_0, r_1)
+  Block attitude_[2];  ///< rows v_0, columns q of a rigid body at node 0 or 1
 };
 
 }  // namespace

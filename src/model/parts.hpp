@@ -55,6 +55,7 @@ using PartPtr = std::unique_ptr<Part>;
 // Each factory declares the part's blocks on `a` and returns it, or null
 // when the case has no such part.
 PartPtr make_node_inertia(const Plant& p, Assembly& a);    ///< r' - v and m v' (nodes.cpp)
+PartPtr make_rigid_bodies(const Plant& p, Assembly& a);    ///< attitude and Euler's equations (rigid_bodies.cpp)
 PartPtr make_orbit_load(const Plant& p, Assembly& a);      ///< the Hill-frame terms (loads.cpp)
 PartPtr make_payout_flux(const Plant& p, Assembly& a);     ///< paid-out mass into node 1 (nodes.cpp)
 PartPtr make_thrust(const Plant& p, Assembly& a);          ///< the platform's thrust along the tether (loads.cpp)
@@ -65,7 +66,7 @@ PartPtr make_continuous_pid(const Plant& p, Assembly& a);  ///< continuous contr
 /// The plant's parts in the order of every sum.
 inline std::vector<PartPtr> plant_parts(const Plant& p, Assembly& a) {
   std::vector<PartPtr> parts;
-  for (auto make : {make_node_inertia, make_orbit_load, make_payout_flux, make_thrust, make_kelvin_chain,
+  for (auto make : {make_node_inertia, make_rigid_bodies, make_orbit_load, make_payout_flux, make_thrust, make_kelvin_chain,
                     make_drum_motor, make_continuous_pid})
     if (PartPtr part = make(p, a)) parts.push_back(std::move(part));
   return parts;

@@ -34,7 +34,7 @@ constexpr double kModeHysteresis = 1e-9;
 Plant::Plant(const Model& model, int active_segments, double segment_length)
     : model_(model),
       layout_(active_segments > 0 ? active_segments : model.tether.segments,
-              StateLayout(model).controller_states()) {
+              StateLayout(model).controller_states(), {model.platform.rigid(), model.target.rigid()}) {
   const TetherParams& tp = model_.tether;
   const int N = layout_.segments();
   EA_ = tp.EA();
@@ -81,11 +81,31 @@ void Plant::initial_state(std::vector<double>& y, std::vector<double>& yp, Discr
   y.assign(static_cast<size_t>(L.size()), 0.0);
   yp.assign(static_cast<size_t>(L.size()), 0.0);
   const int N = L.segments();
+  for (int b = 0; b < 2; ++b) {
+    if (!L.rigid(b)) continue;
+    const Eigen::Vector4d& q = body(b).attitude;
+    for (int k = 0; k < 4; ++k) y[static_cast<size_t>(L.attitude(b, k))] = q[k] / q.norm();
+    for (int k = 0; k < 3; ++k) y[static_cast<size_t>(L.body_rate(b, k))] = body(b).angular_velocity[k];
+  }
+  // The bodies' centres of mass, and the beads evenly between the points
+  // where the tether is held (the centres of point-mass bodies).
+  const Vec3 ends[2][2] = {{model_.platform.position, model_.platform.velocity},
+                           {model_.target.position, model_.target.velocity}};
+  Vec3 held[2][2];
+  for (int b = 0; b < 2; ++b) {
+    held[b][0] = ends[b][0];
+    held[b][1] = ends[b][1];
+    if (!L.rigid(b)) continue;
+    const Quat q = body(b).attitude / body(b).attitude.norm();
+    held[b][0] += rotate(q, body(b).attachment);
+    held[b][1] += rotate(q, body(b).angular_velocity.cross(body(b).attachment));
+  }
   for (int n = 0; n <= N; ++n) {
     const double f = static_cast<double>(n) / N;
-    const Vec3 r = (1.0 - f) * model_.platform.position + f * model_.target.position;
-    Vec3 v = (1.0 - f) * model_.platform.velocity + f * model_.target.velocity;
-    if (model_.tether.beads_start_at_rest && n > 0 && n < N) v.setZero();
+    const bool bead = n > 0 && n < N;
+    const Vec3 r = bead ? Vec3((1.0 - f) * held[0][0] + f * held[1][0]) : ends[n == 0 ? 0 : 1][0];
+    Vec3 v = bead ? Vec3((1.0 - f) * held[0][1] + f * held[1][1]) : ends[n == 0 ? 0 : 1][1];
+    if (model_.tether.beads_start_at_rest && bead) v.setZero();
     for (int i = 0; i < 3; ++i) {
       y[static_cast<size_t>(L.pos(n, i))] = r[i];
       y[static_cast<size_t>(L.vel(n, i))] = model_.platform.fixed && n == 0 ? 0.0 : v[i];
@@ -119,8 +139,94 @@ double Plant::rest_length_rate(const double* y, int segment) const {
 }
 
 SegmentKinematics Plant::kinematics(const double* y, int s) const {
-  return segment_kinematics(node_pos(y, s), node_pos(y, s + 1), node_vel(y, s), node_vel(y, s + 1),
+  return segment_kinematics(anchor_pos(y, s), anchor_pos(y, s + 1), anchor_vel(y, s), anchor_vel(y, s + 1),
                             rest_length(y, s), rest_length_rate(y, s));
+}
+
+Vec3 Plant::anchor_pos(const double* y, int n) const {
+  const int b = layout_.rigid_body_at(n);
+  if (b < 0) return node_pos(y, n);
+  return node_pos(y, n) + rotate(body_attitude(y, b), body(b).attachment);
+}
+
+Vec3 Plant::anchor_vel(const double* y, int n) const {
+  const int b = layout_.rigid_body_at(n);
+  if (b < 0) return node_vel(y, n);
+  return node_vel(y, n) + rotate(body_attitude(y, b), body_rate(y, b).cross(body(b).attachment));
+}
+
+Vec3 Plant::anchor_acc(const double* y, const double* yp, int n) const {
+  const Vec3 a = Eigen::Map<const Vec3>(yp + layout_.vel(n));
+  const int b = layout_.rigid_body_at(n);
+  if (b < 0) return a;
+  const Vec3& r = body(b).attachment;
+  const Vec3 w = body_rate(y, b), wd = Eigen::Map<const Vec3>(yp + layout_.body_rate(b));
+  return a + rotate(body_attitude(y, b), wd.cross(r) + w.cross(w.cross(r)));
+}
+
+Plant::AnchorJacobian Plant::anchor_jacobian(const double* y, int b) const {
+  const Quat q = body_attitude(y, b);
+  const Vec3& r = body(b).attachment;
+  return {rotate_jacobian(q, r), rotate_jacobian(q, body_rate(y, b).cross(r)), -rotation_matrix(q) * cross_matrix(r)};
+}
+
+std::vector<int> Plant::segment_columns(int s) const {
+  const StateLayout& L = layout_;
+  std::vector<int> c = concat({axes(L.pos(s)), axes(L.pos(s + 1)), axes(L.vel(s)), axes(L.vel(s + 1))});
+  for (int n : {s, s + 1}) {
+    const int b = L.rigid_body_at(n);
+    if (b < 0) continue;
+    for (int k = 0; k < 4; ++k) c.push_back(L.attitude(b, k));
+    for (int k = 0; k < 3; ++k) c.push_back(L.body_rate(b, k));
+  }
+  if (s == 0) {
+    c.push_back(L.drum_angle());
+    c.push_back(L.drum_rate());
+  }
+  return c;
+}
+
+Plant::SegmentGradient Plant::segment_gradient(const double* y, int s) const {
+  const SegmentForceJacobian fj = segment_force_jacobian(y, s);
+  const int n = static_cast<int>(segment_columns(s).size());
+  SegmentGradient g{Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, n), Eigen::RowVectorXd::Zero(n)};
+  // d = P_b - P_a, w = V_b - V_a over (r_a, r_b, v_a, v_b).
+  for (int end = 0; end < 2; ++end) {
+    const double sgn = end == 0 ? -1.0 : 1.0;
+    g.df.block<3, 3>(0, 3 * end) = sgn * fj.df_dd;
+    g.df.block<3, 3>(0, 6 + 3 * end) = sgn * fj.df_dw;
+    g.dT.segment<3>(3 * end) = sgn * fj.dT_dd;
+    g.dT.segment<3>(6 + 3 * end) = sgn * fj.dT_dw;
+  }
+  int c = 12;
+  for (int end = 0; end < 2; ++end) {
+    const int b = layout_.rigid_body_at(s + end);
+    if (b < 0) continue;
+    const double sgn = end == 0 ? -1.0 : 1.0;
+    const AnchorJacobian aj = anchor_jacobian(y, b);
+    g.df.block<3, 4>(0, c) = sgn * (fj.df_dd * aj.dP_dq + fj.df_dw * aj.dV_dq);
+    g.df.block<3, 3>(0, c + 4) = sgn * fj.df_dw * aj.dV_dw;
+    g.dT.segment<4>(c) = sgn * (fj.dT_dd * aj.dP_dq + fj.dT_dw * aj.dV_dq);
+    g.dT.segment<3>(c + 4) = sgn * fj.dT_dw * aj.dV_dw;
+    c += 7;
+  }
+  if (s == 0) {
+    // l_0 = L0 - phi R - sum(others), dl_0/dt = -R omega.
+    const double R = model_.drum.radius;
+    g.df.col(c) = fj.df_dl * (-R);
+    g.df.col(c + 1) = fj.df_dldot * (-R);
+    g.dT(c) = fj.dT_dl * (-R);
+    g.dT(c + 1) = fj.dT_dldot * (-R);
+  }
+  return g;
+}
+
+Vec3 Plant::total_angular_momentum(const double* y) const {
+  Vec3 H = Vec3::Zero();
+  for (int n = 0; n < layout_.nodes(); ++n) H += node_pos(y, n).cross(node_mass(y, n) * node_vel(y, n));
+  for (int b = 0; b < 2; ++b)
+    if (layout_.rigid(b)) H += rotate(body_attitude(y, b), body(b).inertia.cwiseProduct(body_rate(y, b)));
+  return H;
 }
 
 double Plant::kelvin_force(const double* y, int s) const {
@@ -250,6 +356,11 @@ double Plant::jacobi_integral(const double* y, const DiscreteState& ds) const {
     const double d = kinematics(y, s).length - l;
     E += 0.5 * EA_ / l * d * d;
   }
+  for (int b = 0; b < 2; ++b)
+    if (layout_.rigid(b)) {
+      const Vec3 w = body_rate(y, b);
+      E += 0.5 * w.dot(body(b).inertia.cwiseProduct(w));
+    }
   const double om = y[layout_.drum_rate()];
   return E + 0.5 * model_.drum.inertia * om * om;
 }
@@ -294,6 +405,9 @@ void Plant::consistent_derivatives(double t, const double* y, const DiscreteStat
   }
   yp[L.drum_rate()] /= model_.drum.inertia;
   yp[L.current()] /= model_.motor.inductance;
+  for (int b = 0; b < 2; ++b)
+    if (L.rigid(b))
+      for (int k = 0; k < 3; ++k) yp[L.body_rate(b, k)] /= body(b).inertia[k];
 }
 
 int Plant::residual(double t, const double* y, const double* yp, const DiscreteState& ds, double* F) const {
@@ -328,7 +442,7 @@ std::pair<double, double> Plant::segment_switch_function(const double* y, const 
     const double h = tethersim::kelvin_force(k, kc);
     return {mode == SegmentMode::Taut ? h + epsT : epsT - std::min(kc.k * k.delta, h), 0.0};
   }
-  const Vec3 a = Eigen::Map<const Vec3>(yp + layout_.vel(s + 1)) - Eigen::Map<const Vec3>(yp + layout_.vel(s));
+  const Vec3 a = anchor_acc(y, yp, s + 1) - anchor_acc(y, yp, s);
   // delta'' = e.(a_b - a_a) + (|w|^2 - (e.w)^2)/|d| - l''
   const double ew = k.e.dot(k.w);
   const double delta_ddot = k.e.dot(a) + (k.w.squaredNorm() - ew * ew) / k.length - lddot;

@@ -30,6 +30,7 @@ struct Scenario {
   unsigned seed;
   bool controller = false;  ///< continuous PID with derivative filter and a voltage limit
   double orbit_n = 0.0;     ///< Hill frame of this mean motion [rad/s]; 0: free space
+  bool rigid = false;       ///< the target a rigid body holding the tether off its centre of mass
 };
 
 class JacobianTest : public ::testing::TestWithParam<Scenario> {};
@@ -53,6 +54,9 @@ TEST_P(JacobianTest, MatchesCentralDifferencesAndPatternCoversThem) {
                            "controller.ki=100", "controller.kd=0.002", "controller.derivative_filter=0.01",
                            "motor.voltage_limit=12", "sensors.tension_bias=0.3"});
   if (sc.orbit_n > 0.0) set.insert(set.end(), {"orbit.enabled=true", "orbit.mean_motion=" + std::to_string(sc.orbit_n)});
+  if (sc.rigid)
+    set.insert(set.end(), {"target.inertia=[40, 55, 70]", "target.attachment=[1.0, 0.3, -0.2]",
+                           "target.attitude=[0.8, 0.36, 0.0, 0.48]", "target.angular_velocity=[0.1, -0.2, 0.3]"});
   const Case c = testing::table1_case(set);
   const Plant plant(c.model);
   const StateLayout& L = plant.layout();
@@ -76,6 +80,12 @@ TEST_P(JacobianTest, MatchesCentralDifferencesAndPatternCoversThem) {
     for (int s = 0; s < L.segments(); ++s)
       ds.segment[static_cast<size_t>(s)] = ((s + trial) % 2 == 0) ? SegmentMode::Taut : SegmentMode::Slack;
     for (int k = 0; k < L.controller_states(); ++k) y[static_cast<size_t>(L.controller(k))] = 0.5 * u(rng);
+    // A rigid target: a quaternion off the unit sphere (the residual holds
+    // for any norm) and a random rate.
+    if (L.rigid(1))
+      for (int k = 0; k < 4; ++k) y[static_cast<size_t>(L.attitude(1, k))] += 0.3 * u(rng);
+    if (L.rigid(1))
+      for (int k = 0; k < 3; ++k) y[static_cast<size_t>(L.body_rate(1, k))] = 0.5 * u(rng);
     ds.voltage_mode = (trial % 3) - 1;  // saturated low, linear, saturated high
     const double cj = 10.0 + 100.0 * std::abs(u(rng));
 
@@ -124,12 +134,19 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, JacobianTest,
                                            // weigh against the tether's (3 n^2 m = 0.6 N/m on the platform).
                                            Scenario{1, false, false, 10.0, 10, false, 1e-2},
                                            Scenario{5, false, false, 0.0, 11, false, 1e-2},
-                                           Scenario{4, false, true, 5.0, 12, true, 1e-2}),
+                                           Scenario{4, false, true, 5.0, 12, true, 1e-2},
+                                           // A rigid target: the first segment held (with the drum's pull
+                                           // and the PID on its tension), and the last of a chain.
+                                           Scenario{1, false, false, 0.0, 13, false, 0.0, true},
+                                           Scenario{1, true, false, 10.0, 14, false, 0.0, true},
+                                           Scenario{1, false, false, 10.0, 15, true, 0.0, true},
+                                           Scenario{4, false, false, 5.0, 16, true, 0.0, true}),
                          [](const ::testing::TestParamInfo<Scenario>& i) {
                            const Scenario& s = i.param;
                            return "N" + std::to_string(s.segments) + (s.drum_locked ? "_locked" : "") +
                                   (s.fixed_platform ? "_fixed" : "") + (s.thrust != 0.0 ? "_thrust" : "") +
-                                  (s.controller ? "_pid" : "") + (s.orbit_n > 0.0 ? "_orbit" : "");
+                                  (s.controller ? "_pid" : "") + (s.orbit_n > 0.0 ? "_orbit" : "") +
+                                  (s.rigid ? "_rigid" : "");
                          });
 
 TEST(JacobianPattern, HasOrderNNonZeros) {

@@ -13,16 +13,17 @@
 
 namespace tethersim {
 
-enum class KeyKind { Real, Integer, Bool, Vector3 };
+enum class KeyKind { Real, Integer, Bool, Vector3, Vector4 };
 
-using KeyValue = std::variant<double, long long, bool, Vec3>;
+using Vec4 = Eigen::Vector4d;
+using KeyValue = std::variant<double, long long, bool, Vec3, Vec4>;
 
 /// One case key, e.g. "tether.segments".
 struct KeySpec {
   std::string path;           ///< "section.key"
   KeyKind kind;
   std::string unit;           ///< SI unit, "-" when dimensionless
-  double lo = 0.0;            ///< lower bound (Real, Integer; each Vector3 component)
+  double lo = 0.0;            ///< lower bound (Real, Integer; each component of a vector)
   double hi = 0.0;            ///< upper bound
   long long ilo = 0, ihi = 0; ///< exact bounds of an Integer key (a double cannot hold every int64)
   bool lo_open = false;       ///< lo excluded

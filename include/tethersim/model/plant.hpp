@@ -33,6 +33,7 @@
 
 #include "tethersim/model/assembly.hpp"
 #include "tethersim/model/kelvin.hpp"
+#include "tethersim/model/rotation.hpp"
 #include "tethersim/model.hpp"
 #include "tethersim/model/sparse_pattern.hpp"
 #include "tethersim/model/state_layout.hpp"
@@ -193,7 +194,7 @@ class Plant {
   /// The Jacobi-type integral of the Hill problem for the whole system:
   /// kinetic energy in the rotating frame, plus the effective potential
   /// sum m_n (n^2 z^2 - 3 n^2 x^2)/2, plus the tether's elastic energy, plus
-  /// the drum's kinetic energy. Conserved without damping, friction, motor
+  /// the drum's and the rigid bodies' rotational kinetic energy. Conserved without damping, friction, motor
   /// and pay-out (drum braked); in free space the total energy [J].
   double jacobi_integral(const double* y, const DiscreteState& ds) const;
   double orbit_mean_motion() const { return orbit_n_; }  ///< n [rad/s], 0 in free space
@@ -211,6 +212,43 @@ class Plant {
   Vec3 node_vel(const double* y, int n) const { return Eigen::Map<const Vec3>(y + layout_.vel(n)); }  ///< [m/s]
   /// Whether node n moves (a fixed platform does not).
   bool node_free(int n) const { return !(n == 0 && model_.platform.fixed); }
+
+  // ---- rigid bodies (StateLayout::rigid: body 0 the platform, 1 the target) ----
+  const BodyParams& body(int b) const { return b == 0 ? model_.platform : model_.target; }
+  Quat body_attitude(const double* y, int b) const { return Eigen::Map<const Quat>(y + layout_.attitude(b)); }
+  Vec3 body_rate(const double* y, int b) const { return Eigen::Map<const Vec3>(y + layout_.body_rate(b)); }
+  /// Where the tether holds node n [m]: the node itself, or a rigid body's
+  /// attachment point r + R(q) a.
+  Vec3 anchor_pos(const double* y, int n) const;
+  /// Its velocity v + R(q) (omega x a) [m/s].
+  Vec3 anchor_vel(const double* y, int n) const;
+  /// Its acceleration v' + R(q) (omega' x a + omega x (omega x a)), from y and y' [m/s^2].
+  Vec3 anchor_acc(const double* y, const double* yp, int n) const;
+  /// Derivatives of a rigid body's anchor in its attitude and rate (in r
+  /// and v they are the identity).
+  struct AnchorJacobian {
+    Mat34 dP_dq;  ///< d(R a)/dq [m]
+    Mat34 dV_dq;  ///< d(R (omega x a))/dq [m/s]
+    Mat3 dV_dw;   ///< d(R (omega x a))/d omega = -R [a]x [m]
+  };
+  AnchorJacobian anchor_jacobian(const double* y, int b) const;
+  /// Whether a rigid body holds an end of segment s.
+  bool held_by_body(int s) const {
+    return layout_.rigid_body_at(s) >= 0 || layout_.rigid_body_at(s + 1) >= 0;
+  }
+  /// The state columns a segment's force depends on: r_a, r_b, v_a, v_b,
+  /// then (q, omega) of each rigid end, then (phi, omega_drum) for segment 0.
+  std::vector<int> segment_columns(int s) const;
+  /// A taut segment's force f = T e (the pull on node a) and its tension,
+  /// differentiated over segment_columns(s).
+  struct SegmentGradient {
+    Eigen::Matrix<double, 3, Eigen::Dynamic> df;  ///< d f / dy
+    Eigen::RowVectorXd dT;                        ///< d T / dy
+  };
+  SegmentGradient segment_gradient(const double* y, int s) const;
+  /// Angular momentum about the origin [kg m^2/s]: the nodes' r x m v and
+  /// the rigid bodies' spin R I omega.
+  Vec3 total_angular_momentum(const double* y) const;
   /// Unit vector of the initial line of sight, from the target to the platform.
   const Vec3& line_of_sight() const { return line_of_sight_; }
   /// Distance |r_platform - r_target| [m].

@@ -1,0 +1,93 @@
+/// Rigid bodies: the attitude kinematics and Euler's equations of the
+/// platform and the target when they have an inertia (BodyParams::rigid).
+#include "parts.hpp"
+
+namespace tethersim {
+namespace {
+
+/// Quaternion kinematics q' - q (x) [0, omega] / 2 = 0, and Euler's equations
+/// I omega' + omega x (I omega) = tau in the body frame, tau added by the
+/// parts that load the body (the tether at its attachment). The inertia is
+/// principal: I = diag(inertia).
+class RigidBodies final : public Part {
+ public:
+  RigidBodies(const Plant& p, Assembly& a) {
+    const StateLayout& L = p.layout();
+    for (int b = 0; b < 2; ++b) {
+      if (!L.rigid(b)) continue;
+      const std::vector<int> q = {L.attitude(b, 0), L.attitude(b, 1), L.attitude(b, 2), L.attitude(b, 3)};
+      const std::vector<int> w = axes(L.body_rate(b));
+      bodies_.push_back({b, a.dense(q, q), a.dense(q, w), a.dense(w, w)});
+    }
+  }
+
+  int residual(const Plant& p, const Evaluation& e, double* F) const override {
+    const StateLayout& L = p.layout();
+    for (const Body& bd : bodies_) {
+      const Quat q = p.body_attitude(e.y, bd.body);
+      const Vec3 w = p.body_rate(e.y, bd.body);
+      const Vec3& I = p.body(bd.body).inertia;
+      const Quat qdot = kinematics(q, w);
+      for (int k = 0; k < 4; ++k) F[L.attitude(bd.body, k)] = e.yp[L.attitude(bd.body, k)] - qdot[k];
+      const Vec3 wd = Eigen::Map<const Vec3>(e.yp + L.body_rate(bd.body));
+      const Vec3 euler = I.cwiseProduct(wd) + w.cross(I.cwiseProduct(w));
+      for (int k = 0; k < 3; ++k) F[L.body_rate(bd.body, k)] = euler[k];
+    }
+    return 0;
+  }
+
+  int jacobian(const Plant& p, const Evaluation& e, double* J) const override {
+    const Assembly& a = p.assembly();
+    for (const Body& bd : bodies_) {
+      const Quat q = p.body_attitude(e.y, bd.body);
+      const Vec3 w = p.body_rate(e.y, bd.body);
+      const Vec3& I = p.body(bd.body).inertia;
+      // q (x) [0, w] / 2 = W(w) q / 2 = G(q) w / 2.
+      Eigen::Matrix4d W;
+      W << 0.0, -w[0], -w[1], -w[2],  //
+          w[0], 0.0, w[2], -w[1],     //
+          w[1], -w[2], 0.0, w[0],     //
+          w[2], w[1], -w[0], 0.0;
+      Eigen::Matrix<double, 4, 3> G;
+      G << -q[1], -q[2], -q[3],  //
+          q[0], -q[3], q[2],     //
+          q[3], q[0], -q[1],     //
+          -q[2], q[1], q[0];
+      const Eigen::Matrix4d dq = e.cj * Eigen::Matrix4d::Identity() - 0.5 * W;
+      const Eigen::Matrix<double, 4, 3> dw = -0.5 * G;
+      // d(omega x I omega)/d omega = [omega]x I - [I omega]x.
+      const Mat3 de = e.cj * Mat3(I.asDiagonal()) + cross_matrix(w) * I.asDiagonal() - cross_matrix(I.cwiseProduct(w));
+      for (int j = 0; j < 4; ++j)
+        for (int i = 0; i < 4; ++i) J[a.slot(bd.qq, i, j)] += dq(i, j);
+      for (int j = 0; j < 3; ++j)
+        for (int i = 0; i < 4; ++i) J[a.slot(bd.qw, i, j)] += dw(i, j);
+      for (int j = 0; j < 3; ++j)
+        for (int i = 0; i < 3; ++i) J[a.slot(bd.ww, i, j)] += de(i, j);
+    }
+    return 0;
+  }
+
+ private:
+  struct Body {
+    int body;
+    Block qq, qw, ww;  ///< rows q x columns q, rows q x columns omega, rows omega x columns omega
+  };
+  /// q (x) [0, omega] / 2.
+  static Quat kinematics(const Quat& q, const Vec3& w) {
+    const Vec3 v = q.tail<3>();
+    Quat d;
+    d[0] = -0.5 * v.dot(w);
+    d.tail<3>() = 0.5 * (q[0] * w + v.cross(w));
+    return d;
+  }
+  std::vector<Body> bodies_;
+};
+
+}  // namespace
+
+PartPtr make_rigid_bodies(const Plant& p, Assembly& a) {
+  const bool any = p.layout().rigid(0) || p.layout().rigid(1);
+  return any ? std::make_unique<RigidBodies>(p, a) : nullptr;
+}
+
+}  // namespace tethersim
