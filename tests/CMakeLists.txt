@@ -16,6 +16,7 @@ add_executable(tethersim_tests
   unit/growing_dataset_test.cpp
   unit/run_writer_test.cpp
   unit/sparse_pattern_test.cpp
+  validation/attitude_test.cpp
   validation/controller_extensions_test.cpp
   validation/hostile_physics_test.cpp
   validation/linearize_test.cpp

@@ -164,6 +164,12 @@ std::vector<SeriesDataset> series_datasets(const TimeSeries& s) {
     own("tether/segments/tension", {nt, ns}, s.padded(s.segment_tension, s.segments, 1, 0), "N");
     own("tether/segments/count", {nt}, std::vector<double>(s.segment_count.begin(), s.segment_count.end()), "-");
   }
+  if (!s.target_attitude.empty()) {
+    view("target/attitude", {nt, 4}, s.target_attitude, "-");
+    view("target/angular_velocity", {nt, 3}, s.target_angular_velocity, "rad/s");
+    view("target/attachment_angle", {nt}, s.target_attachment_angle, "rad");
+    view("invariants/angular_momentum", {nt, 3}, s.angular_momentum, "kg m^2/s");
+  }
   view("invariants/total_mass", {nt}, s.total_mass, "kg");
   view("invariants/momentum", {nt, 3}, s.momentum, "kg m/s");
   view("drum/angle", {nt}, s.drum_angle, "rad");

@@ -1,5 +1,6 @@
 #include "tethersim/io/summary.hpp"
 
+#include <cmath>
 #include <set>
 #include <sstream>
 
@@ -34,6 +35,8 @@ nlohmann::json run_summary_json(const Case& c, const RunResult& r) {
   j["max_motor_voltage_V"] = m.max_motor_voltage_V;
   j["max_motor_current_A"] = m.max_motor_current_A;
   j["t_final_s"] = m.t_final_s;
+  j["max_target_angular_rate_radps"] = opt(m.max_target_angular_rate_radps);
+  j["max_attachment_angle_rad"] = opt(m.max_attachment_angle_rad);
   j["end_reason"] = end_reason_name(r.end_reason);
   j["segments"] = r.segments;
   // One physical event (every segment going slack within nanoseconds) can be
@@ -71,6 +74,9 @@ std::string run_summary_text(const Case& c, const RunResult& r) {
     << " m/s\n";
   o << "  paid out            " << m.deployed_length_final_m << " m\n";
   o << "  max motor |U|, |I|  " << m.max_motor_voltage_V << " V, " << m.max_motor_current_A << " A\n";
+  if (m.max_target_angular_rate_radps)
+    o << "  target max |omega|  " << *m.max_target_angular_rate_radps << " rad/s; max attachment angle "
+      << m.max_attachment_angle_rad.value_or(std::nan("")) << " rad\n";
   const SolverCounters& k = r.counters;
   o << "  solver              " << k.steps << " steps, " << k.residual_evals << " residuals, " << k.jacobian_evals
     << " Jacobians, " << k.error_test_fails << " error-test fails, " << k.reinits << " re-initialisations; "

@@ -221,6 +221,15 @@ Plant::SegmentGradient Plant::segment_gradient(const double* y, int s) const {
   return g;
 }
 
+double Plant::attachment_angle(const double* y, int b) const {
+  const Vec3& a = body(b).attachment;
+  const int n = layout_.body_node(b), next = b == 0 ? 1 : n - 1;
+  const Vec3 out = rotate(body_attitude(y, b), a);
+  const Vec3 t = anchor_pos(y, next) - anchor_pos(y, n);
+  if (a.norm() == 0.0 || t.norm() == 0.0) return std::numeric_limits<double>::quiet_NaN();
+  return std::acos(std::clamp(out.dot(t) / (out.norm() * t.norm()), -1.0, 1.0));
+}
+
 Vec3 Plant::total_angular_momentum(const double* y) const {
   Vec3 H = Vec3::Zero();
   for (int n = 0; n < layout_.nodes(); ++n) H += node_pos(y, n).cross(node_mass(y, n) * node_vel(y, n));

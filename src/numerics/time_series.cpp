@@ -32,6 +32,15 @@ void record_sample(const Plant& p, double t, const double* y, const DiscreteStat
   s.total_mass.push_back(p.total_mass(y));
   const Vec3 P = p.total_momentum(y);
   s.momentum.insert(s.momentum.end(), P.data(), P.data() + 3);
+  if (L.rigid(1)) {
+    const Quat q = p.body_attitude(y, 1);
+    const Quat qn = q / q.norm();
+    s.target_attitude.insert(s.target_attitude.end(), qn.data(), qn.data() + 4);
+    push3(s.target_angular_velocity, L.body_rate(1));
+    s.target_attachment_angle.push_back(p.attachment_angle(y, 1));
+    const Vec3 H = p.total_angular_momentum(y);
+    s.angular_momentum.insert(s.angular_momentum.end(), H.data(), H.data() + 3);
+  }
   s.segment_count.push_back(L.segments());
   s.segments = std::max(s.segments, L.segments());
   s.beads = std::max(s.beads, L.beads());
@@ -65,6 +74,11 @@ template <class S>
 std::array<SeriesOf<S>*, 5> vector_series(S& s) {
   return {&s.platform_position, &s.platform_velocity, &s.target_position, &s.target_velocity, &s.momentum};
 }
+/// A rigid target's series (empty for a point mass): reserved like the others only when in use.
+template <class S>
+std::array<SeriesOf<S>*, 4> body_series(S& s) {
+  return {&s.target_attitude, &s.target_angular_velocity, &s.target_attachment_angle, &s.angular_momentum};
+}
 template <class S>
 std::array<SeriesOf<S>*, 5> ragged_series(S& s) {
   return {&s.node_position, &s.node_velocity, &s.node_mass, &s.segment_rest_length, &s.segment_tension};
@@ -92,6 +106,7 @@ void TimeSeries::reserve_like(const TimeSeries& other) {
   like(scalar_series(*this), scalar_series(other));
   like(vector_series(*this), vector_series(other));
   like(ragged_series(*this), ragged_series(other));
+  like(body_series(*this), body_series(other));
   segment_count.reserve(other.segment_count.capacity());
 }
 
@@ -99,6 +114,7 @@ void TimeSeries::clear_samples() {
   for (std::vector<double>* v : scalar_series(*this)) v->clear();
   for (std::vector<double>* v : vector_series(*this)) v->clear();
   for (std::vector<double>* v : ragged_series(*this)) v->clear();
+  for (std::vector<double>* v : body_series(*this)) v->clear();
   segment_count.clear();
 }
 

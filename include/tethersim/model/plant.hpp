@@ -249,6 +249,9 @@ class Plant {
   /// Angular momentum about the origin [kg m^2/s]: the nodes' r x m v and
   /// the rigid bodies' spin R I omega.
   Vec3 total_angular_momentum(const double* y) const;
+  /// Angle between the tether leaving rigid body b's attachment and the
+  /// attachment's outward direction R a/|a| [rad]; NaN for a = 0.
+  double attachment_angle(const double* y, int b) const;
   /// Unit vector of the initial line of sight, from the target to the platform.
   const Vec3& line_of_sight() const { return line_of_sight_; }
   /// Distance |r_platform - r_target| [m].

@@ -63,6 +63,11 @@ struct TimeSeries {
   std::vector<double> segment_tension;    ///< ragged (sum ns_i) [N]
   std::vector<double> total_mass;         ///< bodies + tether [kg]
   std::vector<double> momentum;           ///< (nt,3) total linear momentum [kg m/s]
+  // A rigid target only (empty otherwise):
+  std::vector<double> target_attitude;          ///< (nt,4) quaternion [w, x, y, z], body to inertial [-]
+  std::vector<double> target_angular_velocity;  ///< (nt,3) body frame [rad/s]
+  std::vector<double> target_attachment_angle;  ///< (nt) tether against the attachment's outward direction [rad]
+  std::vector<double> angular_momentum;         ///< (nt,3) total, about the origin [kg m^2/s]
   /// Ragged per-sample data padded with NaN to (nt, width, comps).
   std::vector<double> padded(const std::vector<double>& ragged, int width, int comps, int offset_per_sample) const;
   size_t samples() const { return time.size(); }
@@ -122,6 +127,10 @@ struct RunMetrics {
   double max_motor_voltage_V = 0.0;         ///< max |U|
   double max_motor_current_A = 0.0;         ///< max |I_a|
   double t_final_s = 0.0;
+  /// A rigid target: the largest |omega| and the largest angle of the tether
+  /// at its attachment (Plant::attachment_angle); unset for a point mass.
+  std::optional<double> max_target_angular_rate_radps;
+  std::optional<double> max_attachment_angle_rad;
 };
 
 /// Band of |delta v| / |delta v(0)| that counts as settled.

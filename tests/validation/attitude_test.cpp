@@ -1,0 +1,169 @@
+// A rigid target (target.inertia): the torque-free body's invariants and its
+// precession, the pitch oscillation of a towed body held off its centre of
+// mass, and the whole system's angular momentum through a capture.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "support/test_cases.hpp"
+#include "tethersim/io/case_reader.hpp"
+#include "tethersim/numerics/simulation.hpp"
+
+namespace tethersim {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+/// Torque-free body over 100 spin periods at rtol = 1e-12: the rotational
+/// energy and |I omega| are first integrals of Euler's equations, so only
+/// IDA's global error moves them (the 1e-9).
+constexpr double kInvariantRelTol = 1e-9;
+/// Body-frame precession rate of an axisymmetric body against
+/// (I3 - I1)/I1 omega3 (the 1e-6).
+constexpr double kPrecessionRelTol = 1e-6;
+/// The towed pitch oscillation against omega^2 = T d / I (the 1 %):
+/// the amplitude's shift theta0^2/16 = 1.6e-4 and the tether's lateral
+/// stiffness T/L against T d/I (1e-3 of it) are below it.
+constexpr double kTowedRelTol = 1e-2;
+/// Total angular momentum through a capture with slack and pay-out at
+/// rtol = 1e-12, relative to its spin part (the 1e-9).
+constexpr double kAngularMomentumRelTol = 1e-9;
+
+std::string vec(const std::vector<double>& v) {
+  std::string s = "[";
+  for (size_t i = 0; i < v.size(); ++i) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%.17g", v[i]);
+    s += (i ? ", " : "") + std::string(b);
+  }
+  return s + "]";
+}
+
+/// The Table 1 case with a rigid target and the overrides given.
+Case rigid_case(std::vector<std::string> set, double t_end) {
+  set.insert(set.begin(), {"simulation.rtol=1e-12", "simulation.atol=1e-13"});
+  return testing::table1_case(set, t_end);
+}
+
+double rotational_energy(const TimeSeries& s, size_t i, const Eigen::Vector3d& I) {
+  double E = 0.0;
+  for (int k = 0; k < 3; ++k) E += 0.5 * I[k] * s.target_angular_velocity[3 * i + k] * s.target_angular_velocity[3 * i + k];
+  return E;
+}
+
+double body_momentum(const TimeSeries& s, size_t i, const Eigen::Vector3d& I) {
+  double h = 0.0;
+  for (int k = 0; k < 3; ++k) h += std::pow(I[k] * s.target_angular_velocity[3 * i + k], 2);
+  return std::sqrt(h);
+}
+
+/// The tether stays slack (bodies at rest 100 m apart on 150 m of tether):
+/// the target spins free of torque.
+std::vector<std::string> free_spin(const Eigen::Vector3d& I, const Eigen::Vector3d& w) {
+  return {"target.inertia=" + vec({I[0], I[1], I[2]}), "target.angular_velocity=" + vec({w[0], w[1], w[2]}),
+          "target.attachment=[0.5, 0.2, 0.1]", "target.velocity=[0, 0, 0]", "platform.position=[100, 0, 0]",
+          "simulation.output_dt=0.1"};
+}
+
+TEST(Attitude, TorqueFreeBodyKeepsItsEnergyAndAngularMomentum) {
+  const Eigen::Vector3d I(40.0, 55.0, 70.0), w0(0.3, 0.05, 1.0);
+  const double period = 2.0 * kPi / w0.norm();
+  const RunResult r = simulate(rigid_case(free_spin(I, w0), 100.0 * period));
+  const TimeSeries& s = r.series;
+  ASSERT_GT(s.samples(), 1000u);
+  EXPECT_EQ(r.metrics.peak_tension_N, 0.0) << "the tether must stay slack";
+  const double E0 = rotational_energy(s, 0, I), H0 = body_momentum(s, 0, I);
+  double dE = 0.0, dH = 0.0, dq = 0.0;
+  for (size_t i = 0; i < s.samples(); ++i) {
+    dE = std::max(dE, std::abs(rotational_energy(s, i, I) / E0 - 1.0));
+    dH = std::max(dH, std::abs(body_momentum(s, i, I) / H0 - 1.0));
+    Eigen::Vector3d H = Eigen::Map<const Eigen::Vector3d>(&s.angular_momentum[3 * i]);
+    dq = std::max(dq, (H - Eigen::Map<const Eigen::Vector3d>(&s.angular_momentum[0])).norm() / H0);
+  }
+  std::printf("over 100 spin periods: energy %.3g, |I w| %.3g, inertial H %.3g relative\n", dE, dH, dq);
+  EXPECT_LT(dE, kInvariantRelTol);
+  EXPECT_LT(dH, kInvariantRelTol);
+  // The inertial H = R I omega too: the attitude integrates consistently with the rate.
+  EXPECT_LT(dq, kInvariantRelTol);
+}
+
+TEST(Attitude, AxisymmetricBodyPrecessesAtTheEulerRate) {
+  const Eigen::Vector3d I(50.0, 50.0, 80.0), w0(0.2, 0.0, 1.0);
+  const double rate = (I[2] - I[0]) / I[0] * w0[2];  // body-frame precession [rad/s]
+  const double t_end = 100.0;
+  const RunResult r = simulate(rigid_case(free_spin(I, w0), t_end));
+  const TimeSeries& s = r.series;
+  // The transverse rate (wx, wy) turns at +rate in the body frame
+  // (I1 wx' = (I1 - I3) w3 wy, I1 wy' = (I3 - I1) w3 wx); unwrap its phase.
+  double phase = 0.0, prev = std::atan2(s.target_angular_velocity[1], s.target_angular_velocity[0]);
+  for (size_t i = 1; i < s.samples(); ++i) {
+    const double a = std::atan2(s.target_angular_velocity[3 * i + 1], s.target_angular_velocity[3 * i]);
+    phase += std::remainder(a - prev, 2.0 * kPi);
+    prev = a;
+  }
+  const double measured = phase / (s.time.back() - s.time.front());
+  std::printf("precession %.15g rad/s against %.15g rad/s\n", measured, rate);
+  EXPECT_NEAR(measured / rate, 1.0, kPrecessionRelTol) << "measured " << measured << " rad/s, expected " << rate;
+}
+
+TEST(Attitude, TowedBodyHeldOffItsCentreOfMassPitchesAtSqrtTdOverI) {
+  // The platform's thrust F tows the target on L = 1000 m at the steady
+  // tension T = m2 F/(m1 + m2) = 10 N; the tether is held d = 1 m ahead of
+  // the target's centre of mass, which starts 0.05 rad off the tether.
+  const double m1 = 2000.0, m2 = 100.0, F = 210.0, T = m2 * F / (m1 + m2), d = 1.0, Izz = 10.0, L = 1000.0;
+  const double EA = 62.0e9 * kPi * 0.0005 * 0.0005;
+  const double theta0 = 0.05;
+  const double omega = std::sqrt(T * d / Izz);
+  const double t_end = 6.0 * 2.0 * kPi / omega;
+  const Case c = rigid_case({"target.inertia=[8, 9, 10]", "target.attachment=[1, 0, 0]",
+                             "target.attitude=" + vec({std::cos(theta0 / 2), 0.0, 0.0, std::sin(theta0 / 2)}),
+                             "target.velocity=[0, 0, 0]", "platform.position=" + vec({L + d, 0.0, 0.0}),
+                             "platform.thrust=" + std::to_string(F), "tether.length_total=2000",
+                             // The tether at its steady stretch T/k, k = EA/L.
+                             "tether.deployed_length=" + std::to_string(L / (1.0 + T / EA)), "tether.damping=0",
+                             "simulation.output_dt=0.01", "simulation.rtol=1e-10", "simulation.atol=1e-12"},
+                            t_end);
+  const RunResult r = simulate(c);
+  const TimeSeries& s = r.series;
+  // Pitch about z from the quaternion; its upward zero crossings give the period.
+  std::vector<double> up;
+  for (size_t i = 1; i < s.samples(); ++i) {
+    auto pitch = [&](size_t j) { return 2.0 * std::atan2(s.target_attitude[4 * j + 3], s.target_attitude[4 * j]); };
+    const double a = pitch(i - 1), b = pitch(i);
+    if (a < 0.0 && b >= 0.0) up.push_back(s.time[i - 1] + (s.time[i] - s.time[i - 1]) * (-a) / (b - a));
+  }
+  ASSERT_GE(up.size(), 4u);
+  const double period = (up.back() - up.front()) / static_cast<double>(up.size() - 1);
+  std::printf("towed pitch: period %.6g s against %.6g s\n", period, 2.0 * kPi / omega);
+  EXPECT_NEAR(2.0 * kPi / period / omega, 1.0, kTowedRelTol) << "period " << period << " s";
+}
+
+TEST(Attitude, FreeSpaceCaptureKeepsTheTotalAngularMomentum) {
+  // The paper's closed-loop capture (continuous PID, pay-out) with the target
+  // tumbling at 5 deg/s about an axis off its principal ones, held 1 m off its
+  // centre of mass: slack and taut phases, the drum paying out.
+  const double w = 5.0 * kPi / 180.0;
+  const Case c = rigid_case({"target.inertia=[40, 55, 70]", "target.attachment=[1, 0.3, 0]",
+                             "target.angular_velocity=" + vec({w * 0.6, w * 0.48, w * 0.64}), "drum.brake=false",
+                             "controller.enabled=true", "controller.outer_gain=20", "controller.kp=0.5",
+                             "controller.ki=100"},
+                            20.0);
+  const RunResult r = simulate(c);
+  const TimeSeries& s = r.series;
+  ASSERT_GT(r.metrics.peak_tension_N, 10.0) << "the capture must load the tether";
+  ASSERT_TRUE(r.metrics.first_slack_s.has_value()) << "the capture must slacken the tether";
+  ASSERT_GT(r.metrics.deployed_length_final_m, 1.0) << "the drum must pay out";
+  const Eigen::Vector3d H0 = Eigen::Map<const Eigen::Vector3d>(&s.angular_momentum[0]);
+  const double spin = (Eigen::Vector3d(40.0, 55.0, 70.0).cwiseProduct(Eigen::Vector3d(0.6, 0.48, 0.64) * w)).norm();
+  double drift = 0.0;
+  for (size_t i = 0; i < s.samples(); ++i)
+    drift = std::max(drift, (Eigen::Map<const Eigen::Vector3d>(&s.angular_momentum[3 * i]) - H0).norm() / spin);
+  std::printf("capture: angular momentum drift %.3g of the spin's %.4g kg m^2/s\n", drift, spin);
+  EXPECT_LT(drift, kAngularMomentumRelTol);
+}
+
+}  // namespace
+}  // namespace tethersim
