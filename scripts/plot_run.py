@@ -83,9 +83,12 @@ def main(argv=None):
         U = f["motor/voltage"][:]
         I = f["motor/current"][:]
         seg_T = f["tether/segments/tension"][:] if "tether/segments/tension" in f else None
+        # A rigid target: its body-frame rate and the tether's angle at its attachment.
+        w = f["target/angular_velocity"][:] if "target/angular_velocity" in f else None
+        angle = f["target/attachment_angle"][:] if w is not None else None
         title = title_of(f)
 
-    nrows = 6 if seg_T is not None else 5
+    nrows = 5 + (seg_T is not None) + (w is not None)
     fig, ax = plt.subplots(nrows, 1, figsize=(9, 2.3 * nrows), sharex=False, constrained_layout=True)
     ax[0].plot(t, x1, label="platform x1")
     ax[0].plot(t, x2, label="target x2")
@@ -114,11 +117,23 @@ def main(argv=None):
     ax4b.set_ylabel("current [A]")
     lines = ax[4].get_lines() + ax4b.get_lines()
     ax[4].legend(lines, [ln.get_label() for ln in lines], loc="best")
+    row = 5
     if seg_T is not None:
         ns = seg_T.shape[1]
-        im = ax[5].pcolormesh(t, np.arange(ns), seg_T.T, shading="nearest", cmap="viridis")
-        ax[5].set_ylabel("segment (0 = drum)")
-        fig.colorbar(im, ax=ax[5], label="tension [N]")
+        im = ax[row].pcolormesh(t, np.arange(ns), seg_T.T, shading="nearest", cmap="viridis")
+        ax[row].set_ylabel("segment (0 = drum)")
+        fig.colorbar(im, ax=ax[row], label="tension [N]")
+        row += 1
+    if w is not None:
+        for k, name in enumerate("xyz"):
+            ax[row].plot(t, np.degrees(w[:, k]), label=f"target omega_{name} (body)")
+        ax[row].plot(t, np.degrees(np.linalg.norm(w, axis=1)), "k--", label="|omega|")
+        ax[row].set_ylabel("rate [deg/s]")
+        axb = ax[row].twinx()
+        axb.plot(t, np.degrees(angle), color="tab:purple", alpha=0.7, label="tether angle at the attachment")
+        axb.set_ylabel("attachment angle [deg]")
+        lines = ax[row].get_lines() + axb.get_lines()
+        ax[row].legend(lines, [ln.get_label() for ln in lines], loc="best", fontsize=8)
     for a in ax:
         a.set_xlabel("time [s]")
         a.grid(alpha=0.3)

@@ -163,3 +163,18 @@ def test_sweep_and_case_arguments_are_checked_not_replaced(tmp_path):
         c["tether.segments"] = 2 ** 70
     s = tethersim.sweep(pathlib.Path(camp), pathlib.Path(tmp_path / "p.h5"), threads=np.int64(1), samples=np.int64(2))
     assert s["samples"] == 2
+
+
+def test_a_rigid_target_gives_its_attitude_and_rates_and_a_point_mass_none():
+    tumbling = os.path.join(SRC, "cases", "capture_tumbling.toml")
+    r = tethersim.run(tethersim.read_case(tumbling, {"simulation.t_end": 2.0}))
+    q = r["series"]["target/attitude"]
+    assert q.shape == (len(r["series"]["time"]), 4)
+    assert np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-12)  # stored normalised
+    assert r["units"]["target/angular_velocity"] == "rad/s"
+    assert r["metrics"]["max_target_angular_rate_radps"] == pytest.approx(np.radians(5.0), rel=1e-6)
+    point = tethersim.run(tethersim.read_case(CLOSED, {"simulation.t_end": 2.0}))
+    assert "target/attitude" not in point["series"]
+    assert point["metrics"]["max_target_angular_rate_radps"] is None
+    with pytest.raises(ValueError, match="target.attachment.*point-mass target has no attitude"):
+        tethersim.read_case(CLOSED, {"target.attachment": [1.0, 0.0, 0.0]})

@@ -89,6 +89,25 @@ TEST(CaseReader, OutOfRange) {
                      {"platform.position", "contact"});
 }
 
+TEST(CaseReader, RigidTargetKeysAreCheckedAgainstEachOther) {
+  const std::string rigid = replace(table1_toml(), "velocity = [-2.0, 0.0, 0.0]",
+                                    "velocity = [-2.0, 0.0, 0.0]\ninertia = [15.0, 17.0, 20.0]");
+  EXPECT_NO_THROW(parse_case(rigid, "rigid.toml"));
+  // A quaternion is four numbers of norm 1.
+  expect_input_error(rigid, {"target.attitude", "array of 4", "of 3"}, {"target.attitude=[1, 0, 0]"});
+  expect_input_error(rigid, {"target.attitude", "unit quaternion", "norm"}, {"target.attitude=[0.9, 0.1, 0, 0]"});
+  expect_input_error(rigid, {"target.attitude", "finite"}, {"target.attitude=[1, 0, nan, 0]"});
+  // Moments: all positive, of a real body.
+  expect_input_error(rigid, {"target.inertia", "triangle inequality"}, {"target.inertia=[1, 1, 5]"});
+  expect_input_error(rigid, {"target.inertia", "three positive"}, {"target.inertia=[1, 0, 1]"});
+  expect_input_error(rigid, {"target.inertia"}, {"target.inertia=[-1, -1, -1]"});
+  // A point mass has no attitude to set.
+  expect_input_error(table1_toml(), {"target.attachment", "point-mass"}, {"target.attachment=[1, 0, 0]"});
+  expect_input_error(table1_toml(), {"target.angular_velocity", "point-mass"}, {"target.angular_velocity=[0, 0, 1]"});
+  // Not modelled yet, so refused rather than run without the torque.
+  expect_input_error(rigid, {"gravity-gradient"}, {"orbit.enabled=true", "orbit.mean_motion=1e-3"});
+}
+
 TEST(CaseReader, AbsurdSizesAreRefusedUpFront) {
   expect_input_error(table1_toml(), {"tether.segments", "[1, " + std::to_string(kMaxSegments) + "]"},
                      {"tether.segments=1000000000"});
