@@ -31,6 +31,10 @@ struct BodyParams {
   /// Where the tether is held, from the centre of mass, body frame [m]
   /// (the platform's: the tether's exit point).
   Vec3 attachment = Vec3::Zero();
+  /// Largest angle between the tether and the attachment's outward
+  /// direction before the hull is in the way: the run ends there (the
+  /// capture is lost) [rad]; NaN: no limit.
+  double attachment_angle_limit = std::numeric_limits<double>::quiet_NaN();
 
   bool rigid() const { return inertia.maxCoeff() > 0.0; }  ///< a rigid body with attitude
 };

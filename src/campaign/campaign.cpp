@@ -115,6 +115,7 @@ const char* outcome_name(Outcome o) {
     case Outcome::NotSettled: return "not_settled";
     case Outcome::Failed: return "failed";
     case Outcome::InvalidDraw: return "invalid_draw";
+    case Outcome::AttachmentLost: return "attachment_lost";
   }
   return "unknown";
 }

@@ -76,8 +76,8 @@ void write_root(hid_t file, const Campaign& c, long long begin, long long end) {
 /// out of the denominator (their count is beside it), as the variant
 /// comparisons leave out the pairs where either failed.
 constexpr const char* kLossDefinition =
-    "capture lost (slack_after_capture, all tether paid out included, collision or rupture) among the runs that "
-    "reached their end (status 0); failed runs and invalid draws are left out of the denominator";
+    "capture lost (slack_after_capture, all tether paid out included, collision, rupture or attachment_lost) among "
+    "the runs that reached their end (status 0); failed runs and invalid draws are left out of the denominator";
 
 /// The samples of a sweep's range as the sweep holds them: where each
 /// finished sample's record is in the checkpoint (0: not finished; the
@@ -300,7 +300,8 @@ class StatisticsWriter {
     Handle vg = group(st, "variants");
     string_attribute(vg.get(), "definition",
                      "each variant against the first on the samples where both runs reached their end (status 0): "
-                     "loss = slack_after_capture, collision or rupture; difference = variant - reference, 95 % "
+                     "loss = slack_after_capture, collision, rupture or attachment_lost; difference = variant - "
+                     "reference, 95 % "
                      "interval by Newcombe's method 10, exact McNemar p; per metric the means over the pairs where "
                      "both values are finite");
     for (const VariantComparison& v : comps) {
@@ -607,6 +608,7 @@ Outcome classify(const RunResult& r, double settle_fraction) {
   const RunMetrics& m = r.metrics;
   if (m.rupture) return Outcome::Rupture;
   if (m.collision) return Outcome::Collision;
+  if (r.end_reason == EndReason::AttachmentLimit) return Outcome::AttachmentLost;
   bool all_paid_out = false;
   for (const Event& e : r.events) all_paid_out |= e.kind == EventKind::TetherEnd;
   if (m.first_slack_s || all_paid_out) return Outcome::SlackAfterCapture;

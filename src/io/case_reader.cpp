@@ -187,7 +187,8 @@ void check_rigid_body(const Case& c, const Origins& o, const std::string& name, 
       fail(k + "inertia", "a rigid body needs three positive principal moments (all zero: a point mass)");
     for (const auto& [key, set] : {std::pair{"angular_velocity", !b.angular_velocity.isZero(0.0)},
                                    {"attachment", !b.attachment.isZero(0.0)},
-                                   {"attitude", b.attitude != Vec4(1.0, 0.0, 0.0, 0.0)}})
+                                   {"attitude", b.attitude != Vec4(1.0, 0.0, 0.0, 0.0)},
+                                   {"attachment_angle_limit", std::isfinite(b.attachment_angle_limit)}})
       if (set) fail(k + key, "a point-mass " + name + " has no attitude: set " + k + "inertia [kg m^2] to make it a rigid body");
     return;
   }
@@ -195,6 +196,8 @@ void check_rigid_body(const Case& c, const Origins& o, const std::string& name, 
   for (int i = 0; i < 3; ++i)
     if (I[i] > I[(i + 1) % 3] + I[(i + 2) % 3])
       fail(k + "inertia", "principal moments must satisfy the triangle inequality (I_i <= I_j + I_k) of a real body");
+  if (std::isfinite(b.attachment_angle_limit) && b.attachment.isZero(0.0))
+    fail(k + "attachment_angle_limit", "an attachment-angle limit needs " + k + "attachment off the centre of mass [m]");
   if (std::abs(b.attitude.norm() - 1.0) > 1e-6)
     fail(k + "attitude", "expected a unit quaternion [w, x, y, z]; its norm is " + number_text(b.attitude.norm()));
   if (c.model.orbit.enabled)

@@ -179,6 +179,11 @@ std::vector<KeySpec> build_schema() {
   s.push_back(vector3("target.attachment", "m", 1e4, Vec3::Zero(),
                       "where the tether is held, from the centre of mass, body frame",
                       [](Case& c, const Vec3& v) { c.model.target.attachment = v; }));
+  s.push_back(may_be_absent(real("target.attachment_angle_limit", "rad", 0.0, 3.14159265358979323846, true, false,
+                                 std::nullopt,
+                                 "largest angle of the tether from the attachment's outward direction (the hull in the "
+                                 "way): the run ends there, the capture lost (absent: no limit)",
+                                 [](Case& c, double v) { c.model.target.attachment_angle_limit = v; })));
   // [tether]
   s.push_back(integer("tether.segments", 1, kMaxSegments, 1,
                       "Kelvin segments N (1 = the paper's massless spring)",

@@ -61,6 +61,7 @@ Plant::Plant(const Model& model, int active_segments, double segment_length)
     add_scalar_root(RootKind::VoltageHigh);
     add_scalar_root(RootKind::VoltageLow);
   }
+  if (layout_.rigid(1) && std::isfinite(model_.target.attachment_angle_limit)) add_scalar_root(RootKind::AttachmentAngle);
   assembly_ = Assembly(layout_.size());
   parts_ = plant_parts(*this, assembly_);
   assembly_.finalize();
@@ -228,6 +229,16 @@ double Plant::attachment_angle(const double* y, int b) const {
   const Vec3 t = anchor_pos(y, next) - anchor_pos(y, n);
   if (a.norm() == 0.0 || t.norm() == 0.0) return std::numeric_limits<double>::quiet_NaN();
   return std::acos(std::clamp(out.dot(t) / (out.norm() * t.norm()), -1.0, 1.0));
+}
+
+double Plant::attachment_limit_function(const double* y, int b) const {
+  const int n = layout_.body_node(b), next = b == 0 ? 1 : n - 1;
+  const Vec3 out = rotate(body_attitude(y, b), body(b).attachment);
+  const Vec3 t = anchor_pos(y, next) - anchor_pos(y, n);
+  const double den = out.norm() * t.norm();
+  // A tether of zero length has no direction: no crossing there.
+  const double c = den > 0.0 ? out.dot(t) / den : 1.0;
+  return c - std::cos(body(b).attachment_angle_limit);
 }
 
 Vec3 Plant::total_angular_momentum(const double* y) const {
@@ -524,6 +535,8 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
   } else {
     set(RootKind::ClosestApproach, 1.0);
   }
+  if (scalar_root_[static_cast<size_t>(RootKind::AttachmentAngle)] >= 0)
+    set(RootKind::AttachmentAngle, attachment_limit_function(y, 1));
   if (scalar_root_[static_cast<size_t>(RootKind::VoltageHigh)] >= 0) {
     const double u = voltage_command(y, ds), lim = model_.motor.voltage_limit;
     const double epsU = kModeHysteresis * lim;

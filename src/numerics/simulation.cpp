@@ -463,6 +463,13 @@ void Run::on_root(double t, const RootInfo& info, double* y, Roots& r) {
     case RootKind::VoltageLow:
       r.changed |= on_voltage_limit(t, info.kind == RootKind::VoltageHigh ? 1 : -1);
       break;
+    case RootKind::AttachmentAngle:
+      event(t, EventKind::AttachmentLimit,
+            "tether at " + fmt(plant.attachment_angle(y, 1)) + " rad from the target's attachment direction (limit " +
+                fmt(plant.model().target.attachment_angle_limit) + " rad)");
+      result_.end_reason = EndReason::AttachmentLimit;
+      stop_ = true;
+      break;
     case RootKind::Count:  // not a kind
       break;
   }
@@ -698,6 +705,7 @@ const char* event_kind_name(EventKind k) {
     case EventKind::VoltageLimit: return "voltage_limit";
     case EventKind::VoltageLinear: return "voltage_linear";
     case EventKind::ReelInLimit: return "reel_in_limit";
+    case EventKind::AttachmentLimit: return "attachment_angle_limit";
   }
   return "unknown";
 }
@@ -707,6 +715,7 @@ const char* end_reason_name(EndReason r) {
     case EndReason::TEnd: return "t_end";
     case EndReason::Collision: return "collision";
     case EndReason::ReelInLimit: return "reel_in_limit";
+    case EndReason::AttachmentLimit: return "attachment_angle_limit";
   }
   return "unknown";
 }

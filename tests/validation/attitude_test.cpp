@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "support/test_cases.hpp"
+#include "tethersim/campaign/campaign.hpp"
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/numerics/simulation.hpp"
 
@@ -31,6 +32,10 @@ constexpr double kTowedRelTol = 1e-2;
 /// Total angular momentum through a capture with slack and pay-out at
 /// rtol = 1e-12, relative to its spin part (the 1e-9).
 constexpr double kAngularMomentumRelTol = 1e-9;
+/// The attachment angle where the run stops, against the limit: IDA's root
+/// search ends within its root tolerance of the crossing (of the order of
+/// 1e-12 s at this rate of about 0.01 rad/s), far below this.
+constexpr double kLimitAngleTol = 1e-6;
 
 std::string vec(const std::vector<double>& v) {
   std::string s = "[";
@@ -163,6 +168,24 @@ TEST(Attitude, FreeSpaceCaptureKeepsTheTotalAngularMomentum) {
     drift = std::max(drift, (Eigen::Map<const Eigen::Vector3d>(&s.angular_momentum[3 * i]) - H0).norm() / spin);
   std::printf("capture: angular momentum drift %.3g of the spin's %.4g kg m^2/s\n", drift, spin);
   EXPECT_LT(drift, kAngularMomentumRelTol);
+}
+
+TEST(Attitude, AttachmentAngleLimitEndsTheRunAndLosesTheCapture) {
+  // capture_tumbling.toml's tether reaches 16.8 deg at its attachment by 40 s;
+  // a hull that allows 10 deg ends the run where the angle crosses it.
+  const double limit = 10.0 * kPi / 180.0;
+  const Case c = read_case(testing::source_path("cases/capture_tumbling.toml"),
+                           {"target.attachment_angle_limit=" + std::to_string(limit)});
+  const RunResult r = simulate(c);
+  ASSERT_EQ(r.end_reason, EndReason::AttachmentLimit);
+  ASSERT_FALSE(r.events.empty());
+  EXPECT_EQ(r.events.back().kind, EventKind::AttachmentLimit);
+  EXPECT_LT(r.metrics.t_final_s, 40.0);
+  EXPECT_NEAR(*r.metrics.max_attachment_angle_rad, std::stod(std::to_string(limit)), kLimitAngleTol);
+  EXPECT_EQ(classify(r, 0.01), Outcome::AttachmentLost);
+  EXPECT_TRUE(capture_lost(Outcome::AttachmentLost));
+  // Without the limit the same run goes on to t_end.
+  EXPECT_EQ(simulate(read_case(testing::source_path("cases/capture_tumbling.toml"))).end_reason, EndReason::TEnd);
 }
 
 }  // namespace

@@ -85,9 +85,10 @@ enum class Outcome : int {
   Rupture = 3,
   NotSettled = 4,
   Failed = 5,
-  InvalidDraw = 6
+  InvalidDraw = 6,
+  AttachmentLost = 7  ///< a rigid target's tether reached target.attachment_angle_limit
 };
-inline constexpr int kOutcomes = 7;
+inline constexpr int kOutcomes = 8;
 const char* outcome_name(Outcome o);
 
 struct Campaign {
@@ -179,7 +180,8 @@ Outcome classify(const RunResult& r, double settle_fraction);
 /// Losing the capture: slack after capture (all tether paid out included), a
 /// collision or a rupture. Not settled, failed and invalid draws are not losses.
 inline bool capture_lost(Outcome o) {
-  return o == Outcome::SlackAfterCapture || o == Outcome::Collision || o == Outcome::Rupture;
+  return o == Outcome::SlackAfterCapture || o == Outcome::Collision || o == Outcome::Rupture ||
+         o == Outcome::AttachmentLost;
 }
 
 /// The loss of the capture of one arm from its outcome counts ([outcome]),

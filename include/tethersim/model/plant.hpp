@@ -72,6 +72,7 @@ enum class RootKind {
   ClosestApproach,  ///< platform.contact_distance > 0: d.(v_1 - v_2) rising through 0
   VoltageHigh,
   VoltageLow,
+  AttachmentAngle,  ///< target.attachment_angle_limit: the tether's angle at the attachment rising through it
   Count  ///< the number of kinds: a new kind goes before it
 };
 
@@ -252,6 +253,9 @@ class Plant {
   /// Angle between the tether leaving rigid body b's attachment and the
   /// attachment's outward direction R a/|a| [rad]; NaN for a = 0.
   double attachment_angle(const double* y, int b) const;
+  /// cos(angle) - cos(limit) at body b's attachment: falls through 0 as the
+  /// angle rises through body(b).attachment_angle_limit.
+  double attachment_limit_function(const double* y, int b) const;
   /// Unit vector of the initial line of sight, from the target to the platform.
   const Vec3& line_of_sight() const { return line_of_sight_; }
   /// Distance |r_platform - r_target| [m].

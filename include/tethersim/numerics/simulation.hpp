@@ -92,12 +92,13 @@ enum class EventKind : uint8_t {
   VoltageLimit,
   VoltageLinear,
   ReelInLimit,
-  TetherCoarsened  ///< a paid-out lumped tether regridded to segments of twice the length
+  TetherCoarsened,  ///< a paid-out lumped tether regridded to segments of twice the length
+  AttachmentLimit   ///< the tether reached target.attachment_angle_limit at the target (the run ends)
 };
 const char* event_kind_name(EventKind k);
 
 /// Why a run ended.
-enum class EndReason : uint8_t { TEnd, Collision, ReelInLimit };
+enum class EndReason : uint8_t { TEnd, Collision, ReelInLimit, AttachmentLimit };
 const char* end_reason_name(EndReason r);
 
 struct Event {
