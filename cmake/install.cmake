@@ -22,7 +22,7 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/tethersimConfig.cmake ${CMAKE_CURRENT_
 # themselves (scripts/slurm) or on PATH (tethersim), never in a source tree.
 install(DIRECTORY cases DESTINATION ${CMAKE_INSTALL_DATADIR}/tethersim)
 install(PROGRAMS scripts/plot_run.py scripts/plot_campaign.py scripts/plot_bench.py scripts/bench_compare.py
-                 scripts/h5_same.py scripts/plot_towing.py scripts/animate_run.py
+                 scripts/h5_same.py scripts/plot_towing.py scripts/plot_tumbling.py scripts/animate_run.py
         DESTINATION ${CMAKE_INSTALL_DATADIR}/tethersim/scripts)
 install(FILES scripts/atomic_output.py DESTINATION ${CMAKE_INSTALL_DATADIR}/tethersim/scripts)  # the plots' atomic writes
 install(PROGRAMS scripts/slurm/array.sbatch scripts/slurm/merge.sbatch scripts/slurm/mpi.sbatch scripts/slurm/submit.sh

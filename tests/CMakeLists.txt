@@ -41,6 +41,8 @@ add_test(NAME PlotScript.CampaignFiguresForAGridAndMonteCarloCampaign
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plot/plot_campaign_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
 add_test(NAME PlotScript.ControllersCampaignFigureAndTable
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plot/plot_controllers_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
+add_test(NAME PlotScript.TumblingCampaignFigureAndTable
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plot/plot_tumbling_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
 add_test(NAME BenchCompare.FlagsASignificantSlowdownOnly
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_compare_test.sh ${PROJECT_SOURCE_DIR})
 if(TETHERSIM_MPI)

@@ -624,6 +624,13 @@ const std::vector<MetricField>& metric_fields() {
       {"max_motor_current_A", "A", [](const RunResult& r) { return r.metrics.max_motor_current_A; }},
       {"t_final_s", "s", [](const RunResult& r) { return r.metrics.t_final_s; }},
       {"events", "-", [](const RunResult& r) { return static_cast<double>(r.events.size()); }},
+      // A rigid target (NaN for a point mass).
+      {"max_target_angular_rate_radps", "rad/s",
+       [](const RunResult& r) { return r.metrics.max_target_angular_rate_radps.value_or(kNaN); }},
+      {"final_target_angular_rate_radps", "rad/s",
+       [](const RunResult& r) { return r.metrics.final_target_angular_rate_radps.value_or(kNaN); }},
+      {"max_attachment_angle_rad", "rad",
+       [](const RunResult& r) { return r.metrics.max_attachment_angle_rad.value_or(kNaN); }},
   };
   static const std::vector<MetricField> with_counters = [] {
     std::vector<MetricField> all = fields;

@@ -272,7 +272,7 @@ void check_sample_result(const SampleResult& r, size_t fields, const std::string
     throw InputError(where + ": outcome " + std::to_string(outcome) + " is not an outcome (0-" +
                      std::to_string(kOutcomes - 1) + ")");
   const Outcome expected_failure = r.status == RunStatus::InvalidInput ? Outcome::InvalidDraw : Outcome::Failed;
-  const bool ok = r.status == RunStatus::Ok ? outcome <= static_cast<int>(Outcome::NotSettled)
+  const bool ok = r.status == RunStatus::Ok ? r.outcome != Outcome::Failed && r.outcome != Outcome::InvalidDraw
                                             : r.outcome == expected_failure;
   static const char* const kStatus[] = {"ok", "invalid input", "solver failure", "budget exceeded"};
   if (!ok)

@@ -168,6 +168,9 @@ std::vector<SeriesDataset> series_datasets(const TimeSeries& s) {
     view("target/attitude", {nt, 4}, s.target_attitude, "-");
     view("target/angular_velocity", {nt, 3}, s.target_angular_velocity, "rad/s");
     view("target/attachment_angle", {nt}, s.target_attachment_angle, "rad");
+    view("target/attachment_position", {nt, 3}, s.target_attachment_position, "m");
+    view("target/attachment_velocity", {nt, 3}, s.target_attachment_velocity, "m/s");
+    view("target/body_axes", {nt, 3, 3}, s.target_body_axes, "-");
     view("invariants/angular_momentum", {nt, 3}, s.angular_momentum, "kg m^2/s");
   }
   view("invariants/total_mass", {nt}, s.total_mass, "kg");

@@ -37,6 +37,7 @@ nlohmann::json run_summary_json(const Case& c, const RunResult& r) {
   j["t_final_s"] = m.t_final_s;
   j["max_target_angular_rate_radps"] = opt(m.max_target_angular_rate_radps);
   j["max_attachment_angle_rad"] = opt(m.max_attachment_angle_rad);
+  j["final_target_angular_rate_radps"] = opt(m.final_target_angular_rate_radps);
   j["end_reason"] = end_reason_name(r.end_reason);
   j["segments"] = r.segments;
   // One physical event (every segment going slack within nanoseconds) can be

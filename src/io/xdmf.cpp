@@ -59,20 +59,25 @@ class StreamedText {
 };
 
 /// Record i of a dataset whose first axis is time: along its second
-/// axis the first `count` entries, all of any further axis. The item's shape
-/// is the slab's without the time axis: (count), or (count, 3).
+/// axis the first `count` entries, all of any further axis. The item is
+/// the slab's values flattened, count times the further axes' sizes: ParaView's
+/// XDMF reader sizes a hyperslab's values by the first of its dimensions alone
+/// (a (7, 3) slab of bead positions read as 7 values), so the shape is left to
+/// the item around it (the geometry's JOIN, a scalar per cell).
 std::string slab(const std::string& file, const std::string& path, const std::vector<hsize_t>& dims, size_t i,
                  size_t count, const char* indent) {
-  std::string all, start = std::to_string(i), stride = "1", counts = "1", shape;
+  std::string all, start = std::to_string(i), stride = "1", counts = "1";
+  size_t values = 1;
   for (size_t k = 0; k < dims.size(); ++k) {
     all += (k ? " " : "") + std::to_string(dims[k]);
     if (k == 0) continue;
-    const std::string c = std::to_string(k == 1 ? count : dims[k]);
+    const size_t c = k == 1 ? count : static_cast<size_t>(dims[k]);
     start += " 0";
     stride += " 1";
-    counts += " " + c;
-    shape += (k > 1 ? " " : "") + c;
+    counts += " " + std::to_string(c);
+    values *= c;
   }
+  const std::string shape = std::to_string(values);
   std::ostringstream x;
   x << indent << "<DataItem ItemType=\"HyperSlab\" Dimensions=\"" << shape << "\">\n"
     << indent << "  <DataItem Dimensions=\"3 " << dims.size() << "\" Format=\"XML\">" << start << "  " << stride
@@ -92,6 +97,7 @@ namespace {
 struct RunShape {
   std::vector<double> time, count;
   std::vector<hsize_t> node_dims, seg_dims, body_dims;
+  std::vector<hsize_t> axes_dims;  ///< a rigid target's target/body_axes (nt, 3, 3); empty for a point mass
 };
 
 RunShape read_run_shape(const std::string& run_h5) {
@@ -106,10 +112,13 @@ RunShape read_run_shape(const std::string& run_h5) {
     r.count = h5::read_doubles(f.get(), "tether/segments/count");
     r.node_dims = h5::dataset_dims(f.get(), "tether/nodes/position");
     r.seg_dims = h5::dataset_dims(f.get(), "tether/segments/tension");
+    if (h5::exists(f.get(), "target/body_axes")) r.axes_dims = h5::dataset_dims(f.get(), "target/body_axes");
   } catch (const RunError& e) {
     throw InputError(printable(run_h5) + ": not a tethersim run file (" + e.what() + ")");
   }
-  if (r.count.size() != r.time.size() || r.body_dims.empty() || r.body_dims[0] != r.time.size())
+  const bool axes_ok = r.axes_dims.empty() || (r.axes_dims.size() == 3 && r.axes_dims[0] == r.time.size() &&
+                                               r.axes_dims[1] == 3 && r.axes_dims[2] == 3);
+  if (r.count.size() != r.time.size() || r.body_dims.empty() || r.body_dims[0] != r.time.size() || !axes_ok)
     throw InputError(printable(run_h5) + ": not a tethersim run file (its series have different lengths)");
   return r;
 }
@@ -154,6 +163,24 @@ class XdmfText {
       << joined("velocity", "tether/nodes/velocity", i, n, "     ") << "    </Attribute>\n   </Grid>\n";
   }
 
+  /// Sample i of a rigid target: its centre of mass with its body axes as
+  /// the vectors x_axis, y_axis, z_axis (for ParaView's Glyph filter).
+  void axes_grid(StreamedText& x, size_t i) const {
+    x << "   <Grid Name=\"a" << i << "\" GridType=\"Uniform\">\n    <Time Value=\"" << exact_number_text(r_.time[i])
+      << "\"/>\n    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"1\" NodesPerElement=\"1\"/>\n"
+      << "    <Geometry GeometryType=\"XYZ\">\n"
+      << slab(file_, "target/position", r_.body_dims, i, 3, "     ") << "    </Geometry>\n";
+    for (int k = 0; k < 3; ++k) {
+      const std::string all = std::to_string(r_.axes_dims[0]) + " 3 3";
+      x << "    <Attribute Name=\"" << std::string(1, "xyz"[k]) << "_axis\" AttributeType=\"Vector\" Center=\"Node\">\n"
+        << "     <DataItem ItemType=\"HyperSlab\" Dimensions=\"3\">\n"
+        << "      <DataItem Dimensions=\"3 3\" Format=\"XML\">" << i << " " << k << " 0  1 1 1  1 1 3</DataItem>\n"
+        << "      <DataItem Dimensions=\"" << all << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << file_
+        << ":/target/body_axes</DataItem>\n     </DataItem>\n    </Attribute>\n";
+    }
+    x << "   </Grid>\n";
+  }
+
   /// Sample i of the two bodies, as points.
   void body_grid(StreamedText& x, size_t i) const {
     x << "   <Grid Name=\"b" << i << "\" GridType=\"Uniform\">\n    <Time Value=\"" << exact_number_text(r_.time[i]) << "\"/>\n"
@@ -174,7 +201,10 @@ class XdmfText {
       << "\" Dimensions=\"" << n + 1 << " 3\">\n";
     j << slab(file_, std::string("platform/") + body_path, r_.body_dims, i, 3, (in + "  ").c_str());
     if (n > 1) j << slab(file_, node_path, r_.node_dims, i, static_cast<size_t>(n - 1), (in + "  ").c_str());
-    j << slab(file_, std::string("target/") + body_path, r_.body_dims, i, 3, (in + "  ").c_str());
+    // A rigid target holds the tether at its attachment point.
+    const std::string end = r_.axes_dims.empty() ? std::string("target/") + body_path
+                                                  : std::string("target/attachment_") + body_path;
+    j << slab(file_, end, r_.body_dims, i, 3, (in + "  ").c_str());
     j << in << "</DataItem>\n";
     return j.str();
   }
@@ -207,7 +237,13 @@ void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int str
   }
   x << "  </Grid>\n  <Grid Name=\"bodies\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
   for (size_t i = 0; i < r.time.size(); i += static_cast<size_t>(stride)) text.body_grid(x, i);
-  x << "  </Grid>\n </Domain>\n</Xdmf>\n";
+  x << "  </Grid>\n";
+  if (!r.axes_dims.empty()) {
+    x << "  <Grid Name=\"target_axes\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+    for (size_t i = 0; i < r.time.size(); i += static_cast<size_t>(stride)) text.axes_grid(x, i);
+    x << "  </Grid>\n";
+  }
+  x << " </Domain>\n</Xdmf>\n";
   x.flush();
   sink.commit(cancel);
 }

@@ -38,6 +38,12 @@ void record_sample(const Plant& p, double t, const double* y, const DiscreteStat
     s.target_attitude.insert(s.target_attitude.end(), qn.data(), qn.data() + 4);
     push3(s.target_angular_velocity, L.body_rate(1));
     s.target_attachment_angle.push_back(p.attachment_angle(y, 1));
+    const Vec3 P = p.anchor_pos(y, L.target_node()), V = p.anchor_vel(y, L.target_node());
+    s.target_attachment_position.insert(s.target_attachment_position.end(), P.data(), P.data() + 3);
+    s.target_attachment_velocity.insert(s.target_attachment_velocity.end(), V.data(), V.data() + 3);
+    const Mat3 R = rotation_matrix(q);
+    for (int k = 0; k < 3; ++k)
+      for (int i = 0; i < 3; ++i) s.target_body_axes.push_back(R(i, k));
     const Vec3 H = p.total_angular_momentum(y);
     s.angular_momentum.insert(s.angular_momentum.end(), H.data(), H.data() + 3);
   }
@@ -76,8 +82,9 @@ std::array<SeriesOf<S>*, 5> vector_series(S& s) {
 }
 /// A rigid target's series (empty for a point mass): reserved like the others only when in use.
 template <class S>
-std::array<SeriesOf<S>*, 4> body_series(S& s) {
-  return {&s.target_attitude, &s.target_angular_velocity, &s.target_attachment_angle, &s.angular_momentum};
+std::array<SeriesOf<S>*, 7> body_series(S& s) {
+  return {&s.target_attitude,          &s.target_angular_velocity,    &s.target_attachment_angle, &s.angular_momentum,
+          &s.target_attachment_position, &s.target_attachment_velocity, &s.target_body_axes};
 }
 template <class S>
 std::array<SeriesOf<S>*, 5> ragged_series(S& s) {

@@ -212,6 +212,39 @@ values = [100, 5000000]
   }
 }
 
+TEST(Campaign, ATumblingTargetLostAtItsAttachmentIsALossAndTheCheckpointTakesIt) {
+  // capture_tumbling.toml with a hull of 5 to 25 deg: the tether reaches the
+  // narrow ones within 20 s (attachment_lost), not the wide ones.
+  const fs::path p = work_dir() / "tumbling.toml";
+  std::ofstream(p) << "[campaign]\ncase = \"" << testing::source_path("cases/capture_tumbling.toml") << "\"\n"
+                   << R"(samples = 6
+seed = 5
+models = ["single_spring"]
+set = ["simulation.t_end=20", "controller.sample_rate_hz=200", "motor.voltage_limit=12"]
+[[dispersion]]
+key = "target.attachment_angle_limit"
+distribution = "uniform"
+min = 0.0873
+max = 0.436
+)";
+  const Campaign c = read_campaign(p.string());
+  const std::string out = (work_dir() / "tumbling.h5").string();
+  const SweepSummary s = run_sweep(c, options(out, 2));
+  ASSERT_EQ(s.done, 6);
+  const long long lost = s.counts[0][static_cast<size_t>(Outcome::AttachmentLost)];
+  EXPECT_GT(lost, 0);
+  EXPECT_LT(lost, 6);
+  h5::Handle f = h5::open_read(out);
+  const auto outcome = h5::read_ints(f.get(), "samples/single_spring/outcome");
+  const auto angle = h5::read_doubles(f.get(), "samples/single_spring/max_attachment_angle_rad");
+  const auto limit = h5::read_doubles(f.get(), "samples/inputs/target.attachment_angle_limit");
+  for (size_t i = 0; i < outcome.size(); ++i) {
+    const bool at_limit = outcome[i] == static_cast<long long>(Outcome::AttachmentLost);
+    // Lost exactly where the largest angle reached the sample's limit (the root's tolerance, 1e-6 rad).
+    EXPECT_EQ(at_limit, angle[i] >= limit[i] - 1e-6) << i << ": " << angle[i] << " against " << limit[i];
+  }
+}
+
 TEST(Campaign, TypedDrawsGiveTheCaseAndTheMessageOfTheirTextOverrides) {
   // sample_case sets a draw's typed values on the arm's base read once; the
   // text path formats them as --set text and reads the base case's table

@@ -18,7 +18,8 @@ for t in (times[0], times[len(times) // 2], times[-1]):
     tether = servermanager.Fetch(reader).GetBlock(0)
     lo, hi = tether.GetCellData().GetArray("tension").GetRange()
     out.append({"time": t, "cells": tether.GetNumberOfCells(), "points": tether.GetNumberOfPoints(),
-                "tension": [lo, hi], "velocity": tether.GetPointData().GetArray("velocity") is not None})
+                "tension": [lo, hi], "velocity": tether.GetPointData().GetArray("velocity") is not None,
+                "xyz": [list(tether.GetPoint(k)) for k in range(tether.GetNumberOfPoints())]})
 view = GetActiveViewOrCreate("RenderView")
 view.ViewSize = [800, 400]
 view.ViewTime = times[len(times) // 2]

@@ -45,5 +45,8 @@ for s in pv["steps"]:
     assert s["velocity"], s
     # The same doubles: ParaView reads the run file's own datasets.
     assert s["tension"] == [float(T.min()), float(T.max())], (s["tension"], T.min(), T.max())
-print(f"xdmf_test: ParaView read {pv['times']} steps; segment counts and tension ranges equal the run file's")
+    # The polyline: the platform, every live bead, the target, where the run file has them.
+    xyz = np.vstack([f["platform/position"][i], f["tether/nodes/position"][i, :n - 1], f["target/position"][i]])
+    assert np.array_equal(np.array(s["xyz"]), xyz), (s["xyz"], xyz)
+print(f"xdmf_test: ParaView read {pv['times']} steps; segment counts, tension ranges and node positions equal the run file's")
 PY

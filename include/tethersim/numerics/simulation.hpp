@@ -67,6 +67,9 @@ struct TimeSeries {
   std::vector<double> target_attitude;          ///< (nt,4) quaternion [w, x, y, z], body to inertial [-]
   std::vector<double> target_angular_velocity;  ///< (nt,3) body frame [rad/s]
   std::vector<double> target_attachment_angle;  ///< (nt) tether against the attachment's outward direction [rad]
+  std::vector<double> target_attachment_position;  ///< (nt,3) where the tether is held [m]
+  std::vector<double> target_attachment_velocity;  ///< (nt,3) [m/s]
+  std::vector<double> target_body_axes;            ///< (nt,3,3) row k: body axis k in the inertial frame [-]
   std::vector<double> angular_momentum;         ///< (nt,3) total, about the origin [kg m^2/s]
   /// Ragged per-sample data padded with NaN to (nt, width, comps).
   std::vector<double> padded(const std::vector<double>& ragged, int width, int comps, int offset_per_sample) const;
@@ -132,6 +135,7 @@ struct RunMetrics {
   /// at its attachment (Plant::attachment_angle); unset for a point mass.
   std::optional<double> max_target_angular_rate_radps;
   std::optional<double> max_attachment_angle_rad;
+  std::optional<double> final_target_angular_rate_radps;  ///< |omega| at the end
 };
 
 /// Band of |delta v| / |delta v(0)| that counts as settled.
