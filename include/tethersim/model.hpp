@@ -27,7 +27,9 @@ struct BodyParams {
   Vec3 inertia = Vec3::Zero();
   /// Initial attitude, the unit quaternion [w, x, y, z] from the body frame to the inertial one [-].
   Eigen::Vector4d attitude = Eigen::Vector4d(1.0, 0.0, 0.0, 0.0);
-  Vec3 angular_velocity = Vec3::Zero();  ///< initial angular velocity, body frame [rad/s]
+  /// Initial angular velocity, body frame, relative to the frame of the
+  /// simulation (the Hill frame in orbit) [rad/s].
+  Vec3 angular_velocity = Vec3::Zero();
   /// Where the tether is held, from the centre of mass, body frame [m]
   /// (the platform's: the tether's exit point).
   Vec3 attachment = Vec3::Zero();

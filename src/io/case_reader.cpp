@@ -178,7 +178,7 @@ void check_controller(const Case& c, const Origins& o) {
 }
 
 /// A body's attitude keys against each other.
-void check_rigid_body(const Case& c, const Origins& o, const std::string& name, const BodyParams& b) {
+void check_rigid_body(const Origins& o, const std::string& name, const BodyParams& b) {
   auto fail = [&](const std::string& key, const std::string& what) { tethersim::fail(o.of(key), key, what); };
   const std::string k = name + ".";
   const Vec3& I = b.inertia;
@@ -200,14 +200,11 @@ void check_rigid_body(const Case& c, const Origins& o, const std::string& name, 
     fail(k + "attachment_angle_limit", "an attachment-angle limit needs " + k + "attachment off the centre of mass [m]");
   if (std::abs(b.attitude.norm() - 1.0) > 1e-6)
     fail(k + "attitude", "expected a unit quaternion [w, x, y, z]; its norm is " + number_text(b.attitude.norm()));
-  if (c.model.orbit.enabled)
-    fail(o.blame(k + "inertia", "orbit.enabled"),
-         "a rigid body in orbit needs the gravity-gradient torque, which is not modelled yet: use free space");
 }
 
 void cross_check(const Case& c, const Origins& o) {
   const Model& m = c.model;
-  check_rigid_body(c, o, "target", m.target);
+  check_rigid_body(o, "target", m.target);
   // Each failure names the source of the key it blames.
   auto fail = [&](const std::string& key, const std::string& what) { tethersim::fail(o.of(key), key, what); };
   if (m.tether.deployed_length > m.tether.length_total)

@@ -174,7 +174,7 @@ std::vector<KeySpec> build_schema() {
   s.push_back(vector4("target.attitude", "-", 1.0, Vec4(1.0, 0.0, 0.0, 0.0),
                       "initial attitude, unit quaternion [w, x, y, z] from the body frame to the inertial one",
                       [](Case& c, const Vec4& v) { c.model.target.attitude = v; }));
-  s.push_back(vector3("target.angular_velocity", "rad/s", 1e3, Vec3::Zero(), "initial angular velocity, body frame",
+  s.push_back(vector3("target.angular_velocity", "rad/s", 1e3, Vec3::Zero(), "initial angular velocity, body frame, relative to the frame of the simulation (the Hill frame in orbit)",
                       [](Case& c, const Vec3& v) { c.model.target.angular_velocity = v; }));
   s.push_back(vector3("target.attachment", "m", 1e4, Vec3::Zero(),
                       "where the tether is held, from the centre of mass, body frame",

@@ -7,6 +7,8 @@ namespace {
 
 /// -m_n a(r_n, v_n) on every free node, with a the Hill-frame acceleration
 /// (Plant::orbit_acceleration); on a lumped tether m_0 and m_1 depend on phi.
+/// On a rigid body the gravity-gradient torque 3 n^2 c x (I c), c = R^T x the
+/// radial direction in the body frame (the body near the Hill frame's origin).
 class OrbitLoad final : public Part {
  public:
   OrbitLoad(const Plant& p, Assembly& a) {
@@ -19,6 +21,10 @@ class OrbitLoad final : public Part {
     }
     if (p.massive())
       for (int n = 0; n < 2; ++n) mass_rate_.push_back(a.dense(axes(L.vel(n)), {L.drum_angle()}));
+    for (int b = 0; b < 2; ++b)
+      if (L.rigid(b))
+        gradient_.push_back({b, a.dense(axes(L.body_rate(b)),
+                                        {L.attitude(b, 0), L.attitude(b, 1), L.attitude(b, 2), L.attitude(b, 3)})});
   }
 
   int residual(const Plant& p, const Evaluation& e, double* F) const override {
@@ -28,6 +34,12 @@ class OrbitLoad final : public Part {
       const double m = p.node_mass(e.y, n);
       const Vec3 acc = p.orbit_acceleration(p.node_pos(e.y, n), p.node_vel(e.y, n));
       for (int i = 0; i < 3; ++i) F[L.vel(n, i)] -= m * acc[i];
+    }
+    const double w2 = p.orbit_mean_motion() * p.orbit_mean_motion();
+    for (const Gradient& g : gradient_) {
+      const Vec3 c = rotate_back(p.body_attitude(e.y, g.body), Vec3::UnitX());
+      const Vec3 tau = 3.0 * w2 * c.cross(p.body(g.body).inertia.cwiseProduct(c));
+      for (int i = 0; i < 3; ++i) F[L.body_rate(g.body, i)] -= tau[i];
     }
     return 0;
   }
@@ -51,10 +63,25 @@ class OrbitLoad final : public Part {
           J[a.slot(mass_rate_[static_cast<size_t>(n)], i)] -= p.node_mass_rate_phi(n) * acc[i];
       }
     }
+    for (const Gradient& g : gradient_) {
+      const Quat q = p.body_attitude(e.y, g.body);
+      const Vec3& I = p.body(g.body).inertia;
+      const Vec3 c = rotate_back(q, Vec3::UnitX());
+      // d(c x I c)/dc = [c]x I - [I c]x, dc/dq = d(R^T x)/dq.
+      const Mat34 G = -3.0 * w * w * (cross_matrix(c) * I.asDiagonal() - cross_matrix(I.cwiseProduct(c))) *
+                      rotate_back_jacobian(q, Vec3::UnitX());
+      for (int j = 0; j < 4; ++j)
+        for (int i = 0; i < 3; ++i) J[a.slot(g.block, i, j)] += G(i, j);
+    }
     return 0;
   }
 
  private:
+  struct Gradient {
+    int body;
+    Block block;  ///< rows omega, columns q of a rigid body
+  };
+  std::vector<Gradient> gradient_;
   std::vector<Block> hill_;       ///< per node: (v_x, x), (v_x, v_y), (v_y, v_x), (v_z, z)
   std::vector<Block> mass_rate_;  ///< lumped tether, nodes 0 and 1: (vel, phi)
 };

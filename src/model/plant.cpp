@@ -86,7 +86,10 @@ void Plant::initial_state(std::vector<double>& y, std::vector<double>& yp, Discr
     if (!L.rigid(b)) continue;
     const Eigen::Vector4d& q = body(b).attitude;
     for (int k = 0; k < 4; ++k) y[static_cast<size_t>(L.attitude(b, k))] = q[k] / q.norm();
-    for (int k = 0; k < 3; ++k) y[static_cast<size_t>(L.body_rate(b, k))] = body(b).angular_velocity[k];
+    // The key's rate is relative to the frame of the simulation; the state's is inertial.
+    const Vec3 w = orbit_n_ == 0.0 ? body(b).angular_velocity
+                                   : Vec3(body(b).angular_velocity + orbit_n_ * rotate_back(q / q.norm(), Vec3::UnitZ()));
+    for (int k = 0; k < 3; ++k) y[static_cast<size_t>(L.body_rate(b, k))] = w[k];
   }
   // The bodies' centres of mass, and the beads evenly between the points
   // where the tether is held (the centres of point-mass bodies).
@@ -99,7 +102,7 @@ void Plant::initial_state(std::vector<double>& y, std::vector<double>& yp, Discr
     if (!L.rigid(b)) continue;
     const Quat q = body(b).attitude / body(b).attitude.norm();
     held[b][0] += rotate(q, body(b).attachment);
-    held[b][1] += rotate(q, body(b).angular_velocity.cross(body(b).attachment));
+    held[b][1] += rotate(q, body(b).angular_velocity.cross(body(b).attachment));  // relative rate, as anchor_vel
   }
   for (int n = 0; n <= N; ++n) {
     const double f = static_cast<double>(n) / N;
@@ -150,10 +153,15 @@ Vec3 Plant::anchor_pos(const double* y, int n) const {
   return node_pos(y, n) + rotate(body_attitude(y, b), body(b).attachment);
 }
 
+Vec3 Plant::relative_rate(const double* y, int b) const {
+  if (orbit_n_ == 0.0) return body_rate(y, b);
+  return body_rate(y, b) - orbit_n_ * rotate_back(body_attitude(y, b), Vec3::UnitZ());
+}
+
 Vec3 Plant::anchor_vel(const double* y, int n) const {
   const int b = layout_.rigid_body_at(n);
   if (b < 0) return node_vel(y, n);
-  return node_vel(y, n) + rotate(body_attitude(y, b), body_rate(y, b).cross(body(b).attachment));
+  return node_vel(y, n) + rotate(body_attitude(y, b), relative_rate(y, b).cross(body(b).attachment));
 }
 
 Vec3 Plant::anchor_acc(const double* y, const double* yp, int n) const {
@@ -161,14 +169,21 @@ Vec3 Plant::anchor_acc(const double* y, const double* yp, int n) const {
   const int b = layout_.rigid_body_at(n);
   if (b < 0) return a;
   const Vec3& r = body(b).attachment;
-  const Vec3 w = body_rate(y, b), wd = Eigen::Map<const Vec3>(yp + layout_.body_rate(b));
-  return a + rotate(body_attitude(y, b), wd.cross(r) + w.cross(w.cross(r)));
+  const Quat q = body_attitude(y, b);
+  // omega_rel = omega - n R^T z, and d(R^T z)/dt = -omega_rel x R^T z in the body frame.
+  const Vec3 w = relative_rate(y, b);
+  const Vec3 wd = Eigen::Map<const Vec3>(yp + layout_.body_rate(b)) + orbit_n_ * w.cross(rotate_back(q, Vec3::UnitZ()));
+  return a + rotate(q, wd.cross(r) + w.cross(w.cross(r)));
 }
 
 Plant::AnchorJacobian Plant::anchor_jacobian(const double* y, int b) const {
   const Quat q = body_attitude(y, b);
   const Vec3& r = body(b).attachment;
-  return {rotate_jacobian(q, r), rotate_jacobian(q, body_rate(y, b).cross(r)), -rotation_matrix(q) * cross_matrix(r)};
+  AnchorJacobian j{rotate_jacobian(q, r), rotate_jacobian(q, body_rate(y, b).cross(r)),
+                   -rotation_matrix(q) * cross_matrix(r)};
+  // In orbit V = v + R (omega x a) - n z x (R a): the frame's rotation.
+  if (orbit_n_ != 0.0) j.dV_dq -= orbit_n_ * cross_matrix(Vec3::UnitZ()) * j.dP_dq;
+  return j;
 }
 
 std::vector<int> Plant::segment_columns(int s) const {

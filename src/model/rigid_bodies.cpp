@@ -5,10 +5,12 @@
 namespace tethersim {
 namespace {
 
-/// Quaternion kinematics q' - q (x) [0, omega] / 2 = 0, and Euler's equations
+/// Quaternion kinematics q' - q (x) [0, omega] / 2 + [0, n z] (x) q / 2 = 0
+/// (in orbit q turns the body frame into the Hill frame, which turns at n
+/// about z; omega is inertial), and Euler's equations
 /// I omega' + omega x (I omega) = tau in the body frame, tau added by the
-/// parts that load the body (the tether at its attachment). The inertia is
-/// principal: I = diag(inertia).
+/// parts that load the body (the tether at its attachment, the gravity
+/// gradient). The inertia is principal: I = diag(inertia).
 class RigidBodies final : public Part {
  public:
   RigidBodies(const Plant& p, Assembly& a) {
@@ -27,7 +29,7 @@ class RigidBodies final : public Part {
       const Quat q = p.body_attitude(e.y, bd.body);
       const Vec3 w = p.body_rate(e.y, bd.body);
       const Vec3& I = p.body(bd.body).inertia;
-      const Quat qdot = kinematics(q, w);
+      const Quat qdot = kinematics(q, w) - frame_turn(q, p.orbit_mean_motion());
       for (int k = 0; k < 4; ++k) F[L.attitude(bd.body, k)] = e.yp[L.attitude(bd.body, k)] - qdot[k];
       const Vec3 wd = Eigen::Map<const Vec3>(e.yp + L.body_rate(bd.body));
       const Vec3 euler = I.cwiseProduct(wd) + w.cross(I.cwiseProduct(w));
@@ -53,7 +55,14 @@ class RigidBodies final : public Part {
           q[0], -q[3], q[2],     //
           q[3], q[0], -q[1],     //
           -q[2], q[1], q[0];
-      const Eigen::Matrix4d dq = e.cj * Eigen::Matrix4d::Identity() - 0.5 * W;
+      // [0, u] (x) q / 2 = L(u) q / 2 with u = n z.
+      const double n = p.orbit_mean_motion();
+      Eigen::Matrix4d Lz;
+      Lz << 0.0, 0.0, 0.0, -n,  //
+          0.0, 0.0, -n, 0.0,    //
+          0.0, n, 0.0, 0.0,     //
+          n, 0.0, 0.0, 0.0;
+      const Eigen::Matrix4d dq = e.cj * Eigen::Matrix4d::Identity() - 0.5 * W + 0.5 * Lz;
       const Eigen::Matrix<double, 4, 3> dw = -0.5 * G;
       // d(omega x I omega)/d omega = [omega]x I - [I omega]x.
       const Mat3 de = e.cj * Mat3(I.asDiagonal()) + cross_matrix(w) * I.asDiagonal() - cross_matrix(I.cwiseProduct(w));
@@ -78,6 +87,14 @@ class RigidBodies final : public Part {
     Quat d;
     d[0] = -0.5 * v.dot(w);
     d.tail<3>() = 0.5 * (q[0] * w + v.cross(w));
+    return d;
+  }
+  /// [0, n z] (x) q / 2: the Hill frame's turn (zero in free space).
+  static Quat frame_turn(const Quat& q, double n) {
+    const Vec3 u(0.0, 0.0, n), v = q.tail<3>();
+    Quat d;
+    d[0] = -0.5 * u.dot(v);
+    d.tail<3>() = 0.5 * (q[0] * u + u.cross(v));
     return d;
   }
   std::vector<Body> bodies_;

@@ -14,7 +14,7 @@ constexpr double kPeakDropFraction = 1e-3;
 void MetricsTracker::observe(const Plant& p, double t, const double* y, const DiscreteState& ds) {
   const int N = p.layout().segments();
   if (p.layout().rigid(1)) {
-    const double w = p.body_rate(y, 1).norm(), angle = p.attachment_angle(y, 1);
+    const double w = p.relative_rate(y, 1).norm(), angle = p.attachment_angle(y, 1);
     m.max_target_angular_rate_radps = std::max(m.max_target_angular_rate_radps.value_or(0.0), w);
     m.final_target_angular_rate_radps = w;
     if (std::isfinite(angle)) m.max_attachment_angle_rad = std::max(m.max_attachment_angle_rad.value_or(0.0), angle);

@@ -36,7 +36,8 @@ void record_sample(const Plant& p, double t, const double* y, const DiscreteStat
     const Quat q = p.body_attitude(y, 1);
     const Quat qn = q / q.norm();
     s.target_attitude.insert(s.target_attitude.end(), qn.data(), qn.data() + 4);
-    push3(s.target_angular_velocity, L.body_rate(1));
+    const Vec3 w = p.relative_rate(y, 1);
+    s.target_angular_velocity.insert(s.target_angular_velocity.end(), w.data(), w.data() + 3);
     s.target_attachment_angle.push_back(p.attachment_angle(y, 1));
     const Vec3 P = p.anchor_pos(y, L.target_node()), V = p.anchor_vel(y, L.target_node());
     s.target_attachment_position.insert(s.target_attachment_position.end(), P.data(), P.data() + 3);

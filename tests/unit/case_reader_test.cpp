@@ -104,8 +104,6 @@ TEST(CaseReader, RigidTargetKeysAreCheckedAgainstEachOther) {
   // A point mass has no attitude to set.
   expect_input_error(table1_toml(), {"target.attachment", "point-mass"}, {"target.attachment=[1, 0, 0]"});
   expect_input_error(table1_toml(), {"target.angular_velocity", "point-mass"}, {"target.angular_velocity=[0, 0, 1]"});
-  // Not modelled yet, so refused rather than run without the torque.
-  expect_input_error(rigid, {"gravity-gradient"}, {"orbit.enabled=true", "orbit.mean_motion=1e-3"});
 }
 
 TEST(CaseReader, AbsurdSizesAreRefusedUpFront) {

@@ -18,6 +18,12 @@ namespace {
 /// the segment geometry (lengths >= 20 m): below 1e-9. The tolerance sits well
 /// above both and well below any real sign or factor error.
 constexpr double kFdStep = 1e-4;
+/// The step in a quaternion component. R(q) = Q(q)/|q|^2 has third
+/// derivatives in q of the order of the pull times the lever arm (up to
+/// 1e3 N m here), so h = 1e-4 leaves a truncation of 1e-6 relative (what
+/// failed the orbit scenarios by 1.1e-6); h = 2e-5 cuts it 25-fold while the
+/// rounding, eps |F| / h = 1e-7, stays below the tolerance.
+constexpr double kFdStepAttitude = 2e-5;
 constexpr double kFdRelTol = 1e-6;
 /// An FD entry above this (absolute, in residual units per state unit) must be in the pattern.
 constexpr double kStructuralZero = 1e-8;
@@ -97,7 +103,10 @@ TEST_P(JacobianTest, MatchesCentralDifferencesAndPatternCoversThem) {
     const int n = L.size();
     int compared = 0;
     for (int j = 0; j < n; ++j) {
-      const double h = kFdStep * std::max(1.0, std::abs(y[static_cast<size_t>(j)]));
+      bool attitude = false;
+      for (int b = 0; b < 2; ++b)
+        attitude |= L.rigid(b) && j >= L.attitude(b, 0) && j <= L.attitude(b, 3);
+      const double h = (attitude ? kFdStepAttitude : kFdStep) * std::max(1.0, std::abs(y[static_cast<size_t>(j)]));
       auto yph = y, ymh = y, ypph = yp, ypmh = yp;
       yph[static_cast<size_t>(j)] += h;
       ymh[static_cast<size_t>(j)] -= h;
@@ -140,7 +149,10 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, JacobianTest,
                                            Scenario{1, false, false, 0.0, 13, false, 0.0, true},
                                            Scenario{1, true, false, 10.0, 14, false, 0.0, true},
                                            Scenario{1, false, false, 10.0, 15, true, 0.0, true},
-                                           Scenario{4, false, false, 5.0, 16, true, 0.0, true}),
+                                           Scenario{4, false, false, 5.0, 16, true, 0.0, true},
+                                           // ... in orbit: the frame's turn and the gravity gradient.
+                                           Scenario{1, false, false, 10.0, 17, true, 1e-2, true},
+                                           Scenario{3, false, false, 0.0, 18, false, 1e-2, true}),
                          [](const ::testing::TestParamInfo<Scenario>& i) {
                            const Scenario& s = i.param;
                            return "N" + std::to_string(s.segments) + (s.drum_locked ? "_locked" : "") +

@@ -32,6 +32,9 @@ constexpr double kTowedRelTol = 1e-2;
 /// Total angular momentum through a capture with slack and pay-out at
 /// rtol = 1e-12, relative to its spin part (the 1e-9).
 constexpr double kAngularMomentumRelTol = 1e-9;
+/// Pitch libration in a circular orbit against n sqrt(3 (I_t - I_r)/I_n)
+/// (the 1 %): the amplitude's shift theta0^2/16 = 2.5e-5.
+constexpr double kLibrationRelTol = 1e-2;
 /// The attachment angle where the run stops, against the limit: IDA's root
 /// search ends within its root tolerance of the crossing (of the order of
 /// 1e-12 s at this rate of about 0.01 rad/s), far below this.
@@ -186,6 +189,37 @@ TEST(Attitude, AttachmentAngleLimitEndsTheRunAndLosesTheCapture) {
   EXPECT_TRUE(capture_lost(Outcome::AttachmentLost));
   // Without the limit the same run goes on to t_end.
   EXPECT_EQ(simulate(read_case(testing::source_path("cases/capture_tumbling.toml"))).end_reason, EndReason::TEnd);
+}
+
+TEST(Attitude, RigidBodyInOrbitLibratesInPitchAtTheGravityGradientRate) {
+  // The target alone at the Hill frame's origin (the platform 100 m
+  // along-track, both at rest: an equilibrium; the tether slack), its axes on
+  // the frame's, x radial with the least moment, pitched 0.02 rad about the
+  // orbit normal z: I_z theta'' = -3 n^2 (I_y - I_x) theta.
+  const double n = 1e-2, theta0 = 0.02;
+  const Eigen::Vector3d I(10.0, 20.0, 25.0);
+  const double omega = n * std::sqrt(3.0 * (I[1] - I[0]) / I[2]);
+  const double t_end = 3.0 * 2.0 * kPi / omega;
+  const Case c = rigid_case({"target.inertia=" + vec({I[0], I[1], I[2]}),
+                             "target.attitude=" + vec({std::cos(theta0 / 2), 0.0, 0.0, std::sin(theta0 / 2)}),
+                             "target.attachment=[0.5, 0, 0]", "target.velocity=[0, 0, 0]",
+                             "platform.position=[0, 100, 0]", "orbit.enabled=true",
+                             "orbit.mean_motion=" + std::to_string(n), "simulation.output_dt=0.5",
+                             "simulation.rtol=1e-10", "simulation.atol=1e-12"},
+                            t_end);
+  const RunResult r = simulate(c);
+  const TimeSeries& s = r.series;
+  EXPECT_EQ(r.metrics.peak_tension_N, 0.0) << "the tether must stay slack";
+  std::vector<double> up;
+  auto pitch = [&](size_t j) { return 2.0 * std::atan2(s.target_attitude[4 * j + 3], s.target_attitude[4 * j]); };
+  for (size_t i = 1; i < s.samples(); ++i) {
+    const double a = pitch(i - 1), b = pitch(i);
+    if (a < 0.0 && b >= 0.0) up.push_back(s.time[i - 1] + (s.time[i] - s.time[i - 1]) * (-a) / (b - a));
+  }
+  ASSERT_GE(up.size(), 2u);
+  const double period = (up.back() - up.front()) / static_cast<double>(up.size() - 1);
+  std::printf("libration: period %.6g s against %.6g s\n", period, 2.0 * kPi / omega);
+  EXPECT_NEAR(2.0 * kPi / period / omega, 1.0, kLibrationRelTol);
 }
 
 }  // namespace

@@ -217,7 +217,11 @@ class Plant {
   // ---- rigid bodies (StateLayout::rigid: body 0 the platform, 1 the target) ----
   const BodyParams& body(int b) const { return b == 0 ? model_.platform : model_.target; }
   Quat body_attitude(const double* y, int b) const { return Eigen::Map<const Quat>(y + layout_.attitude(b)); }
+  /// The state's rate: inertial, in the body frame [rad/s].
   Vec3 body_rate(const double* y, int b) const { return Eigen::Map<const Vec3>(y + layout_.body_rate(b)); }
+  /// The rate relative to the frame of the simulation, body frame: in orbit
+  /// omega - n R^T z (the Hill frame turns at n about z), else omega [rad/s].
+  Vec3 relative_rate(const double* y, int b) const;
   /// Where the tether holds node n [m]: the node itself, or a rigid body's
   /// attachment point r + R(q) a.
   Vec3 anchor_pos(const double* y, int n) const;
