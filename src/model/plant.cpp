@@ -498,7 +498,7 @@ int Plant::release_beads_for(const double* y) const {
   return static_cast<int>(std::min<double>(m, std::max(room, 1)));
 }
 
-void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double* g) const {
+void Plant::segment_roots(const double* y, const DiscreteState& ds, double* g) const {
   const int N = layout_.segments();
   const double Tf = model_.tether.fracture_tension;
   const double epsT = kModeHysteresis * Tf;
@@ -525,6 +525,11 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
       g[N + s] = Tf;
     }
   }
+}
+
+void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double* g) const {
+  const int N = layout_.segments();
+  segment_roots(y, ds, g);
   auto set = [&](RootKind k, double v) {
     const int at = scalar_root_[static_cast<size_t>(k)];
     if (at >= 0) g[at] = v;

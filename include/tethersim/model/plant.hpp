@@ -156,6 +156,8 @@ class Plant {
   int num_roots() const { return static_cast<int>(roots_.size()); }
   const RootInfo& root_info(int i) const { return roots_[static_cast<size_t>(i)]; }
   void roots(double t, const double* y, const DiscreteState& ds, double* g) const;
+  /// The mode and rupture roots of every segment, g[s] and g[N + s] (see roots()).
+  void segment_roots(const double* y, const DiscreteState& ds, double* g) const;
 
   // ---- derived quantities (pure functions of y and the discrete state) ----
   double rest_length(const double* y, int segment) const;          ///< [m]
