@@ -64,15 +64,16 @@ class StreamedText {
 /// XDMF reader sizes a hyperslab's values by the first of its dimensions alone
 /// (a (7, 3) slab of bead positions read as 7 values), so the shape is left to
 /// the item around it (the geometry's JOIN, a scalar per cell).
+/// `first` is where along the second axis the slab begins.
 std::string slab(const std::string& file, const std::string& path, const std::vector<hsize_t>& dims, size_t i,
-                 size_t count, const char* indent) {
+                 size_t count, const char* indent, size_t first = 0) {
   std::string all, start = std::to_string(i), stride = "1", counts = "1";
   size_t values = 1;
   for (size_t k = 0; k < dims.size(); ++k) {
     all += (k ? " " : "") + std::to_string(dims[k]);
     if (k == 0) continue;
     const size_t c = k == 1 ? count : static_cast<size_t>(dims[k]);
-    start += " 0";
+    start += " " + std::to_string(k == 1 ? first : 0);
     stride += " 1";
     counts += " " + std::to_string(c);
     values *= c;
@@ -170,14 +171,9 @@ class XdmfText {
       << "\"/>\n    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"1\" NodesPerElement=\"1\"/>\n"
       << "    <Geometry GeometryType=\"XYZ\">\n"
       << slab(file_, "target/position", r_.body_dims, i, 3, "     ") << "    </Geometry>\n";
-    for (int k = 0; k < 3; ++k) {
-      const std::string all = std::to_string(r_.axes_dims[0]) + " 3 3";
+    for (size_t k = 0; k < 3; ++k)
       x << "    <Attribute Name=\"" << std::string(1, "xyz"[k]) << "_axis\" AttributeType=\"Vector\" Center=\"Node\">\n"
-        << "     <DataItem ItemType=\"HyperSlab\" Dimensions=\"3\">\n"
-        << "      <DataItem Dimensions=\"3 3\" Format=\"XML\">" << i << " " << k << " 0  1 1 1  1 1 3</DataItem>\n"
-        << "      <DataItem Dimensions=\"" << all << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << file_
-        << ":/target/body_axes</DataItem>\n     </DataItem>\n    </Attribute>\n";
-    }
+        << slab(file_, "target/body_axes", r_.axes_dims, i, 1, "     ", k) << "    </Attribute>\n";
     x << "   </Grid>\n";
   }
 

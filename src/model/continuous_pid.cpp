@@ -26,9 +26,13 @@ class ContinuousPid final : public Part {
     cols.push_back(L.drum_angle());
     cols.push_back(L.drum_rate());
     for (int k = 0; k < L.controller_states(); ++k) cols.push_back(L.controller(k));
-    // A rigid body holding the first segment: its attitude and rate.
-    const std::vector<int> seg = p.segment_columns(0);
-    if (p.held_by_body(0)) cols.insert(cols.end(), seg.begin() + 12, seg.end() - 2);
+    // A rigid body holding the first segment: its attitude and rate, in the
+    // order of Plant::segment_columns(0).
+    for (int n : {0, 1})
+      if (const int b = L.rigid_body_at(n); b >= 0) {
+        const std::vector<int> qw = L.body_columns(b, true);
+        cols.insert(cols.end(), qw.begin(), qw.end());
+      }
     std::vector<int> rows{L.current()};
     for (int k = 0; k < L.controller_states(); ++k) rows.push_back(L.controller(k));
     block_ = a.dense(rows, cols);

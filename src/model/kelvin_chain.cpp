@@ -49,7 +49,7 @@ class KelvinChain final : public Part {
         if (p.node_free(s)) F[L.vel(s, i)] -= T * k.e[i];
         F[L.vel(s + 1, i)] += T * k.e[i];
       }
-      if (held_.count(s)) add_torques(p, e.y, s, T * k.e, F);
+      if (p.held_by_body(s)) add_torques(p, e.y, s, T * k.e, F);
     }
     return 0;
   }
@@ -130,8 +130,6 @@ class KelvinChain final : public Part {
       for (int c = 0; c < n; ++c)
         for (int i = 0; i < 3; ++i) J[a.slot(h.all, 3 * r + i, c)] += sgn * g.df(i, c);
     }
-    const SegmentKinematics k = p.kinematics(y, s);
-    const double T = kelvin_force(k, kelvin_coefficients(p.EA(), p.sigma(), p.rest_length(y, s)));
     int qcol = 12;  // the first rigid end's attitude column in segment_columns
     for (int end = 0; end < 2; ++end) {
       const int b = L.rigid_body_at(s + end);
@@ -141,7 +139,7 @@ class KelvinChain final : public Part {
       const Mat3 A = cross_matrix(p.body(b).attachment);
       // d(a x R^T rho)/dy = [a]x R^T d rho/dy, and [a]x dR^T/dq rho on the body's own q.
       Eigen::Matrix<double, 3, Eigen::Dynamic> G = sgn * (A * rotation_matrix(q).transpose() * g.df);
-      G.block<3, 4>(0, qcol) += A * rotate_back_jacobian(q, sgn * T * k.e);
+      G.block<3, 4>(0, qcol) += A * rotate_back_jacobian(q, sgn * g.force);
       for (int c = 0; c < n; ++c)
         for (int i = 0; i < 3; ++i) J[a.slot(h.torque[end], i, c)] += G(i, c);
       qcol += 7;

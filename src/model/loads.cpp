@@ -23,8 +23,7 @@ class OrbitLoad final : public Part {
       for (int n = 0; n < 2; ++n) mass_rate_.push_back(a.dense(axes(L.vel(n)), {L.drum_angle()}));
     for (int b = 0; b < 2; ++b)
       if (L.rigid(b))
-        gradient_.push_back({b, a.dense(axes(L.body_rate(b)),
-                                        {L.attitude(b, 0), L.attitude(b, 1), L.attitude(b, 2), L.attitude(b, 3)})});
+        gradient_.push_back({b, a.dense(axes(L.body_rate(b)), L.body_columns(b, false))});
   }
 
   int residual(const Plant& p, const Evaluation& e, double* F) const override {
@@ -94,8 +93,7 @@ class Thrust final : public Part {
     block_ = a.dense(axes(L.vel(0)), concat({axes(L.pos(0)), axes(L.pos(1))}));
     for (int end = 0; end < 2; ++end) {
       const int b = L.rigid_body_at(end);
-      if (b >= 0)
-        attitude_[end] = a.dense(axes(L.vel(0)), {L.attitude(b, 0), L.attitude(b, 1), L.attitude(b, 2), L.attitude(b, 3)});
+      if (b >= 0) attitude_[end] = a.dense(axes(L.vel(0)), L.body_columns(b, false));
     }
   }
 

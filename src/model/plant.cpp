@@ -82,15 +82,6 @@ void Plant::initial_state(std::vector<double>& y, std::vector<double>& yp, Discr
   y.assign(static_cast<size_t>(L.size()), 0.0);
   yp.assign(static_cast<size_t>(L.size()), 0.0);
   const int N = L.segments();
-  for (int b = 0; b < 2; ++b) {
-    if (!L.rigid(b)) continue;
-    const Eigen::Vector4d& q = body(b).attitude;
-    for (int k = 0; k < 4; ++k) y[static_cast<size_t>(L.attitude(b, k))] = q[k] / q.norm();
-    // The key's rate is relative to the frame of the simulation; the state's is inertial.
-    const Vec3 w = orbit_n_ == 0.0 ? body(b).angular_velocity
-                                   : Vec3(body(b).angular_velocity + orbit_n_ * rotate_back(q / q.norm(), Vec3::UnitZ()));
-    for (int k = 0; k < 3; ++k) y[static_cast<size_t>(L.body_rate(b, k))] = w[k];
-  }
   // The bodies' centres of mass, and the beads evenly between the points
   // where the tether is held (the centres of point-mass bodies).
   const Vec3 ends[2][2] = {{model_.platform.position, model_.platform.velocity},
@@ -101,8 +92,13 @@ void Plant::initial_state(std::vector<double>& y, std::vector<double>& yp, Discr
     held[b][1] = ends[b][1];
     if (!L.rigid(b)) continue;
     const Quat q = body(b).attitude / body(b).attitude.norm();
+    const Vec3& w_rel = body(b).angular_velocity;  // relative to the frame of the simulation
+    for (int k = 0; k < 4; ++k) y[static_cast<size_t>(L.attitude(b, k))] = q[k];
+    // The state's rate is inertial.
+    const Vec3 w = orbit_n_ == 0.0 ? w_rel : Vec3(w_rel + orbit_n_ * rotate_back(q, Vec3::UnitZ()));
+    for (int k = 0; k < 3; ++k) y[static_cast<size_t>(L.body_rate(b, k))] = w[k];
     held[b][0] += rotate(q, body(b).attachment);
-    held[b][1] += rotate(q, body(b).angular_velocity.cross(body(b).attachment));  // relative rate, as anchor_vel
+    held[b][1] += rotate(q, w_rel.cross(body(b).attachment));  // as anchor_vel
   }
   for (int n = 0; n <= N; ++n) {
     const double f = static_cast<double>(n) / N;
@@ -189,12 +185,11 @@ Plant::AnchorJacobian Plant::anchor_jacobian(const double* y, int b) const {
 std::vector<int> Plant::segment_columns(int s) const {
   const StateLayout& L = layout_;
   std::vector<int> c = concat({axes(L.pos(s)), axes(L.pos(s + 1)), axes(L.vel(s)), axes(L.vel(s + 1))});
-  for (int n : {s, s + 1}) {
-    const int b = L.rigid_body_at(n);
-    if (b < 0) continue;
-    for (int k = 0; k < 4; ++k) c.push_back(L.attitude(b, k));
-    for (int k = 0; k < 3; ++k) c.push_back(L.body_rate(b, k));
-  }
+  for (int n : {s, s + 1})
+    if (const int b = L.rigid_body_at(n); b >= 0) {
+      const std::vector<int> qw = L.body_columns(b, true);
+      c.insert(c.end(), qw.begin(), qw.end());
+    }
   if (s == 0) {
     c.push_back(L.drum_angle());
     c.push_back(L.drum_rate());
@@ -203,9 +198,14 @@ std::vector<int> Plant::segment_columns(int s) const {
 }
 
 Plant::SegmentGradient Plant::segment_gradient(const double* y, int s) const {
-  const SegmentForceJacobian fj = segment_force_jacobian(y, s);
-  const int n = static_cast<int>(segment_columns(s).size());
-  SegmentGradient g{Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, n), Eigen::RowVectorXd::Zero(n)};
+  const double l = rest_length(y, s);
+  const KelvinCoefficients kc = kelvin_coefficients(EA_, sigma_, l);
+  const SegmentKinematics k = kinematics(y, s);
+  const double T = tethersim::kelvin_force(k, kc);
+  const SegmentForceJacobian fj = tethersim::segment_force_jacobian(k, kc, l, T);
+  // segment_columns(s): 12 node columns, 7 per rigid end, 2 for the drum.
+  const int n = 12 + 7 * ((layout_.rigid_body_at(s) >= 0) + (layout_.rigid_body_at(s + 1) >= 0)) + (s == 0 ? 2 : 0);
+  SegmentGradient g{Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, n), Eigen::RowVectorXd::Zero(n), T * k.e};
   // d = P_b - P_a, w = V_b - V_a over (r_a, r_b, v_a, v_b).
   for (int end = 0; end < 2; ++end) {
     const double sgn = end == 0 ? -1.0 : 1.0;
@@ -237,23 +237,23 @@ Plant::SegmentGradient Plant::segment_gradient(const double* y, int s) const {
   return g;
 }
 
-double Plant::attachment_angle(const double* y, int b) const {
-  const Vec3& a = body(b).attachment;
-  const int n = layout_.body_node(b), next = b == 0 ? 1 : n - 1;
-  const Vec3 out = rotate(body_attitude(y, b), a);
-  const Vec3 t = anchor_pos(y, next) - anchor_pos(y, n);
-  if (a.norm() == 0.0 || t.norm() == 0.0) return std::numeric_limits<double>::quiet_NaN();
-  return std::acos(std::clamp(out.dot(t) / (out.norm() * t.norm()), -1.0, 1.0));
-}
-
-double Plant::attachment_limit_function(const double* y, int b) const {
+double Plant::attachment_cosine(const double* y, int b) const {
   const int n = layout_.body_node(b), next = b == 0 ? 1 : n - 1;
   const Vec3 out = rotate(body_attitude(y, b), body(b).attachment);
   const Vec3 t = anchor_pos(y, next) - anchor_pos(y, n);
   const double den = out.norm() * t.norm();
-  // A tether of zero length has no direction: no crossing there.
-  const double c = den > 0.0 ? out.dot(t) / den : 1.0;
-  return c - std::cos(body(b).attachment_angle_limit);
+  return den > 0.0 ? out.dot(t) / den : std::numeric_limits<double>::quiet_NaN();
+}
+
+double Plant::attachment_angle(const double* y, int b) const {
+  const double c = attachment_cosine(y, b);
+  return std::isnan(c) ? c : std::acos(std::clamp(c, -1.0, 1.0));
+}
+
+double Plant::attachment_limit_function(const double* y, int b) const {
+  // A tether of zero length (or a = 0) has no direction: no crossing there.
+  const double c = attachment_cosine(y, b);
+  return (std::isnan(c) ? 1.0 : c) - std::cos(body(b).attachment_angle_limit);
 }
 
 Vec3 Plant::total_angular_momentum(const double* y) const {

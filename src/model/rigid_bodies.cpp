@@ -17,7 +17,7 @@ class RigidBodies final : public Part {
     const StateLayout& L = p.layout();
     for (int b = 0; b < 2; ++b) {
       if (!L.rigid(b)) continue;
-      const std::vector<int> q = {L.attitude(b, 0), L.attitude(b, 1), L.attitude(b, 2), L.attitude(b, 3)};
+      const std::vector<int> q = L.body_columns(b, false);
       const std::vector<int> w = axes(L.body_rate(b));
       bodies_.push_back({b, a.dense(q, q), a.dense(q, w), a.dense(w, w)});
     }

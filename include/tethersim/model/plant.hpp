@@ -251,6 +251,7 @@ class Plant {
   struct SegmentGradient {
     Eigen::Matrix<double, 3, Eigen::Dynamic> df;  ///< d f / dy
     Eigen::RowVectorXd dT;                        ///< d T / dy
+    Vec3 force;                                   ///< f = T e itself [N]
   };
   SegmentGradient segment_gradient(const double* y, int s) const;
   /// Angular momentum about the origin [kg m^2/s]: the nodes' r x m v and
@@ -259,6 +260,8 @@ class Plant {
   /// Angle between the tether leaving rigid body b's attachment and the
   /// attachment's outward direction R a/|a| [rad]; NaN for a = 0.
   double attachment_angle(const double* y, int b) const;
+  /// The cosine of attachment_angle(); NaN for a = 0 or a tether of zero length.
+  double attachment_cosine(const double* y, int b) const;
   /// cos(angle) - cos(limit) at body b's attachment: falls through 0 as the
   /// angle rises through body(b).attachment_angle_limit.
   double attachment_limit_function(const double* y, int b) const;

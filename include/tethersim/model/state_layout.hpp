@@ -49,6 +49,12 @@ class StateLayout {
   }
   int attitude(int body, int k = 0) const { return body_base(body) + k; }      ///< q_k [-]
   int body_rate(int body, int k = 0) const { return body_base(body) + 4 + k; }  ///< omega_k, body frame [rad/s]
+  /// The four attitude indices of a rigid body, then (with_rate) its three rates.
+  std::vector<int> body_columns(int body, bool with_rate) const {
+    std::vector<int> c;
+    for (int k = 0; k < (with_rate ? 7 : 4); ++k) c.push_back(attitude(body, 0) + k);
+    return c;
+  }
   int size() const { return 6 * nodes() + 3 + controller_states_ + 7 * ((rigid_[0] ? 1 : 0) + (rigid_[1] ? 1 : 0)); }
 
   /// IDA's id vector: 1 for a differential component, 0 for an algebraic one.
