@@ -24,7 +24,8 @@ install(DIRECTORY cases DESTINATION ${CMAKE_INSTALL_DATADIR}/tethersim)
 install(PROGRAMS scripts/plot_run.py scripts/plot_campaign.py scripts/plot_bench.py scripts/bench_compare.py
                  scripts/h5_same.py scripts/plot_towing.py scripts/plot_tumbling.py scripts/animate_run.py
         DESTINATION ${CMAKE_INSTALL_DATADIR}/tethersim/scripts)
-install(FILES scripts/atomic_output.py DESTINATION ${CMAKE_INSTALL_DATADIR}/tethersim/scripts)  # the plots' atomic writes
+install(FILES scripts/atomic_output.py scripts/campaign_outcomes.py  # the plots' atomic writes and lost outcomes
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/tethersim/scripts)
 install(PROGRAMS scripts/slurm/array.sbatch scripts/slurm/merge.sbatch scripts/slurm/mpi.sbatch scripts/slurm/submit.sh
         DESTINATION ${CMAKE_INSTALL_DATADIR}/tethersim/scripts/slurm)
 install(FILES README.md LICENSE CHANGELOG.md DESTINATION ${CMAKE_INSTALL_DOCDIR})

@@ -19,6 +19,7 @@ import sys
 import h5py
 import numpy as np
 from atomic_output import run_main, save_figure  # noqa: E402
+from campaign_outcomes import lost_codes  # noqa: E402
 
 
 def wilson(k, n, z=1.959963984540054):
@@ -69,14 +70,17 @@ class CampaignFile:
     def losses(self, variant, model):
         """Per sample: lost, lost by a slack that began after Delta v had
         settled (the tension then tends to K_m F, 0 without thrust), and the
-        time of the loss (first slack, collision or rupture; inf if kept)."""
+        time of the loss (first slack, collision or rupture, the run's end at
+        the attachment's limit; inf if kept)."""
         g = self.f[f"samples/{variant}.{model}"]
         o = g["outcome"][:]
         names = text(g["outcome"].attrs["names"]).split(",")
-        lost = np.isin(o, [names.index(n) for n in ("slack_after_capture", "collision", "rupture")])
+        lost = np.isin(o, lost_codes(names))
         fs, st = g["first_slack_s"][:], g["settling_time_s"][:]
         late = lost & (o == names.index("slack_after_capture")) & np.isfinite(fs) & np.isfinite(st) & (fs > st)
-        times = np.vstack([fs, g["collision_time_s"][:], g["rupture_time_s"][:]])
+        at_hull = o == names.index("attachment_lost") if "attachment_lost" in names else np.zeros(o.shape, bool)
+        times = np.vstack([fs, g["collision_time_s"][:], g["rupture_time_s"][:],
+                           np.where(at_hull, g["t_final_s"][:], np.nan)])
         with np.errstate(invalid="ignore"):
             when = np.where(lost, np.nanmin(np.where(np.isfinite(times), times, np.inf), axis=0), np.inf)
         return lost, late, when
