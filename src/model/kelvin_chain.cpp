@@ -60,12 +60,16 @@ class KelvinChain final : public Part {
       const double l = p.rest_length(e.y, s);
       if (!(l > 0.0)) return 1;
       if (e.ds.segment[static_cast<size_t>(s)] != SegmentMode::Taut) continue;
-      if (!(p.kinematics(e.y, s).length > kMinLengthFraction * l)) return 1;
+      const SegmentKinematics k = p.kinematics(e.y, s);
+      if (!(k.length > kMinLengthFraction * l)) return 1;
       const auto h = held_.find(s);
-      if (h == held_.end())
-        add_segment(p, s, p.segment_force_jacobian(e.y, s), J);
-      else
+      if (h != held_.end()) {
         add_held_segment(p, e.y, s, h->second, J);
+        continue;
+      }
+      // Plant::segment_force_jacobian's arithmetic, on the kinematics at hand.
+      const KelvinCoefficients kc = kelvin_coefficients(p.EA(), p.sigma(), l);
+      add_segment(p, s, segment_force_jacobian(k, kc, l, kelvin_force(k, kc)), J);
     }
     return 0;
   }
