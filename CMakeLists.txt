@@ -74,14 +74,15 @@ add_custom_target(tethersim_version_header
   COMMENT "tethersim version from git"
   VERBATIM)
 
-# The plant's parts are one file each (src/model/parts.hpp): the model's
-# sources are the directory's.
+# The plant's parts (src/model/parts.hpp) and the control laws
+# (include/tethersim/control/law.hpp) are one file each: the model's and the
+# control's sources are their directories'.
 file(GLOB TETHERSIM_MODEL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/model/*.cpp)
+file(GLOB TETHERSIM_CONTROL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/control/*.cpp)
 add_library(tethersim_core
   src/text.cpp
   src/version.cpp
-  src/control/controller.cpp
-  src/control/sensors.cpp
+  ${TETHERSIM_CONTROL_SOURCES}
   ${TETHERSIM_MODEL_SOURCES}
   src/numerics/ida_integrator.cpp
   src/numerics/simulation.cpp

@@ -91,9 +91,12 @@ struct MotorParams {
   double voltage_limit = std::numeric_limits<double>::infinity();  ///< |U| limit [V]
 };
 
-/// Double closed-loop tension controller (eq. 15-17, Fig. 2).
+/// The tension controller: its law (`type`, include/tethersim/control/law.hpp)
+/// and the parameters of each law; the paper's double closed loop
+/// (eq. 15-17, Fig. 2) is "double_loop".
 struct ControllerParams {
   bool enabled = false;               ///< false: U = 0 (motor terminals shorted)
+  std::string type = "double_loop";   ///< the law (control_law_names())
   double outer_gain = 0.0;            ///< K_Tp [N/(m/s)]
   double kp = 0.0;                    ///< proportional gain [V/N]
   double ki = 0.0;                    ///< integral gain [V/(N s)]

@@ -69,52 +69,33 @@ LinearModel linear_model(const Model& m) {
   return lm;
 }
 
-namespace {
 
-/// The tension loop closed around eq. 11: the state [x, z, e_f] (e_f with
-/// kd > 0 only), its matrix M, the input g of white noise n on the measured
-/// tension and the output row f giving F_T.
-struct ClosedLoop {
-  Eigen::MatrixXd M;
-  Eigen::VectorXd g;
-  Eigen::RowVectorXd f;
-};
-
-ClosedLoop close_tension_loop(const LinearModel& lm, const LoopGains& k) {
-  // x' = A x + b U_s, F_T = c1 x, delta v = c0 x; the error
-  // e = K_Tp delta v - (F_T + n) = -ce x - n with ce = c1 - K_Tp c0, and
-  // U_s = kp e + ki z + (kd/tau)(e - e_f), z' = e, e_f' = (e - e_f)/tau.
-  const int n = k.kd > 0.0 ? 6 : 5;
-  const Eigen::Vector4d b = lm.B.col(1);
-  const Eigen::RowVector4d ce = lm.C.row(1) - k.outer_gain * lm.C.row(0);
-  const double kde = k.kd > 0.0 ? k.kd / k.derivative_filter : 0.0;
-  ClosedLoop L{Eigen::MatrixXd::Zero(n, n), Eigen::VectorXd::Zero(n), Eigen::RowVectorXd::Zero(n)};
-  L.M.topLeftCorner<4, 4>() = lm.A - (k.kp + kde) * b * ce;
-  L.M.block<4, 1>(0, 4) = k.ki * b;
-  L.M.block<1, 4>(4, 0) = -ce;
-  L.g.head<4>() = -(k.kp + kde) * b;
-  L.g(4) = -1.0;
-  if (n == 6) {
-    L.M.block<4, 1>(0, 5) = -kde * b;
-    L.M.block<1, 4>(5, 0) = -ce / k.derivative_filter;
-    L.M(5, 5) = -1.0 / k.derivative_filter;
-    L.g(5) = -1.0 / k.derivative_filter;
-  }
-  L.f.head<4>() = lm.C.row(1);
-  return L;
+LinearPlant linear_plant(const LinearModel& lm) {
+  LinearPlant p;
+  p.A = lm.A;
+  p.b = lm.B.col(1);
+  p.delta_v = lm.C.row(0);
+  p.tension = lm.C.row(1);
+  p.payout_rate = Eigen::RowVector4d(0.0, lm.C(0, 1), 0.0, 0.0);  // C's delta v row is [1, -R, 0, 0]
+  return p;
 }
 
-}  // namespace
-
 std::vector<std::complex<double>> tension_loop_poles(const LinearModel& lm, const LoopGains& k) {
-  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(close_tension_loop(lm, k).M).eigenvalues();
+  return loop_poles(close_double_loop(linear_plant(lm), k));
+}
+
+double tension_noise_gain(const LinearModel& lm, const LoopGains& k, double sample_period) {
+  return loop_noise_gain(close_double_loop(linear_plant(lm), k), sample_period);
+}
+
+std::vector<std::complex<double>> loop_poles(const ClosedLoop& L) {
+  const Eigen::VectorXcd ev = Eigen::EigenSolver<Eigen::MatrixXd>(L.M).eigenvalues();
   std::vector<std::complex<double>> out(ev.data(), ev.data() + ev.size());
   std::sort(out.begin(), out.end(), [](auto x, auto y) { return std::abs(x) < std::abs(y); });
   return out;
 }
 
-double tension_noise_gain(const LinearModel& lm, const LoopGains& k, double sample_period) {
-  const ClosedLoop L = close_tension_loop(lm, k);
+double loop_noise_gain(const ClosedLoop& L, double sample_period) {
   const Eigen::Index n = L.M.rows();
   // Without asymptotic stability (a pole on or right of the imaginary axis,
   // as K_Tp = 0 leaves the free relative motion's) there is no stationary

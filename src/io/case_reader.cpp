@@ -13,6 +13,7 @@
 
 #include "io/strict_toml.hpp"
 
+#include "tethersim/control/law.hpp"
 #include "tethersim/io/case_schema.hpp"
 #include "tethersim/numerics/simulation.hpp"
 #include "tethersim/errors.hpp"
@@ -20,6 +21,32 @@
 
 namespace tethersim {
 namespace {
+
+/// `s` as a TOML basic string, quoted and escaped.
+std::string toml_string(const std::string& s) {
+  std::string out = "\"";
+  for (const char ch : s) {
+    const unsigned char u = static_cast<unsigned char>(ch);
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", u);
+      out += buf;
+    } else {
+      out += ch;
+    }
+  }
+  return out + "\"";
+}
+
+/// A name a choice takes bare on the command line: letters, digits, _ and -.
+bool is_bare_name(const std::string& s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](char ch) {
+    return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-';
+  });
+}
 
 using strict_toml::fail;
 using strict_toml::type_name;
@@ -72,6 +99,9 @@ KeyValue convert(const KeySpec& spec, const toml::node& n, const std::string& or
       if (size == 3) return Vec3(v.head<3>());
       return v;
     }
+    case KeyKind::Choice:
+      if (auto t = n.as_string()) return std::string(t->get());
+      fail(origin, spec.path, wrong);
   }
   fail(origin, spec.path, wrong);
 }
@@ -118,7 +148,9 @@ void apply_override(toml::table& root, const std::string& text, Origins& origins
   }
   toml::table parsed;
   try {
-    parsed = toml::parse("v = " + value, std::string_view{"--set"});
+    // A choice may be given bare (--set controller.type=double_loop).
+    const bool bare = spec->kind == KeyKind::Choice && is_bare_name(value);
+    parsed = toml::parse("v = " + (bare ? toml_string(value) : value), std::string_view{"--set"});
   } catch (const toml::parse_error& e) {
     fail(origin, key, "value is not a TOML value (" + printable(e.description()) + "); expected " +
                           spec->expectation());
@@ -136,7 +168,8 @@ void apply_override(toml::table& root, const std::string& text, Origins& origins
   origins.set(key, text);
 }
 
-/// The controller's keys against each other and the sampling they need.
+/// The controller's keys against each other and the sampling they need;
+/// the law checks its own.
 void check_controller(const Case& c, const Origins& o) {
   const Model& m = c.model;
   auto fail = [&](const std::string& key, const std::string& what) { tethersim::fail(o.of(key), key, what); };
@@ -150,29 +183,7 @@ void check_controller(const Case& c, const Origins& o) {
     fail("controller.sample_rate_hz", "expected at least one sample before simulation.t_end");
   if (sampled && c.solver.t_end * m.controller.sample_rate_hz > 1e9)
     fail("controller.sample_rate_hz", "more than 1e9 samples in the run");
-  if (m.controller.enabled && m.controller.kp == 0.0 && m.controller.ki == 0.0 && m.controller.kd == 0.0)
-    fail("controller.kp", "the controller is enabled but kp, ki and kd are all zero");
-  for (auto [key, v] : {std::pair{"controller.slack_threshold", m.controller.slack_threshold},
-                        {"controller.tension_floor", m.controller.tension_floor},
-                        {"controller.reference_filter", m.controller.reference_filter},
-                        {"controller.reference_rate_limit", m.controller.reference_rate_limit},
-                        {"controller.schedule_length", m.controller.schedule_length},
-                        {"controller.hold_tension", m.controller.hold_tension},
-                        {"controller.slack_hysteresis", m.controller.slack_hysteresis}})
-    if (v > 0.0 && !sampled)
-      fail(key, "this controller extension needs sampled control: set controller.sample_rate_hz > 0");
-  if (m.controller.slack_hysteresis > 0.0 && m.controller.slack_threshold <= 0.0)
-    fail("controller.slack_hysteresis", "a hysteresis of the slack guard needs controller.slack_threshold > 0 [N]");
-  if (m.controller.hold_gain != 1.0 && m.controller.hold_tension <= 0.0)
-    fail("controller.hold_gain", "a hold-phase gain needs controller.hold_tension > 0 [N] to begin the phase");
-  // The floor's bound: m1 m2/(m1 + m2) d(delta v)/dt = K_m F - F_T (eq. 17
-  // before the outer loop), so a held tension above K_m F closes the bodies.
-  const double KmF = m.K_m() * m.platform.thrust;
-  if (m.controller.tension_floor > KmF)
-    fail("controller.tension_floor",
-         "a pretension floor of " + number_text(m.controller.tension_floor) + " N exceeds K_m F = " + number_text(KmF) +
-             " N (m2/(m1+m2) times platform.thrust): a held tension above K_m F accelerates the bodies toward "
-             "each other (eq. 17)");
+  control_law(m.controller.type).check(m, sampled, fail);
   if (m.controller.enabled && m.drum.brake)
     fail("controller.enabled", "the controller cannot act with drum.brake = true");
 }
@@ -310,6 +321,7 @@ bool same_kind(const KeySpec& spec, const KeyValue& v) {
     case KeyKind::Bool: return std::holds_alternative<bool>(v);
     case KeyKind::Vector3: return std::holds_alternative<Vec3>(v);
     case KeyKind::Vector4: return std::holds_alternative<Vec4>(v);
+    case KeyKind::Choice: return std::holds_alternative<std::string>(v);
   }
   return false;
 }
@@ -326,6 +338,8 @@ std::string setting_text(const KeySetting& s) {
   if (const double* d = std::get_if<double>(&s.value)) v = exact_number_text(*d);
   else if (const long long* i = std::get_if<long long>(&s.value)) v = std::to_string(*i);
   else if (const bool* b = std::get_if<bool>(&s.value)) v = *b ? "true" : "false";
+  else if (const std::string* n = std::get_if<std::string>(&s.value))
+    v = toml_string(*n);
   else if (const Vec3* x = std::get_if<Vec3>(&s.value))
     v = "[" + exact_number_text((*x)[0]) + ", " + exact_number_text((*x)[1]) + ", " + exact_number_text((*x)[2]) + "]";
   else {

@@ -1,6 +1,8 @@
 #include "tethersim/io/case_schema.hpp"
+#include "tethersim/control/law.hpp"
 #include "tethersim/text.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <sstream>
@@ -16,6 +18,7 @@ std::string value_text(const KeyValue& v) {
   if (auto i = std::get_if<long long>(&v)) return std::to_string(*i);
   if (auto b = std::get_if<bool>(&v)) return *b ? "true" : "false";
   if (auto x = std::get_if<Vec3>(&v)) return "[" + fmt((*x)[0]) + ", " + fmt((*x)[1]) + ", " + fmt((*x)[2]) + "]";
+  if (auto n = std::get_if<std::string>(&v)) return "\"" + printable(*n) + "\"";
   const Vec4& q = std::get<Vec4>(v);
   return "[" + fmt(q[0]) + ", " + fmt(q[1]) + ", " + fmt(q[2]) + ", " + fmt(q[3]) + "]";
 }
@@ -116,6 +119,27 @@ KeySpec vector4(std::string path, std::string unit, double bound, std::optional<
   k.doc = std::move(doc);
   k.assign = [set](Case& c, const KeyValue& v) { set(c, std::get<Vec4>(v)); };
   return k;
+}
+
+/// One of a list of names (a string in the case file).
+KeySpec choice(std::string path, std::vector<std::string> names, std::string def, std::string doc,
+               std::function<void(Case&, const std::string&)> set) {
+  KeySpec k;
+  k.path = std::move(path);
+  k.kind = KeyKind::Choice;
+  k.unit = "-";
+  k.choices = std::move(names);
+  k.default_value = KeyValue{std::move(def)};
+  k.doc = std::move(doc);
+  k.assign = [set](Case& c, const KeyValue& v) { set(c, std::get<std::string>(v)); };
+  return k;
+}
+
+/// "\"a\", \"b\"" of a Choice key's names.
+std::string choice_list(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "\"" : ", \"") + n + "\"";
+  return out;
 }
 
 std::vector<KeySpec> build_schema() {
@@ -247,6 +271,9 @@ std::vector<KeySpec> build_schema() {
   s.push_back(boolean("controller.enabled", false,
                       "double closed-loop tension control (false: U = 0, terminals shorted)",
                       [](Case& c, bool v) { c.model.controller.enabled = v; }));
+  s.push_back(choice("controller.type", control_law_names(), control_law_names().front(),
+                     "the control law (see the README's controller reference)",
+                     [](Case& c, const std::string& v) { c.model.controller.type = v; }));
   s.push_back(nonnegative("controller.outer_gain", "N/(m/s)", 1e9, 0.0, "outer-loop gain K_Tp (eq. 16)",
                           [](Case& c, double v) { c.model.controller.outer_gain = v; }));
   s.push_back(nonnegative("controller.kp", "V/N", 1e6, 0.0, "inner PID proportional gain",
@@ -346,6 +373,8 @@ std::string KeySpec::expectation() const {
       return "an array of 3 finite numbers, each in [" + fmt(lo) + ", " + fmt(hi) + "] " + unit;
     case KeyKind::Vector4:
       return "an array of 4 finite numbers, each in [" + fmt(lo) + ", " + fmt(hi) + "] " + unit;
+    case KeyKind::Choice:
+      return "one of " + choice_list(choices);
   }
   return "";
 }
@@ -364,6 +393,7 @@ std::string KeySpec::range_error(const KeyValue& v) const {
     for (int j = 0; j < 3; ++j) bad = bad || out_of_range((*x)[j]);
   if (auto x = std::get_if<Vec4>(&v))
     for (int j = 0; j < 4; ++j) bad = bad || out_of_range((*x)[j]);
+  if (auto n = std::get_if<std::string>(&v)) bad = std::find(choices.begin(), choices.end(), *n) == choices.end();
   if (!bad) return "";
   return "expected " + expectation() + ", got " + value_text(v);
 }
@@ -402,6 +432,7 @@ std::string schema_markdown() {
         break;
       case KeyKind::Vector3: range = "3 numbers in [" + fmt(k.lo) + ", " + fmt(k.hi) + "]"; break;
       case KeyKind::Vector4: range = "4 numbers in [" + fmt(k.lo) + ", " + fmt(k.hi) + "]"; break;
+      case KeyKind::Choice: range = choice_list(k.choices); break;
     }
     std::string def = k.default_value ? value_text(*k.default_value)
                                       : (k.optional_unset ? "unset" : "**required**");

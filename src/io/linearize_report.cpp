@@ -44,23 +44,29 @@ bool all_finite(const nlohmann::json& j) {
 
 namespace {
 
-/// The inner loop with the gains the sampled controller uses at the case's
-/// deployed length (unless controller.schedule_length is set), times `factor`.
-nlohmann::json tension_loop_json(const Case& c, const LinearModel& lm, double factor) {
-  const ControllerParams& cp = c.model.controller;
-  const PidGains g = scheduled_gains(c.model, c.model.tether.deployed_length).scaled(factor);
-  LoopGains k{g.kp, g.ki, g.kd, cp.derivative_filter, 0.0};
-  nlohmann::json t = {{"kp_V_per_N", k.kp}, {"ki_V_per_N_s", k.ki}, {"kd_V_s_per_N", k.kd},
-                      {"poles", complex_list(tension_loop_poles(lm, k))}};
-  k.outer_gain = cp.outer_gain;
-  t["double_loop_poles"] = complex_list(tension_loop_poles(lm, k));
-  // White noise on the measured tension reaches the tether through the
-  // closed loops; only sampled control has a control period to give it.
-  // Null without sampling, and without a stationary variance.
-  const double gain = cp.sample_rate_hz > 0.0 ? tension_noise_gain(lm, k, 1.0 / cp.sample_rate_hz)
-                                              : std::numeric_limits<double>::quiet_NaN();
-  t["noise_gain"] = std::isfinite(gain) ? nlohmann::json(gain) : nlohmann::json(nullptr);
+/// One of the law's loops: its parameters, each pole set's poles and the
+/// noise gain of its sampled loop (null without sampling, and without a
+/// stationary variance).
+nlohmann::json loop_json(const LoopReport& r) {
+  nlohmann::json t = nlohmann::json::object();
+  for (const LoopReport::Parameter& q : r.parameters) t[q.key] = q.value;
+  for (const LoopReport::PoleSet& ps : r.pole_sets) t[ps.key] = complex_list(loop_poles(ps.loop));
+  if (r.noise_set >= 0) {
+    const double gain = loop_noise_gain(r.pole_sets[static_cast<size_t>(r.noise_set)].loop, r.sample_period);
+    t["noise_gain"] = std::isfinite(gain) ? nlohmann::json(gain) : nlohmann::json(nullptr);
+  } else {
+    t["noise_gain"] = nullptr;
+  }
   return t;
+}
+
+/// How the text report shows a loop: its heading and each pole set's caption.
+nlohmann::json loop_layout_json(const LoopReport& r) {
+  nlohmann::json parameters = nlohmann::json::array(), sets = nlohmann::json::array();
+  for (const LoopReport::Parameter& q : r.parameters)
+    if (!q.unit.empty()) parameters.push_back({{"key", q.key}, {"label", q.label}, {"unit", q.unit}});
+  for (const LoopReport::PoleSet& ps : r.pole_sets) sets.push_back({{"key", ps.key}, {"caption", ps.caption}});
+  return {{"key", r.key}, {"title", r.title}, {"parameters", parameters}, {"pole_sets", sets}};
 }
 
 nlohmann::json rank_json(const RankReport& r) {
@@ -150,14 +156,13 @@ nlohmann::json linearize_json(const Case& c) {
   j["poles"] = complex_list(poles);
   j["transmission_zeros"] = complex_list(transmission_zeros(lm));
   if (c.model.controller.enabled) {
-    // With controller.hold_tension set, the hold phase's loop too.
-    const ControllerParams& cp = c.model.controller;
-    j["tension_loop"] = tension_loop_json(c, lm, 1.0);
-    if (cp.hold_tension > 0.0) {
-      j["hold_phase"] = tension_loop_json(c, lm, cp.hold_gain);
-      j["hold_phase"]["hold_tension_N"] = cp.hold_tension;
-      j["hold_phase"]["hold_gain"] = cp.hold_gain;
+    // The law's loops, each under its key, and how the text shows them.
+    nlohmann::json layout = nlohmann::json::array();
+    for (const LoopReport& r : control_law(c.model.controller.type).linear_loops(c.model, linear_plant(lm))) {
+      j[r.key] = loop_json(r);
+      layout.push_back(loop_layout_json(r));
     }
+    j["controller"] = {{"type", c.model.controller.type}, {"loops", layout}};
   }
   const RankReport rc = numerical_rank(controllability_matrix(lm));
   const RankReport ro = numerical_rank(observability_matrix(lm));
@@ -186,13 +191,21 @@ void matrix_text(std::ostream& o, const char* name, const nlohmann::json& M) {
   }
 }
 
-void loop_text(std::ostream& o, const nlohmann::json& tl, const std::string& name) {
-  o << "\n" << name << " poles (PID kp " << tl["kp_V_per_N"].get<double>() << " V/N, ki "
-    << tl["ki_V_per_N_s"].get<double>() << " V/(N s), kd " << tl["kd_V_s_per_N"].get<double>()
-    << " V s/N; outer loop open) [1/s]:";
-  complex_list_text(o, tl["poles"]);
-  o << "\n  with the outer loop closed (eq. 16) [1/s]:";
-  complex_list_text(o, tl["double_loop_poles"]);
+/// A loop of the law, as the layout `lay` (loop_layout_json) says.
+void loop_text(std::ostream& o, const nlohmann::json& tl, const nlohmann::json& lay) {
+  o << "\n" << lay["title"].get<std::string>() << " poles (";
+  for (const auto& q : lay["parameters"])
+    o << q["label"].get<std::string>() << " " << tl[q["key"].get<std::string>()].get<double>() << " "
+      << q["unit"].get<std::string>() << (&q == &lay["parameters"].back() ? "" : ", ");
+  bool first = true;
+  for (const auto& ps : lay["pole_sets"]) {
+    if (first)
+      o << (lay["parameters"].empty() ? "" : "; ") << ps["caption"].get<std::string>() << ") [1/s]:";
+    else
+      o << "\n  " << ps["caption"].get<std::string>() << " [1/s]:";
+    complex_list_text(o, tl[ps["key"].get<std::string>()]);
+    first = false;
+  }
   if (tl["noise_gain"].is_number())
     o << "\n  tension noise per unit of white noise on the measured tension: " << tl["noise_gain"].get<double>();
 }
@@ -238,10 +251,8 @@ std::string linearize_text(const nlohmann::json& j) {
   complex_list_text(o, j["poles"]);
   o << "\ntransmission zeros:";
   complex_list_text(o, j["transmission_zeros"]);
-  if (j.contains("tension_loop")) loop_text(o, j["tension_loop"], "tension-loop");
-  if (j.contains("hold_phase"))
-    loop_text(o, j["hold_phase"], "hold phase (below " + number_text(j["hold_phase"]["hold_tension_N"].get<double>()) +
-                                      " N, gains x " + number_text(j["hold_phase"]["hold_gain"].get<double>()) + ")");
+  if (j.contains("controller"))
+    for (const auto& lay : j["controller"]["loops"]) loop_text(o, j[lay["key"].get<std::string>()], lay);
   structure_text(o, j);
   const auto& chk = j["jacobian_check"];
   o << "check: A vs central differences of the nonlinear residual: max relative difference ";

@@ -56,7 +56,7 @@ Plant::Plant(const Model& model, int active_segments, double segment_length)
                      RootKind::SegmentMerge, RootKind::ClosestApproach})
     add_scalar_root(k);
   continuous_control_ = model_.controller.enabled && model_.controller.sample_rate_hz == 0.0;
-  has_filter_ = continuous_control_ && model_.controller.kd > 0.0;
+  if (model_.controller.enabled) law_ = &tethersim::control_law(model_.controller.type);
   if (continuous_control_ && std::isfinite(model_.motor.voltage_limit)) {
     add_scalar_root(RootKind::VoltageHigh);
     add_scalar_root(RootKind::VoltageLow);
@@ -117,9 +117,7 @@ void Plant::initial_state(std::vector<double>& y, std::vector<double>& yp, Discr
   ds.drum_locked = model_.drum.brake;
   for (int s = 0; s < N; ++s) ds.segment[static_cast<size_t>(s)] = mode_from_state(y.data(), s);
   if (continuous_control_) {
-    // Integral starts at zero; the derivative filter starts at the error so
-    // there is no derivative kick at t = 0.
-    if (has_filter_) y[static_cast<size_t>(L.controller(1))] = control_error(y.data(), ds);
+    law_->initial_states(model_, control_signals(y.data(), ds), y.data() + L.controller(0));
     ds.voltage_mode = voltage_mode_from_state(y.data(), ds);
   }
 }
@@ -307,7 +305,7 @@ double Plant::motor_voltage(double /*t*/, const double* y, const DiscreteState& 
 double Plant::tension_reference(const double* y, const DiscreteState& ds) const {
   if (!model_.controller.enabled) return std::numeric_limits<double>::quiet_NaN();
   if (!continuous_control_) return ds.held_reference;
-  return tethersim::tension_reference(model_, delta_v(y));
+  return law_->reference(model_, control_signals(y, ds));
 }
 
 double Plant::measured_tension(const double* y, const DiscreteState& ds) const {
@@ -317,17 +315,17 @@ double Plant::measured_tension(const double* y, const DiscreteState& ds) const {
   return tethersim::measured_tension(model_.sensors, T, 0.0);
 }
 
-double Plant::control_error(const double* y, const DiscreteState& ds) const {
-  return tethersim::tension_reference(model_, delta_v(y)) - measured_tension(y, ds);
+ControlSignals Plant::control_signals(const double* y, const DiscreteState& ds) const {
+  ControlSignals s;
+  s.tension = measured_tension(y, ds);
+  s.delta_v = delta_v(y);
+  s.deployed_length = deployed_length(y);
+  s.payout_rate = -y[layout_.drum_rate()] * model_.drum.radius;  // l = L_total - phi R
+  return s;
 }
 
 double Plant::voltage_command(const double* y, const DiscreteState& ds) const {
-  const ControllerParams& c = model_.controller;
-  const StateLayout& L = layout_;
-  const double e = control_error(y, ds);
-  double u = c.kp * e + c.ki * y[L.controller(0)];
-  if (has_filter_) u += c.kd * (e - y[L.controller(1)]) / c.derivative_filter;
-  return u;
+  return law_->command(model_, control_signals(y, ds), y + layout_.controller(0));
 }
 
 int Plant::voltage_mode_from_state(const double* y, const DiscreteState& ds) const {

@@ -2,6 +2,7 @@
 
 #include <stdexcept>
 
+#include "tethersim/control/law.hpp"
 #include "tethersim/model.hpp"
 
 namespace tethersim {
@@ -14,11 +15,10 @@ StateLayout::StateLayout(int segments, int controller_states, std::array<bool, 2
 
 StateLayout::StateLayout(const Model& model)
     : StateLayout(model.tether.segments,
-                  // Continuous control carries the PID integral, and the
-                  // derivative filter when kd > 0; sampled control holds its
-                  // states outside the DAE.
+                  // Continuous control carries the law's states; sampled
+                  // control holds them outside the DAE.
                   model.controller.enabled && model.controller.sample_rate_hz == 0.0
-                      ? 1 + (model.controller.kd > 0.0 ? 1 : 0)
+                      ? control_law(model.controller.type).states(model.controller)
                       : 0,
                   {model.platform.rigid(), model.target.rigid()}) {}
 

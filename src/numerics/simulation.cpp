@@ -11,7 +11,7 @@
 #include <sstream>
 #include <type_traits>
 
-#include "tethersim/control/controller.hpp"
+#include "tethersim/control/law.hpp"
 #include "tethersim/errors.hpp"
 #include "tethersim/model/plant.hpp"
 #include "tethersim/model/topology.hpp"
@@ -101,22 +101,21 @@ struct Stage {
   std::unique_ptr<IdaIntegrator> ida;
 };
 
-/// Sampled-data control with zero-order hold: sensors and the discrete PID
-/// run at t_k = k / sample_rate; the held voltage enters the DAE as an input.
+/// Sampled-data control with zero-order hold: the sensors and the law's
+/// sampled form run at t_k = k / sample_rate; the held voltage enters the DAE
+/// as an input.
 class SampledController {
  public:
   explicit SampledController(const Model& m)
       : period_(1.0 / m.controller.sample_rate_hz),
-        pid_(m.controller, m.motor.voltage_limit, period_),
-        shaper_(m.controller, period_),
-        hold_(m.controller),
+        law_(control_law(m.controller.type).sampled(m, period_)),
         vision_(m.sensors, period_),
         L0_(m.tether.deployed_length) {}
 
   double period() const { return period_; }
   double next_time() const { return static_cast<double>(k_) * period_; }
 
-  /// Samples the sensors at y, updates the PID and the hold.
+  /// Samples the sensors at y, updates the law and the hold.
   void sample(const Plant& p, const double* y, DiscreteState& ds) {
     const Model& m = p.model();
     const uint64_t seed = static_cast<uint64_t>(m.sensors.seed);
@@ -124,23 +123,25 @@ class SampledController {
     const double nV = m.sensors.delta_v_noise_std > 0.0 ? standard_normal(seed, k_, NoiseChannel::DeltaV) : 0.0;
     ds.held_tension = measured_tension(m.sensors, p.tension(y, ds, 0), nT);
     ds.held_delta_v = vision_.sample(p.delta_v(y), nV);
-    ds.held_reference = shaper_.update(tension_reference(m, ds.held_delta_v), ds.held_tension);
-    // The scheduled gains use the encoder's deployed length (eq. 19).
-    const double l = L0_ + measured_length(m.sensors, p.deployed_length(y) - L0_);
-    const double h = hold_.update(ds.held_reference);
-    if (hold_.began()) pid_.rescale_integral_for_gain(h);
-    ds.held_voltage =
-        pid_.update(ds.held_reference - ds.held_tension, ds.held_tension, scheduled_gains(m, l).scaled(h));
+    ControlSignals s;
+    s.tension = ds.held_tension;
+    s.delta_v = ds.held_delta_v;
+    s.deployed_length = L0_ + measured_length(m.sensors, p.deployed_length(y) - L0_);
+    // The pay-out rate from the encoder's last two readings (0 at the first sample).
+    s.payout_rate = k_ > 0 ? (s.deployed_length - last_length_) / period_ : 0.0;
+    last_length_ = s.deployed_length;
+    const ControlOutput out = law_->update(s);
+    ds.held_reference = out.reference;
+    ds.held_voltage = out.voltage;
     ++k_;
   }
 
  private:
   double period_;
-  DiscretePid pid_;
-  ReferenceShaper shaper_;
-  HoldPhase hold_;
+  std::unique_ptr<SampledLaw> law_;
   VisionSensor vision_;
   double L0_;  ///< deployed length at t = 0 [m]
+  double last_length_ = 0.0;  ///< the encoder's deployed length at the last sample [m]
   uint64_t k_ = 0;
 };
 

@@ -18,6 +18,8 @@
 #include <complex>
 #include <vector>
 
+#include "tethersim/control/controller.hpp"
+#include "tethersim/control/law.hpp"
 #include "tethersim/model.hpp"
 
 namespace tethersim {
@@ -79,14 +81,22 @@ struct Decoupler {
 };
 Decoupler decoupler(const std::vector<std::vector<Rational>>& W);
 
-/// The gains of the double closed loop for the analyses below.
-struct LoopGains {
-  double kp = 0.0, ki = 0.0, kd = 0.0;  ///< inner PID [V/N], [V/(N s)], [V s/N]
-  double derivative_filter = 1e-3;      ///< tau_d [s]
-  double outer_gain = 0.0;              ///< K_Tp [N/(m/s)]; 0: the outer loop open (F_T,ref held)
-};
+/// The plant of eq. 11 as a law sees it: the input U_s's column of B and the
+/// rows of delta v, F_T and the pay-out rate dl/dt = -R phi_dot.
+LinearPlant linear_plant(const LinearModel& lm);
 
-/// Poles of the tension loop closed around eq. 11 [1/s]: the continuous PID
+/// Eigenvalues of a closed loop, by increasing modulus [1/s].
+std::vector<std::complex<double>> loop_poles(const ClosedLoop& L);
+
+/// Standard deviation of the tether's tension F_T per unit standard
+/// deviation of white noise on the measured tension, sampled and held at
+/// sample_period [s] (its spectral density sample_period below the Nyquist
+/// rate), through a closed loop: its stationary covariance, from its
+/// Lyapunov equation. NaN when the loop is not asymptotically stable (no
+/// stationary variance).
+double loop_noise_gain(const ClosedLoop& L, double sample_period);
+
+/// Poles of the double loop closed around eq. 11 [1/s]: the continuous PID
 /// U_s = kp e + ki z + kd (e - e_f)/tau_d on e = F_T,ref - F_T, with z' = e
 /// and the derivative's filter state e_f' = (e - e_f)/tau_d, and
 /// F_T,ref = K_Tp delta v (eq. 16, F held at 0). With the outer loop open
@@ -94,12 +104,7 @@ struct LoopGains {
 /// -lambda, moved by the inner loop's lag. Six poles with kd > 0, five without.
 std::vector<std::complex<double>> tension_loop_poles(const LinearModel& lm, const LoopGains& k);
 
-/// Standard deviation of the tether's tension F_T per unit standard
-/// deviation of white noise on the measured tension, sampled and held at
-/// sample_period [s] (its spectral density sample_period below the Nyquist
-/// rate), through the same closed loop: the stationary covariance of the
-/// continuous loop, from its Lyapunov equation. NaN when the closed loop is
-/// not asymptotically stable (no stationary variance).
+/// loop_noise_gain of the double loop.
 double tension_noise_gain(const LinearModel& lm, const LoopGains& k, double sample_period);
 
 /// A of the nonlinear N = 1 DAE at the operating point, by central

@@ -13,8 +13,10 @@
 /// @f[ \dot z = e + \frac{U - U_{cmd}}{k_i T_t}. @f]
 /// A positive e (tension too low) raises U, so the motor brakes the pay-out harder.
 ///
-/// The continuous law is part of the DAE (plant.cpp); this header carries the
-/// pieces shared with the sampled-data law.
+/// The law (`controller.type = "double_loop"`, src/control/double_loop.cpp)
+/// is built from the pieces below: the sampled PID, the reference's shaping,
+/// the hold phase, the gain schedule and the loop closed around eq. 11.
+#include "tethersim/control/law.hpp"
 #include "tethersim/model.hpp"
 
 namespace tethersim {
@@ -113,5 +115,19 @@ class HoldPhase {
 /// let the slowest pair fall to half its design value (-10.9 +- 4.2j against
 /// -23 1/s at 5 km).
 PidGains scheduled_gains(const Model& m, double deployed_length);
+
+/// The gains of the double closed loop for its linear form.
+struct LoopGains {
+  double kp = 0.0, ki = 0.0, kd = 0.0;  ///< inner PID [V/N], [V/(N s)], [V s/N]
+  double derivative_filter = 1e-3;      ///< tau_d [s]
+  double outer_gain = 0.0;              ///< K_Tp [N/(m/s)]; 0: the outer loop open (F_T,ref held)
+};
+
+/// The tension loop closed around eq. 11: the continuous PID
+/// U_s = kp e + ki z + kd (e - e_f)/tau_d on e = F_T,ref - F_T, with z' = e
+/// and the derivative's filter state e_f' = (e - e_f)/tau_d, and
+/// F_T,ref = K_Tp delta v (eq. 16, F held at 0). Its state is [x, z, e_f]
+/// (e_f with kd > 0 only).
+ClosedLoop close_double_loop(const LinearPlant& p, const LoopGains& k);
 
 }  // namespace tethersim

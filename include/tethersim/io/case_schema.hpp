@@ -13,10 +13,10 @@
 
 namespace tethersim {
 
-enum class KeyKind { Real, Integer, Bool, Vector3, Vector4 };
+enum class KeyKind { Real, Integer, Bool, Vector3, Vector4, Choice };
 
 using Vec4 = Eigen::Vector4d;
-using KeyValue = std::variant<double, long long, bool, Vec3, Vec4>;
+using KeyValue = std::variant<double, long long, bool, Vec3, Vec4, std::string>;
 
 /// One case key, e.g. "tether.segments".
 struct KeySpec {
@@ -26,6 +26,7 @@ struct KeySpec {
   double lo = 0.0;            ///< lower bound (Real, Integer; each component of a vector)
   double hi = 0.0;            ///< upper bound
   long long ilo = 0, ihi = 0; ///< exact bounds of an Integer key (a double cannot hold every int64)
+  std::vector<std::string> choices;  ///< the names a Choice key takes
   bool lo_open = false;       ///< lo excluded
   bool hi_open = false;       ///< hi excluded
   std::optional<KeyValue> default_value;  ///< std::nullopt: required

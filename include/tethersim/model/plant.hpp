@@ -31,6 +31,7 @@
 #include <utility>
 #include <vector>
 
+#include "tethersim/control/law.hpp"
 #include "tethersim/model/assembly.hpp"
 #include "tethersim/model/kelvin.hpp"
 #include "tethersim/model/rotation.hpp"
@@ -173,14 +174,15 @@ class Plant {
   double tension_reference(const double* y, const DiscreteState& ds) const;
   /// Tension the controller sees: the sensor of eq. 18 on F_T (continuous: bias only) [N].
   double measured_tension(const double* y, const DiscreteState& ds) const;
-  /// Continuous control: tension error e = F_Tref - F_T,meas [N].
-  double control_error(const double* y, const DiscreteState& ds) const;
-  /// Continuous control: the PID output before saturation [V].
+  /// What the law reads (continuous control): the measured tension, delta v,
+  /// the deployed length and its rate, exact.
+  ControlSignals control_signals(const double* y, const DiscreteState& ds) const;
+  /// Continuous control: the law's command before the motor's limit [V].
   double voltage_command(const double* y, const DiscreteState& ds) const;
   bool continuous_control() const { return continuous_control_; }
   bool sampled_control() const { return model_.controller.enabled && !continuous_control_; }
-  /// Continuous control with kd > 0: the derivative filter's state.
-  bool has_derivative_filter() const { return has_filter_; }
+  /// The controller's law (controller.type); nullptr when the controller is off.
+  const ControlLaw* control_law() const { return law_; }
   /// Voltage-saturation mode from the state (continuous control).
   int voltage_mode_from_state(const double* y, const DiscreteState& ds) const;
   /// Mass of node n: the end bodies carry the half segments next to them and
@@ -304,7 +306,7 @@ class Plant {
   void add_scalar_root(RootKind k);
   double orbit_n_ = 0.0;                 ///< mean motion of the Hill frame; 0 in free space [rad/s]
   bool continuous_control_ = false;
-  bool has_filter_ = false;
+  const ControlLaw* law_ = nullptr;       ///< controller.type's law; nullptr with the controller off
 };
 
 }  // namespace tethersim
