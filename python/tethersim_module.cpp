@@ -57,12 +57,13 @@ std::string toml_text(const std::string& key, const py::handle& v) {
     if (t.find_first_of(".eEn") == std::string::npos) t += ".0";  // a float stays a float
     return t;
   }
-  if (py::isinstance<py::sequence>(v) && !py::isinstance<py::str>(v) && !py::isinstance<py::bytes>(v)) {
+  if (py::isinstance<py::str>(v)) return toml_string(v.cast<std::string>());  // a choice (controller.type)
+  if (py::isinstance<py::sequence>(v) && !py::isinstance<py::bytes>(v)) {
     std::string t = "[";
     for (const py::handle& x : v.cast<py::sequence>()) t += (t.size() > 1 ? ", " : "") + toml_text(key, x);
     return t + "]";
   }
-  throw py::value_error("case key '" + key + "': expected a number, a boolean or a list of 3 numbers, got " +
+  throw py::value_error("case key '" + key + "': expected a number, a boolean, a name or a list of numbers, got " +
                         py::str(py::type::of(v)).cast<std::string>());
 }
 
@@ -101,6 +102,7 @@ class PyCase {
     if (auto b = n.value<bool>(); n.is_boolean()) return py::bool_(*b);
     if (n.is_integer()) return py::int_(*n.value<int64_t>());
     if (n.is_floating_point()) return py::float_(*n.value<double>());
+    if (n.is_string()) return py::str(*n.value<std::string>());
     if (const toml::array* a = n.as_array()) {
       py::list l;
       for (const toml::node& x : *a) l.append(x.value<double>().value_or(0.0));

@@ -127,6 +127,8 @@ struct ControllerParams {
   /// loop's gains are scaled by hold_gain [N]; 0: off.
   double hold_tension = 0.0;
   double hold_gain = 1.0;             ///< gain factor of the hold phase, in (0, 1]
+  /// "payout_brake": U = brake_gain dl/dt [V/(m/s)].
+  double brake_gain = 0.0;
 
   /// Tracking time actually used [s].
   double tracking_time() const {

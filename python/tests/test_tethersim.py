@@ -68,6 +68,22 @@ def test_case_keys_read_and_set_with_validation():
         tethersim.read_case(os.path.join(SRC, "cases", "missing.toml"))
 
 
+def test_controller_type_is_a_choice_of_laws():
+    c = tethersim.read_case(CLOSED)
+    assert c["controller.type"] == "double_loop"
+    with pytest.raises(ValueError, match='expected one of "double_loop", "payout_brake"'):
+        c["controller.type"] = "pid"
+    with pytest.raises(ValueError, match="needs a brake_gain > 0"):
+        c["controller.type"] = "payout_brake"
+    with pytest.raises(ValueError, match='controller.brake_gain.*not of this case.s "double_loop"'):
+        c["controller.brake_gain"] = 15.0
+    assert c["controller.type"] == "double_loop"
+    # Changing the law by an override drops the file's keys of the old one.
+    b = tethersim.read_case(CLOSED, {"controller.type": "payout_brake", "controller.brake_gain": 15.0})
+    assert b["controller.type"] == "payout_brake"
+    assert "outer_gain" not in b.toml and "brake_gain" in b.toml
+
+
 def test_keyboard_interrupt_stops_a_run_and_the_interpreter_goes_on():
     c = tethersim.read_case(CLOSED, {"controller.sample_rate_hz": 200.0, "simulation.t_end": 400.0})
     timer = threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT))

@@ -6,13 +6,14 @@
 
 namespace tethersim {
 
-const ControlLaw& double_loop_law();  // double_loop.cpp
+const ControlLaw& double_loop_law();   // double_loop.cpp
+const ControlLaw& payout_brake_law();  // payout_brake.cpp
 
 namespace {
 
 /// Every law, the default (`controller.type`'s) first.
 const std::vector<const ControlLaw*>& laws() {
-  static const std::vector<const ControlLaw*> all{&double_loop_law()};
+  static const std::vector<const ControlLaw*> all{&double_loop_law(), &payout_brake_law()};
   return all;
 }
 

@@ -22,25 +22,6 @@
 namespace tethersim {
 namespace {
 
-/// `s` as a TOML basic string, quoted and escaped.
-std::string toml_string(const std::string& s) {
-  std::string out = "\"";
-  for (const char ch : s) {
-    const unsigned char u = static_cast<unsigned char>(ch);
-    if (ch == '"' || ch == '\\') {
-      out += '\\';
-      out += ch;
-    } else if (u < 0x20 || u == 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", u);
-      out += buf;
-    } else {
-      out += ch;
-    }
-  }
-  return out + "\"";
-}
-
 /// A name a choice takes bare on the command line: letters, digits, _ and -.
 bool is_bare_name(const std::string& s) {
   return !s.empty() && std::all_of(s.begin(), s.end(), [](char ch) {
@@ -258,11 +239,26 @@ namespace {
 /// The case of a parsed TOML table (taken by value: the overrides go into it).
 Case case_of(toml::table root, const std::string& origin, const std::vector<std::string>& overrides);
 
+/// An override that changes controller.type (a --set, a campaign's variant)
+/// leaves the file's keys of the other laws unused: they leave the case (and
+/// its /case text), where a key of another law given with the law is refused.
+void drop_other_laws_keys(toml::table& root, const Origins& origins) {
+  if (origins.of("controller.type") == origins.file()) return;
+  toml::table* t = root.get_as<toml::table>("controller");
+  const toml::node* type = t ? t->get("type") : nullptr;
+  if (!type || !type->is_string()) return;  // read_keys names the wrong kind
+  const std::string law = *type->value<std::string>();
+  for (const KeySpec& k : case_schema())
+    if (!k.law.empty() && k.law != law && origins.of(k.path) == origins.file())
+      t->erase(k.path.substr(k.path.find('.') + 1));
+}
+
 /// Applies `overrides` to `root`, recording their origins, then refuses an
 /// unknown section or key: a typo must never fall back to a default.
 void apply_overrides(toml::table& root, const std::string& shown, const std::vector<std::string>& overrides,
                      Origins& origins) {
   for (const std::string& o : overrides) apply_override(root, o, origins);
+  drop_other_laws_keys(root, origins);
   const std::vector<std::string> sections = case_sections();
   for (auto&& [sec_key, sec_node] : root) {
     const std::string sec(sec_key.str());
@@ -288,6 +284,15 @@ Case named_case(const std::string& origin) {
   return c;
 }
 
+/// Refuses a key of another control law than the case's (controller.type
+/// comes before every law's key in the schema, so it is assigned).
+void check_law_key(const KeySpec& spec, const Case& c, const std::string& origin) {
+  if (!spec.law.empty() && spec.law != c.model.controller.type)
+    fail(origin, spec.path,
+         "a key of controller.type = \"" + spec.law + "\", not of this case's \"" +
+             c.model.controller.type + "\"");
+}
+
 /// Reads every schema key of `root` into `c` (its default when absent),
 /// converted and range-checked, in schema order; `values`, when given,
 /// receives each key's value (nullopt: absent with no default).
@@ -303,6 +308,7 @@ void read_keys(const toml::table& root, const std::string& shown, const Origins&
       v = convert(spec, *n, origins.of(spec.path));
       const std::string err = spec.range_error(*v);
       if (!err.empty()) fail(origins.of(spec.path), spec.path, err);
+      check_law_key(spec, c, origins.of(spec.path));
     } else if (spec.required()) {
       fail(shown, spec.path, "missing; expected " + spec.expectation());
     } else {
@@ -332,6 +338,24 @@ std::vector<std::string> joined(std::vector<std::string> a, const std::vector<st
 }
 
 }  // namespace
+
+std::string toml_string(const std::string& s) {
+  std::string out = "\"";
+  for (const char ch : s) {
+    const unsigned char u = static_cast<unsigned char>(ch);
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", u);
+      out += buf;
+    } else {
+      out += ch;
+    }
+  }
+  return out + "\"";
+}
 
 std::string setting_text(const KeySetting& s) {
   std::string v;
@@ -419,6 +443,7 @@ Case ParsedCase::with_settings(const std::vector<KeySetting>& settings) const {
     if (given[k]) {
       const std::string err = spec.range_error(given[k]->value);
       if (!err.empty()) fail(origins.of(spec.path), spec.path, err);
+      check_law_key(spec, c, origins.of(spec.path));
       spec.assign(c, given[k]->value);
     } else if (m.values[k]) {
       spec.assign(c, *m.values[k]);

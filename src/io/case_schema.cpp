@@ -142,6 +142,21 @@ std::string choice_list(const std::vector<std::string>& names) {
   return out;
 }
 
+/// controller.type's doc: every law with its summary.
+std::string law_list() {
+  std::string out = "the control law; a key of another law is refused:";
+  for (const std::string& n : control_law_names())
+    out += std::string(out.back() == ':' ? " " : "; ") + "\"" + n + "\", " + control_law(n).summary();
+  return out;
+}
+
+/// Marks the keys [controller].`leaves` as the law `law`'s.
+void of_law(std::vector<KeySpec>& s, const std::string& law, const std::vector<std::string>& leaves) {
+  for (const std::string& leaf : leaves)
+    for (KeySpec& k : s)
+      if (k.path == "controller." + leaf) k.law = law;
+}
+
 std::vector<KeySpec> build_schema() {
   std::vector<KeySpec> s;
   // [simulation]
@@ -269,10 +284,9 @@ std::vector<KeySpec> build_schema() {
                                      [](Case& c, double v) { c.model.motor.voltage_limit = v; })));
   // [controller]
   s.push_back(boolean("controller.enabled", false,
-                      "double closed-loop tension control (false: U = 0, terminals shorted)",
+                      "tension control by controller.type's law (false: U = 0, terminals shorted)",
                       [](Case& c, bool v) { c.model.controller.enabled = v; }));
-  s.push_back(choice("controller.type", control_law_names(), control_law_names().front(),
-                     "the control law (see the README's controller reference)",
+  s.push_back(choice("controller.type", control_law_names(), control_law_names().front(), law_list(),
                      [](Case& c, const std::string& v) { c.model.controller.type = v; }));
   s.push_back(nonnegative("controller.outer_gain", "N/(m/s)", 1e9, 0.0, "outer-loop gain K_Tp (eq. 16)",
                           [](Case& c, double v) { c.model.controller.outer_gain = v; }));
@@ -320,6 +334,15 @@ std::vector<KeySpec> build_schema() {
   s.push_back(real("controller.hold_gain", "-", 0.0, 1.0, true, false, 1.0,
                    "sampled control: factor on the PID gains in the hold phase (see hold_tension)",
                    [](Case& c, double v) { c.model.controller.hold_gain = v; }));
+  s.push_back(nonnegative("controller.brake_gain", "V/(m/s)", 1e6, 0.0,
+                          "the voltage per pay-out speed, U = brake_gain dl/dt",
+                          [](Case& c, double v) { c.model.controller.brake_gain = v; }));
+  // Each law's keys.
+  of_law(s, "double_loop",
+         {"outer_gain", "kp", "ki", "kd", "derivative_filter", "anti_windup", "antiwindup_time", "slack_threshold",
+          "slack_hysteresis", "tension_floor", "reference_filter", "reference_rate_limit", "schedule_length",
+          "hold_tension", "hold_gain"});
+  of_law(s, "payout_brake", {"brake_gain"});
   // [sensors]
   s.push_back(real("sensors.tension_wrap_angle", "rad", 0.0, 2.0 * 3.14159265358979323846, true, true,
                    3.14159265358979323846, "wrap angle alpha over the tension roller, F_N = 2T sin(alpha/2) (eq. 18)",
@@ -436,8 +459,8 @@ std::string schema_markdown() {
     }
     std::string def = k.default_value ? value_text(*k.default_value)
                                       : (k.optional_unset ? "unset" : "**required**");
-    o << "| `" << k.path << "` | " << k.unit << " | " << range << " | " << def << " | " << k.doc
-      << " |\n";
+    o << "| `" << k.path << "` | " << k.unit << " | " << range << " | " << def << " | "
+      << (k.law.empty() ? "" : "(" + k.law + ") ") << k.doc << " |\n";
   }
   return o.str();
 }

@@ -37,6 +37,7 @@ struct Scenario {
   bool controller = false;  ///< continuous PID with derivative filter and a voltage limit
   double orbit_n = 0.0;     ///< Hill frame of this mean motion [rad/s]; 0: free space
   bool rigid = false;       ///< the target a rigid body holding the tether off its centre of mass
+  bool brake = false;       ///< with `controller`: the payout_brake law instead of the double loop
 };
 
 class JacobianTest : public ::testing::TestWithParam<Scenario> {};
@@ -55,7 +56,10 @@ TEST_P(JacobianTest, MatchesCentralDifferencesAndPatternCoversThem) {
                                   "platform.fixed=" + std::string(sc.fixed_platform ? "true" : "false"),
                                   "platform.thrust=" + std::to_string(sc.thrust),
                                   "drum.coulomb_smoothing=0.5"};
-  if (sc.controller)
+  if (sc.controller && sc.brake)
+    set.insert(set.end(), {"controller.enabled=true", "controller.type=payout_brake", "controller.brake_gain=10",
+                           "motor.voltage_limit=12"});
+  else if (sc.controller)
     set.insert(set.end(), {"controller.enabled=true", "controller.outer_gain=20", "controller.kp=0.5",
                            "controller.ki=100", "controller.kd=0.002", "controller.derivative_filter=0.01",
                            "motor.voltage_limit=12", "sensors.tension_bias=0.3"});
@@ -152,12 +156,15 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, JacobianTest,
                                            Scenario{4, false, false, 5.0, 16, true, 0.0, true},
                                            // ... in orbit: the frame's turn and the gravity gradient.
                                            Scenario{1, false, false, 10.0, 17, true, 1e-2, true},
-                                           Scenario{3, false, false, 0.0, 18, false, 1e-2, true}),
+                                           Scenario{3, false, false, 0.0, 18, false, 1e-2, true},
+                                           // The second control law: no states, the pay-out rate's column.
+                                           Scenario{1, false, false, 0.0, 19, true, 0.0, false, true},
+                                           Scenario{4, false, false, 5.0, 20, true, 0.0, true, true}),
                          [](const ::testing::TestParamInfo<Scenario>& i) {
                            const Scenario& s = i.param;
                            return "N" + std::to_string(s.segments) + (s.drum_locked ? "_locked" : "") +
                                   (s.fixed_platform ? "_fixed" : "") + (s.thrust != 0.0 ? "_thrust" : "") +
-                                  (s.controller ? "_pid" : "") + (s.orbit_n > 0.0 ? "_orbit" : "") +
+                                  (s.controller ? (s.brake ? "_brake" : "_pid") : "") + (s.orbit_n > 0.0 ? "_orbit" : "") +
                                   (s.rigid ? "_rigid" : "");
                          });
 

@@ -24,6 +24,9 @@ struct KeySetting {
 /// vectors as "[x, y, z]".
 std::string setting_text(const KeySetting& s);
 
+/// `s` as a TOML basic string, quoted and escaped (a choice's value).
+std::string toml_string(const std::string& s);
+
 /// Reads and validates a case file. `overrides` are "KEY=VALUE" strings whose
 /// VALUE is a TOML value ("64", "[-2.0, 0, 0]", "true").
 Case read_case(const std::string& path, const std::vector<std::string>& overrides = {});

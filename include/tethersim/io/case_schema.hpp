@@ -27,6 +27,9 @@ struct KeySpec {
   double hi = 0.0;            ///< upper bound
   long long ilo = 0, ihi = 0; ///< exact bounds of an Integer key (a double cannot hold every int64)
   std::vector<std::string> choices;  ///< the names a Choice key takes
+  /// The control law whose key this is (its `controller.type`); empty: every
+  /// case's. A case refuses a key of another law than its own.
+  std::string law;
   bool lo_open = false;       ///< lo excluded
   bool hi_open = false;       ///< hi excluded
   std::optional<KeyValue> default_value;  ///< std::nullopt: required
