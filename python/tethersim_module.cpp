@@ -97,7 +97,19 @@ class PyCase {
     if (!n) {
       const KeySpec* k = find_key(key);
       if (!k->default_value) return py::none();
-      return std::visit([](const auto& x) -> py::object { return py::cast(x); }, *k->default_value);
+      return std::visit(
+          [k](const auto& x) -> py::object {
+            using T = std::decay_t<decltype(x)>;
+            if constexpr (std::is_arithmetic_v<T> || std::is_same_v<T, std::string>) {
+              return py::cast(x);
+            } else {  // an Eigen vector: a list, as a value from the file (a diagonal tensor: 3 numbers)
+              const Eigen::Index n = k->kind == KeyKind::Inertia && x.tail(3).isZero(0.0) ? 3 : x.size();
+              py::list l;
+              for (Eigen::Index i = 0; i < n; ++i) l.append(x[i]);
+              return std::move(l);
+            }
+          },
+          *k->default_value);
     }
     if (auto b = n.value<bool>(); n.is_boolean()) return py::bool_(*b);
     if (n.is_integer()) return py::int_(*n.value<int64_t>());

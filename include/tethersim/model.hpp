@@ -22,9 +22,13 @@ struct BodyParams {
   double mass = 0.0;                  ///< dry mass [kg]
   Vec3 position = Vec3::Zero();       ///< initial position [m]
   Vec3 velocity = Vec3::Zero();       ///< initial velocity [m/s]
-  /// Principal moments of inertia [Ixx, Iyy, Izz] about the centre of mass,
+  /// The inertia tensor's diagonal [Ixx, Iyy, Izz] about the centre of mass,
   /// in the body frame [kg m^2]; zero: a point mass (no attitude).
   Vec3 inertia = Vec3::Zero();
+  /// The tensor's off-diagonal entries [Ixy, Ixz, Iyz], so that
+  /// I = [[Ixx, Ixy, Ixz], [Ixy, Iyy, Iyz], [Ixz, Iyz, Izz]] [kg m^2]; zero:
+  /// the body axes are principal. (A tensor entry: Ixy = -sum m x y.)
+  Vec3 inertia_products = Vec3::Zero();
   /// Initial attitude, the unit quaternion [w, x, y, z] from the body frame to the inertial one [-].
   Eigen::Vector4d attitude = Eigen::Vector4d(1.0, 0.0, 0.0, 0.0);
   /// Initial angular velocity, body frame, relative to the frame of the

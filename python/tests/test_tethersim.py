@@ -53,6 +53,8 @@ def test_case_keys_read_and_set_with_validation():
     c = tethersim.read_case(CLOSED)
     assert c["controller.outer_gain"] == 20.0
     assert c["platform.position"] == [150.0, 0.0, 0.0]
+    assert c["target.inertia"] == [0.0, 0.0, 0.0]  # a default vector
+    assert c["target.attitude"] == [1.0, 0.0, 0.0, 0.0]
     c["controller.outer_gain"] = 10.0
     assert c["controller.outer_gain"] == 10.0
     assert tethersim.unit("controller.outer_gain") == "N/(m/s)"

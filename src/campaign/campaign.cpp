@@ -74,6 +74,8 @@ const KeySpec& check_key(const std::string& origin, const std::string& where, co
   const KeySpec* spec = find_key(ck);
   if (!spec) fail(origin, where, "'" + printable(ck) + "' is not a case key (see tethersim keys)");
   if (spec->kind == KeyKind::Bool) fail(origin, where, "'" + ck + "' is a boolean: it cannot be dispersed");
+  if (spec->kind == KeyKind::Inertia)
+    fail(origin, where, "'" + ck + "' is an inertia tensor: it cannot be dispersed (set it per variant)");
   if (spec->kind == KeyKind::Choice)
     fail(origin, where, "'" + ck + "' is a choice of names: it cannot be dispersed (set it per variant)");
   if (spec->kind == KeyKind::Vector4)

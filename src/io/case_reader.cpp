@@ -15,6 +15,7 @@
 
 #include "tethersim/control/law.hpp"
 #include "tethersim/io/case_schema.hpp"
+#include "tethersim/model/rotation.hpp"
 #include "tethersim/numerics/simulation.hpp"
 #include "tethersim/errors.hpp"
 #include "tethersim/text.hpp"
@@ -83,6 +84,14 @@ KeyValue convert(const KeySpec& spec, const toml::node& n, const std::string& or
     case KeyKind::Choice:
       if (auto t = n.as_string()) return std::string(t->get());
       fail(origin, spec.path, wrong);
+    case KeyKind::Inertia: {
+      auto a = n.as_array();
+      if (!a || (a->size() != 3 && a->size() != 6))
+        fail(origin, spec.path, wrong + (a ? " of " + std::to_string(a->size()) : std::string()));
+      Vec6 v = Vec6::Zero();
+      for (size_t j = 0; j < a->size(); ++j) v[static_cast<int>(j)] = number(*a->get(j));
+      return v;
+    }
   }
   fail(origin, spec.path, wrong);
 }
@@ -173,9 +182,9 @@ void check_controller(const Case& c, const Origins& o) {
 void check_rigid_body(const Origins& o, const std::string& name, const BodyParams& b) {
   auto fail = [&](const std::string& key, const std::string& what) { tethersim::fail(o.of(key), key, what); };
   const std::string k = name + ".";
-  const Vec3& I = b.inertia;
+  const Vec3& D = b.inertia;
   if (!b.rigid()) {
-    if (I.maxCoeff() > 0.0 || I.minCoeff() < 0.0)
+    if (D.maxCoeff() > 0.0 || D.minCoeff() < 0.0 || !b.inertia_products.isZero(0.0))
       fail(k + "inertia", "a rigid body needs three positive principal moments (all zero: a point mass)");
     for (const auto& [key, set] : {std::pair{"angular_velocity", !b.angular_velocity.isZero(0.0)},
                                    {"attachment", !b.attachment.isZero(0.0)},
@@ -184,7 +193,12 @@ void check_rigid_body(const Origins& o, const std::string& name, const BodyParam
       if (set) fail(k + key, "a point-mass " + name + " has no attitude: set " + k + "inertia [kg m^2] to make it a rigid body");
     return;
   }
-  if (I.minCoeff() <= 0.0) fail(k + "inertia", "a rigid body needs three positive principal moments");
+  // The tensor's principal moments (its diagonal when it has no products).
+  const Vec3 I = principal_frame(D, b.inertia_products).moments;
+  if (I.minCoeff() <= 0.0)
+    fail(k + "inertia", "a rigid body needs three positive principal moments" +
+                            std::string(b.inertia_products.isZero(0.0) ? "" : " (the tensor's eigenvalues are " +
+                                        number_text(I[0]) + ", " + number_text(I[1]) + ", " + number_text(I[2]) + ")"));
   for (int i = 0; i < 3; ++i)
     if (I[i] > I[(i + 1) % 3] + I[(i + 2) % 3])
       fail(k + "inertia", "principal moments must satisfy the triangle inequality (I_i <= I_j + I_k) of a real body");
@@ -328,6 +342,7 @@ bool same_kind(const KeySpec& spec, const KeyValue& v) {
     case KeyKind::Vector3: return std::holds_alternative<Vec3>(v);
     case KeyKind::Vector4: return std::holds_alternative<Vec4>(v);
     case KeyKind::Choice: return std::holds_alternative<std::string>(v);
+    case KeyKind::Inertia: return std::holds_alternative<Vec6>(v);
   }
   return false;
 }
@@ -364,6 +379,11 @@ std::string setting_text(const KeySetting& s) {
   else if (const bool* b = std::get_if<bool>(&s.value)) v = *b ? "true" : "false";
   else if (const std::string* n = std::get_if<std::string>(&s.value))
     v = toml_string(*n);
+  else if (const Vec6* t = std::get_if<Vec6>(&s.value)) {
+    v = "[";
+    for (int j = 0; j < 6; ++j) v += (j ? ", " : "") + exact_number_text((*t)[j]);
+    v += "]";
+  }
   else if (const Vec3* x = std::get_if<Vec3>(&s.value))
     v = "[" + exact_number_text((*x)[0]) + ", " + exact_number_text((*x)[1]) + ", " + exact_number_text((*x)[2]) + "]";
   else {

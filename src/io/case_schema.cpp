@@ -19,6 +19,12 @@ std::string value_text(const KeyValue& v) {
   if (auto b = std::get_if<bool>(&v)) return *b ? "true" : "false";
   if (auto x = std::get_if<Vec3>(&v)) return "[" + fmt((*x)[0]) + ", " + fmt((*x)[1]) + ", " + fmt((*x)[2]) + "]";
   if (auto n = std::get_if<std::string>(&v)) return "\"" + printable(*n) + "\"";
+  if (auto t = std::get_if<Vec6>(&v)) {
+    const int n = t->tail<3>().isZero(0.0) ? 3 : 6;  // a diagonal tensor as its 3 numbers
+    std::string out = "[";
+    for (int j = 0; j < n; ++j) out += (j ? ", " : "") + fmt((*t)[j]);
+    return out + "]";
+  }
   const Vec4& q = std::get<Vec4>(v);
   return "[" + fmt(q[0]) + ", " + fmt(q[1]) + ", " + fmt(q[2]) + ", " + fmt(q[3]) + "]";
 }
@@ -121,6 +127,20 @@ KeySpec vector4(std::string path, std::string unit, double bound, std::optional<
   return k;
 }
 
+/// An inertia tensor: [Ixx, Iyy, Izz] or [Ixx, Iyy, Izz, Ixy, Ixz, Iyz].
+KeySpec inertia(std::string path, double bound, std::string doc, std::function<void(Case&, const Vec6&)> set) {
+  KeySpec k;
+  k.path = std::move(path);
+  k.kind = KeyKind::Inertia;
+  k.unit = "kg m^2";
+  k.lo = -bound;
+  k.hi = bound;
+  k.default_value = KeyValue{Vec6(Vec6::Zero())};
+  k.doc = std::move(doc);
+  k.assign = [set](Case& c, const KeyValue& v) { set(c, std::get<Vec6>(v)); };
+  return k;
+}
+
 /// One of a list of names (a string in the case file).
 KeySpec choice(std::string path, std::vector<std::string> names, std::string def, std::string doc,
                std::function<void(Case&, const std::string&)> set) {
@@ -207,9 +227,14 @@ std::vector<KeySpec> build_schema() {
                       [](Case& c, const Vec3& v) { c.model.target.position = v; }));
   s.push_back(vector3("target.velocity", "m/s", 1e5, "initial velocity v2",
                       [](Case& c, const Vec3& v) { c.model.target.velocity = v; }));
-  s.push_back(vector3("target.inertia", "kg m^2", 1e12, Vec3::Zero(),
-                      "principal moments of inertia [Ixx, Iyy, Izz] about the centre of mass; all zero: a point mass",
-                      [](Case& c, const Vec3& v) { c.model.target.inertia = v; }));
+  s.push_back(inertia("target.inertia", 1e12,
+                      "inertia tensor about the centre of mass, body frame: [Ixx, Iyy, Izz], or [Ixx, Iyy, Izz, "
+                      "Ixy, Ixz, Iyz] with the tensor's off-diagonal entries (Ixy = -sum m x y); absent or zero: a "
+                      "point mass",
+                      [](Case& c, const Vec6& v) {
+                        c.model.target.inertia = v.head<3>();
+                        c.model.target.inertia_products = v.tail<3>();
+                      }));
   s.push_back(vector4("target.attitude", "-", 1.0, Vec4(1.0, 0.0, 0.0, 0.0),
                       "initial attitude, unit quaternion [w, x, y, z] from the body frame to the inertial one",
                       [](Case& c, const Vec4& v) { c.model.target.attitude = v; }));
@@ -398,6 +423,8 @@ std::string KeySpec::expectation() const {
       return "an array of 4 finite numbers, each in [" + fmt(lo) + ", " + fmt(hi) + "] " + unit;
     case KeyKind::Choice:
       return "one of " + choice_list(choices);
+    case KeyKind::Inertia:
+      return "an array of 3 or 6 finite numbers, each in [" + fmt(lo) + ", " + fmt(hi) + "] " + unit;
   }
   return "";
 }
@@ -417,6 +444,8 @@ std::string KeySpec::range_error(const KeyValue& v) const {
   if (auto x = std::get_if<Vec4>(&v))
     for (int j = 0; j < 4; ++j) bad = bad || out_of_range((*x)[j]);
   if (auto n = std::get_if<std::string>(&v)) bad = std::find(choices.begin(), choices.end(), *n) == choices.end();
+  if (auto x = std::get_if<Vec6>(&v))
+    for (int j = 0; j < 6; ++j) bad = bad || out_of_range((*x)[j]);
   if (!bad) return "";
   return "expected " + expectation() + ", got " + value_text(v);
 }
@@ -456,6 +485,7 @@ std::string schema_markdown() {
       case KeyKind::Vector3: range = "3 numbers in [" + fmt(k.lo) + ", " + fmt(k.hi) + "]"; break;
       case KeyKind::Vector4: range = "4 numbers in [" + fmt(k.lo) + ", " + fmt(k.hi) + "]"; break;
       case KeyKind::Choice: range = choice_list(k.choices); break;
+      case KeyKind::Inertia: range = "3 or 6 numbers in [" + fmt(k.lo) + ", " + fmt(k.hi) + "]"; break;
     }
     std::string def = k.default_value ? value_text(*k.default_value)
                                       : (k.optional_unset ? "unset" : "**required**");

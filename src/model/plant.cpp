@@ -35,6 +35,21 @@ Plant::Plant(const Model& model, int active_segments, double segment_length)
     : model_(model),
       layout_(active_segments > 0 ? active_segments : model.tether.segments,
               StateLayout(model).controller_states(), {model.platform.rigid(), model.target.rigid()}) {
+  for (int b = 0; b < 2; ++b) {
+    const BodyParams& given = b == 0 ? static_cast<const BodyParams&>(model_.platform) : model_.target;
+    bodies_[static_cast<size_t>(b)] = given;
+    if (!given.rigid()) continue;
+    // Integrated in its principal frame: x_case = P x_principal, so R_principal = R_case P.
+    const PrincipalFrame f = principal_frame(given.inertia, given.inertia_products);
+    frames_[static_cast<size_t>(b)] = f;
+    if (f.identity) continue;
+    BodyParams& pb = bodies_[static_cast<size_t>(b)];
+    pb.inertia = f.moments;
+    pb.inertia_products.setZero();
+    pb.attitude = quat_product(given.attitude, f.q_axes);
+    pb.angular_velocity = f.axes.transpose() * given.angular_velocity;
+    pb.attachment = f.axes.transpose() * given.attachment;
+  }
   const TetherParams& tp = model_.tether;
   const int N = layout_.segments();
   EA_ = tp.EA();
@@ -252,6 +267,17 @@ double Plant::attachment_limit_function(const double* y, int b) const {
   // A tether of zero length (or a = 0) has no direction: no crossing there.
   const double c = attachment_cosine(y, b);
   return (std::isnan(c) ? 1.0 : c) - std::cos(body(b).attachment_angle_limit);
+}
+
+Quat Plant::case_attitude(const double* y, int b) const {
+  const Quat q = body_attitude(y, b);
+  const PrincipalFrame& f = principal(b);
+  return f.identity ? q : quat_product(q, Quat(f.q_axes[0], -f.q_axes[1], -f.q_axes[2], -f.q_axes[3]));
+}
+
+Vec3 Plant::case_rate(const double* y, int b) const {
+  const PrincipalFrame& f = principal(b);
+  return f.identity ? relative_rate(y, b) : Vec3(f.axes * relative_rate(y, b));
 }
 
 Vec3 Plant::total_angular_momentum(const double* y) const {

@@ -1,5 +1,7 @@
 #include "tethersim/model/rotation.hpp"
 
+#include <Eigen/Eigenvalues>
+
 namespace tethersim {
 namespace {
 
@@ -50,6 +52,36 @@ Eigen::Matrix3d rotation_matrix(const Quat& q) {
   Eigen::Matrix3d R;
   for (int j = 0; j < 3; ++j) R.col(j) = rotate(q, Eigen::Vector3d::Unit(j));
   return R;
+}
+
+Quat quat_product(const Quat& a, const Quat& b) {
+  const Eigen::Vector3d va = a.tail<3>(), vb = b.tail<3>();
+  Quat out;
+  out[0] = a[0] * b[0] - va.dot(vb);
+  out.tail<3>() = a[0] * vb + b[0] * va + va.cross(vb);
+  return out;
+}
+
+Quat quat_of_matrix(const Eigen::Matrix3d& R) {
+  const Eigen::Quaterniond q(R);  // Shepperd's method
+  Quat out(q.w(), q.x(), q.y(), q.z());
+  return out[0] < 0.0 ? Quat(-out) : out;
+}
+
+PrincipalFrame principal_frame(const Eigen::Vector3d& diagonal, const Eigen::Vector3d& products) {
+  PrincipalFrame f;
+  f.moments = diagonal;
+  if (products.isZero(0.0)) return f;  // exactly the user's axes
+  Eigen::Matrix3d I;
+  I << diagonal[0], products[0], products[1], products[0], diagonal[1], products[2], products[1], products[2],
+      diagonal[2];
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(I);
+  f.moments = es.eigenvalues();
+  f.axes = es.eigenvectors();
+  if (f.axes.determinant() < 0.0) f.axes.col(2) = -f.axes.col(2);  // a proper rotation
+  f.q_axes = quat_of_matrix(f.axes);
+  f.identity = false;
+  return f;
 }
 
 }  // namespace tethersim

@@ -33,10 +33,11 @@ void record_sample(const Plant& p, double t, const double* y, const DiscreteStat
   const Vec3 P = p.total_momentum(y);
   s.momentum.insert(s.momentum.end(), P.data(), P.data() + 3);
   if (L.rigid(1)) {
-    const Quat q = p.body_attitude(y, 1);
+    // In the case's body frame (the plant integrates the principal one).
+    const Quat q = p.case_attitude(y, 1);
     const Quat qn = q / q.norm();
     s.target_attitude.insert(s.target_attitude.end(), qn.data(), qn.data() + 4);
-    const Vec3 w = p.relative_rate(y, 1);
+    const Vec3 w = p.case_rate(y, 1);
     s.target_angular_velocity.insert(s.target_angular_velocity.end(), w.data(), w.data() + 3);
     s.target_attachment_angle.push_back(p.attachment_angle(y, 1));
     const Vec3 P = p.anchor_pos(y, L.target_node()), V = p.anchor_vel(y, L.target_node());

@@ -3,12 +3,15 @@
 // mass, and the whole system's angular momentum through a capture.
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
 
 #include "support/test_cases.hpp"
+#include "tethersim/errors.hpp"
 #include "tethersim/campaign/campaign.hpp"
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/numerics/simulation.hpp"
@@ -171,6 +174,82 @@ TEST(Attitude, FreeSpaceCaptureKeepsTheTotalAngularMomentum) {
     drift = std::max(drift, (Eigen::Map<const Eigen::Vector3d>(&s.angular_momentum[3 * i]) - H0).norm() / spin);
   std::printf("capture: angular momentum drift %.3g of the spin's %.4g kg m^2/s\n", drift, spin);
   EXPECT_LT(drift, kAngularMomentumRelTol);
+}
+
+TEST(Attitude, FullInertiaTensorIsItsPrincipalBodyTurned) {
+  // One body, given twice: in its principal frame, and in a body frame
+  // turned by P from it (x_case = P x_principal), where its tensor
+  // P diag(I) P^T has off-diagonal entries and the attitude, rate and
+  // attachment are the turned ones. Through the tumbling capture the
+  // frame-free quantities (the attachment's path, the tension, the total
+  // angular momentum) must agree, and the rate must be the turned one.
+  const double w = 5.0 * kPi / 180.0;
+  const Eigen::Vector3d I(40.0, 55.0, 70.0), w_pr = Eigen::Vector3d(0.6, 0.48, 0.64) * w, a_pr(1.0, 0.3, 0.0);
+  const Eigen::Quaterniond q_pr(Eigen::AngleAxisd(0.4, Eigen::Vector3d(0.0, 1.0, 1.0).normalized()));
+  const Eigen::Matrix3d P = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, 2.0, 3.0).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d T = P * I.asDiagonal() * P.transpose();
+  const Eigen::Quaterniond q_case = q_pr * Eigen::Quaterniond(P).conjugate();  // R_case = R_pr P^T
+  const Eigen::Vector3d w_case = P * w_pr, a_case = P * a_pr;
+  const std::vector<std::string> common = {"drum.brake=false", "controller.enabled=true", "controller.outer_gain=20",
+                                           "controller.kp=0.5", "controller.ki=100"};
+  auto with = [&](std::vector<std::string> body) {
+    body.insert(body.end(), common.begin(), common.end());
+    return simulate(rigid_case(body, 10.0));
+  };
+  const RunResult pr = with({"target.inertia=" + vec({I[0], I[1], I[2]}),
+                             "target.attitude=" + vec({q_pr.w(), q_pr.x(), q_pr.y(), q_pr.z()}),
+                             "target.angular_velocity=" + vec({w_pr[0], w_pr[1], w_pr[2]}),
+                             "target.attachment=" + vec({a_pr[0], a_pr[1], a_pr[2]})});
+  const RunResult tu = with({"target.inertia=" + vec({T(0, 0), T(1, 1), T(2, 2), T(0, 1), T(0, 2), T(1, 2)}),
+                             "target.attitude=" + vec({q_case.w(), q_case.x(), q_case.y(), q_case.z()}),
+                             "target.angular_velocity=" + vec({w_case[0], w_case[1], w_case[2]}),
+                             "target.attachment=" + vec({a_case[0], a_case[1], a_case[2]})});
+  ASSERT_EQ(pr.series.samples(), tu.series.samples());
+  // Both integrate the same principal body; they differ only by the rounding
+  // of P (1e-16) amplified through IDA's error control at rtol = 1e-12.
+  constexpr double kTurnedFrameTol = 1e-8;
+  double d_path = 0.0, d_tension = 0.0, d_H = 0.0, d_rate = 0.0;
+  for (size_t i = 0; i < pr.series.samples(); ++i) {
+    const Eigen::Map<const Eigen::Vector3d> xa(&pr.series.target_attachment_position[3 * i]),
+        xb(&tu.series.target_attachment_position[3 * i]), Ha(&pr.series.angular_momentum[3 * i]),
+        Hb(&tu.series.angular_momentum[3 * i]), wa(&pr.series.target_angular_velocity[3 * i]),
+        wb(&tu.series.target_angular_velocity[3 * i]);
+    d_path = std::max(d_path, (xa - xb).norm());
+    d_tension = std::max(d_tension, std::abs(pr.series.tension_target[i] - tu.series.tension_target[i]));
+    d_H = std::max(d_H, (Ha - Hb).norm() / Ha.norm());
+    d_rate = std::max(d_rate, (P * wa - wb).norm() / w);
+  }
+  std::printf("turned frame: attachment path %.3g m, tension %.3g N, H %.3g, rate %.3g (relative)\n", d_path, d_tension,
+              d_H, d_rate);
+  ASSERT_GT(pr.metrics.peak_tension_N, 10.0);
+  EXPECT_LT(d_path, kTurnedFrameTol * 150.0);
+  EXPECT_LT(d_tension, kTurnedFrameTol * pr.metrics.peak_tension_N);
+  EXPECT_LT(d_H, kTurnedFrameTol);
+  EXPECT_LT(d_rate, kTurnedFrameTol);
+  // The case's attitude is the turned one: R_case = R_pr P^T.
+  const size_t last = pr.series.samples() - 1;
+  const Eigen::Quaterniond qa(pr.series.target_attitude[4 * last], pr.series.target_attitude[4 * last + 1],
+                              pr.series.target_attitude[4 * last + 2], pr.series.target_attitude[4 * last + 3]);
+  const Eigen::Quaterniond qb(tu.series.target_attitude[4 * last], tu.series.target_attitude[4 * last + 1],
+                              tu.series.target_attitude[4 * last + 2], tu.series.target_attitude[4 * last + 3]);
+  EXPECT_LT((qa.toRotationMatrix() * P.transpose() - qb.toRotationMatrix()).norm(), kTurnedFrameTol);
+}
+
+TEST(Attitude, InertiaTensorIsCheckedOnItsEigenvalues) {
+  auto refusal = [](const std::string& inertia) {
+    try {
+      rigid_case({"target.inertia=" + inertia, "target.attachment=[1, 0, 0]"}, 1.0);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  // Positive diagonal, but not positive definite: eigenvalues 40 - 50 < 0.
+  EXPECT_NE(refusal("[40, 40, 70, 50, 0, 0]").find("the tensor's eigenvalues are -10"), std::string::npos);
+  // Positive definite, eigenvalues 10, 10, 100: no real body (10 + 10 < 100).
+  EXPECT_NE(refusal("[10, 55, 55, 0, 0, 45]").find("triangle inequality"), std::string::npos);
+  EXPECT_NE(refusal("[10, 55]").find("3 or 6 finite numbers"), std::string::npos);
+  EXPECT_EQ(refusal("[40, 55, 70, 1, 2, 3]"), "");
 }
 
 TEST(Attitude, AttachmentAngleLimitEndsTheRunAndLosesTheCapture) {

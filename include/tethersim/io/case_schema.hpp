@@ -13,10 +13,13 @@
 
 namespace tethersim {
 
-enum class KeyKind { Real, Integer, Bool, Vector3, Vector4, Choice };
+/// Inertia: 3 numbers (a diagonal tensor) or 6 (the diagonal, then the
+/// off-diagonal entries), held as 6.
+enum class KeyKind { Real, Integer, Bool, Vector3, Vector4, Choice, Inertia };
 
 using Vec4 = Eigen::Vector4d;
-using KeyValue = std::variant<double, long long, bool, Vec3, Vec4, std::string>;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+using KeyValue = std::variant<double, long long, bool, Vec3, Vec4, std::string, Vec6>;
 
 /// One case key, e.g. "tether.segments".
 struct KeySpec {

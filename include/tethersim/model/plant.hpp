@@ -219,7 +219,16 @@ class Plant {
   bool node_free(int n) const { return !(n == 0 && model_.platform.fixed); }
 
   // ---- rigid bodies (StateLayout::rigid: body 0 the platform, 1 the target) ----
-  const BodyParams& body(int b) const { return b == 0 ? model_.platform : model_.target; }
+  /// Body b as the plant integrates it: in its principal frame (the case's
+  /// body frame when that is principal), so its inertia is diagonal.
+  const BodyParams& body(int b) const { return bodies_[static_cast<size_t>(b)]; }
+  /// Body b's principal frame in the case's body frame.
+  const PrincipalFrame& principal(int b) const { return frames_[static_cast<size_t>(b)]; }
+  /// Body b's attitude [w, x, y, z] of the case's body frame, of the state's norm [-].
+  Quat case_attitude(const double* y, int b) const;
+  /// Body b's angular velocity relative to the frame of the simulation, in
+  /// the case's body frame [rad/s].
+  Vec3 case_rate(const double* y, int b) const;
   Quat body_attitude(const double* y, int b) const { return Eigen::Map<const Quat>(y + layout_.attitude(b)); }
   /// The state's rate: inertial, in the body frame [rad/s].
   Vec3 body_rate(const double* y, int b) const { return Eigen::Map<const Vec3>(y + layout_.body_rate(b)); }
@@ -305,6 +314,8 @@ class Plant {
   std::array<int, kRootKindCount> scalar_root_;
   void add_scalar_root(RootKind k);
   double orbit_n_ = 0.0;                 ///< mean motion of the Hill frame; 0 in free space [rad/s]
+  std::array<BodyParams, 2> bodies_;      ///< the bodies in their principal frames (body())
+  std::array<PrincipalFrame, 2> frames_;
   bool continuous_control_ = false;
   const ControlLaw* law_ = nullptr;       ///< controller.type's law; nullptr with the controller off
 };

@@ -28,5 +28,24 @@ Mat34 rotate_back_jacobian(const Quat& q, const Eigen::Vector3d& x);
 Eigen::Matrix3d rotation_matrix(const Quat& q);
 /// [a]x: the cross-product matrix, [a]x b = a x b.
 Eigen::Matrix3d cross_matrix(const Eigen::Vector3d& a);
+/// The product a (x) b: R(a (x) b) = R(a) R(b).
+Quat quat_product(const Quat& a, const Quat& b);
+/// The unit quaternion of a proper rotation matrix (w >= 0).
+Quat quat_of_matrix(const Eigen::Matrix3d& R);
+
+/// A body's principal frame. The case gives the inertia tensor in a body
+/// frame of the user's; the plant integrates the body in the frame of its
+/// principal axes, where the tensor is diagonal. axes (P) has the principal
+/// axes as columns, in the user's body frame (x_user = P x_principal, a
+/// proper rotation), and q_axes is its quaternion.
+struct PrincipalFrame {
+  Eigen::Vector3d moments = Eigen::Vector3d::Zero();  ///< principal moments [kg m^2]
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();
+  Quat q_axes = Quat(1.0, 0.0, 0.0, 0.0);
+  bool identity = true;  ///< the user's axes are principal (no products of inertia): nothing is turned
+};
+/// The principal frame of the tensor with diagonal `diagonal` and
+/// off-diagonal entries `products` = [Ixy, Ixz, Iyz].
+PrincipalFrame principal_frame(const Eigen::Vector3d& diagonal, const Eigen::Vector3d& products);
 
 }  // namespace tethersim
