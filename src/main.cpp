@@ -183,6 +183,36 @@ double samples_per_s(const tethersim::SweepSummary& s) {
   return s.wall_time_s > 0.0 ? s.run_now / s.wall_time_s : 0.0;
 }
 
+/// A percentile with its distribution-free 95 % interval, or null and why.
+nlohmann::json percentile_json(double value, const tethersim::QuantileInterval& q, const char* name) {
+  nlohmann::json p = {{"value", std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr)}};
+  if (q.available) {
+    p["ci95"] = {q.lo, q.hi};
+    p["coverage"] = q.coverage;
+  } else {
+    p["ci95"] = nullptr;
+    p["reason"] = std::string("a 95 % interval of ") + name + " needs at least " + std::to_string(q.min_count) +
+                  " finite values";
+  }
+  return p;
+}
+
+/// Every metric of an arm: count, mean, and p01/p50/p99 with their intervals.
+nlohmann::json metrics_json(const std::vector<tethersim::Summary>& arm) {
+  const auto& f = tethersim::metric_fields();
+  nlohmann::json out = nlohmann::json::object();
+  for (size_t k = 0; k < f.size() && k < arm.size(); ++k) {
+    const tethersim::Summary& s = arm[k];
+    out[f[k].name] = {{"units", f[k].unit},
+                      {"count", s.count},
+                      {"mean", std::isfinite(s.mean) ? nlohmann::json(s.mean) : nlohmann::json(nullptr)},
+                      {"p01", percentile_json(s.p01, s.p01_ci95, "p01")},
+                      {"p50", percentile_json(s.p50, s.p50_ci95, "p50")},
+                      {"p99", percentile_json(s.p99, s.p99_ci95, "p99")}};
+  }
+  return out;
+}
+
 /// `sweep --json`: the outcome counts with their intervals, per arm, and the variants' comparisons.
 nlohmann::json sweep_json(const SweepArgs& a, const tethersim::Campaign& c, const tethersim::SweepSummary& s,
                           const tethersim::SweepOptions& opt, const tethersim::MpiSession* mpi) {
@@ -196,6 +226,7 @@ nlohmann::json sweep_json(const SweepArgs& a, const tethersim::Campaign& c, cons
   j["samples_per_s"] = samples_per_s(s);
   j["threads"] = opt.threads;
   j["ranks"] = mpi ? mpi->size() : 1;
+  j["quantile_ci95"] = kQuantileIntervalMethod;
   for (size_t m = 0; m < c.arms.size(); ++m) {
     nlohmann::json mj;
     for (int o = 0; o < kOutcomes; ++o) {
@@ -207,6 +238,7 @@ nlohmann::json sweep_json(const SweepArgs& a, const tethersim::Campaign& c, cons
     mj["loss"] = {{"probability", loss.p}, {"ci95", {loss.lo, loss.hi}}, {"runs", runs_ended(s.counts[m])},
                   {"definition", "capture lost among the runs that reached their end (failed runs and invalid "
                                  "draws left out)"}};
+    if (m < s.metrics.size()) mj["metrics"] = metrics_json(s.metrics[m]);
     j["models"][c.arms[m].name] = mj;
   }
   for (const VariantComparison& v : s.comparisons) {

@@ -36,6 +36,55 @@ double percentile_sorted(const std::vector<double>& s, double q) {
   return s[lo] + (h - static_cast<double>(lo)) * (s[hi] - s[lo]);
 }
 
+namespace {
+
+/// P(B <= k) for B ~ Binomial(n, q), k = -1 .. n: the pmf in logs by its
+/// recurrence, ln p(k+1) = ln p(k) + ln((n - k)/(k + 1)) + ln(q/(1 - q)).
+std::vector<double> binomial_cdf(size_t n, double q) {
+  std::vector<double> cdf(n + 2, 0.0);  // cdf[k + 1] = P(B <= k)
+  const double odds = std::log(q) - std::log1p(-q), N = static_cast<double>(n);
+  double lp = N * std::log1p(-q), acc = 0.0;
+  for (size_t k = 0; k <= n; ++k) {
+    acc += std::exp(lp);
+    cdf[k + 1] = std::min(acc, 1.0);
+    const double K = static_cast<double>(k);
+    lp += std::log((N - K) / (K + 1.0)) + odds;
+  }
+  return cdf;
+}
+
+/// The smallest n at which both tails of quantile q can be cut at `tail`:
+/// P(B = 0) = (1 - q)^n <= tail and P(B = n) = q^n <= tail.
+size_t min_count_for(double q, double tail) {
+  const double n = std::max(std::log(tail) / std::log1p(-q), std::log(tail) / std::log(q));
+  return static_cast<size_t>(std::ceil(n - 1e-9));
+}
+
+}  // namespace
+
+QuantileInterval quantile_interval(const std::vector<double>& sorted, double q, double level) {
+  QuantileInterval r;
+  const double tail = 0.5 * (1.0 - level);
+  r.min_count = min_count_for(q, tail);
+  r.lo = r.hi = kNaN;
+  const size_t n = sorted.size();
+  if (n == 0 || n < r.min_count) return r;
+  const std::vector<double> cdf = binomial_cdf(n, q);  // cdf[k + 1] = P(B <= k)
+  // l: the largest with P(B <= l - 1) <= tail; u: the smallest with P(B >= u) <= tail.
+  size_t l = 0;
+  while (l + 1 <= n && cdf[l + 1] <= tail) ++l;
+  size_t u = n + 1;
+  while (u - 1 >= 1 && 1.0 - cdf[u - 1] <= tail) --u;
+  if (l < 1 || u > n) return r;
+  r.available = true;
+  r.l = l;
+  r.u = u;
+  r.lo = sorted[l - 1];
+  r.hi = sorted[u - 1];
+  r.coverage = cdf[u] - cdf[l];  // P(l <= B <= u - 1)
+  return r;
+}
+
 Summary summarize(const std::vector<double>& x) {
   std::vector<double> v;
   v.reserve(x.size());
@@ -45,6 +94,9 @@ Summary summarize(const std::vector<double>& x) {
   s.count = v.size();
   if (v.empty()) {
     s.mean = s.std = s.min = s.max = s.p01 = s.p50 = s.p99 = kNaN;
+    s.p01_ci95 = quantile_interval(v, 0.01);
+    s.p50_ci95 = quantile_interval(v, 0.50);
+    s.p99_ci95 = quantile_interval(v, 0.99);
     return s;
   }
   double sum = 0.0;
@@ -59,6 +111,9 @@ Summary summarize(const std::vector<double>& x) {
   s.p01 = percentile_sorted(v, 0.01);
   s.p50 = percentile_sorted(v, 0.50);
   s.p99 = percentile_sorted(v, 0.99);
+  s.p01_ci95 = quantile_interval(v, 0.01);
+  s.p50_ci95 = quantile_interval(v, 0.50);
+  s.p99_ci95 = quantile_interval(v, 0.99);
   return s;
 }
 

@@ -262,12 +262,13 @@ class StatisticsWriter {
     }
   }
 
-  /// Summaries of every metric of arm m, its outcome probabilities and its loss.
-  void write_arm(hid_t st, size_t m, const std::vector<long long>& counts) const {
+  /// Summaries of every metric of arm m (returned), its outcome probabilities and its loss.
+  std::vector<Summary> write_arm(hid_t st, size_t m, const std::vector<long long>& counts) const {
     const auto& fields = metric_fields();
     const Campaign& c = c_;
     const size_t n = n_;
     Handle mg = group(st, c.arms[m].name.c_str());
+    std::vector<Summary> out;
     for (size_t k = 0; k < fields.size(); ++k) {
       const Summary s = summarize(metric(m, k));
       Handle g = group(mg.get(), fields[k].name);
@@ -275,7 +276,13 @@ class StatisticsWriter {
       for (auto [name, v] : {std::pair{"mean", s.mean}, {"std", s.std}, {"min", s.min}, {"max", s.max},
                              {"p01", s.p01}, {"p50", s.p50}, {"p99", s.p99}})
         number_attribute(g.get(), name, v);
+      // Distribution-free 95 % intervals (NaN where the count is too small for one).
+      for (auto [name, q] : {std::pair{"p01", &s.p01_ci95}, {"p50", &s.p50_ci95}, {"p99", &s.p99_ci95}}) {
+        number_attribute(g.get(), (std::string(name) + "_ci95_lo").c_str(), q->lo);
+        number_attribute(g.get(), (std::string(name) + "_ci95_hi").c_str(), q->hi);
+      }
       string_attribute(g.get(), "units", fields[k].unit);
+      out.push_back(s);
     }
     std::vector<double> table;
     for (int o = 0; o < kOutcomes; ++o) {
@@ -292,6 +299,8 @@ class StatisticsWriter {
     Handle ls(H5Dopen2(mg.get(), "loss", H5P_DEFAULT), H5Dclose, "opening loss");
     string_attribute(ls.get(), "definition", kLossDefinition);
     number_attribute(ls.get(), "runs", runs_ended(counts));
+    string_attribute(mg.get(), "quantile_ci95", kQuantileIntervalMethod);
+    return out;
   }
 
   /// Each variant against the first: the loss difference and the metrics' means over the pairs.
@@ -400,11 +409,14 @@ class StatisticsWriter {
   std::vector<std::vector<bool>> ended_;
 };
 
-void write_statistics(hid_t file, const Campaign& c, const Progress& p, const std::vector<VariantComparison>& comps,
-                      const std::atomic<bool>* cancel) {
+/// Writes /statistics; returns every arm's metric summaries ([arm][field]).
+std::vector<std::vector<Summary>> write_statistics(hid_t file, const Campaign& c, const Progress& p,
+                                                   const std::vector<VariantComparison>& comps,
+                                                   const std::atomic<bool>* cancel) {
   const StatisticsWriter w(file, c, p.size(), cancel);
   Handle st = group(file, "statistics");
-  for (size_t m = 0; m < c.arms.size(); ++m) w.write_arm(st.get(), m, p.counts[m]);
+  std::vector<std::vector<Summary>> arms;
+  for (size_t m = 0; m < c.arms.size(); ++m) arms.push_back(w.write_arm(st.get(), m, p.counts[m]));
   if (c.variants.size() >= 2) w.write_variants(st.get(), comps);
   // Paired differences lumped - single_spring on the same draws.
   const auto ss = std::find(c.models.begin(), c.models.end(), TetherModel::SingleSpring);
@@ -413,6 +425,7 @@ void write_statistics(hid_t file, const Campaign& c, const Progress& p, const st
     w.write_paired(st.get(), static_cast<size_t>(ss - c.models.begin()), static_cast<size_t>(lu - c.models.begin()));
   const std::vector<std::string> names = c.input_names();
   if (!names.empty()) w.write_sensitivity(st.get(), names);
+  return arms;
 }
 
 /// Column buffers of one slab of samples, as the campaign file stores them.
@@ -533,6 +546,12 @@ class SampleDatasets {
 /// and renamed over it when complete. Kept runs go in as they finish
 /// (add_run), the samples and the statistics at the end (finish). Memory:
 /// one slab of rows, then a few columns of the range (statistics).
+/// What finishing a campaign file computed, for the sweep's summary.
+struct FinishedStatistics {
+  std::vector<VariantComparison> comparisons;
+  std::vector<std::vector<Summary>> metrics;  ///< [arm][field]
+};
+
 class CampaignWriter {
  public:
   CampaignWriter(const std::string& output) : file_(output), runs_(group(file_.get(), "runs")) {}
@@ -551,9 +570,9 @@ class CampaignWriter {
   void note_missing(const std::string& why) { missing_.push_back(why); }
 
   /// Writes /samples, /statistics and the root attributes from the journal
-  /// and renames the file into place; returns the comparisons.
-  std::vector<VariantComparison> finish(const Campaign& c, const Progress& p, const Journal& j,
-                                        const std::atomic<bool>* cancel);
+  /// and renames the file into place; returns the comparisons and the arms'
+  /// metric summaries.
+  FinishedStatistics finish(const Campaign& c, const Progress& p, const Journal& j, const std::atomic<bool>* cancel);
 
  private:
   DiskFile file_;
@@ -563,8 +582,8 @@ class CampaignWriter {
 };
 
 
-std::vector<VariantComparison> CampaignWriter::finish(const Campaign& c, const Progress& p, const Journal& j,
-                                                      const std::atomic<bool>* cancel) {
+FinishedStatistics CampaignWriter::finish(const Campaign& c, const Progress& p, const Journal& j,
+                                          const std::atomic<bool>* cancel) {
   const hid_t f = file_.get();
   const size_t nf = metric_fields().size(), n = p.size(), n_inputs = c.input_names().size();
   if (!missing_.empty()) {
@@ -595,11 +614,11 @@ std::vector<VariantComparison> CampaignWriter::finish(const Campaign& c, const P
     }
     for (size_t v = 0; v < comparisons.size(); ++v) sums[v].into(comparisons[v]);
   }  // every dataset and group of /samples closed
-  write_statistics(f, c, p, comparisons, cancel);
+  FinishedStatistics out{comparisons, write_statistics(f, c, p, comparisons, cancel)};
   write_root(f, c, p.begin, p.end);
   runs_.close();
   file_.commit(cancel);
-  return comparisons;
+  return out;
 }
 
 }  // namespace
@@ -901,7 +920,9 @@ SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
   try {
     if (!out) out.emplace(opt.output);
     replay_kept_runs(c, p, journal, *out, opt.cancel);
-    sum.comparisons = out->finish(c, p, journal, opt.cancel);
+    FinishedStatistics fs = out->finish(c, p, journal, opt.cancel);
+    sum.comparisons = std::move(fs.comparisons);
+    sum.metrics = std::move(fs.metrics);
   } catch (const std::exception& e) {
     final_write_failed(e, journal, p);
   }
@@ -1106,7 +1127,9 @@ SweepSummary merge_shards(const std::vector<std::string>& shards, const std::str
   sum.counts = p.counts;
   CampaignWriter w(output);
   replay_kept_runs(c, p, journal, w, cancel);
-  sum.comparisons = w.finish(c, p, journal, cancel);
+  FinishedStatistics fs = w.finish(c, p, journal, cancel);
+  sum.comparisons = std::move(fs.comparisons);
+  sum.metrics = std::move(fs.metrics);
   sum.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return sum;
 }

@@ -3,6 +3,10 @@
 // recorded while the campaign goes on, bad campaign files refused, and the
 // statistics against closed forms.
 #include <gtest/gtest.h>
+
+#include <random>
+
+#include <numeric>
 #include <hdf5.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -421,6 +425,61 @@ TEST(Statistics, ClosedForms) {
   // Spearman with ties: x = [1, 2, 2, 3], y = [1, 3, 2, 4]: ranks [1, 2.5, 2.5, 4] and [1, 3, 2, 4].
   EXPECT_NEAR(spearman({1, 2, 2, 3}, {1, 3, 2, 4}), 4.5 / std::sqrt(4.5 * 5.0), 1e-15);
   EXPECT_TRUE(std::isnan(spearman({1, 1, 1}, {1, 2, 3})));
+}
+
+TEST(Statistics, QuantileIntervalsAreTheOrderStatisticsOfTheBinomial) {
+  // n = 40, the median: the classical interval is [x_(14), x_(27)], of
+  // coverage P(14 <= B <= 26) = 0.9615 for B ~ Binomial(40, 1/2).
+  std::vector<double> x(40);
+  std::iota(x.begin(), x.end(), 1.0);
+  const QuantileInterval m = quantile_interval(x, 0.5);
+  ASSERT_TRUE(m.available);
+  EXPECT_EQ(m.l, 14u);
+  EXPECT_EQ(m.u, 27u);
+  EXPECT_EQ(m.lo, 14.0);
+  EXPECT_EQ(m.hi, 27.0);
+  EXPECT_NEAR(m.coverage, 0.961522691715799, 1e-12);
+  // p99 needs 0.99^n <= 0.025: n >= ln 0.025 / ln 0.99 = 367.04, so 368.
+  EXPECT_FALSE(quantile_interval(x, 0.99).available);
+  EXPECT_EQ(quantile_interval(x, 0.99).min_count, 368u);
+  std::vector<double> big(368);
+  std::iota(big.begin(), big.end(), 1.0);
+  EXPECT_TRUE(quantile_interval(big, 0.99).available);
+  big.pop_back();
+  EXPECT_FALSE(quantile_interval(big, 0.99).available);
+}
+
+TEST(Statistics, QuantileIntervalsCoverTheirQuantileAtLeast95PercentOfTheTime) {
+  // Repeated synthetic campaigns: n exponential draws of rate 1, whose
+  // q-quantile is -ln(1 - q). The intervals are exact for any continuous
+  // law, so the fraction that covers it must be the stated coverage
+  // (>= 0.95) within the Monte Carlo error of kTrials draws: 3 sigma =
+  // 3 sqrt(0.95 0.05 / kTrials) = 0.0065.
+  constexpr int kTrials = 10000;
+  constexpr double kMonteCarloTol = 3.0 * 0.0021794;
+  std::mt19937_64 rng(20261217);
+  std::exponential_distribution<double> e(1.0);
+  for (auto [n, q] : {std::pair{40, 0.5}, {400, 0.99}, {400, 0.01}, {1000, 0.5}}) {
+    const double truth = -std::log1p(-q);
+    int covered = 0, with_interval = 0;
+    double coverage = 0.0;
+    for (int t = 0; t < kTrials; ++t) {
+      std::vector<double> x(static_cast<size_t>(n));
+      for (double& v : x) v = e(rng);
+      std::sort(x.begin(), x.end());
+      const QuantileInterval r = quantile_interval(x, q);
+      if (!r.available) continue;
+      ++with_interval;
+      coverage = r.coverage;
+      covered += (r.lo <= truth && truth < r.hi) ? 1 : 0;
+    }
+    ASSERT_EQ(with_interval, kTrials) << "n = " << n << ", q = " << q;
+    const double measured = static_cast<double>(covered) / kTrials;
+    std::printf("n = %d, q = %.2f: stated coverage %.4f, measured %.4f\n", n, q, coverage, measured);
+    EXPECT_GE(coverage, 0.95);
+    EXPECT_NEAR(measured, coverage, kMonteCarloTol);
+    EXPECT_GE(measured, 0.95 - kMonteCarloTol);
+  }
 }
 
 /// Runs the CLI; returns the exit code.

@@ -8,10 +8,26 @@
 
 namespace tethersim {
 
+/// A distribution-free confidence interval of a quantile: the order
+/// statistics [x_(l), x_(u)] (1-based) whose coverage
+/// P(l <= B < u), B ~ Binomial(n, q), is at least the level, the two tails
+/// left out at most (1 - level)/2 each. It exists only from n = min_count on.
+struct QuantileInterval {
+  bool available = false;
+  double lo = 0.0, hi = 0.0;  ///< x_(l), x_(u); NaN when not available
+  size_t l = 0, u = 0;        ///< the order statistics' ranks (1-based)
+  double coverage = 0.0;      ///< P(l <= B < u), exact
+  size_t min_count = 0;       ///< the smallest n with an interval at this q and level
+};
+
+/// The interval of quantile q in (0, 1) of sorted values at `level` (0.95).
+QuantileInterval quantile_interval(const std::vector<double>& sorted, double q, double level = 0.95);
+
 struct Summary {
   size_t count = 0;        ///< finite values used
   double mean = 0.0, std = 0.0, min = 0.0, max = 0.0;  ///< std: sample standard deviation (n - 1)
   double p01 = 0.0, p50 = 0.0, p99 = 0.0;               ///< percentiles, linear between order statistics
+  QuantileInterval p01_ci95, p50_ci95, p99_ci95;        ///< their 95 % intervals (quantile_interval)
 };
 
 /// Summary of the finite values in x (all NaN when there are none).

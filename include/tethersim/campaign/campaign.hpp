@@ -253,7 +253,14 @@ struct SweepSummary {
   int peer_error = 0;        ///< MPI ranks > 0: rank 0's exit code when it failed before the samples started
   std::vector<std::vector<long long>> counts;  ///< [arm][outcome]
   std::vector<VariantComparison> comparisons;  ///< with two or more variants
+  std::vector<std::vector<Summary>> metrics;   ///< [arm][metric_fields()], when the campaign file was written
 };
+
+/// How /statistics and `sweep --json` give a quantile's interval.
+inline constexpr const char* kQuantileIntervalMethod =
+    "distribution-free 95 % interval of each percentile: the order statistics x_(l), x_(u) whose coverage "
+    "P(l <= B < u), B ~ Binomial(n, q), is at least 0.95 with each tail at most 0.025; NaN (null) where n is "
+    "too small for one";
 
 /// Runs (or resumes) the campaign with OpenMP over samples and writes the
 /// campaign file. Interrupted: keeps a resumable checkpoint and says so.
