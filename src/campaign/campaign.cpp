@@ -635,6 +635,13 @@ const std::vector<MetricField>& metric_fields() {
        [](const RunResult& r) { return r.metrics.final_target_angular_rate_radps.value_or(kNaN); }},
       {"max_attachment_angle_rad", "rad",
        [](const RunResult& r) { return r.metrics.max_attachment_angle_rad.value_or(kNaN); }},
+      // How long and how safe (NaN: the tension never rose).
+      {"slack_total_s", "s", [](const RunResult& r) { return r.metrics.slack_total_s; }},
+      {"longest_slack_s", "s", [](const RunResult& r) { return r.metrics.longest_slack_s; }},
+      {"safety_factor", "-", [](const RunResult& r) { return r.metrics.safety_factor.value_or(kNaN); }},
+      {"safety_factor_drum", "-", [](const RunResult& r) { return r.metrics.safety_factor_drum.value_or(kNaN); }},
+      {"safety_factor_target", "-", [](const RunResult& r) { return r.metrics.safety_factor_target.value_or(kNaN); }},
+      {"min_separation_m", "m", [](const RunResult& r) { return r.metrics.min_separation_m; }},
   };
   static const std::vector<MetricField> with_counters = [] {
     std::vector<MetricField> all = fields;

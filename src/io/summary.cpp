@@ -38,6 +38,12 @@ nlohmann::json run_summary_json(const Case& c, const RunResult& r) {
   j["max_target_angular_rate_radps"] = opt(m.max_target_angular_rate_radps);
   j["max_attachment_angle_rad"] = opt(m.max_attachment_angle_rad);
   j["final_target_angular_rate_radps"] = opt(m.final_target_angular_rate_radps);
+  j["slack_total_s"] = m.slack_total_s;
+  j["longest_slack_s"] = m.longest_slack_s;
+  j["safety_factor"] = opt(m.safety_factor);
+  j["safety_factor_drum"] = opt(m.safety_factor_drum);
+  j["safety_factor_target"] = opt(m.safety_factor_target);
+  j["min_separation_m"] = m.min_separation_m;
   j["end_reason"] = end_reason_name(r.end_reason);
   j["segments"] = r.segments;
   // One physical event (every segment going slack within nanoseconds) can be

@@ -22,6 +22,8 @@ class MetricsTracker {
   std::optional<double> dv0_;  ///< |delta v| at t = 0 [m/s]
   double running_max_ = 0.0;
   double min_since_max_ = std::numeric_limits<double>::infinity();
+  std::optional<double> slack_since_;  ///< when the current slack stretch began [s]
+  double slack_closed_s_ = 0.0;        ///< the stretches that ended [s]
 };
 
 }  // namespace tethersim

@@ -658,6 +658,11 @@ RunResult Run::finish() {
   m.final_delta_v_mps = plant.delta_v(y);
   m.final_target_velocity_mps = y[L.vel(L.target_node(), 0)];
   m.deployed_length_final_m = plant.deployed_length(y) - L_dep0_;
+  const double fracture = plant.model().tether.fracture_tension;
+  auto factor = [&](double peak) { return peak > 0.0 ? std::optional<double>(fracture / peak) : std::nullopt; };
+  m.safety_factor = factor(m.peak_tension_N);
+  m.safety_factor_drum = factor(m.peak_tension_drum_N);
+  m.safety_factor_target = factor(m.peak_tension_target_N);
   result_.metrics = m;
   result_.counters = counters();
   result_.segments_final = L.segments();

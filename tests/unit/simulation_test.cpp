@@ -63,3 +63,61 @@ TEST(Simulation, ConcurrentRunsMatchSerialRuns) {
 
 }  // namespace
 }  // namespace tethersim
+
+namespace tethersim {
+namespace {
+
+/// The slack stretches of a single spring from its events: from each
+/// segment-0 "slack" event to the next "taut" (or the run's end) [s].
+std::pair<double, double> slack_from_events(const RunResult& r) {
+  double total = 0.0, longest = 0.0;
+  std::optional<double> since;
+  for (const Event& e : r.events) {
+    if (e.kind == EventKind::Slack && !since) since = e.time;
+    if (e.kind == EventKind::Taut && since) {
+      total += e.time - *since;
+      longest = std::max(longest, e.time - *since);
+      since.reset();
+    }
+  }
+  if (since) {
+    total += r.metrics.t_final_s - *since;
+    longest = std::max(longest, r.metrics.t_final_s - *since);
+  }
+  return {total, longest};
+}
+
+TEST(RunMetrics, SlackDurationsAreTheEventsStretchesAndSafetyFactorsThePeaks) {
+  // Sampled control with sensor noise: the tether snaps slack and taut
+  // dozens of times after 24 s. Every mode switch is an event and an
+  // observation, so the stretches are the events' to the last bit of a sum.
+  const Case c = read_case(testing::source_path("cases/paper_closed_loop.toml"),
+                           {"controller.sample_rate_hz=200", "motor.voltage_limit=12", "sensors.tension_noise_std=0.5",
+                            "sensors.delta_v_noise_std=0.01", "simulation.t_end=30"});
+  const RunResult r = simulate(c);
+  const auto [total, longest] = slack_from_events(r);
+  ASSERT_GT(std::count_if(r.events.begin(), r.events.end(), [](const Event& e) { return e.kind == EventKind::Slack; }), 5);
+  // The sum of stretch lengths in another order: a few ulps of the 30 s run.
+  constexpr double kSumRoundingTol = 1e-12;
+  EXPECT_NEAR(r.metrics.slack_total_s, total, kSumRoundingTol);
+  EXPECT_NEAR(r.metrics.longest_slack_s, longest, kSumRoundingTol);
+  EXPECT_GT(r.metrics.slack_total_s, r.metrics.longest_slack_s);
+  const double fracture = c.model.tether.fracture_tension;
+  EXPECT_EQ(*r.metrics.safety_factor, fracture / r.metrics.peak_tension_N);
+  EXPECT_EQ(*r.metrics.safety_factor_drum, fracture / r.metrics.peak_tension_drum_N);
+  EXPECT_EQ(*r.metrics.safety_factor_target, fracture / r.metrics.peak_tension_target_N);
+}
+
+TEST(RunMetrics, OpenLoopCaptureIsSlackFromItsReboundToTheCollision) {
+  // Fig. 3: the braked drum throws the target back; the tether is slack
+  // from then to the collision, where the bodies meet.
+  const RunResult r = simulate(read_case(testing::source_path("cases/paper_open_loop.toml")));
+  ASSERT_TRUE(r.metrics.collision && r.metrics.first_slack_s);
+  EXPECT_NEAR(r.metrics.longest_slack_s, *r.metrics.collision_time_s - *r.metrics.first_slack_s, 1e-12);
+  EXPECT_EQ(r.metrics.slack_total_s, r.metrics.longest_slack_s);
+  // The collision root stops at contact_distance = 0 within IDA's root tolerance.
+  EXPECT_LT(r.metrics.min_separation_m, 1e-6);
+}
+
+}  // namespace
+}  // namespace tethersim

@@ -136,6 +136,13 @@ struct RunMetrics {
   std::optional<double> max_target_angular_rate_radps;
   std::optional<double> max_attachment_angle_rad;
   std::optional<double> final_target_angular_rate_radps;  ///< |omega| at the end
+  /// Time with some segment slack: in all, and the longest single stretch [s].
+  double slack_total_s = 0.0;
+  double longest_slack_s = 0.0;
+  /// tether.fracture_tension over the peak tension anywhere, at the drum and
+  /// at the target; unset when that tension never rose above 0 [-].
+  std::optional<double> safety_factor, safety_factor_drum, safety_factor_target;
+  double min_separation_m = std::numeric_limits<double>::infinity();  ///< least distance between the bodies' centres
 };
 
 /// Band of |delta v| / |delta v(0)| that counts as settled.
