@@ -11,6 +11,20 @@ constexpr double kPeakDropFraction = 1e-3;
 
 }  // namespace
 
+void MetricsTracker::observe_slack(double t, const DiscreteState& ds) {
+  // From the observation (every event is one) where some segment is slack
+  // to the one where none is.
+  const bool slack = std::any_of(ds.segment.begin(), ds.segment.end(), [](SegmentMode s) { return s == SegmentMode::Slack; });
+  if (slack && !slack_since_) slack_since_ = t;
+  const double open = slack_since_ ? t - *slack_since_ : 0.0;
+  m.slack_total_s = slack_closed_s_ + open;
+  m.longest_slack_s = std::max(m.longest_slack_s, open);
+  if (!slack && slack_since_) {
+    slack_closed_s_ += open;
+    slack_since_.reset();
+  }
+}
+
 void MetricsTracker::observe(const Plant& p, double t, const double* y, const DiscreteState& ds) {
   const int N = p.layout().segments();
   if (p.layout().rigid(1)) {
@@ -59,17 +73,7 @@ void MetricsTracker::observe(const Plant& p, double t, const double* y, const Di
   } else if (!m.settling_time_s) {
     m.settling_time_s = t;
   }
-  // Slack stretches: from the observation (every event is one) where some
-  // segment is slack to the one where none is.
-  const bool slack = std::any_of(ds.segment.begin(), ds.segment.end(), [](SegmentMode s) { return s == SegmentMode::Slack; });
-  if (slack && !slack_since_) slack_since_ = t;
-  const double open = slack_since_ ? t - *slack_since_ : 0.0;
-  m.slack_total_s = slack_closed_s_ + open;
-  m.longest_slack_s = std::max(m.longest_slack_s, open);
-  if (!slack && slack_since_) {
-    slack_closed_s_ += open;
-    slack_since_.reset();
-  }
+  observe_slack(t, ds);
   m.min_separation_m = std::min(m.min_separation_m, (p.node_pos(y, 0) - p.node_pos(y, p.layout().target_node())).norm());
   m.max_motor_voltage_V = std::max(m.max_motor_voltage_V, std::abs(p.motor_voltage(t, y, ds)));
   m.max_motor_current_A = std::max(m.max_motor_current_A, std::abs(y[p.layout().current()]));

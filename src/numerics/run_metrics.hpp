@@ -18,6 +18,8 @@ class MetricsTracker {
   RunMetrics m;
 
  private:
+  /// The slack stretches (slack_total_s, longest_slack_s).
+  void observe_slack(double t, const DiscreteState& ds);
   bool first_peak_found_ = false;
   std::optional<double> dv0_;  ///< |delta v| at t = 0 [m/s]
   double running_max_ = 0.0;
