@@ -135,14 +135,18 @@ target_compile_options(tethersim PRIVATE -Wall -Wextra -Wpedantic)
 # libFuzzer targets on the input parsers (clang only): tests/fuzz.
 option(TETHERSIM_FUZZ "Build the libFuzzer targets (needs clang with libclang-rt)" OFF)
 if(TETHERSIM_FUZZ)
-  add_executable(case_parser_fuzz tests/fuzz/case_parser_fuzz.cpp src/io/case_reader.cpp src/io/case_schema.cpp
-                                  src/io/strict_toml.cpp src/text.cpp)
-  target_include_directories(case_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  # The reader checks a case with its control law and its body's principal
+  # frame: the control sources (the directory's) and the rotations.
+  set(TETHERSIM_READER_SOURCES src/io/case_reader.cpp src/io/case_schema.cpp src/io/strict_toml.cpp src/text.cpp
+      src/model/rotation.cpp ${TETHERSIM_CONTROL_SOURCES})
+  add_executable(case_parser_fuzz tests/fuzz/case_parser_fuzz.cpp ${TETHERSIM_READER_SOURCES})
+  target_include_directories(case_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src
+                             ${RANDOM123_INCLUDE_DIR})
   target_link_libraries(case_parser_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus)
   target_compile_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   add_executable(campaign_parser_fuzz tests/fuzz/campaign_parser_fuzz.cpp src/campaign/campaign.cpp
-                                      src/io/case_reader.cpp src/io/case_schema.cpp src/io/strict_toml.cpp src/text.cpp)
+                                      ${TETHERSIM_READER_SOURCES})
   target_include_directories(campaign_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src ${RANDOM123_INCLUDE_DIR})
   target_compile_definitions(campaign_parser_fuzz PRIVATE TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              TETHERSIM_VERSION="${PROJECT_VERSION}")
@@ -151,7 +155,7 @@ if(TETHERSIM_FUZZ)
   target_link_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   # The checkpoint journal's reader on its own.
   add_executable(checkpoint_fuzz tests/fuzz/checkpoint_fuzz.cpp src/campaign/checkpoint.cpp src/campaign/campaign.cpp
-                                 src/io/case_reader.cpp src/io/case_schema.cpp src/io/strict_toml.cpp src/text.cpp)
+                                 ${TETHERSIM_READER_SOURCES})
   target_include_directories(checkpoint_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src ${RANDOM123_INCLUDE_DIR})
   target_compile_definitions(checkpoint_fuzz PRIVATE TETHERSIM_VERSION="${PROJECT_VERSION}")
   target_link_libraries(checkpoint_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus ZLIB::ZLIB)
