@@ -3,10 +3,6 @@
 // recorded while the campaign goes on, bad campaign files refused, and the
 // statistics against closed forms.
 #include <gtest/gtest.h>
-
-#include <random>
-
-#include <numeric>
 #include <hdf5.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -16,6 +12,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <numeric>
+#include <random>
 #include <sstream>
 
 #include "io/hdf5_io.hpp"
@@ -406,6 +404,38 @@ linspace = [-3.0, -1.0, 21]
   EXPECT_EQ(outcomes[row], 1.0);
   EXPECT_NEAR(outcomes[row + 1], n / (n + z2), 1e-12);
   EXPECT_EQ(outcomes[row + 2], 1.0);
+}
+
+TEST(Campaign, VariantsCompareControlLawsOnOneBaseCase) {
+  // The paper's case sets the double loop's gains. A variant that switches
+  // to the pay-out brake leaves them out (they are not the brake's keys)
+  // and runs the brake: its arm is the shipped brake case, bit for bit.
+  const Campaign c = read_campaign(campaign_file("laws.toml", R"(models = ["single_spring"]
+set = ["simulation.t_end=5"]
+[[variant]]
+name = "paper"
+[[variant]]
+name = "brake"
+set = ["controller.type=payout_brake", "controller.brake_gain=15.4"]
+[[grid]]
+key = "target.velocity[0]"
+linspace = [-2.0, -1.0, 2]
+)"));
+  const SweepSummary s = run_sweep(c, options((work_dir() / "laws.h5").string(), 2));
+  const auto& f = metric_fields();
+  const size_t k = static_cast<size_t>(
+      std::find_if(f.begin(), f.end(), [](const MetricField& m) { return m.name == "peak_tension_drum_N"; }) - f.begin());
+  ASSERT_LT(k, f.size());
+  const RunResult brake = simulate(read_case(testing::source_path("cases/paper_payout_brake.toml"),
+                                             {"simulation.t_end=5"}));
+  const RunResult paper = simulate(read_case(testing::source_path("cases/paper_closed_loop.toml"),
+                                             {"simulation.t_end=5"}));
+  ASSERT_EQ(s.metrics.size(), c.arms.size());
+  for (size_t m = 0; m < c.arms.size(); ++m) {
+    const bool is_brake = c.arms[m].name.find("brake") != std::string::npos;
+    // v0 = -2 m/s is the grid's harder capture: the arm's largest peak.
+    EXPECT_EQ(s.metrics[m][k].max, (is_brake ? brake : paper).metrics.peak_tension_drum_N) << c.arms[m].name;
+  }
 }
 
 TEST(Statistics, ClosedForms) {
