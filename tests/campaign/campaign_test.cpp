@@ -423,8 +423,8 @@ linspace = [-2.0, -1.0, 2]
 )"));
   const SweepSummary s = run_sweep(c, options((work_dir() / "laws.h5").string(), 2));
   const auto& f = metric_fields();
-  const size_t k = static_cast<size_t>(
-      std::find_if(f.begin(), f.end(), [](const MetricField& m) { return m.name == "peak_tension_drum_N"; }) - f.begin());
+  const auto is_drum_peak = [](const MetricField& m) { return std::string(m.name) == "peak_tension_drum_N"; };
+  const size_t k = static_cast<size_t>(std::find_if(f.begin(), f.end(), is_drum_peak) - f.begin());
   ASSERT_LT(k, f.size());
   const RunResult brake = simulate(read_case(testing::source_path("cases/paper_payout_brake.toml"),
                                              {"simulation.t_end=5"}));
