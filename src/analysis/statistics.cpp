@@ -93,21 +93,19 @@ Summary summarize(const std::vector<double>& x) {
   Summary s;
   s.count = v.size();
   if (v.empty()) {
-    s.mean = s.std = s.min = s.max = s.p01 = s.p50 = s.p99 = kNaN;
-    s.p01_ci95 = quantile_interval(v, 0.01);
-    s.p50_ci95 = quantile_interval(v, 0.50);
-    s.p99_ci95 = quantile_interval(v, 0.99);
-    return s;
+    s.mean = s.std = s.min = s.max = kNaN;
+  } else {
+    double sum = 0.0;
+    for (double a : v) sum += a;
+    s.mean = sum / static_cast<double>(v.size());
+    double ss = 0.0;
+    for (double a : v) ss += (a - s.mean) * (a - s.mean);
+    s.std = v.size() > 1 ? std::sqrt(ss / static_cast<double>(v.size() - 1)) : 0.0;
+    std::sort(v.begin(), v.end());
+    s.min = v.front();
+    s.max = v.back();
   }
-  double sum = 0.0;
-  for (double a : v) sum += a;
-  s.mean = sum / static_cast<double>(v.size());
-  double ss = 0.0;
-  for (double a : v) ss += (a - s.mean) * (a - s.mean);
-  s.std = v.size() > 1 ? std::sqrt(ss / static_cast<double>(v.size() - 1)) : 0.0;
-  std::sort(v.begin(), v.end());
-  s.min = v.front();
-  s.max = v.back();
+  // NaN, and no interval, without values.
   s.p01 = percentile_sorted(v, 0.01);
   s.p50 = percentile_sorted(v, 0.50);
   s.p99 = percentile_sorted(v, 0.99);
