@@ -3,8 +3,6 @@
 /// (kd > 0) the derivative's filter state e_f are DAE states. Sampled: the
 /// DiscretePid with the reference's shaping, the hold phase and the gain
 /// schedule (controller.hpp). Linear: the loops closed around eq. 11.
-#include <cmath>
-#include <limits>
 
 #include "tethersim/control/controller.hpp"
 #include "tethersim/text.hpp"

@@ -7,11 +7,9 @@
 /// sampled, it reads the encoder's pay-out rate (the difference of its last
 /// two readings, eq. 19). Its linear form closes U_s = c_b (-R phi_dot)
 /// around eq. 11.
-#include <cmath>
 #include <limits>
 
 #include "tethersim/control/controller.hpp"
-#include "tethersim/text.hpp"
 
 namespace tethersim {
 namespace {
