@@ -241,31 +241,10 @@ py::dict linearize_py(const PyCase& pc) {
 /// only to look, sees a Ctrl-C (SIGINT) every 50 ms of wall time: the sweep
 /// stops as `tethersim sweep` does on SIGINT, its checkpoint resumable
 /// (resume=True), and KeyboardInterrupt is raised.
-py::dict sweep_py(const py::object& campaign_arg, const py::object& output_arg, const py::object& threads_arg,
-                  const py::object& samples_arg, bool resume, bool force) {
-  const std::string campaign = path_arg(campaign_arg, "campaign");
-  const std::string output = path_arg(output_arg, "output");
-  auto count = [](const py::object& v, const char* name, long long hi) {
-    if (PyBool_Check(v.ptr()) || !PyIndex_Check(v.ptr()))
-      throw py::type_error(std::string(name) + ": expected an integer, got " + py::str(py::type::of(v)).cast<std::string>());
-    int overflow = 0;
-    const long long x = PyLong_AsLongLongAndOverflow(py::reinterpret_steal<py::object>(PyNumber_Index(v.ptr())).ptr(), &overflow);
-    if (overflow != 0 || x < 1 || x > hi)
-      throw py::value_error(std::string(name) + ": expected an integer in [1, " + std::to_string(hi) + "], got " +
-                            py::str(v).cast<std::string>());
-    return x;
-  };
-  const int threads = static_cast<int>(count(threads_arg, "threads", 1024));
-  const long long samples = samples_arg.is_none() ? 0 : count(samples_arg, "samples", 10000000);
-  const Campaign c = read_campaign(campaign, samples);
-  check_output_path(output, {campaign, c.case_path});
-  std::atomic<bool> cancel{false};
-  SweepOptions opt;
-  opt.output = output;
-  opt.threads = threads;
-  opt.resume = resume;
-  opt.force = force;
-  opt.cancel = &cancel;
+/// run_sweep on a thread of its own, the GIL released; Python's signals are
+/// checked every 50 ms, and a Ctrl-C sets `cancel` and raises
+/// KeyboardInterrupt once the sweep has stopped.
+SweepSummary sweep_interruptibly(const Campaign& c, const SweepOptions& opt, std::atomic<bool>& cancel) {
   SweepSummary s;
   std::exception_ptr failure;
   bool interrupted = false;
@@ -303,6 +282,35 @@ py::dict sweep_py(const py::object& campaign_arg, const py::object& output_arg, 
   if (interrupted) throw py::error_already_set();  // the KeyboardInterrupt PyErr_CheckSignals set
   if (failure) std::rethrow_exception(failure);
   if (s.interrupted) throw std::runtime_error("sweep interrupted; the checkpoint resumes with resume=True");
+  return s;
+}
+
+py::dict sweep_py(const py::object& campaign_arg, const py::object& output_arg, const py::object& threads_arg,
+                  const py::object& samples_arg, bool resume, bool force) {
+  const std::string campaign = path_arg(campaign_arg, "campaign");
+  const std::string output = path_arg(output_arg, "output");
+  auto count = [](const py::object& v, const char* name, long long hi) {
+    if (PyBool_Check(v.ptr()) || !PyIndex_Check(v.ptr()))
+      throw py::type_error(std::string(name) + ": expected an integer, got " + py::str(py::type::of(v)).cast<std::string>());
+    int overflow = 0;
+    const long long x = PyLong_AsLongLongAndOverflow(py::reinterpret_steal<py::object>(PyNumber_Index(v.ptr())).ptr(), &overflow);
+    if (overflow != 0 || x < 1 || x > hi)
+      throw py::value_error(std::string(name) + ": expected an integer in [1, " + std::to_string(hi) + "], got " +
+                            py::str(v).cast<std::string>());
+    return x;
+  };
+  const int threads = static_cast<int>(count(threads_arg, "threads", 1024));
+  const long long samples = samples_arg.is_none() ? 0 : count(samples_arg, "samples", 10000000);
+  const Campaign c = read_campaign(campaign, samples);
+  check_output_path(output, {campaign, c.case_path});
+  std::atomic<bool> cancel{false};
+  SweepOptions opt;
+  opt.output = output;
+  opt.threads = threads;
+  opt.resume = resume;
+  opt.force = force;
+  opt.cancel = &cancel;
+  const SweepSummary s = sweep_interruptibly(c, opt, cancel);
   py::dict counts;
   for (size_t m = 0; m < c.arms.size(); ++m) {
     py::dict k;
