@@ -128,7 +128,7 @@ int ContinuousControl::jacobian(const Plant& p, const Evaluation& e, double* J) 
   }
   const int x = p.layout().controller(0);
   const bool saturated = e.ds.voltage_mode != 0;
-  const ControlJacobianInput in{p.control_signals(e.y, e.ds), e.y + x, e.cj, saturated, plant_columns_, dT, dv, dl};
+  const ControlJacobianInput in{e.y + x, e.cj, saturated, plant_columns_, dT, dv, dl};
   std::vector<double> out(static_cast<size_t>(block_.rows * block_.cols), 0.0);
   law_.jacobian(p.model(), in, out.data());
   // The armature's row: L_a I' + r_a I + K_e i omega - U = 0.

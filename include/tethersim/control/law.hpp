@@ -43,9 +43,10 @@ struct SignalSet {
 
 /// Continuous control's Jacobian: what the law differentiates. The law's
 /// block has the plant's columns first (`plant_columns` of them, in the
-/// part's order) and its own states after them.
+/// part's order) and its own states after them. The laws so far are linear
+/// in the signals, so the signals' values are not computed here; a law whose
+/// derivatives depend on them adds them.
 struct ControlJacobianInput {
-  ControlSignals s;
   const double* x;             ///< the law's states
   double cj;                   ///< IDA's coefficient of dF/dy'
   bool saturated;              ///< the applied voltage is at the motor's limit (dU/dy = 0)
