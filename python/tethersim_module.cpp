@@ -314,7 +314,7 @@ py::dict sweep_py(const py::object& campaign_arg, const py::object& output_arg, 
   py::dict counts;
   for (size_t m = 0; m < c.arms.size(); ++m) {
     py::dict k;
-    for (int o = 0; o < kOutcomes; ++o) k[outcome_name(static_cast<Outcome>(o))] = s.counts[m][static_cast<size_t>(o)];
+    for (Outcome o : c.loss.outcomes()) k[outcome_name(o)] = s.counts[m][static_cast<size_t>(o)];
     counts[c.arms[m].name.c_str()] = k;
   }
   py::dict out;

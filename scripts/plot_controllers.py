@@ -19,7 +19,7 @@ import sys
 import h5py
 import numpy as np
 from atomic_output import run_main, save_figure  # noqa: E402
-from campaign_outcomes import lost_codes  # noqa: E402
+from campaign_outcomes import lost_codes, lost_outcomes  # noqa: E402
 
 
 def wilson(k, n, z=1.959963984540054):
@@ -75,7 +75,7 @@ class CampaignFile:
         g = self.f[f"samples/{variant}.{model}"]
         o = g["outcome"][:]
         names = text(g["outcome"].attrs["names"]).split(",")
-        lost = np.isin(o, lost_codes(names))
+        lost = np.isin(o, lost_codes(names, lost_outcomes(self.f, f"{variant}.{model}")))
         fs, st = g["first_slack_s"][:], g["settling_time_s"][:]
         late = lost & (o == names.index("slack_after_capture")) & np.isfinite(fs) & np.isfinite(st) & (fs > st)
         at_hull = o == names.index("attachment_lost") if "attachment_lost" in names else np.zeros(o.shape, bool)

@@ -23,7 +23,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from atomic_output import run_main, save_figure  # noqa: E402
-from campaign_outcomes import LOST_OUTCOMES  # noqa: E402
+from campaign_outcomes import lost_outcomes  # noqa: E402
 
 
 def text(v):
@@ -53,6 +53,7 @@ def read(f):
             "angle": g["max_attachment_angle_rad"][:],
             "outcome": [names[o] for o in g["outcome"][:]],
             "status": g["status"][:],
+            "lost_outcomes": lost_outcomes(f, arm),
         }
     limit = None
     case = tomllib.loads(text(f.attrs["case"])) if "case" in f.attrs else {}
@@ -90,7 +91,7 @@ def main(argv=None):
     print("|---|---|---|---|---|---|")
     for i, (arm, a) in enumerate(sorted(arms.items())):
         ok = a["status"] == 0
-        lost = np.array([o in LOST_OUTCOMES for o in a["outcome"]]) & ok
+        lost = np.array([o in a["lost_outcomes"] for o in a["outcome"]]) & ok
         color = f"C{i}"
         ax[0].scatter(np.degrees(w0[ok & ~lost]), np.degrees(a["w_end"][ok & ~lost]), s=14, color=color, label=arm)
         ax[0].scatter(np.degrees(w0[lost]), np.degrees(a["w_end"][lost]), s=30, color=color, marker="x")

@@ -229,15 +229,14 @@ nlohmann::json sweep_json(const SweepArgs& a, const tethersim::Campaign& c, cons
   j["quantile_ci95"] = kQuantileIntervalMethod;
   for (size_t m = 0; m < c.arms.size(); ++m) {
     nlohmann::json mj;
-    for (int o = 0; o < kOutcomes; ++o) {
+    for (Outcome o : c.loss.outcomes()) {
       const long long k = s.counts[m][static_cast<size_t>(o)];
       const Interval w = wilson(static_cast<size_t>(k), static_cast<size_t>(s.total));
-      mj[outcome_name(static_cast<Outcome>(o))] = {{"count", k}, {"probability", w.p}, {"ci95", {w.lo, w.hi}}};
+      mj[outcome_name(o)] = {{"count", k}, {"probability", w.p}, {"ci95", {w.lo, w.hi}}, {"lost", c.loss.lost(o)}};
     }
-    const Interval loss = loss_of(s.counts[m]);
+    const Interval loss = loss_of(s.counts[m], c.loss);
     mj["loss"] = {{"probability", loss.p}, {"ci95", {loss.lo, loss.hi}}, {"runs", runs_ended(s.counts[m])},
-                  {"definition", "capture lost among the runs that reached their end (failed runs and invalid "
-                                 "draws left out)"}};
+                  {"criterion", c.loss.text()}, {"definition", c.loss.definition()}};
     if (m < s.metrics.size()) mj["metrics"] = metrics_json(s.metrics[m]);
     j["models"][c.arms[m].name] = mj;
   }
@@ -267,10 +266,12 @@ void print_sweep_summary(const tethersim::Campaign& c, const tethersim::SweepSum
                opt.threads, printable(opt.output).c_str());
   for (size_t m = 0; m < c.arms.size(); ++m) {
     std::fprintf(stderr, "  %-14s", c.arms[m].name.c_str());
-    for (int o = 0; o < kOutcomes; ++o)
+    for (Outcome o : c.loss.outcomes())
       if (s.counts[m][static_cast<size_t>(o)])
-        std::fprintf(stderr, " %s %lld", outcome_name(static_cast<Outcome>(o)), s.counts[m][static_cast<size_t>(o)]);
-    std::fprintf(stderr, "\n");
+        std::fprintf(stderr, " %s%s %lld", outcome_name(o), c.loss.lost(o) ? " (lost)" : "",
+                     s.counts[m][static_cast<size_t>(o)]);
+    const Interval loss = loss_of(s.counts[m], c.loss);
+    std::fprintf(stderr, "; loss %.3f [%.3f, %.3f] (95 %%)\n", loss.p, loss.lo, loss.hi);
   }
   for (const VariantComparison& v : s.comparisons)
     std::fprintf(stderr, "  %s: loss %.3f -> %.3f, difference %+.3f [%+.3f, %+.3f] (95 %%), McNemar p = %.2g, %zu pairs\n",
@@ -374,8 +375,12 @@ int cmd_check(const std::string& case_path, const std::vector<std::string>& sets
     std::cerr << printable(case_path) << ": valid campaign, " << cam.total_samples() << " samples ("
               << cam.grid_points() << " grid points x " << cam.samples << "), " << cam.models.size() << " model(s)"
               << (cam.variants.empty() ? std::string() : " x " + std::to_string(cam.variants.size()) + " variants")
-              << "\n";
-    if (json) emit(nlohmann::json{{"valid", true}, {"campaign", case_path}, {"samples", cam.total_samples()}}.dump() + "\n");
+              << "\n  loss = " << cam.loss.text() << "\n  " << cam.loss.definition() << "\n";
+    if (json)
+      emit(nlohmann::json{{"valid", true}, {"campaign", case_path}, {"samples", cam.total_samples()},
+                          {"loss", {{"criterion", cam.loss.text()}, {"definition", cam.loss.definition()}}}}
+               .dump() +
+           "\n");
     return 0;
   }
   const Case c = read_case(case_path, sets);

@@ -211,12 +211,19 @@ struct Model {
 };
 
 /// A validated case: the model, the solver options and the provenance.
+/// What the run metrics measure over ([metrics]).
+struct MetricOptions {
+  /// End of the capture window [s]; NaN: 2 L/c plus the settling time (RunMetrics::capture_window_s).
+  double capture_window = std::numeric_limits<double>::quiet_NaN();
+};
+
 struct Case {
   std::string name;                   ///< file stem
   std::string source_path;            ///< file the case was read from
   std::string toml;                   ///< the full case after overrides, as TOML
   Model model;
   SolverOptions solver;
+  MetricOptions metrics;
 };
 
 }  // namespace tethersim

@@ -14,6 +14,7 @@
 #include <map>
 #include <set>
 
+#include "campaign/loss.hpp"
 #include "io/strict_toml.hpp"
 
 #include "tethersim/io/case_reader.hpp"
@@ -120,6 +121,9 @@ const char* outcome_name(Outcome o) {
     case Outcome::Failed: return "failed";
     case Outcome::InvalidDraw: return "invalid_draw";
     case Outcome::AttachmentLost: return "attachment_lost";
+    case Outcome::TetherEnd: return "tether_end";
+    case Outcome::LongSlack: return "slack_longer_than";
+    case Outcome::LowTension: return "min_tension_below";
   }
   return "unknown";
 }
@@ -386,7 +390,7 @@ void parse_campaign_table(const toml::table& root, const std::string& path, long
     throw InputError(origin + ": not a campaign file: no [campaign] table (a case file runs with tethersim run)");
   only_keys(root, origin, "", {"campaign", "dispersion", "grid", "variant"});
   only_keys(*cam, origin, "campaign",
-            {"case", "samples", "seed", "models", "lumped_segments", "keep_runs", "settle_fraction", "set"});
+            {"case", "samples", "seed", "models", "lumped_segments", "keep_runs", "settle_fraction", "loss", "set"});
   auto integer = [&](const char* name, long long lo, long long hi, long long def) {
     const toml::node* n = cam->get(name);
     if (!n) return def;
@@ -410,6 +414,7 @@ void parse_campaign_table(const toml::table& root, const std::string& path, long
     if (!(v > 0.0 && v <= 1.0)) fail(origin, "campaign.settle_fraction", "expected a number in (0, 1]");
     c.settle_fraction = v;
   }
+  if (const toml::node* n = cam->get("loss")) c.loss = parse_loss_criterion(*n, origin);
   if (const toml::node* n = cam->get("set")) c.case_set = strict_toml::strings(*n, origin, "campaign.set", "\"KEY=VALUE\" strings");
   c.models = parse_models(*cam, origin);
 }
@@ -642,6 +647,8 @@ const std::vector<MetricField>& metric_fields() {
       {"safety_factor_drum", "-", [](const RunResult& r) { return r.metrics.safety_factor_drum.value_or(kNaN); }},
       {"safety_factor_target", "-", [](const RunResult& r) { return r.metrics.safety_factor_target.value_or(kNaN); }},
       {"min_separation_m", "m", [](const RunResult& r) { return r.metrics.min_separation_m; }},
+      {"capture_window_s", "s", [](const RunResult& r) { return r.metrics.capture_window_s; }},
+      {"min_tension_capture_window_N", "N", [](const RunResult& r) { return r.metrics.min_tension_capture_window_N; }},
   };
   static const std::vector<MetricField> with_counters = [] {
     std::vector<MetricField> all = fields;

@@ -70,14 +70,14 @@ void write_root(hid_t file, const Campaign& c, long long begin, long long end) {
   if (!c.variants.empty()) string_attribute(file, "variants", comma_list(c.variants, [](const Variant& v) { return v.name; }));
 }
 
-/// The one definition of the loss of the capture, in the file, the JSON and
-/// the README: among the runs that reached their end (status 0), the
-/// fraction that lost the capture. Failed runs and invalid draws are left
-/// out of the denominator (their count is beside it), as the variant
-/// comparisons leave out the pairs where either failed.
-constexpr const char* kLossDefinition =
-    "capture lost (slack_after_capture, all tether paid out included, collision, rupture or attachment_lost) among "
-    "the runs that reached their end (status 0); failed runs and invalid draws are left out of the denominator";
+/// The outcomes `loss` counts lost, in code order (the campaign file's
+/// /statistics/ARM/loss lost_outcomes: what plot scripts count).
+std::vector<Outcome> lost_outcomes(const LossCriterion& loss) {
+  std::vector<Outcome> out;
+  for (Outcome o : loss.outcomes())
+    if (loss.lost(o)) out.push_back(o);
+  return out;
+}
 
 /// The samples of a sweep's range as the sweep holds them: where each
 /// finished sample's record is in the checkpoint (0: not finished; the
@@ -228,13 +228,13 @@ void interrupted_check(const std::atomic<bool>* cancel) {
 
 }  // namespace
 
-Interval loss_of(const std::vector<long long>& counts) {
+Interval loss_of(const std::vector<long long>& counts, const LossCriterion& loss) {
   long long lost = 0, ran = 0;
   for (int o = 0; o < kOutcomes; ++o) {
     const Outcome x = static_cast<Outcome>(o);
     if (x == Outcome::Failed || x == Outcome::InvalidDraw) continue;
     ran += counts[static_cast<size_t>(o)];
-    if (capture_lost(x)) lost += counts[static_cast<size_t>(o)];
+    if (loss.lost(x)) lost += counts[static_cast<size_t>(o)];
   }
   return wilson(static_cast<size_t>(lost), static_cast<size_t>(ran));
 }
@@ -294,10 +294,12 @@ class StatisticsWriter {
     Handle ds(H5Dopen2(mg.get(), "outcomes", H5P_DEFAULT), H5Dclose, "opening outcomes");
     string_attribute(ds.get(), "rows", outcome_names());
     int_dataset(mg.get(), "outcome_counts", counts, "samples");
-    const Interval w = loss_of(counts);
+    const Interval w = loss_of(counts, c.loss);
     dataset(mg.get(), "loss", {3}, {w.p, w.lo, w.hi}, "probability, 95 % Wilson interval low, high");
     Handle ls(H5Dopen2(mg.get(), "loss", H5P_DEFAULT), H5Dclose, "opening loss");
-    string_attribute(ls.get(), "definition", kLossDefinition);
+    string_attribute(ls.get(), "definition", c.loss.definition());
+    string_attribute(ls.get(), "criterion", c.loss.text());
+    string_attribute(ls.get(), "lost_outcomes", comma_list(lost_outcomes(c.loss), outcome_name));
     number_attribute(ls.get(), "runs", runs_ended(counts));
     string_attribute(mg.get(), "quantile_ci95", kQuantileIntervalMethod);
     return out;
@@ -470,12 +472,14 @@ struct VariantSums {
   std::vector<unsigned char> la, lb;
   std::vector<double> sa, sb, count;
 
-  explicit VariantSums(size_t fields) : sa(fields, 0.0), sb(fields, 0.0), count(fields, 0.0) {}
+  const LossCriterion& loss;
+
+  VariantSums(size_t fields, const LossCriterion& l) : sa(fields, 0.0), sb(fields, 0.0), count(fields, 0.0), loss(l) {}
   /// One sample's pair of runs, when both reached their end.
   void add(const SampleResult& a, const SampleResult& b) {
     if (a.status != RunStatus::Ok || b.status != RunStatus::Ok) return;
-    la.push_back(capture_lost(a.outcome));
-    lb.push_back(capture_lost(b.outcome));
+    la.push_back(loss.lost(a.outcome));
+    lb.push_back(loss.lost(b.outcome));
     for (size_t q = 0; q < sa.size(); ++q)
       if (std::isfinite(a.metrics[q]) && std::isfinite(b.metrics[q])) {
         sa[q] += a.metrics[q];
@@ -596,7 +600,7 @@ FinishedStatistics CampaignWriter::finish(const Campaign& c, const Progress& p, 
     // /samples, slab by slab, from the journal's records in sample order.
     Handle sg = group(f, "samples");
     SampleDatasets out(sg.get(), c, p);
-    std::vector<VariantSums> sums(comparisons.size(), VariantSums(nf));
+    std::vector<VariantSums> sums(comparisons.size(), VariantSums(nf, c.loss));
     Slab b;
     for (hsize_t s0 = 0; s0 < n; s0 += kSlabRows) {
       interrupted_check(cancel);
@@ -623,16 +627,36 @@ FinishedStatistics CampaignWriter::finish(const Campaign& c, const Progress& p, 
 
 }  // namespace
 
-Outcome classify(const RunResult& r, double settle_fraction) {
+namespace {
+
+bool holds(const LossCriterion::Condition& c, const RunResult& r, double settle_fraction) {
   const RunMetrics& m = r.metrics;
-  if (m.rupture) return Outcome::Rupture;
-  if (m.collision) return Outcome::Collision;
-  if (r.end_reason == EndReason::AttachmentLimit) return Outcome::AttachmentLost;
-  bool all_paid_out = false;
-  for (const Event& e : r.events) all_paid_out |= e.kind == EventKind::TetherEnd;
-  if (m.first_slack_s || all_paid_out) return Outcome::SlackAfterCapture;
-  if (std::abs(m.final_delta_v_mps) > settle_fraction * std::abs(m.initial_delta_v_mps)) return Outcome::NotSettled;
-  return Outcome::Captured;
+  const bool tether_end =
+      std::any_of(r.events.begin(), r.events.end(), [](const Event& e) { return e.kind == EventKind::TetherEnd; });
+  switch (c.outcome) {
+    case Outcome::Rupture: return m.rupture;
+    case Outcome::Collision: return m.collision;
+    case Outcome::AttachmentLost: return r.end_reason == EndReason::AttachmentLimit;
+    case Outcome::SlackAfterCapture: return m.first_slack_s || tether_end;
+    case Outcome::TetherEnd: return tether_end;
+    case Outcome::NotSettled:
+      return std::abs(m.final_delta_v_mps) > settle_fraction * std::abs(m.initial_delta_v_mps);
+    case Outcome::LongSlack: return m.longest_slack_s > c.value;
+    case Outcome::LowTension:
+      return r.tension_floor.from(std::isnan(c.after) ? m.capture_window_s : c.after) < c.value;
+    default: return false;
+  }
+}
+
+}  // namespace
+
+Outcome classify(const RunResult& r, const LossCriterion& loss, double settle_fraction) {
+  for (const LossCriterion::Condition& c : loss.conditions)
+    if (holds(c, r, settle_fraction)) return c.outcome;
+  // The run's physical ends are named even when they are not losses.
+  for (Outcome o : {Outcome::Rupture, Outcome::Collision, Outcome::AttachmentLost})
+    if (holds({o}, r, settle_fraction)) return o;
+  return holds({Outcome::NotSettled}, r, settle_fraction) ? Outcome::NotSettled : Outcome::Captured;
 }
 
 std::vector<VariantComparison> variant_pairs(const Campaign& c) {
@@ -658,8 +682,8 @@ std::vector<VariantComparison> compare_variants(const Campaign& c, const std::ve
     for (const auto& row : rows) {
       const SampleResult &a = row[r.arm_a], &b = row[r.arm_b];
       if (a.status != RunStatus::Ok || b.status != RunStatus::Ok) continue;
-      la.push_back(capture_lost(a.outcome));
-      lb.push_back(capture_lost(b.outcome));
+      la.push_back(c.loss.lost(a.outcome));
+      lb.push_back(c.loss.lost(b.outcome));
       for (size_t k = 0; k < fields; ++k)
         if (std::isfinite(a.metrics[k]) && std::isfinite(b.metrics[k])) {
           sa[k] += a.metrics[k];
@@ -705,7 +729,7 @@ SampleResult run_sample(const Campaign& c, long long i, const Arm& arm, const st
     s.outcome = a.status == RunStatus::InvalidInput ? Outcome::InvalidDraw : Outcome::Failed;
     return s;
   }
-  s.outcome = classify(a.result, c.settle_fraction);
+  s.outcome = classify(a.result, c.loss, c.settle_fraction);
   for (size_t k = 0; k < metric_fields().size(); ++k) s.metrics[k] = metric_fields()[k].get(a.result);
   if (series) *series = std::move(a.result);
   if (case_out) *case_out = std::move(kase);

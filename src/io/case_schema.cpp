@@ -403,6 +403,11 @@ std::vector<KeySpec> build_schema() {
                                  "altitude of the circular orbit above the Earth's equatorial radius 6378137 m, "
                                  "n = sqrt(mu/(R+h)^3) with mu = 3.986004418e14 m^3/s^2 (or orbit.mean_motion)",
                                  [](Case& c, double v) { c.model.orbit.altitude = v; })));
+  // [metrics]
+  s.push_back(may_be_absent(nonnegative("metrics.capture_window", "s", 1e7, std::nullopt,
+                                        "end of the capture window of min_tension_capture_window_N (absent: the "
+                                        "tether's wave round trip 2 L/c, c = sqrt(E/rho), plus the settling time)",
+                                        [](Case& c, double v) { c.metrics.capture_window = v; })));
   return s;
 }
 

@@ -44,6 +44,8 @@ nlohmann::json run_summary_json(const Case& c, const RunResult& r) {
   j["safety_factor_drum"] = opt(m.safety_factor_drum);
   j["safety_factor_target"] = opt(m.safety_factor_target);
   j["min_separation_m"] = m.min_separation_m;
+  j["capture_window_s"] = m.capture_window_s;
+  j["min_tension_capture_window_N"] = m.min_tension_capture_window_N;
   j["end_reason"] = end_reason_name(r.end_reason);
   j["segments"] = r.segments;
   // One physical event (every segment going slack within nanoseconds) can be

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 
 namespace tethersim {
 namespace {
@@ -10,6 +11,25 @@ namespace {
 constexpr double kPeakDropFraction = 1e-3;
 
 }  // namespace
+
+void TensionFloor::observe(double t, double tension) {
+  if (falls_.empty() || tension < falls_.back().second) falls_.emplace_back(t, tension);
+  // Entries not below this one can no longer be the least from any time on.
+  while (!to_end_.empty() && to_end_.back().second >= tension) to_end_.pop_back();
+  to_end_.emplace_back(t, tension);
+}
+
+double TensionFloor::until(double t) const {
+  // The last fall at or before t.
+  auto it = std::upper_bound(falls_.begin(), falls_.end(), t, [](double x, const auto& e) { return x < e.first; });
+  return it == falls_.begin() ? std::numeric_limits<double>::infinity() : std::prev(it)->second;
+}
+
+double TensionFloor::from(double t) const {
+  // The first entry at or after t holds the least tension of every observation since.
+  auto it = std::lower_bound(to_end_.begin(), to_end_.end(), t, [](const auto& e, double x) { return e.first < x; });
+  return it == to_end_.end() ? std::numeric_limits<double>::infinity() : it->second;
+}
 
 void MetricsTracker::observe_slack(double t, const DiscreteState& ds) {
   // From the observation (every event is one) where some segment is slack
@@ -62,6 +82,7 @@ void MetricsTracker::observe(const Plant& p, double t, const double* y, const Di
   }
   m.peak_tension_drum_N = std::max(m.peak_tension_drum_N, T_drum);
   m.peak_tension_target_N = std::max(m.peak_tension_target_N, T_target);
+  floor.observe(t, T_target);
   // Settling: the first observation after the last one outside the band.
   const double dv_signed = p.delta_v(y), dv = std::abs(dv_signed);
   if (!dv0_) {

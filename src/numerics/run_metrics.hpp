@@ -16,6 +16,7 @@ class MetricsTracker {
   void observe(const Plant& p, double t, const double* y, const DiscreteState& ds);
 
   RunMetrics m;
+  TensionFloor floor;  ///< the target end's tension
 
  private:
   /// The slack stretches (slack_total_s, longest_slack_s).

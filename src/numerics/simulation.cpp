@@ -663,7 +663,14 @@ RunResult Run::finish() {
   m.safety_factor = factor(m.peak_tension_N);
   m.safety_factor_drum = factor(m.peak_tension_drum_N);
   m.safety_factor_target = factor(m.peak_tension_target_N);
+  const TetherParams& tether = plant.model().tether;
+  const double wave_round_trip = 2.0 * tether.deployed_length / std::sqrt(tether.youngs_modulus / tether.density);
+  m.capture_window_s = std::isfinite(c_.metrics.capture_window) ? c_.metrics.capture_window
+                       : m.settling_time_s                      ? wave_round_trip + *m.settling_time_s
+                                                                : m.t_final_s;
+  m.min_tension_capture_window_N = metrics_.floor.until(m.capture_window_s);
   result_.metrics = m;
+  result_.tension_floor = std::move(metrics_.floor);
   result_.counters = counters();
   result_.segments_final = L.segments();
   result_.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0_).count();

@@ -22,6 +22,7 @@
 #include "tethersim/campaign/campaign.hpp"
 #include "tethersim/campaign/checkpoint.hpp"
 #include "tethersim/errors.hpp"
+#include "tethersim/text.hpp"
 #include "tethersim/analysis/statistics.hpp"
 
 namespace fs = std::filesystem;
@@ -354,6 +355,115 @@ TEST(Campaign, BadCampaignFilesAreInputErrorsNamingTheKey) {
       EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
     }
   }
+}
+
+TEST(CampaignLoss, CriteriaReadBackAsTheirTextAndBadOnesNameTheEntry) {
+  const Campaign d = read_campaign(campaign_file("loss_default.toml", "samples = 1\n"));
+  EXPECT_EQ(d.loss.text(), R"(["rupture", "collision", "attachment_lost", "slack_after_capture"])");
+  const Campaign c = read_campaign(campaign_file("loss.toml", R"(loss = ["collision", "tether_end",
+  { slack_longer_than = 0.5 }, { min_tension_below = 0.1, after = 5.0 }, "not_settled"]
+)"));
+  EXPECT_EQ(c.loss.text(), R"(["collision", "tether_end", { slack_longer_than = 0.5 }, )"
+                           R"({ min_tension_below = 0.1, after = 5 }, "not_settled"])");
+  EXPECT_NE(c.loss.definition().find("longer than 0.5 s"), std::string::npos) << c.loss.definition();
+  EXPECT_TRUE(c.loss.lost(Outcome::NotSettled));
+  EXPECT_FALSE(c.loss.lost(Outcome::Rupture));
+  // Rupture is not a loss here but still an outcome a run can have.
+  const std::vector<Outcome> o = c.loss.outcomes();
+  EXPECT_NE(std::find(o.begin(), o.end(), Outcome::Rupture), o.end());
+  EXPECT_EQ(std::find(o.begin(), o.end(), Outcome::SlackAfterCapture), o.end());
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"loss = \"collision\"\n", "expected an array"},
+      {"loss = []\n", "at least one"},
+      {"loss = [\"colision\"]\n", "key 'campaign.loss[0]': unknown condition 'colision'"},
+      {"loss = [\"rupture\", \"rupture\"]\n", "key 'campaign.loss[1]': 'rupture' listed twice"},
+      {"loss = [\"slack_longer_than\"]\n", "takes a value"},
+      {"loss = [{ slack_longer_than = -1.0 }]\n", "campaign.loss[0].slack_longer_than"},
+      {"loss = [{ min_tension_below = 0.0 }]\n", "campaign.loss[0].min_tension_below"},
+      {"loss = [{ min_tension_below = 0.1, after = -2.0 }]\n", "campaign.loss[0].after"},
+      {"loss = [{ min_tension_below = 0.1, before = 2.0 }]\n", "before"},
+      {"loss = [{ slack_shorter_than = 1.0 }]\n", "campaign.loss[0]"},
+      {"loss = [3]\n", "campaign.loss[0]"},
+  };
+  for (const auto& [body, what] : bad) {
+    try {
+      read_campaign(campaign_file("bad_loss.toml", body));
+      ADD_FAILURE() << "accepted:\n" << body;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(CampaignLoss, TheFirstConditionThatHoldsNamesTheOutcome) {
+  // A run that collided after a 0.3 s slack that paid the tether out.
+  RunResult r;
+  r.metrics.first_slack_s = 1.0;
+  r.metrics.longest_slack_s = 0.3;
+  r.metrics.collision = true;
+  r.metrics.initial_delta_v_mps = -1.0;
+  r.metrics.final_delta_v_mps = -0.5;
+  r.metrics.capture_window_s = 4.0;
+  r.events.push_back({2.0, EventKind::TetherEnd, ""});
+  for (auto [t, T] : {std::pair{0.0, 3.0}, {3.0, 0.05}, {6.0, 2.0}, {8.0, 0.5}}) r.tension_floor.observe(t, T);
+  auto with = [](std::vector<LossCriterion::Condition> c) {
+    LossCriterion l;
+    l.conditions = std::move(c);
+    return l;
+  };
+  using C = LossCriterion::Condition;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(classify(r, default_loss_criterion(), 0.01), Outcome::Collision);
+  EXPECT_EQ(classify(r, with({C{Outcome::TetherEnd}, C{Outcome::Collision}}), 0.01), Outcome::TetherEnd);
+  // Not listed, the collision is still named (the run ended there), not a loss.
+  EXPECT_EQ(classify(r, with({C{Outcome::LongSlack, 0.5}}), 0.01), Outcome::Collision);
+  EXPECT_EQ(classify(r, with({C{Outcome::LongSlack, 0.2}}), 0.01), Outcome::LongSlack);
+  // After the window (4 s) the least tension is 0.5 N; from 2 s on it is 0.05 N.
+  EXPECT_EQ(classify(r, with({C{Outcome::LowTension, 0.4, nan}}), 0.01), Outcome::Collision);
+  EXPECT_EQ(classify(r, with({C{Outcome::LowTension, 0.6, nan}}), 0.01), Outcome::LowTension);
+  EXPECT_EQ(classify(r, with({C{Outcome::LowTension, 0.1, 2.0}}), 0.01), Outcome::LowTension);
+  r.metrics.collision = false;
+  EXPECT_EQ(classify(r, with({C{Outcome::LongSlack, 0.5}}), 0.01), Outcome::NotSettled);
+  EXPECT_EQ(classify(r, with({C{Outcome::LongSlack, 0.5}}), 0.6), Outcome::Captured);
+  EXPECT_EQ(classify(r, with({C{Outcome::NotSettled}}), 0.01), Outcome::NotSettled);
+}
+
+TEST(CampaignLoss, AUsersCriterionCountsTheRunsItsConditionSelects) {
+  // The 200 Hz loop with sensor noise snaps slack and taut after 24 s: every
+  // run is lost by the default criterion. Counted by its longest slack
+  // against the median of the campaign's, about half are.
+  const std::string noisy = R"(models = ["single_spring"]
+set = ["simulation.t_end=30", "controller.sample_rate_hz=200", "motor.voltage_limit=12",
+       "sensors.tension_noise_std=0.5", "sensors.delta_v_noise_std=0.01"]
+[[grid]]
+key = "sensors.seed"
+values = [1, 2, 3, 4, 5, 6]
+)";
+  const Campaign d = read_campaign(campaign_file("noisy_default.toml", noisy));
+  const std::string out_d = (work_dir() / "noisy_default.h5").string();
+  const SweepSummary sd = run_sweep(d, options(out_d, 2));
+  ASSERT_EQ(sd.counts[0][static_cast<size_t>(Outcome::SlackAfterCapture)], 6);
+  h5::Handle fd = h5::open_read(out_d);
+  std::vector<double> longest = h5::read_doubles(fd.get(), "samples/single_spring/longest_slack_s");
+  std::vector<double> sorted = longest;
+  std::sort(sorted.begin(), sorted.end());
+  const double median = 0.5 * (sorted[2] + sorted[3]);
+  ASSERT_LT(sorted[2], sorted[3]);
+  const Campaign c = read_campaign(campaign_file("noisy_user.toml", "loss = [\"collision\", { slack_longer_than = " +
+                                                                       number_text(median) + " }]\n" + noisy));
+  const std::string out_c = (work_dir() / "noisy_user.h5").string();
+  const SweepSummary sc = run_sweep(c, options(out_c, 2));
+  h5::Handle fc = h5::open_read(out_c);
+  const std::vector<long long> outcome = h5::read_ints(fc.get(), "samples/single_spring/outcome");
+  for (size_t i = 0; i < outcome.size(); ++i)
+    EXPECT_EQ(outcome[i] == static_cast<long long>(Outcome::LongSlack), longest[i] > median) << i;
+  EXPECT_EQ(sc.counts[0][static_cast<size_t>(Outcome::LongSlack)], 3);
+  EXPECT_EQ(loss_of(sc.counts[0], c.loss).p, 0.5);
+  EXPECT_EQ(h5::read_string_attribute(fc.get(), "statistics/single_spring/loss", "lost_outcomes"),
+            "collision,slack_longer_than");
+  EXPECT_EQ(h5::read_doubles(fc.get(), "statistics/single_spring/loss")[0], 0.5);
+  EXPECT_EQ(h5::read_string_attribute(fd.get(), "statistics/single_spring/loss", "lost_outcomes"),
+            "slack_after_capture,collision,rupture,attachment_lost");
 }
 
 TEST(Campaign, StatisticsOfAGridMatchTheClosedForms) {

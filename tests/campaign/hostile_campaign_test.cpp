@@ -539,7 +539,7 @@ TEST(HostileCampaign, TheLossLeavesFailedRunsOutAndCheckpointsAreNeverDiscardedS
   counts[static_cast<size_t>(Outcome::Failed)] = 5;
   counts[static_cast<size_t>(Outcome::InvalidDraw)] = 2;
   EXPECT_EQ(runs_ended(counts), 10);
-  EXPECT_DOUBLE_EQ(loss_of(counts).p, 0.4);  // 4 of 10 that ran, where 4 of 17 would be 0.235
+  EXPECT_DOUBLE_EQ(loss_of(counts, default_loss_criterion()).p, 0.4);  // 4 of 10 that ran, where 4 of 17 would be 0.235
 
   const std::string file = campaign_file("lock.toml", 200);
   set_t_end(file, "2");

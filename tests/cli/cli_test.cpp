@@ -146,3 +146,14 @@ TEST(Cli, EveryShippedCaseAndCampaignPassesCheck) {
   }
   EXPECT_GE(files, 12);
 }
+
+TEST(Cli, CheckExplainsACampaignsLossCriterion) {
+  const fs::path p = work_dir() / "loss_check.toml";
+  std::ofstream(p) << "[campaign]\ncase = \"" << tethersim::testing::source_path("cases/paper_closed_loop.toml")
+                   << "\"\nloss = [\"collision\", { min_tension_below = 0.2, after = 5.0 }]\n";
+  const CliResult r = cli("check " + p.string() + " --json");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("the target end's tension below 0.2 N from 5 s on"), std::string::npos) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["loss"]["criterion"], R"(["collision", { min_tension_below = 0.2, after = 5 }])");
+}

@@ -5,6 +5,10 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <algorithm>
+#include <cmath>
+#include <random>
+
 #include "support/test_cases.hpp"
 #include "tethersim/io/case_reader.hpp"
 
@@ -117,6 +121,78 @@ TEST(RunMetrics, OpenLoopCaptureIsSlackFromItsReboundToTheCollision) {
   EXPECT_EQ(r.metrics.slack_total_s, r.metrics.longest_slack_s);
   // The collision root stops at contact_distance = 0 within IDA's root tolerance.
   EXPECT_LT(r.metrics.min_separation_m, 1e-6);
+}
+
+
+TEST(TensionFloor, LeastTensionUntilAndFromAnyTimeIsTheBruteForceMinimum) {
+  // Random walks with repeated times (an event and a step at one instant),
+  // asked at every observed time and between them: the record keeps only
+  // what can still be asked for, and must give the brute-force minimum.
+  std::mt19937_64 rng(20261218);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    TensionFloor floor;
+    std::vector<std::pair<double, double>> seen;
+    double t = 0.0, T = 10.0;
+    const int n = 1 + trial % 60;
+    for (int k = 0; k < n; ++k) {
+      if (k % 7 != 3) t += 0.5 + 0.5 * u(rng);  // every 7th observation repeats a time
+      T = std::max(0.0, T + u(rng));
+      floor.observe(t, T);
+      seen.emplace_back(t, T);
+    }
+    for (double q = -0.5; q <= t + 0.5; q += 0.125) {
+      double until = INFINITY, from = INFINITY;
+      for (const auto& [tk, Tk] : seen) {
+        if (tk <= q) until = std::min(until, Tk);
+        if (tk >= q) from = std::min(from, Tk);
+      }
+      ASSERT_EQ(floor.until(q), until) << "trial " << trial << " at " << q;
+      ASSERT_EQ(floor.from(q), from) << "trial " << trial << " at " << q;
+    }
+    for (const auto& [tk, Tk] : seen) {
+      (void)Tk;
+      double until = INFINITY, from = INFINITY;
+      for (const auto& [tj, Tj] : seen) {
+        if (tj <= tk) until = std::min(until, Tj);
+        if (tj >= tk) from = std::min(from, Tj);
+      }
+      ASSERT_EQ(floor.until(tk), until);
+      ASSERT_EQ(floor.from(tk), from);
+    }
+  }
+}
+
+TEST(RunMetrics, CaptureWindowIsTheWaveRoundTripPlusTheSettlingAndItsMinimumTheTargetEnds) {
+  // The paper's closed loop settles; its default window is 2 L/c + the settling time.
+  const Case c = closed_loop({"simulation.output_dt=0.001"});
+  const RunResult r = simulate(c);
+  ASSERT_TRUE(r.metrics.settling_time_s);
+  const TetherParams& tp = c.model.tether;
+  const double round_trip = 2.0 * tp.deployed_length / std::sqrt(tp.youngs_modulus / tp.density);
+  EXPECT_EQ(r.metrics.capture_window_s, round_trip + *r.metrics.settling_time_s);
+  EXPECT_EQ(r.metrics.min_tension_capture_window_N, r.tension_floor.until(r.metrics.capture_window_s));
+  // Every stored sample is an observation: the window's least stored target
+  // tension bounds the metric from above, and they differ by no more than the
+  // tension moves in one output interval (its largest change between samples).
+  double stored = INFINITY, step = 0.0;
+  const auto& T = r.series.tension_target;
+  for (size_t k = 0; k < r.series.time.size(); ++k) {
+    if (r.series.time[k] <= r.metrics.capture_window_s) stored = std::min(stored, T[k]);
+    if (k) step = std::max(step, std::abs(T[k] - T[k - 1]));
+  }
+  EXPECT_LE(r.metrics.min_tension_capture_window_N, stored);
+  EXPECT_GE(r.metrics.min_tension_capture_window_N, stored - step);
+  // A given window: the first 2 s hold the capture wave's least tension.
+  const RunResult w = simulate(closed_loop({"metrics.capture_window=2"}));
+  EXPECT_EQ(w.metrics.capture_window_s, 2.0);
+  EXPECT_EQ(w.metrics.min_tension_capture_window_N, w.tension_floor.until(2.0));
+  EXPECT_GE(w.metrics.min_tension_capture_window_N, r.metrics.min_tension_capture_window_N);
+  // A run that goes slack inside its window has a least tension of 0.
+  const RunResult slack = simulate(read_case(testing::source_path("cases/paper_open_loop.toml")));
+  ASSERT_TRUE(slack.metrics.first_slack_s);
+  EXPECT_EQ(slack.metrics.capture_window_s, slack.metrics.t_final_s);  // it never settles
+  EXPECT_EQ(slack.metrics.min_tension_capture_window_N, 0.0);
 }
 
 }  // namespace

@@ -264,8 +264,8 @@ TEST(Attitude, AttachmentAngleLimitEndsTheRunAndLosesTheCapture) {
   EXPECT_EQ(r.events.back().kind, EventKind::AttachmentLimit);
   EXPECT_LT(r.metrics.t_final_s, 40.0);
   EXPECT_NEAR(*r.metrics.max_attachment_angle_rad, std::stod(std::to_string(limit)), kLimitAngleTol);
-  EXPECT_EQ(classify(r, 0.01), Outcome::AttachmentLost);
-  EXPECT_TRUE(capture_lost(Outcome::AttachmentLost));
+  EXPECT_EQ(classify(r, default_loss_criterion(), 0.01), Outcome::AttachmentLost);
+  EXPECT_TRUE(default_loss_criterion().lost(Outcome::AttachmentLost));
   // Without the limit the same run goes on to t_end.
   EXPECT_EQ(simulate(read_case(testing::source_path("cases/capture_tumbling.toml"))).end_reason, EndReason::TEnd);
 }

@@ -11,6 +11,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -77,19 +78,49 @@ struct Arm {
   std::vector<std::string> base_overrides;
 };
 
-/// Outcome of one run of a sample (stored as its integer value).
+/// Outcome of one run of a sample (stored as its integer value; the codes
+/// never change, the campaign file names them in code order).
 enum class Outcome : int {
   Captured = 0,
-  SlackAfterCapture = 1,
+  SlackAfterCapture = 1,  ///< a slack event or all tether paid out ("slack_after_capture")
   Collision = 2,
   Rupture = 3,
   NotSettled = 4,
   Failed = 5,
   InvalidDraw = 6,
-  AttachmentLost = 7  ///< a rigid target's tether reached target.attachment_angle_limit
+  AttachmentLost = 7,  ///< a rigid target's tether reached target.attachment_angle_limit
+  TetherEnd = 8,       ///< all tether paid out ("tether_end")
+  LongSlack = 9,       ///< a slack stretch longer than the criterion's ("slack_longer_than")
+  LowTension = 10      ///< the target end's tension below the criterion's after its time ("min_tension_below")
 };
-inline constexpr int kOutcomes = 8;
+inline constexpr int kOutcomes = 11;
 const char* outcome_name(Outcome o);
+
+/// What loses the capture ([campaign] loss): named conditions in order. A
+/// run's outcome is the first condition that holds; else the first of
+/// rupture, collision, attachment_lost that happened (named, not a loss);
+/// else not_settled or captured. The capture is lost exactly when the
+/// outcome is one of the conditions. The default is
+/// ["rupture", "collision", "attachment_lost", "slack_after_capture"].
+struct LossCriterion {
+  struct Condition {
+    Outcome outcome = Outcome::Captured;
+    double value = std::numeric_limits<double>::quiet_NaN();  ///< slack_longer_than [s], min_tension_below [N]
+    /// min_tension_below: from this time on [s]; NaN: from the end of the
+    /// capture window (RunMetrics::capture_window_s).
+    double after = std::numeric_limits<double>::quiet_NaN();
+  };
+  std::vector<Condition> conditions;
+
+  bool lost(Outcome o) const;
+  /// The outcomes a run can have under it, in code order.
+  std::vector<Outcome> outcomes() const;
+  /// The criterion as its TOML array (the default's too).
+  std::string text() const;
+  /// In words, for the campaign file, `check` and `sweep --json`.
+  std::string definition() const;
+};
+LossCriterion default_loss_criterion();
 
 struct Campaign {
   std::string path;          ///< the campaign file
@@ -107,6 +138,7 @@ struct Campaign {
   long long keep_runs = 0;   ///< time series of the first K samples
   /// |delta v(t_end)| above this fraction of |delta v(0)| is not settled.
   double settle_fraction = kSettlingFraction;
+  LossCriterion loss = default_loss_criterion();  ///< [campaign] loss
   std::vector<Dispersion> dispersions;
   std::vector<GridAxis> grid;
   std::map<std::string, Vec3> base_vectors;  ///< base-case values of the vector keys with a dispersed component
@@ -173,23 +205,15 @@ Case sample_case(const Campaign& c, long long i, const Arm& a, bool with_text);
 SampleResult run_sample(const Campaign& c, long long i, const Arm& a, const std::atomic<bool>* cancel,
                         RunResult* series = nullptr, Case* case_out = nullptr, bool lift_wall_time = false);
 
-/// Outcome of a finished run: rupture, collision, slack after capture (a
-/// slack event, or all tether paid out), not settled, captured.
-Outcome classify(const RunResult& r, double settle_fraction);
-
-/// Losing the capture: slack after capture (all tether paid out included), a
-/// collision or a rupture. Not settled, failed and invalid draws are not losses.
-inline bool capture_lost(Outcome o) {
-  return o == Outcome::SlackAfterCapture || o == Outcome::Collision || o == Outcome::Rupture ||
-         o == Outcome::AttachmentLost;
-}
+/// Outcome of a finished run under the loss criterion (LossCriterion).
+Outcome classify(const RunResult& r, const LossCriterion& loss, double settle_fraction);
 
 /// The loss of the capture of one arm from its outcome counts ([outcome]),
 /// with its 95 % Wilson interval: among the runs that reached their end
-/// (status 0: every outcome but failed and invalid_draw), the fraction that
-/// lost the capture. The campaign file, sweep --json and the variant
-/// comparisons use this one definition.
-Interval loss_of(const std::vector<long long>& counts);
+/// (status 0: every outcome but failed and invalid_draw), the fraction whose
+/// outcome `loss` counts lost. The campaign file, sweep --json and the
+/// variant comparisons use this one definition.
+Interval loss_of(const std::vector<long long>& counts, const LossCriterion& loss);
 /// The runs that reached their end: the denominator of loss_of.
 long long runs_ended(const std::vector<long long>& counts);
 

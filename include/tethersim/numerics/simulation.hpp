@@ -5,8 +5,10 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "tethersim/numerics/ida_integrator.hpp"
@@ -143,6 +145,31 @@ struct RunMetrics {
   /// at the target; unset when that tension never rose above 0 [-].
   std::optional<double> safety_factor, safety_factor_drum, safety_factor_target;
   double min_separation_m = std::numeric_limits<double>::infinity();  ///< least distance between the bodies' centres
+  /// The capture window [0, capture_window_s]: metrics.capture_window, or by
+  /// default the tether's wave round trip 2 L/c (c = sqrt(E/rho), L the
+  /// deployed length at t = 0) plus the settling time; the whole run when it
+  /// does not settle [s].
+  double capture_window_s = 0.0;
+  /// Least tension at the target end (what holds the capture) inside the window [N].
+  double min_tension_capture_window_N = std::numeric_limits<double>::infinity();
+};
+
+/// The least tension at the target end over [0, t] or over [t, t_end], for
+/// any t, from every observation of a run: where the running minimum fell,
+/// and a stack of minima to the end (each entry the least tension from its
+/// time on, increasing in time and value). Both hold only what can still be
+/// asked for: a few entries in a run that settles, at most one per observation.
+class TensionFloor {
+ public:
+  void observe(double t, double tension);
+  /// Least tension observed at times <= t; +inf before the first observation [N].
+  double until(double t) const;
+  /// Least tension observed at times >= t; +inf after the last [N].
+  double from(double t) const;
+
+ private:
+  std::vector<std::pair<double, double>> falls_;   ///< (t, running minimum) where it fell
+  std::vector<std::pair<double, double>> to_end_;  ///< (t, least tension from t on)
 };
 
 /// Band of |delta v| / |delta v(0)| that counts as settled.
@@ -153,6 +180,7 @@ struct RunResult {
   int segments_final = 1;   ///< live segments at the end
   std::vector<Event> events;
   RunMetrics metrics;
+  TensionFloor tension_floor;  ///< the target end's least tension over any start or end of a stretch
   SolverCounters counters;
   EndReason end_reason = EndReason::TEnd;
   int segments = 1;
