@@ -91,6 +91,7 @@ add_library(tethersim_core
   src/numerics/hold_response.cpp
   src/numerics/serial_vector_ops.cpp
   src/analysis/linearize.cpp
+  src/analysis/sampled_loop.cpp
   src/analysis/statistics.cpp
   src/io/case_reader.cpp
   src/io/case_schema.cpp

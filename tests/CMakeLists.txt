@@ -24,6 +24,7 @@ add_executable(tethersim_tests
   validation/orbit_test.cpp
   validation/paper_closed_loop_test.cpp
   validation/payout_brake_test.cpp
+  validation/sampled_loop_test.cpp
   validation/payout_runaway_test.cpp
   validation/paper_open_loop_test.cpp
   validation/sampled_control_tolerance_test.cpp

@@ -74,3 +74,51 @@ double ReferenceShaper::update(double raw, double measured_tension) {
 }
 
 }  // namespace tethersim
+
+namespace tethersim {
+
+DiscreteController discrete_double_loop(const ControllerParams& c, const LoopGains& k, double T) {
+  const bool filter = c.reference_filter > 0.0, derivative = k.kd > 0.0;
+  const int iz = 0, ir = 1, id = filter ? 2 : 1, ie = id + 1;
+  const int nw = 1 + (filter ? 1 : 0) + (derivative ? 2 : 0);
+  // Each signal of step k as a row over w_k and a row over m_k = [delta v, F_T, l].
+  struct Signal {
+    Eigen::RowVectorXd w, m;
+  };
+  auto zero = [nw]() { return Signal{Eigen::RowVectorXd::Zero(nw), Eigen::RowVectorXd::Zero(3)}; };
+  Signal r = zero();
+  if (filter) {
+    const double a = c.reference_filter / (c.reference_filter + T);
+    r.w(ir) = a;
+    r.m(0) = (1.0 - a) * k.outer_gain;
+  } else {
+    r.m(0) = k.outer_gain;
+  }
+  Signal e = r;
+  e.m(1) -= 1.0;
+  Signal d = zero();
+  if (derivative) {
+    const double beta = k.derivative_filter / (k.derivative_filter + T), gamma = 1.0 / (k.derivative_filter + T);
+    d.w = gamma * e.w;
+    d.m = gamma * e.m;
+    d.w(id) += beta;
+    d.w(ie) -= gamma;
+  }
+  DiscreteController out{Eigen::MatrixXd::Zero(nw, nw), Eigen::MatrixXd::Zero(nw, 3), k.kp * e.w + k.kd * d.w,
+                         k.kp * e.m + k.kd * d.m};
+  out.C(iz) += k.ki;
+  auto next = [&](int row, const Signal& s) {
+    out.A.row(row) = s.w;
+    out.B.row(row) = s.m;
+  };
+  next(iz, Signal{T * e.w, T * e.m});
+  out.A(iz, iz) += 1.0;
+  if (filter) next(ir, r);
+  if (derivative) {
+    next(id, d);
+    next(ie, e);
+  }
+  return out;
+}
+
+}  // namespace tethersim

@@ -155,14 +155,18 @@ LoopReport DoubleLoop::loop(const Model& m, const LinearPlant& p, double factor)
   r.parameters = {{"kp_V_per_N", "PID kp", "V/N", k.kp},
                   {"ki_V_per_N_s", "ki", "V/(N s)", k.ki},
                   {"kd_V_s_per_N", "kd", "V s/N", k.kd}};
-  r.pole_sets.push_back({"poles", "outer loop open", close_double_loop(p, k)});
+  const bool sampled = cp.sample_rate_hz > 0.0;
+  const double T = sampled ? 1.0 / cp.sample_rate_hz : 0.0;
+  auto discrete = [&]() { return sampled ? std::optional(discrete_double_loop(cp, k, T)) : std::nullopt; };
+  r.pole_sets.push_back({"poles", "outer loop open", close_double_loop(p, k), discrete()});
   k.outer_gain = cp.outer_gain;
-  r.pole_sets.push_back({"double_loop_poles", "with the outer loop closed (eq. 16)", close_double_loop(p, k)});
+  r.pole_sets.push_back(
+      {"double_loop_poles", "with the outer loop closed (eq. 16)", close_double_loop(p, k), discrete()});
   // White noise on the measured tension reaches the tether through the
   // closed loops; only sampled control has a control period to give it.
-  if (cp.sample_rate_hz > 0.0) {
+  if (sampled) {
     r.noise_set = 1;
-    r.sample_period = 1.0 / cp.sample_rate_hz;
+    r.sample_period = T;
   }
   return r;
 }

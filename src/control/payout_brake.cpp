@@ -64,7 +64,18 @@ class PayoutBrake final : public ControlLaw {
     // x' = (A + c_b b p) x; the brake reads no tension, so noise on the
     // measured tension does not enter (g = 0).
     ClosedLoop L{p.A + cb * p.b * p.payout_rate, Eigen::VectorXd::Zero(4), p.tension};
-    r.pole_sets.push_back({"poles", "U_s = brake_gain dl/dt", std::move(L)});
+    // Sampled: the encoder's rate (l_k - l_{k-1})/T, so w = [l_{k-1}] and
+    // U_s,k = c_b (l_k - w_k)/T.
+    std::optional<DiscreteController> sampled;
+    if (m.controller.sample_rate_hz > 0.0) {
+      const double T = 1.0 / m.controller.sample_rate_hz;
+      DiscreteController k{Eigen::MatrixXd::Zero(1, 1), Eigen::MatrixXd::Zero(1, 3), Eigen::RowVectorXd::Constant(1, -cb / T),
+                           Eigen::RowVectorXd::Zero(3)};
+      k.B(0, 2) = 1.0;
+      k.D(2) = cb / T;
+      sampled = std::move(k);
+    }
+    r.pole_sets.push_back({"poles", "U_s = brake_gain dl/dt", std::move(L), std::move(sampled)});
     return {r};
   }
 };

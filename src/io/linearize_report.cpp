@@ -44,13 +44,67 @@ bool all_finite(const nlohmann::json& j) {
 
 namespace {
 
-/// One of the law's loops: its parameters, each pole set's poles and the
-/// noise gain of its sampled loop (null without sampling, and without a
-/// stationary variance).
-nlohmann::json loop_json(const LoopReport& r) {
+/// Poles this close to the unit circle (relative) are on it: an integrator
+/// the loop does not close, such as the free relative motion with the outer
+/// loop open, or the deployed length's offset for a law that reads its
+/// differences.
+constexpr double kUnitCircleTol = 1e-9;
+
+const char* sampled_stability(double radius) {
+  if (radius > 1.0 + kUnitCircleTol) return "unstable";
+  return radius < 1.0 - kUnitCircleTol ? "stable" : "marginal";
+}
+
+/// A number, or null where it is not finite (no crossing, a deadbeat pole).
+nlohmann::json finite_or_null(double x) { return std::isfinite(x) ? nlohmann::json(x) : nlohmann::json(nullptr); }
+
+/// A pole set's loop at its control steps: z-plane poles, their continuous
+/// equivalents, and the loop's margins broken at U_s.
+nlohmann::json sampled_json(const LinearPlant& p, const DiscreteController& k, double period, int delay) {
+  const SampledLoop L = close_sampled_loop(p, k, period, delay);
+  const std::vector<std::complex<double>> z = sampled_poles(L);
+  nlohmann::json s_eq = nlohmann::json::array(), damping = nlohmann::json::array(), freq = nlohmann::json::array();
+  for (const auto& zi : z) {
+    const PoleEquivalent e = pole_equivalent(zi, period);
+    s_eq.push_back(std::isfinite(e.s.real()) ? nlohmann::json{e.s.real(), e.s.imag()} : nlohmann::json(nullptr));
+    damping.push_back(e.damping);
+    freq.push_back(e.frequency_hz);
+  }
+  const LoopMargins m = loop_margins(L);
+  const double radius = z.empty() ? 0.0 : std::abs(z.front());
+  return {{"period_s", period},
+          {"delay_samples", delay},
+          {"poles_z", complex_list(z)},
+          {"spectral_radius", radius},
+          {"stability", sampled_stability(radius)},
+          {"poles_s_equivalent", s_eq},
+          {"damping", damping},
+          {"frequency_hz", freq},
+          {"gain_margin", finite_or_null(m.gain_margin)},
+          {"gain_margin_dB", finite_or_null(20.0 * std::log10(m.gain_margin))},
+          {"phase_crossover_hz", finite_or_null(m.phase_crossover_hz)},
+          {"phase_margin_deg", finite_or_null(m.phase_margin_deg)},
+          {"gain_crossover_hz", finite_or_null(m.gain_crossover_hz)},
+          {"form", "zero-order hold at period_s, delta v delayed delay_samples steps; stability marginal: a pole on "
+                   "the unit circle (an integrator the loop leaves open); margins of L(z) = -c (zI - A)^-1 b broken "
+                   "at U_s, the phase margin 180 deg - |arg L| (null: no crossing)"}};
+}
+
+/// One of the law's loops: its parameters, each pole set's poles (and with
+/// sampled control its poles at the control steps) and the noise gain of
+/// its sampled loop (null without sampling, and without a stationary variance).
+nlohmann::json loop_json(const Model& model, const LinearPlant& p, const LoopReport& r) {
   nlohmann::json t = nlohmann::json::object();
   for (const LoopReport::Parameter& q : r.parameters) t[q.key] = q.value;
-  for (const LoopReport::PoleSet& ps : r.pole_sets) t[ps.key] = complex_list(loop_poles(ps.loop));
+  for (const LoopReport::PoleSet& ps : r.pole_sets) {
+    t[ps.key] = complex_list(loop_poles(ps.loop));
+    if (ps.sampled) {
+      // The vision's latency in whole control steps, as the sensors round it.
+      const double period = 1.0 / model.controller.sample_rate_hz;
+      const int delay = static_cast<int>(std::lround(model.sensors.delta_v_latency / period));
+      t[ps.key + "_sampled"] = sampled_json(p, *ps.sampled, period, delay);
+    }
+  }
   if (r.noise_set >= 0) {
     const double gain = loop_noise_gain(r.pole_sets[static_cast<size_t>(r.noise_set)].loop, r.sample_period);
     t["noise_gain"] = std::isfinite(gain) ? nlohmann::json(gain) : nlohmann::json(nullptr);
@@ -158,8 +212,9 @@ nlohmann::json linearize_json(const Case& c) {
   if (c.model.controller.enabled) {
     // The law's loops, each under its key, and how the text shows them.
     nlohmann::json layout = nlohmann::json::array();
-    for (const LoopReport& r : control_law(c.model.controller.type).linear_loops(c.model, linear_plant(lm))) {
-      j[r.key] = loop_json(r);
+    const LinearPlant plant = linear_plant(lm);
+    for (const LoopReport& r : control_law(c.model.controller.type).linear_loops(c.model, plant)) {
+      j[r.key] = loop_json(c.model, plant, r);
       layout.push_back(loop_layout_json(r));
     }
     j["controller"] = {{"type", c.model.controller.type}, {"loops", layout}};
@@ -191,6 +246,35 @@ void matrix_text(std::ostream& o, const char* name, const nlohmann::json& M) {
   }
 }
 
+/// A pole set at its control steps: z-plane poles, the least-damped
+/// oscillation and the margins.
+void sampled_text(std::ostream& o, const nlohmann::json& sj) {
+  o << "\n    sampled at " << 1.0 / sj["period_s"].get<double>() << " Hz (zero-order hold, delta v delayed "
+    << sj["delay_samples"].get<int>() << " steps): " << sj["stability"].get<std::string>()
+    << ", largest |z| " << sj["spectral_radius"].get<double>() << "\n    z:";
+  complex_list_text(o, sj["poles_z"]);
+  // The least-damped oscillatory pole: what a step response rings at.
+  int worst = -1;
+  for (size_t i = 0; i < sj["damping"].size(); ++i)
+    if (sj["frequency_hz"][i].get<double>() > 0.0 &&
+        (worst < 0 || sj["damping"][i].get<double>() < sj["damping"][static_cast<size_t>(worst)].get<double>()))
+      worst = static_cast<int>(i);
+  if (worst >= 0)
+    o << "\n    least-damped oscillation " << sj["frequency_hz"][static_cast<size_t>(worst)].get<double>()
+      << " Hz, damping " << sj["damping"][static_cast<size_t>(worst)].get<double>();
+  auto num = [&](const char* k) { return sj[k].is_number() ? sj[k].get<double>() : std::nan(""); };
+  o << "\n    gain margin ";
+  if (sj["gain_margin"].is_number())
+    o << num("gain_margin") << " (" << num("gain_margin_dB") << " dB) at " << num("phase_crossover_hz") << " Hz";
+  else
+    o << "infinite";
+  o << ", phase margin ";
+  if (sj["phase_margin_deg"].is_number())
+    o << num("phase_margin_deg") << " deg at " << num("gain_crossover_hz") << " Hz";
+  else
+    o << "infinite";
+}
+
 /// A loop of the law, as the layout `lay` (loop_layout_json) says.
 void loop_text(std::ostream& o, const nlohmann::json& tl, const nlohmann::json& lay) {
   o << "\n" << lay["title"].get<std::string>() << " poles (";
@@ -204,6 +288,8 @@ void loop_text(std::ostream& o, const nlohmann::json& tl, const nlohmann::json& 
     else
       o << "\n  " << ps["caption"].get<std::string>() << " [1/s]:";
     complex_list_text(o, tl[ps["key"].get<std::string>()]);
+    const std::string sk = ps["key"].get<std::string>() + "_sampled";
+    if (tl.contains(sk)) sampled_text(o, tl[sk]);
     first = false;
   }
   if (tl["noise_gain"].is_number())

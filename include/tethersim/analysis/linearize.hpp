@@ -96,6 +96,53 @@ std::vector<std::complex<double>> loop_poles(const ClosedLoop& L);
 /// stationary variance).
 double loop_noise_gain(const ClosedLoop& L, double sample_period);
 
+/// A sampled law around eq. 11 at its control steps: the plant under a
+/// zero-order hold of period T (x_{k+1} = Phi x_k + Gamma U_s,k, exact for
+/// the linear plant; with l' = dl/dt as a fifth state when the law reads the
+/// deployed length), the vision's latency as `delay` registers on delta v
+/// (delta v measured at step k is delta v_{k-delay}), and the law's
+/// DiscreteController. Broken at U_s: s_{k+1} = A s_k + b v_k, U_s,k = c s_k;
+/// closed, v = U_s.
+struct SampledLoop {
+  double period = 0.0;
+  int delay = 0;
+  Eigen::MatrixXd A;
+  Eigen::VectorXd b;
+  Eigen::RowVectorXd c;
+  Eigen::MatrixXd closed() const { return A + b * c; }
+};
+SampledLoop close_sampled_loop(const LinearPlant& p, const DiscreteController& k, double period, int delay);
+
+/// The closed loop's z-plane poles, by decreasing modulus.
+std::vector<std::complex<double>> sampled_poles(const SampledLoop& L);
+
+/// A z-plane pole as the continuous one it samples: s = ln(z)/T [1/s], its
+/// damping ratio -Re s/|s| and damped frequency |Im s|/(2 pi) [Hz]; s is
+/// -inf (damping 1) for z = 0, a deadbeat pole.
+struct PoleEquivalent {
+  std::complex<double> s;
+  double damping = 1.0, frequency_hz = 0.0;
+};
+PoleEquivalent pole_equivalent(std::complex<double> z, double period);
+
+/// Classical margins of a sampled loop from the loop gain
+/// L(e^{jwT}) = -c (zI - A)^-1 b over 0 < w <= pi/T (negative feedback:
+/// the closed loop's poles are the zeros of 1 + L): the gain margin
+/// 1/|L| at the phase crossover where it is least (L real and negative:
+/// the factor on the law's output that puts a pole on the unit circle) and
+/// the phase margin 180 deg - |arg L|, arg L in (-180, 180] deg, at the gain
+/// crossover (|L| = 1) where it is least (the phase change that puts L on
+/// -1). NaN where the loop has no such crossing (an infinite margin).
+struct LoopMargins {
+  double gain_margin = 0.0;          ///< [-]
+  double phase_crossover_hz = 0.0;   ///< [Hz]
+  double phase_margin_deg = 0.0;     ///< [deg]
+  double gain_crossover_hz = 0.0;    ///< [Hz]
+};
+LoopMargins loop_margins(const SampledLoop& L);
+/// The loop gain L(e^{jwT}) at w = 2 pi f.
+std::complex<double> loop_gain(const SampledLoop& L, double frequency_hz);
+
 /// Poles of the double loop closed around eq. 11 [1/s]: the continuous PID
 /// U_s = kp e + ki z + kd (e - e_f)/tau_d on e = F_T,ref - F_T, with z' = e
 /// and the derivative's filter state e_f' = (e - e_f)/tau_d, and

@@ -130,4 +130,13 @@ struct LoopGains {
 /// (e_f with kd > 0 only).
 ClosedLoop close_double_loop(const LinearPlant& p, const LoopGains& k);
 
+/// The sampled double loop at its control steps (DiscretePid and the
+/// reference's low-pass, period T): e_k = r_k - F_T,k with r_k = K_Tp delta v_k,
+/// or with controller.reference_filter t_f its backward-Euler low-pass
+/// r_k = (t_f r_{k-1} + T K_Tp delta v_k)/(t_f + T); z_{k+1} = z_k + T e_k;
+/// d_k = (tau_d d_{k-1} + e_k - e_{k-1})/(tau_d + T);
+/// U_s,k = kp e_k + ki z_k + kd d_k. State [z, r_{k-1}, d_{k-1}, e_{k-1}]
+/// (r with the filter, d and e with kd > 0).
+DiscreteController discrete_double_loop(const ControllerParams& c, const LoopGains& k, double period);
+
 }  // namespace tethersim

@@ -19,6 +19,7 @@
 /// model.hpp's ControllerParams and their keys in io/case_schema.cpp.
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -86,6 +87,15 @@ struct ClosedLoop {
   Eigen::RowVectorXd f;
 };
 
+/// A sampled law's linear form at its control steps t_k = k T: with the
+/// measurements m_k = [delta v, F_T, l] at t_k (l the deployed length),
+/// w_{k+1} = A w_k + B m_k and U_s,k = C w_k + D m_k, held over [t_k, t_k + T).
+/// Saturation, the slack guard and the rate limit are off (small signals).
+struct DiscreteController {
+  Eigen::MatrixXd A, B;     ///< (nw x nw), (nw x 3)
+  Eigen::RowVectorXd C, D;  ///< (nw), (3)
+};
+
 /// What `linearize` reports of one of a law's loops.
 struct LoopReport {
   struct Parameter {
@@ -98,6 +108,8 @@ struct LoopReport {
     std::string key;      ///< JSON key ("poles")
     std::string caption;  ///< text ("outer loop open")
     ClosedLoop loop;
+    /// Sampled control: the law at its control steps (period 1/sample_rate_hz).
+    std::optional<DiscreteController> sampled;
   };
   std::string key;    ///< JSON key ("tension_loop")
   std::string title;  ///< text heading ("tension-loop")
