@@ -106,8 +106,16 @@ add_library(tethersim_core
   src/campaign/checkpoint.cpp
   src/campaign/loss.cpp
   src/campaign/mpi_sweep.cpp
+  src/campaign/worst.cpp
 )
 add_dependencies(tethersim_core tethersim_version_header)
+# The worst-case search's bounded local optimiser (Debian: libnlopt-cxx-dev).
+find_package(NLopt CONFIG REQUIRED)
+if(TARGET NLopt::nlopt)
+  set(TETHERSIM_NLOPT NLopt::nlopt)
+else()
+  set(TETHERSIM_NLOPT NLopt::nlopt_cxx)
+endif()
 # Bit-for-bit the library's vector arithmetic: no fused multiply-add; -O3 so
 # the loops are vectorised with run-time alias checks (z may be x or y).
 set_source_files_properties(src/numerics/serial_vector_ops.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off;-O3")
@@ -119,7 +127,7 @@ target_compile_definitions(tethersim_core PUBLIC TETHERSIM_VERSION="${PROJECT_VE
 target_compile_options(tethersim_core PRIVATE -Wall -Wextra -Wpedantic)
 target_link_libraries(tethersim_core
   PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus OpenMP::OpenMP_CXX
-  PRIVATE SUNDIALS::ida SUNDIALS::sunlinsolklu SUNDIALS::sunmatrixsparse SUNDIALS::nvecserial
+  PRIVATE SUNDIALS::ida SUNDIALS::sunlinsolklu SUNDIALS::sunmatrixsparse SUNDIALS::nvecserial ${TETHERSIM_NLOPT}
           ${KLU_LIBRARY} ZLIB::ZLIB
           $<BUILD_INTERFACE:$<IF:$<BOOL:$<TARGET_PROPERTY:TETHERSIM_SHARED_HDF5>>,tethersim_hdf5_shared,tethersim_hdf5_static>>
           $<INSTALL_INTERFACE:tethersim::hdf5>)

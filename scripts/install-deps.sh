@@ -7,7 +7,7 @@ packages=(
   build-essential cmake pkg-config
   libsundials-dev libsuitesparse-dev libeigen3-dev libhdf5-dev
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev librandom123-dev
-  libgtest-dev libbenchmark-dev
+  libgtest-dev libbenchmark-dev libnlopt-cxx-dev
   python3-h5py python3-numpy python3-matplotlib python3-scipy
   python3-dev pybind11-dev python3-pybind11 python3-pytest
 )

@@ -20,6 +20,7 @@
 #include "tethersim/campaign/campaign.hpp"
 #include "tethersim/campaign/checkpoint.hpp"
 #include "tethersim/campaign/mpi_sweep.hpp"
+#include "tethersim/campaign/worst.hpp"
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/io/case_schema.hpp"
 #include "tethersim/errors.hpp"
@@ -52,15 +53,10 @@ std::string xdmf_beside(const std::string& h5) {
   return p.string();
 }
 
-int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, const std::string& out, bool json,
-            bool xdmf) {
+/// Runs case c, writing the run file `out` when given (and RUN.xdmf beside
+/// it with `xdmf`), with progress on stderr every 5 s.
+tethersim::RunResult run_to_file(const tethersim::Case& c, const std::string& out, bool xdmf) {
   using namespace tethersim;
-  const Case c = read_case(case_path, sets);
-  if (xdmf && out.empty()) throw InputError("--xdmf writes beside the run file: give -o RUN.h5");
-  if (xdmf && c.model.tether.segments < 2)
-    throw InputError("--xdmf: a single-spring run (tether.segments = 1) has no beads for ParaView to draw");
-  if (!out.empty()) check_output_path(out, {case_path});
-  if (xdmf) check_output_path(xdmf_beside(out), {case_path, out});
   RunOptions opt;
   opt.cancel = &g_cancel;
   auto last = std::chrono::steady_clock::now();
@@ -81,7 +77,7 @@ int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, 
     opt.series_sink = &writer.emplace(out, &g_cancel, expected);
     opt.series_block_values = RunFileWriter::block_values(expected);
   }
-  const RunResult r = simulate(c, opt);
+  RunResult r = simulate(c, opt);
   if (writer) {
     try {
       writer->finish(c, r);
@@ -95,6 +91,19 @@ int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, 
       std::cerr << "tethersim: wrote " << printable(xdmf_beside(out)) << " (open it in ParaView)\n";
     }
   }
+  return r;
+}
+
+int cmd_run(const std::string& case_path, const std::vector<std::string>& sets, const std::string& out, bool json,
+            bool xdmf) {
+  using namespace tethersim;
+  const Case c = read_case(case_path, sets);
+  if (xdmf && out.empty()) throw InputError("--xdmf writes beside the run file: give -o RUN.h5");
+  if (xdmf && c.model.tether.segments < 2)
+    throw InputError("--xdmf: a single-spring run (tether.segments = 1) has no beads for ParaView to draw");
+  if (!out.empty()) check_output_path(out, {case_path});
+  if (xdmf) check_output_path(xdmf_beside(out), {case_path, out});
+  const RunResult r = run_to_file(c, out, xdmf);
   std::cerr << run_summary_text(c, r);
   if (json) emit(run_summary_json(c, r).dump(2) + "\n");
   return 0;
@@ -124,6 +133,79 @@ int cmd_linearize(const std::string& case_path, const std::vector<std::string>& 
                                          "1/omega_s that eq. 11's constant sgn(omega) leaves out"
                                        : ""));
   }
+  return 0;
+}
+
+struct WorstArgs {
+  std::string campaign, metric, arm, case_out, out;
+  bool minimize = false, json = false, quiet = false;
+  double sigmas = 3.0, xtol = 1e-3;
+  int max_evaluations = 200, threads = 0;
+};
+
+/// `worst --json`: the worst case, its inputs with their bounds, and every run of the search.
+nlohmann::json worst_json(const WorstArgs& a, const tethersim::WorstResult& r) {
+  using namespace tethersim;
+  nlohmann::json inputs = nlohmann::json::object(), history = nlohmann::json::array();
+  for (const WorstInput& w : r.inputs)
+    inputs[w.name] = {{"value", w.value}, {"lo", w.lo}, {"hi", w.hi}, {"bound", w.bound}, {"searched", w.searched}};
+  for (const WorstEvaluation& e : r.history)
+    history.push_back({{"inputs", e.inputs},
+                       {"value", std::isfinite(e.value) ? nlohmann::json(e.value) : nlohmann::json(nullptr)},
+                       {"status", run_status_name(e.status)},
+                       {"corner", e.corner}});
+  return {{"campaign", a.campaign}, {"arm", r.arm},           {"metric", r.metric},
+          {"units", r.unit},        {"minimize", r.minimize}, {"value", r.value},
+          {"inputs", inputs},       {"runs", r.history.size()}, {"corners", r.corners},
+          {"failures", r.failures}, {"local_search", r.local}, {"case_file", a.case_out},
+          {"run_file", a.out},      {"history", history}};
+}
+
+/// worst: the corners and a local search; the worst draw as a case file,
+/// run again into a run file.
+int cmd_worst(WorstArgs a) {
+  using namespace tethersim;
+  const Campaign c = read_campaign(a.campaign);
+  const std::string stem = std::filesystem::path(a.campaign).stem().string() + "_worst";
+  if (a.case_out.empty()) a.case_out = stem + ".toml";
+  if (a.out.empty()) a.out = stem + ".h5";
+  check_output_path(a.case_out, {a.campaign, c.case_path});
+  check_output_path(a.out, {a.campaign, c.case_path, a.case_out});
+  WorstOptions o;
+  o.metric = a.metric;
+  o.minimize = a.minimize;
+  o.arm = a.arm;
+  o.sigmas = a.sigmas;
+  o.max_evaluations = a.max_evaluations;
+  o.xtol = a.xtol;
+  o.threads = a.threads > 0 ? a.threads : omp_get_max_threads();
+  o.cancel = &g_cancel;
+  if (!a.quiet)
+    o.progress = [](int done, int budget, double worst) {
+      std::fprintf(stderr, "tethersim worst: %d runs (at most %d), worst so far %.6g\n", done, budget, worst);
+    };
+  const WorstResult r = find_worst(c, o);
+  std::string head = "# The worst case of " + a.campaign + " (tethersim worst): " + (r.minimize ? "least " : "largest ") +
+                     r.metric + " = " + number_text(r.value) + " " + r.unit + " on arm " + r.arm + "\n";
+  for (const WorstInput& w : r.inputs)
+    head += "#   " + w.name + " = " + number_text(w.value) + " in [" + number_text(w.lo) + ", " + number_text(w.hi) +
+            "] (" + w.bound + ")\n";
+  write_text_file(a.case_out, head + r.worst_case.toml, &g_cancel);
+  if (!a.quiet) std::cerr << "tethersim: wrote " << printable(a.case_out) << "\n";
+  // The case file alone reproduces the worst run: read it back and run it.
+  const Case again = read_case(a.case_out);
+  const RunResult run = run_to_file(again, a.out, false);
+  const auto& f = metric_fields();
+  const auto field = std::find_if(f.begin(), f.end(), [&](const MetricField& m) { return r.metric == m.name; });
+  const double v = field->get(run);
+  if (!(v == r.value))
+    throw RunError("the worst case's case file gives " + r.metric + " = " + number_text(v) + " where its search run gave " +
+                   number_text(r.value) + ": the case file does not reproduce the run");
+  if (!a.quiet)
+    std::fprintf(stderr, "tethersim worst: %s = %.6g %s (%s) after %zu runs (%d corners, %d failed); %s\n",
+                 r.metric.c_str(), r.value, r.unit.c_str(), r.minimize ? "least" : "largest", r.history.size(),
+                 r.corners, r.failures, r.local.c_str());
+  if (a.json) emit(worst_json(a, r).dump(2) + "\n");
   return 0;
 }
 
@@ -430,13 +512,14 @@ struct Args {
   std::string merge_out;
   bool merge_quiet = false;
   SweepArgs sw;
+  WorstArgs worst;
 };
 
 /// The subcommands, and the -o options whose presence with an empty path is an error.
 struct Commands {
   CLI::App *run = nullptr, *xdmf = nullptr, *lin = nullptr, *check = nullptr, *keys = nullptr, *merge = nullptr,
-           *sweep = nullptr;
-  CLI::Option *run_out = nullptr, *lin_out = nullptr, *sweep_out = nullptr;
+           *sweep = nullptr, *worst = nullptr;
+  CLI::Option *run_out = nullptr, *lin_out = nullptr, *sweep_out = nullptr, *worst_out = nullptr, *worst_case = nullptr;
 };
 
 /// run, xdmf, linearize, check and keys: the commands on one case.
@@ -490,6 +573,25 @@ void add_campaign_commands(CLI::App& app, Args& a, Commands& k) {
                       "seconds between syncs of the checkpoint OUT.h5.partial to disk; every finished sample is "
                       "appended to it at once (default 5)")
       ->check(CLI::Range(0.0, 86400.0));
+
+  k.worst = app.add_subcommand("worst", "the worst case of a campaign's inputs for one metric: the corners of their bounds, "
+                                        "then a bounded local search; writes its case file and run file");
+  k.worst->add_option("campaign", a.worst.campaign, "campaign file (TOML)")->required();
+  k.worst->add_option("--metric", a.worst.metric, "the metric to make worst (a run --json number, e.g. peak_tension_target_N)")
+      ->required();
+  k.worst->add_flag("--minimize", a.worst.minimize, "the least value is the worst (a safety factor, a separation)");
+  k.worst->add_option("--arm", a.worst.arm, "the arm whose runs count (default: the campaign's first)");
+  k.worst->add_option("--sigmas", a.worst.sigmas, "normal and lognormal dispersions are bounded at mean -+ this many std (default 3)")
+      ->check(CLI::Range(0.1, 10.0));
+  k.worst->add_option("--max-evaluations", a.worst.max_evaluations, "runs in all, corners included (default 200)")
+      ->check(CLI::Range(1, 100000));
+  k.worst->add_option("--xtol", a.worst.xtol, "the local search stops at steps below this fraction of each input's range (default 1e-3)")
+      ->check(CLI::Range(1e-9, 0.5));
+  k.worst->add_option("--threads", a.worst.threads, "OpenMP threads for the corners (default: all cores)")->check(CLI::Range(1, 1024));
+  k.worst_case = k.worst->add_option("--case-output", a.worst.case_out, "case file of the worst draw (default: CAMPAIGN stem _worst.toml)");
+  k.worst_out = k.worst->add_option("-o,--output", a.worst.out, "run file of the worst case (default: CAMPAIGN stem _worst.h5)");
+  k.worst->add_flag("--quiet", a.worst.quiet, "no progress or summary on stderr");
+  k.worst->add_flag("--json", a.worst.json, "print the worst case and every run of the search as one JSON object on stdout");
 }
 
 /// Help and the version on a stdout that cannot take them (a full disk,
@@ -576,13 +678,15 @@ int launch_sweep(const SweepArgs& sw, int* argc, char*** argv) {
 int dispatch(const Commands& k, const Args& a, int* argc, char*** argv) {
   if ((k.run_out->count() > 0 || k.lin_out->count() > 0) && a.out.empty())
     throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
-  if (k.sweep_out->count() > 0 && a.sw.out.empty())
+  if ((k.sweep_out->count() > 0 && a.sw.out.empty()) || (k.worst_out->count() > 0 && a.worst.out.empty()) ||
+      (k.worst_case->count() > 0 && a.worst.case_out.empty()))
     throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
   if (*k.run) return cmd_run(a.case_path, a.sets, a.out, a.json, a.run_xdmf);
   if (*k.xdmf) return cmd_xdmf(a);
   if (*k.check) return cmd_check(a.case_path, a.sets, a.json);
   if (*k.sweep) return launch_sweep(a.sw, argc, argv);
   if (*k.merge) return cmd_merge(a.shards, a.merge_out, a.merge_quiet, a.json);
+  if (*k.worst) return cmd_worst(a.worst);
   if (*k.lin) return cmd_linearize(a.case_path, a.sets, a.out, a.json);
   if (*k.keys) {
     emit(tethersim::schema_markdown());

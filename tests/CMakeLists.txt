@@ -3,6 +3,7 @@ include(GoogleTest)
 add_executable(tethersim_tests
   campaign/campaign_test.cpp
   campaign/hostile_campaign_test.cpp
+  campaign/worst_test.cpp
   cli/cli_test.cpp
   cli/hostile_cli_test.cpp
   unit/case_reader_test.cpp

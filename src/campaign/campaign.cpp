@@ -550,29 +550,36 @@ struct DrawnKeys {
 }  // namespace
 
 Draw draw_sample(const Campaign& c, long long i) {
-  Draw d;
-  const uint64_t ui = static_cast<uint64_t>(i);
-  d.grid_point = i / c.samples;
-  DrawnKeys keys{c, {}, {}, {}};
-  for (const Dispersion& ds : c.dispersions) {
-    double v = draw_value(c, ds, ui);
-    if (ds.integer) v = std::round(v);
-    d.inputs.push_back(v);
-    keys.put(ds.case_key, ds.component, ds.integer, v);
-  }
-  long long g = d.grid_point;
+  std::vector<double> inputs;
+  for (const Dispersion& ds : c.dispersions) inputs.push_back(draw_value(c, ds, static_cast<uint64_t>(i)));
+  long long g = i / c.samples;
   std::vector<double> grid_values(c.grid.size());
   for (size_t a = c.grid.size(); a-- > 0;) {  // the last axis varies fastest
     const long long n = static_cast<long long>(c.grid[a].values.size());
     grid_values[a] = c.grid[a].values[static_cast<size_t>(g % n)];
     g /= n;
   }
+  inputs.insert(inputs.end(), grid_values.begin(), grid_values.end());
+  return draw_at(c, i, std::move(inputs));
+}
+
+Draw draw_at(const Campaign& c, long long i, std::vector<double> inputs) {
+  Draw d;
+  const uint64_t ui = static_cast<uint64_t>(i);
+  d.grid_point = i / c.samples;
+  DrawnKeys keys{c, {}, {}, {}};
+  for (size_t k = 0; k < c.dispersions.size(); ++k) {
+    const Dispersion& ds = c.dispersions[k];
+    if (ds.integer) inputs[k] = std::round(inputs[k]);
+    keys.put(ds.case_key, ds.component, ds.integer, inputs[k]);
+  }
   for (size_t a = 0; a < c.grid.size(); ++a) {
-    const double v = c.grid[a].integer ? std::round(grid_values[a]) : grid_values[a];
-    d.inputs.push_back(v);
+    double& v = inputs[c.dispersions.size() + a];
+    if (c.grid[a].integer) v = std::round(v);
     keys.put(c.grid[a].case_key, c.grid[a].component, c.grid[a].integer, v);
     for (const LinkedKey& l : c.grid[a].links) keys.put(l.case_key, l.component, l.integer, v);
   }
+  d.inputs = std::move(inputs);
   // A sample's sensor noise: its own seed from (seed, i), unless dispersed.
   if (!keys.scalars.count("sensors.seed")) {
     const uint64_t s = philox(c.seed, ui, fnv1a("sensors.seed"), 0).first >> 2;  // < 2^62 < 9e18
@@ -599,17 +606,25 @@ std::vector<std::string> arm_overrides(const Campaign& c, const Arm& a) {
 }
 
 std::vector<std::string> sample_overrides(const Campaign& c, long long i, const Arm& a) {
+  return draw_overrides(c, draw_sample(c, i), a);
+}
+
+std::vector<std::string> draw_overrides(const Campaign& c, const Draw& d, const Arm& a) {
   std::vector<std::string> set = arm_overrides(c, a);
   const std::string segments = set.back();
   set.pop_back();
-  for (const KeySetting& s : draw_sample(c, i).settings) set.push_back(setting_text(s));
+  for (const KeySetting& s : d.settings) set.push_back(setting_text(s));
   set.push_back(segments);
   return set;
 }
 
 Case sample_case(const Campaign& c, long long i, const Arm& a, bool with_text) {
-  if (!with_text && a.base && a.base_overrides == arm_overrides(c, a)) return a.base->with_settings(draw_sample(c, i).settings);
-  const std::vector<std::string> set = sample_overrides(c, i, a);
+  return draw_case(c, draw_sample(c, i), a, with_text);
+}
+
+Case draw_case(const Campaign& c, const Draw& d, const Arm& a, bool with_text) {
+  if (!with_text && a.base && a.base_overrides == arm_overrides(c, a)) return a.base->with_settings(d.settings);
+  const std::vector<std::string> set = draw_overrides(c, d, a);
   return c.parsed_case ? c.parsed_case->with(set) : parse_case(c.case_text, c.case_path, set);
 }
 

@@ -736,4 +736,10 @@ void GrowingDataset::queue_chunks() {
 
 }  // namespace h5
 
+void write_text_file(const std::string& path, const std::string& text, const std::atomic<bool>* cancel) {
+  h5::AtomicFile out(path);
+  out.write(text.data(), text.size());
+  out.commit(cancel);
+}
+
 }  // namespace tethersim

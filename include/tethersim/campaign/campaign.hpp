@@ -168,6 +168,10 @@ struct Draw {
   std::vector<KeySetting> settings;  ///< the keys it sets, typed (as text: setting_text)
 };
 Draw draw_sample(const Campaign& c, long long i);
+/// The draw of sample i with its inputs set to `inputs` (input_names()
+/// order; integer keys rounded): what sample i gives where its draws are
+/// these values. The sensor-noise seed is sample i's unless dispersed.
+Draw draw_at(const Campaign& c, long long i, std::vector<double> inputs);
 
 /// Per-sample, per-model scalar results, by name (see metric_fields()).
 struct MetricField {
@@ -197,6 +201,9 @@ std::vector<std::string> arm_overrides(const Campaign& c, const Arm& a);
 /// the draw's typed values on the arm's base (ParsedCase::with_settings).
 /// InputError for an invalid draw.
 Case sample_case(const Campaign& c, long long i, const Arm& a, bool with_text);
+/// sample_overrides() and sample_case() for any draw (draw_at()).
+std::vector<std::string> draw_overrides(const Campaign& c, const Draw& d, const Arm& a);
+Case draw_case(const Campaign& c, const Draw& d, const Arm& a, bool with_text);
 
 /// Runs arm a on sample i: builds the case from the draw and classifies
 /// the run. Never throws. `series` keeps the time series when asked.

@@ -31,6 +31,10 @@ void prepare_hdf5();
 /// socket or symbolic link). Call before a run so bad paths fail fast.
 void check_output_path(const std::string& path, const std::vector<std::string>& inputs = {});
 
+/// Writes `text` to `path` whole or not at all: a temporary file beside it,
+/// synced and renamed over it (an interrupt or a full disk leaves the old file).
+void write_text_file(const std::string& path, const std::string& text, const std::atomic<bool>* cancel = nullptr);
+
 /// One time series of a run file: its path in the file ("tether/tension_drum"),
 /// its shape (time first), its values in row-major order and its unit. Views
 /// point into the RunResult (which must outlive them); the padded per-bead
