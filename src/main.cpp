@@ -169,7 +169,12 @@ int cmd_worst(WorstArgs a) {
   const std::string stem = std::filesystem::path(a.campaign).stem().string() + "_worst";
   if (a.case_out.empty()) a.case_out = stem + ".toml";
   if (a.out.empty()) a.out = stem + ".h5";
-  check_output_path(a.case_out, {a.campaign, c.case_path});
+  try {
+    check_output_path(a.case_out, {a.campaign, c.case_path});
+  } catch (const InputError& e) {  // its message names -o
+    const std::string m = e.what();
+    throw InputError("--case-output" + (m.rfind("-o", 0) == 0 ? m.substr(2) : ": " + m));
+  }
   check_output_path(a.out, {a.campaign, c.case_path, a.case_out});
   WorstOptions o;
   o.metric = a.metric;

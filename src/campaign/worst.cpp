@@ -107,7 +107,8 @@ class Search {
 
   double record(WorstEvaluation e) {
     if (e.status == RunStatus::Interrupted || (o_.cancel && o_.cancel->load()))
-      throw InterruptedError("interrupted after " + std::to_string(r_.history.size()) + " runs of the worst-case search");
+      throw InterruptedError("interrupted during the worst-case search (" + std::to_string(r_.history.size()) +
+                             " runs recorded); nothing written");
     const double v = e.value;
     if (!std::isfinite(v)) ++r_.failures;
     if (std::isfinite(v) && (!std::isfinite(r_.value) || worse(v, r_.value))) {
