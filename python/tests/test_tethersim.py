@@ -36,8 +36,13 @@ def test_run_equals_the_cli_file_bit_for_bit(tmp_path, sets):
     r = tethersim.run(tethersim.read_case(CLOSED, sets))
     with h5py.File(cli_file(tmp_path, CLOSED, sets), "r") as f:
         names = []
-        f.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) and n != "events" else None)
+        f.visititems(lambda n, o: names.append(n) if isinstance(o, h5py.Dataset) and n != "events"
+                     and not n.startswith("metrics/") else None)
         assert sorted(names) == sorted(r["series"])
+        # The run file's /metrics are the run's metrics (NaN where the summary has None).
+        for n, d in f["metrics"].items():
+            v = r["metrics"][n]
+            assert np.array_equal(d[()], np.nan if v is None else v, equal_nan=True), n
         for n in names:
             a, b = f[n][()], r["series"][n]
             assert a.shape == b.shape, n

@@ -19,6 +19,7 @@
 
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/io/case_schema.hpp"
+#include "tethersim/io/summary.hpp"
 #include "tethersim/errors.hpp"
 #include "tethersim/text.hpp"
 
@@ -629,42 +630,17 @@ Case draw_case(const Campaign& c, const Draw& d, const Arm& a, bool with_text) {
 }
 
 const std::vector<MetricField>& metric_fields() {
-  static const std::vector<MetricField> fields = {
-      {"peak_tension_N", "N", [](const RunResult& r) { return r.metrics.peak_tension_N; }},
-      {"t_peak_tension_s", "s", [](const RunResult& r) { return r.metrics.t_peak_tension_s; }},
-      {"peak_tension_drum_N", "N", [](const RunResult& r) { return r.metrics.peak_tension_drum_N; }},
-      {"peak_tension_target_N", "N", [](const RunResult& r) { return r.metrics.peak_tension_target_N; }},
-      {"settling_time_s", "s", [](const RunResult& r) { return r.metrics.settling_time_s.value_or(kNaN); }},
-      {"first_slack_s", "s", [](const RunResult& r) { return r.metrics.first_slack_s.value_or(kNaN); }},
-      {"min_tension_after_first_peak_N", "N",
-       [](const RunResult& r) { return r.metrics.min_tension_after_first_peak_N.value_or(kNaN); }},
-      {"collision_time_s", "s", [](const RunResult& r) { return r.metrics.collision_time_s.value_or(kNaN); }},
-      {"rupture_time_s", "s", [](const RunResult& r) { return r.metrics.rupture_time_s.value_or(kNaN); }},
-      {"initial_delta_v_mps", "m/s", [](const RunResult& r) { return r.metrics.initial_delta_v_mps; }},
-      {"final_delta_v_mps", "m/s", [](const RunResult& r) { return r.metrics.final_delta_v_mps; }},
-      {"final_target_velocity_mps", "m/s", [](const RunResult& r) { return r.metrics.final_target_velocity_mps; }},
-      {"deployed_length_final_m", "m", [](const RunResult& r) { return r.metrics.deployed_length_final_m; }},
-      {"max_motor_voltage_V", "V", [](const RunResult& r) { return r.metrics.max_motor_voltage_V; }},
-      {"max_motor_current_A", "A", [](const RunResult& r) { return r.metrics.max_motor_current_A; }},
-      {"t_final_s", "s", [](const RunResult& r) { return r.metrics.t_final_s; }},
-      {"events", "-", [](const RunResult& r) { return static_cast<double>(r.events.size()); }},
-      // A rigid target (NaN for a point mass).
-      {"max_target_angular_rate_radps", "rad/s",
-       [](const RunResult& r) { return r.metrics.max_target_angular_rate_radps.value_or(kNaN); }},
-      {"final_target_angular_rate_radps", "rad/s",
-       [](const RunResult& r) { return r.metrics.final_target_angular_rate_radps.value_or(kNaN); }},
-      {"max_attachment_angle_rad", "rad",
-       [](const RunResult& r) { return r.metrics.max_attachment_angle_rad.value_or(kNaN); }},
-      // How long and how safe (NaN: the tension never rose).
-      {"slack_total_s", "s", [](const RunResult& r) { return r.metrics.slack_total_s; }},
-      {"longest_slack_s", "s", [](const RunResult& r) { return r.metrics.longest_slack_s; }},
-      {"safety_factor", "-", [](const RunResult& r) { return r.metrics.safety_factor.value_or(kNaN); }},
-      {"safety_factor_drum", "-", [](const RunResult& r) { return r.metrics.safety_factor_drum.value_or(kNaN); }},
-      {"safety_factor_target", "-", [](const RunResult& r) { return r.metrics.safety_factor_target.value_or(kNaN); }},
-      {"min_separation_m", "m", [](const RunResult& r) { return r.metrics.min_separation_m; }},
-      {"capture_window_s", "s", [](const RunResult& r) { return r.metrics.capture_window_s; }},
-      {"min_tension_capture_window_N", "N", [](const RunResult& r) { return r.metrics.min_tension_capture_window_N; }},
-  };
+  // The run's metrics (NaN where unset), with the event records after
+  // t_final_s where the campaign files have always had them.
+  static const std::vector<MetricField> fields = [] {
+    std::vector<MetricField> all;
+    for (const RunMetricField& f : run_metric_fields()) {
+      all.push_back({f.name, f.unit, [get = f.get](const RunResult& r) { return get(r).value_or(kNaN); }});
+      if (std::string(f.name) == "t_final_s")
+        all.push_back({"events", "-", [](const RunResult& r) { return static_cast<double>(r.events.size()); }});
+    }
+    return all;
+  }();
   static const std::vector<MetricField> with_counters = [] {
     std::vector<MetricField> all = fields;
     for (const SolverCounterField& f : kSolverCounterFields)

@@ -1,4 +1,5 @@
 #include "tethersim/io/run_writer.hpp"
+#include "tethersim/io/summary.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -128,6 +129,10 @@ void write_summary(hid_t loc, const Case& c, const RunResult& r) {
   number_attribute(loc, "segments", static_cast<long long>(r.segments));
   write_events(loc, r.events);
   write_solver(loc, r.counters, r.wall_time_s);
+  // The run summary's numbers, one scalar dataset each (NaN where unset).
+  Handle m = group(loc, "metrics");
+  for (const RunMetricField& f : run_metric_fields())
+    dataset(m.get(), f.name, {}, {f.get(r).value_or(std::numeric_limits<double>::quiet_NaN())}, f.unit);
 }
 
 }  // namespace

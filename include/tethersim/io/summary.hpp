@@ -2,13 +2,28 @@
 /// @file summary.hpp
 /// The run summary as JSON (the README's keys, SI units in the names) and as
 /// human-readable text.
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "tethersim/model.hpp"
 #include "tethersim/numerics/simulation.hpp"
 
 namespace tethersim {
+
+/// One scalar of a run's metrics: its name (the `run --json` key), unit and
+/// value, unset where the run has none (no slack, a point-mass target).
+struct RunMetricField {
+  const char* name;
+  const char* unit;
+  std::function<std::optional<double>(const RunResult&)> get;
+};
+/// The run's scalar metrics, one line each: `run --json`, the run file's
+/// /metrics, Python and (with the event count and the solver counters) the
+/// campaigns' metric_fields() take them from here.
+const std::vector<RunMetricField>& run_metric_fields();
 
 nlohmann::json run_summary_json(const Case& c, const RunResult& r);
 std::string run_summary_text(const Case& c, const RunResult& r);
