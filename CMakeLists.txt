@@ -92,6 +92,7 @@ add_library(tethersim_core
   src/numerics/serial_vector_ops.cpp
   src/analysis/linearize.cpp
   src/analysis/sampled_loop.cpp
+  src/analysis/sobol.cpp
   src/analysis/statistics.cpp
   src/io/case_reader.cpp
   src/io/case_schema.cpp
@@ -156,6 +157,7 @@ if(TETHERSIM_FUZZ)
   target_compile_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   add_executable(campaign_parser_fuzz tests/fuzz/campaign_parser_fuzz.cpp src/campaign/campaign.cpp src/campaign/loss.cpp
+                                      src/analysis/sobol.cpp
                                       ${TETHERSIM_READER_SOURCES})
   target_include_directories(campaign_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src ${RANDOM123_INCLUDE_DIR})
   target_compile_definitions(campaign_parser_fuzz PRIVATE TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -165,7 +167,7 @@ if(TETHERSIM_FUZZ)
   target_link_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   # The checkpoint journal's reader on its own.
   add_executable(checkpoint_fuzz tests/fuzz/checkpoint_fuzz.cpp src/campaign/checkpoint.cpp src/campaign/campaign.cpp
-                                 src/campaign/loss.cpp
+                                 src/campaign/loss.cpp src/analysis/sobol.cpp
                                  ${TETHERSIM_READER_SOURCES})
   target_include_directories(checkpoint_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src ${RANDOM123_INCLUDE_DIR})
   target_compile_definitions(checkpoint_fuzz PRIVATE TETHERSIM_VERSION="${PROJECT_VERSION}")

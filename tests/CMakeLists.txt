@@ -11,6 +11,7 @@ add_executable(tethersim_tests
   unit/ida_integrator_test.cpp
   unit/sensors_test.cpp
   unit/simulation_test.cpp
+  unit/sobol_test.cpp
   unit/hold_response_test.cpp
   unit/serial_vector_ops_test.cpp
   unit/jacobian_test.cpp

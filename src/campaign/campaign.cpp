@@ -15,6 +15,7 @@
 #include <set>
 
 #include "campaign/loss.hpp"
+#include "tethersim/analysis/sobol.hpp"
 #include "io/strict_toml.hpp"
 
 #include "tethersim/io/case_reader.hpp"
@@ -391,7 +392,8 @@ void parse_campaign_table(const toml::table& root, const std::string& path, long
     throw InputError(origin + ": not a campaign file: no [campaign] table (a case file runs with tethersim run)");
   only_keys(root, origin, "", {"campaign", "dispersion", "grid", "variant"});
   only_keys(*cam, origin, "campaign",
-            {"case", "samples", "seed", "models", "lumped_segments", "keep_runs", "settle_fraction", "loss", "set"});
+            {"case", "samples", "seed", "models", "lumped_segments", "keep_runs", "settle_fraction", "loss", "method",
+             "set"});
   auto integer = [&](const char* name, long long lo, long long hi, long long def) {
     const toml::node* n = cam->get(name);
     if (!n) return def;
@@ -416,6 +418,12 @@ void parse_campaign_table(const toml::table& root, const std::string& path, long
     c.settle_fraction = v;
   }
   if (const toml::node* n = cam->get("loss")) c.loss = parse_loss_criterion(*n, origin);
+  if (const toml::node* n = cam->get("method")) {
+    const auto* m = n->as_string();
+    if (!m || (m->get() != "monte_carlo" && m->get() != "sobol"))
+      fail(origin, "campaign.method", "expected \"monte_carlo\" or \"sobol\"");
+    c.design = m->get() == "sobol" ? Design::Sobol : Design::MonteCarlo;
+  }
   if (const toml::node* n = cam->get("set")) c.case_set = strict_toml::strings(*n, origin, "campaign.set", "\"KEY=VALUE\" strings");
   c.models = parse_models(*cam, origin);
 }
@@ -480,8 +488,14 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
   refuse_overridden_keys(origin, "campaign.set", c.case_set, claims.keys);
   parse_variants(root, origin, c, claims.keys);
   build_arms(c);
+  if (c.design == Design::Sobol && !c.grid.empty())
+    fail(origin, "grid", "method = \"sobol\" draws the dispersions from its design; a grid axis has no place in it");
+  if (c.design == Design::Sobol && c.dispersions.size() < 2)
+    fail(origin, "campaign.method", "method = \"sobol\" needs at least two [[dispersion]] inputs to apportion the "
+                                    "variance among");
   double total = static_cast<double>(c.samples);  // in double: the product of the axes may overflow an integer
   for (const GridAxis& g : c.grid) total *= static_cast<double>(g.values.size());
+  if (c.design == Design::Sobol) total *= static_cast<double>(c.dispersions.size() + 2);
   if (total > static_cast<double>(kMaxCampaignSamples))
     fail(origin, "campaign.samples", "grid points x samples = " + exact_number_text(total) + " exceeds the limit of " +
                                          std::to_string(kMaxCampaignSamples));
@@ -492,6 +506,36 @@ namespace {
 
 /// Dispersion ds's value for sample ui: Philox counters (seed, sample, key
 /// hash, attempt), so a draw depends on nothing else.
+/// The standard normal's CDF and its inverse (Newton on erfc from a
+/// logistic start; to a few ulps of the CDF).
+double normal_cdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+double normal_quantile(double u) {
+  double x = std::log(u / (1.0 - u)) / 1.702;  // the logistic approximation of the probit
+  for (int it = 0; it < 60; ++it) {
+    const double pdf = std::exp(-0.5 * x * x) / std::sqrt(2.0 * 3.14159265358979323846);
+    const double step = (normal_cdf(x) - u) / pdf;
+    x -= step;
+    if (std::abs(step) <= 1e-15 * std::max(1.0, std::abs(x))) break;
+  }
+  return x;
+}
+
+/// The value at cumulative probability u in (0, 1) of a dispersion (a Sobol design's input).
+double quantile(const Dispersion& d, double u) {
+  switch (d.distribution) {
+    case Distribution::Normal: return d.mean + d.std * normal_quantile(u);
+    case Distribution::TruncatedNormal: {
+      const double a = normal_cdf((d.min - d.mean) / d.std), b = normal_cdf((d.max - d.mean) / d.std);
+      return std::clamp(d.mean + d.std * normal_quantile(a + u * (b - a)), d.min, d.max);
+    }
+    case Distribution::Uniform: return d.min + u * (d.max - d.min);
+    case Distribution::Lognormal: return std::exp(d.mu + d.sigma * normal_quantile(u));
+    case Distribution::Choice:
+      return d.values[std::min(d.values.size() - 1, static_cast<size_t>(u * static_cast<double>(d.values.size())))];
+  }
+  return kNaN;
+}
+
 double draw_value(const Campaign& c, const Dispersion& ds, uint64_t ui) {
   const uint64_t kh = fnv1a(ds.key);
   double v = kNaN;
@@ -552,6 +596,11 @@ struct DrawnKeys {
 
 Draw draw_sample(const Campaign& c, long long i) {
   std::vector<double> inputs;
+  if (c.design == Design::Sobol) {
+    const std::vector<double> u = saltelli_point(i, static_cast<int>(c.dispersions.size()), c.seed);
+    for (size_t k = 0; k < c.dispersions.size(); ++k) inputs.push_back(quantile(c.dispersions[k], u[k]));
+    return draw_at(c, i, std::move(inputs));
+  }
   for (const Dispersion& ds : c.dispersions) inputs.push_back(draw_value(c, ds, static_cast<uint64_t>(i)));
   long long g = i / c.samples;
   std::vector<double> grid_values(c.grid.size());

@@ -23,6 +23,7 @@
 
 #include "io/hdf5_io.hpp"
 #include "tethersim/campaign/campaign.hpp"
+#include "tethersim/analysis/sobol.hpp"
 #include "tethersim/campaign/checkpoint.hpp"
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/io/case_schema.hpp"
@@ -39,6 +40,8 @@ namespace {
 
 using namespace h5;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+/// Bootstrap resamples of a Sobol design's rows for the indices' intervals.
+constexpr int kSobolBootstrap = 1000;
 
 template <class Range, class Name>
 std::string comma_list(const Range& r, Name name) {
@@ -311,8 +314,7 @@ class StatisticsWriter {
     Handle vg = group(st, "variants");
     string_attribute(vg.get(), "definition",
                      "each variant against the first on the samples where both runs reached their end (status 0): "
-                     "loss = slack_after_capture, collision, rupture or attachment_lost; difference = variant - "
-                     "reference, 95 % "
+                     "loss = the campaign's criterion " + c_.loss.text() + "; difference = variant - reference, 95 % "
                      "interval by Newcombe's method 10, exact McNemar p; per metric the means over the pairs where "
                      "both values are finite");
     for (const VariantComparison& v : comps) {
@@ -332,6 +334,48 @@ class StatisticsWriter {
         number_attribute(mg.get(), "mean_variant", v.mean_b[k]);
         string_attribute(mg.get(), "units", fields[k].unit);
       }
+    }
+  }
+
+  /// A Sobol design's indices per arm, for every metric and the loss
+  /// (1 lost, 0 kept): first-order and total, each (inputs, 3) of estimate
+  /// and bootstrap 95 % interval. A design row with a failed run or an unset
+  /// value is left out of that metric's indices.
+  void write_sobol(hid_t st) const {
+    const auto& fields = metric_fields();
+    const Campaign& c = c_;
+    const int d = static_cast<int>(c.dispersions.size());
+    const hsize_t hd = static_cast<hsize_t>(d);
+    Handle sg = group(st, "sobol");
+    string_attribute(sg.get(), "inputs", comma_list(c.dispersions, [](const Dispersion& x) { return x.key; }));
+    string_attribute(sg.get(), "method",
+                     "Saltelli design of campaign.samples rows (the R_2d sequence, seeded shift), Jansen's estimators "
+                     "of the first-order and total indices, 95 % bootstrap percentile intervals over the rows (1000 "
+                     "resamples); rows with a failed run or an unset value left out");
+    auto put = [&](hid_t g, const SobolIndices& s) {
+      std::vector<double> first, total;
+      for (int i = 0; i < d; ++i) {
+        const SobolIndex &a = s.first[static_cast<size_t>(i)], &b = s.total[static_cast<size_t>(i)];
+        first.insert(first.end(), {a.value, a.lo, a.hi});
+        total.insert(total.end(), {b.value, b.lo, b.hi});
+      }
+      dataset(g, "first", {hd, 3}, first, "estimate, 95 % low, high");
+      dataset(g, "total", {hd, 3}, total, "estimate, 95 % low, high");
+      number_attribute(g, "rows", static_cast<long long>(s.rows));
+      number_attribute(g, "variance", s.variance);
+    };
+    for (size_t m = 0; m < c.arms.size(); ++m) {
+      Handle ag = group(sg.get(), c.arms[m].name.c_str());
+      for (size_t k = 0; k < fields.size(); ++k) {
+        Handle g = group(ag.get(), fields[k].name);
+        put(g.get(), sobol_indices(metric(m, k), d, kSobolBootstrap, c.seed));
+      }
+      const std::vector<long long> outcome = column_ints("samples/" + c.arms[m].name + "/outcome");
+      std::vector<double> lost(n_, kNaN);
+      for (size_t i = 0; i < n_; ++i)
+        if (ended_[m][i]) lost[i] = c.loss.lost(static_cast<Outcome>(outcome[i])) ? 1.0 : 0.0;
+      Handle g = group(ag.get(), "loss");
+      put(g.get(), sobol_indices(lost, d, kSobolBootstrap, c.seed));
     }
   }
 
@@ -427,6 +471,8 @@ std::vector<std::vector<Summary>> write_statistics(hid_t file, const Campaign& c
     w.write_paired(st.get(), static_cast<size_t>(ss - c.models.begin()), static_cast<size_t>(lu - c.models.begin()));
   const std::vector<std::string> names = c.input_names();
   if (!names.empty()) w.write_sensitivity(st.get(), names);
+  // A Sobol design's indices need all of it: not in a shard.
+  if (c.design == Design::Sobol && p.begin == 0 && p.end == c.total_samples()) w.write_sobol(st.get());
   return arms;
 }
 

@@ -24,6 +24,7 @@
 #include "tethersim/errors.hpp"
 #include "tethersim/text.hpp"
 #include "tethersim/analysis/statistics.hpp"
+#include "tethersim/analysis/sobol.hpp"
 
 namespace fs = std::filesystem;
 
@@ -464,6 +465,66 @@ values = [1, 2, 3, 4, 5, 6]
   EXPECT_EQ(h5::read_doubles(fc.get(), "statistics/single_spring/loss")[0], 0.5);
   EXPECT_EQ(h5::read_string_attribute(fd.get(), "statistics/single_spring/loss", "lost_outcomes"),
             "slack_after_capture,collision,rupture,attachment_lost");
+}
+
+TEST(CampaignSobol, ADesignThroughTheCampaignApportionsThePeakToTheInputThatDrivesIt) {
+  // Undamped braked spring: peak = |v0| sqrt(k mu), linear in v0; the drum's
+  // viscous friction cannot act on a braked drum. So S_v0 = ST_v0 = 1 and the
+  // friction's total index is 0 to the last bit (its mixed runs repeat the
+  // base runs exactly).
+  const Campaign c = read_campaign(campaign_file("sobol.toml", R"(samples = 64
+method = "sobol"
+models = ["single_spring"]
+set = ["tether.damping=0", "simulation.t_end=1.5", "controller.enabled=false", "drum.brake=true"]
+[[dispersion]]
+key = "target.velocity[0]"
+distribution = "uniform"
+min = -2.5
+max = -1.5
+[[dispersion]]
+key = "drum.viscous_friction"
+distribution = "lognormal"
+mu = -9.3
+sigma = 0.3
+)"));
+  EXPECT_EQ(c.total_samples(), 64 * 4);
+  const std::string out = (work_dir() / "sobol.h5").string();
+  run_sweep(c, options(out, 2));
+  h5::Handle f = h5::open_read(out);
+  const std::vector<double> first = h5::read_doubles(f.get(), "statistics/sobol/single_spring/peak_tension_N/first");
+  const std::vector<double> total = h5::read_doubles(f.get(), "statistics/sobol/single_spring/peak_tension_N/total");
+  ASSERT_EQ(first.size(), 6u);
+  for (const std::vector<double>* x : {&first, &total}) {
+    EXPECT_LE((*x)[1], 1.0);  // v0's index: 1 inside its interval
+    EXPECT_GE((*x)[2], 1.0);
+    EXPECT_NEAR((*x)[0], 1.0, (*x)[2] - (*x)[1]);
+  }
+  EXPECT_EQ(total[3], 0.0);  // the friction's total index
+  // The design's inputs: v0 uniform over its bounds, the friction lognormal's quantiles.
+  const std::vector<double> v0 = h5::read_doubles(f.get(), "samples/inputs/target.velocity[0]");
+  EXPECT_GE(*std::min_element(v0.begin(), v0.end()), -2.5);
+  EXPECT_LE(*std::max_element(v0.begin(), v0.end()), -1.5);
+  // Each sample's inputs are the design's point through the inverse CDFs:
+  // v0 = min + u (max - min), and Phi((ln b - mu)/sigma) = u for the friction.
+  const std::vector<double> b = h5::read_doubles(f.get(), "samples/inputs/drum.viscous_friction");
+  for (size_t k = 0; k < v0.size(); ++k) {
+    const std::vector<double> u = saltelli_point(static_cast<long long>(k), 2, c.seed);
+    EXPECT_NEAR(v0[k], -2.5 + u[0], 1e-15);
+    EXPECT_NEAR(0.5 * std::erfc(-(std::log(b[k]) + 9.3) / 0.3 / std::sqrt(2.0)), u[1], 1e-12) << k;
+  }
+  // A one-input design, a grid and an unknown method are refused.
+  for (const auto& [body, what] : std::vector<std::pair<std::string, std::string>>{
+           {"method = \"sobol\"\n[[dispersion]]\nkey = \"target.mass\"\ndistribution = \"uniform\"\nmin = 90.0\nmax = 110.0\n",
+            "at least two"},
+           {"method = \"sobol\"\n[[grid]]\nkey = \"target.mass\"\nvalues = [90.0, 110.0]\n", "grid"},
+           {"method = \"latin\"\n", "campaign.method"}}) {
+    try {
+      read_campaign(campaign_file("bad_sobol.toml", body));
+      ADD_FAILURE() << "accepted:\n" << body;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(Campaign, StatisticsOfAGridMatchTheClosedForms) {

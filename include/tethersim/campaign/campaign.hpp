@@ -122,6 +122,12 @@ struct LossCriterion {
 };
 LossCriterion default_loss_criterion();
 
+/// How a campaign draws its samples ([campaign] method).
+enum class Design {
+  MonteCarlo,  ///< "monte_carlo": each sample's draws from Philox on (seed, sample, key)
+  Sobol        ///< "sobol": a Saltelli design of `samples` rows, samples (d + 2) runs (analysis/sobol.hpp)
+};
+
 struct Campaign {
   std::string path;          ///< the campaign file
   std::string toml;          ///< its text
@@ -129,7 +135,8 @@ struct Campaign {
   std::string case_text;     ///< its text
   std::optional<ParsedCase> parsed_case;  ///< case_text parsed once: every sample's case is parsed_case->with(overrides)
   std::vector<std::string> case_set;  ///< [campaign] set: overrides of the base case
-  long long samples = 1;     ///< Monte Carlo repeats per grid point
+  long long samples = 1;     ///< Monte Carlo repeats per grid point; a Sobol design's rows
+  Design design = Design::MonteCarlo;
   uint64_t seed = 1;
   std::vector<TetherModel> models;
   std::vector<Variant> variants;  ///< [[variant]]; empty: the case as given
@@ -144,7 +151,9 @@ struct Campaign {
   std::map<std::string, Vec3> base_vectors;  ///< base-case values of the vector keys with a dispersed component
 
   long long grid_points() const;           ///< product of the axis sizes (1 without a grid)
-  long long total_samples() const { return grid_points() * samples; }
+  long long total_samples() const {
+    return design == Design::Sobol ? samples * (static_cast<long long>(dispersions.size()) + 2) : grid_points() * samples;
+  }
   /// The inputs of every sample, in order: dispersed keys, then grid keys.
   std::vector<std::string> input_names() const;
   /// Hash of what decides the datasets (campaign text, base case, samples, version), as hex.
