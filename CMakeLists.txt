@@ -101,6 +101,7 @@ add_library(tethersim_core
   src/io/linearize_report.cpp
   src/io/run_writer.cpp
   src/io/summary.cpp
+  src/io/metric_table.cpp
   src/io/xdmf.cpp
   src/campaign/campaign.cpp
   src/campaign/campaign_sweep.cpp
@@ -157,7 +158,7 @@ if(TETHERSIM_FUZZ)
   target_compile_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   add_executable(campaign_parser_fuzz tests/fuzz/campaign_parser_fuzz.cpp src/campaign/campaign.cpp src/campaign/loss.cpp
-                                      src/analysis/sobol.cpp
+                                      src/analysis/sobol.cpp src/io/metric_table.cpp
                                       ${TETHERSIM_READER_SOURCES})
   target_include_directories(campaign_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src ${RANDOM123_INCLUDE_DIR})
   target_compile_definitions(campaign_parser_fuzz PRIVATE TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -167,7 +168,7 @@ if(TETHERSIM_FUZZ)
   target_link_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   # The checkpoint journal's reader on its own.
   add_executable(checkpoint_fuzz tests/fuzz/checkpoint_fuzz.cpp src/campaign/checkpoint.cpp src/campaign/campaign.cpp
-                                 src/campaign/loss.cpp src/analysis/sobol.cpp
+                                 src/campaign/loss.cpp src/analysis/sobol.cpp src/io/metric_table.cpp
                                  ${TETHERSIM_READER_SOURCES})
   target_include_directories(checkpoint_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src ${RANDOM123_INCLUDE_DIR})
   target_compile_definitions(checkpoint_fuzz PRIVATE TETHERSIM_VERSION="${PROJECT_VERSION}")
