@@ -41,6 +41,19 @@ std::string campaign_file(const std::string& name, const std::string& body) {
   return p.string();
 }
 
+/// Each campaign body of `bad` is refused with an InputError whose message
+/// holds its paired text (the key or entry it names).
+void expect_refused(const std::vector<std::pair<std::string, std::string>>& bad) {
+  for (const auto& [body, what] : bad) {
+    try {
+      read_campaign(campaign_file("bad.toml", body));
+      ADD_FAILURE() << "accepted:\n" << body;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  }
+}
+
 /// Every dataset and attribute of an HDF5 file, as raw bytes by path, except
 /// the ones that hold wall-clock times.
 using Dump = std::map<std::string, std::string>;
@@ -348,14 +361,7 @@ TEST(Campaign, BadCampaignFilesAreInputErrorsNamingTheKey) {
        "twice"},
       {"set = [\"tether.segmnts=3\"]\n", "campaign.set"},
   };
-  for (const auto& [body, key] : bad) {
-    try {
-      read_campaign(campaign_file("bad.toml", body));
-      ADD_FAILURE() << "accepted:\n" << body;
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
-    }
-  }
+  expect_refused(bad);
 }
 
 TEST(CampaignLoss, CriteriaReadBackAsTheirTextAndBadOnesNameTheEntry) {
@@ -386,14 +392,7 @@ TEST(CampaignLoss, CriteriaReadBackAsTheirTextAndBadOnesNameTheEntry) {
       {"loss = [{ slack_shorter_than = 1.0 }]\n", "campaign.loss[0]"},
       {"loss = [3]\n", "campaign.loss[0]"},
   };
-  for (const auto& [body, what] : bad) {
-    try {
-      read_campaign(campaign_file("bad_loss.toml", body));
-      ADD_FAILURE() << "accepted:\n" << body;
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
-    }
-  }
+  expect_refused(bad);
 }
 
 TEST(CampaignLoss, TheFirstConditionThatHoldsNamesTheOutcome) {
@@ -513,18 +512,11 @@ sigma = 0.3
     EXPECT_NEAR(0.5 * std::erfc(-(std::log(b[k]) + 9.3) / 0.3 / std::sqrt(2.0)), u[1], 1e-12) << k;
   }
   // A one-input design, a grid and an unknown method are refused.
-  for (const auto& [body, what] : std::vector<std::pair<std::string, std::string>>{
+  expect_refused({
            {"method = \"sobol\"\n[[dispersion]]\nkey = \"target.mass\"\ndistribution = \"uniform\"\nmin = 90.0\nmax = 110.0\n",
             "at least two"},
            {"method = \"sobol\"\n[[grid]]\nkey = \"target.mass\"\nvalues = [90.0, 110.0]\n", "grid"},
-           {"method = \"latin\"\n", "campaign.method"}}) {
-    try {
-      read_campaign(campaign_file("bad_sobol.toml", body));
-      ADD_FAILURE() << "accepted:\n" << body;
-    } catch (const InputError& e) {
-      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
-    }
-  }
+           {"method = \"latin\"\n", "campaign.method"}});
 }
 
 TEST(Campaign, StatisticsOfAGridMatchTheClosedForms) {
