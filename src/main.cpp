@@ -200,9 +200,7 @@ int cmd_worst(WorstArgs a) {
   // The case file alone reproduces the worst run: read it back and run it.
   const Case again = read_case(a.case_out);
   const RunResult run = run_to_file(again, a.out, false);
-  const auto& f = metric_fields();
-  const auto field = std::find_if(f.begin(), f.end(), [&](const MetricField& m) { return r.metric == m.name; });
-  const double v = field->get(run);
+  const double v = metric_fields()[r.field].get(run);
   if (!(v == r.value))
     throw RunError("the worst case's case file gives " + r.metric + " = " + number_text(v) + " where its search run gave " +
                    number_text(r.value) + ": the case file does not reproduce the run");

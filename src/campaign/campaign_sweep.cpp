@@ -350,8 +350,8 @@ class StatisticsWriter {
     string_attribute(sg.get(), "inputs", comma_list(c.dispersions, [](const Dispersion& x) { return x.key; }));
     string_attribute(sg.get(), "method",
                      "Saltelli design of campaign.samples rows (the R_2d sequence, seeded shift), Jansen's estimators "
-                     "of the first-order and total indices, 95 % bootstrap percentile intervals over the rows (1000 "
-                     "resamples); rows with a failed run or an unset value left out");
+                     "of the first-order and total indices, 95 % bootstrap percentile intervals over the rows (" +
+                         std::to_string(kSobolBootstrap) + " resamples); rows with a failed run or an unset value left out");
     auto put = [&](hid_t g, const SobolIndices& s) {
       std::vector<double> first, total;
       for (int i = 0; i < d; ++i) {
@@ -677,14 +677,15 @@ namespace {
 
 bool holds(const LossCriterion::Condition& c, const RunResult& r, double settle_fraction) {
   const RunMetrics& m = r.metrics;
-  const bool tether_end =
-      std::any_of(r.events.begin(), r.events.end(), [](const Event& e) { return e.kind == EventKind::TetherEnd; });
+  auto tether_end = [&r] {
+    return std::any_of(r.events.begin(), r.events.end(), [](const Event& e) { return e.kind == EventKind::TetherEnd; });
+  };
   switch (c.outcome) {
     case Outcome::Rupture: return m.rupture;
     case Outcome::Collision: return m.collision;
     case Outcome::AttachmentLost: return r.end_reason == EndReason::AttachmentLimit;
-    case Outcome::SlackAfterCapture: return m.first_slack_s || tether_end;
-    case Outcome::TetherEnd: return tether_end;
+    case Outcome::SlackAfterCapture: return m.first_slack_s || tether_end();
+    case Outcome::TetherEnd: return tether_end();
     case Outcome::NotSettled:
       return std::abs(m.final_delta_v_mps) > settle_fraction * std::abs(m.initial_delta_v_mps);
     case Outcome::LongSlack: return m.longest_slack_s > c.value;
@@ -721,27 +722,10 @@ std::vector<VariantComparison> variant_pairs(const Campaign& c) {
 
 std::vector<VariantComparison> compare_variants(const Campaign& c, const std::vector<std::vector<SampleResult>>& rows) {
   std::vector<VariantComparison> out = variant_pairs(c);
-  const size_t fields = metric_fields().size();
   for (VariantComparison& r : out) {
-    std::vector<unsigned char> la, lb;
-    std::vector<double> sa(fields, 0.0), sb(fields, 0.0), count(fields, 0.0);
-    for (const auto& row : rows) {
-      const SampleResult &a = row[r.arm_a], &b = row[r.arm_b];
-      if (a.status != RunStatus::Ok || b.status != RunStatus::Ok) continue;
-      la.push_back(c.loss.lost(a.outcome));
-      lb.push_back(c.loss.lost(b.outcome));
-      for (size_t k = 0; k < fields; ++k)
-        if (std::isfinite(a.metrics[k]) && std::isfinite(b.metrics[k])) {
-          sa[k] += a.metrics[k];
-          sb[k] += b.metrics[k];
-          count[k] += 1.0;
-        }
-    }
-    r.loss = paired_proportions(la, lb);
-    for (size_t k = 0; k < fields; ++k) {
-      r.mean_a.push_back(count[k] > 0 ? sa[k] / count[k] : kNaN);
-      r.mean_b.push_back(count[k] > 0 ? sb[k] / count[k] : kNaN);
-    }
+    VariantSums sums(metric_fields().size(), c.loss);
+    for (const auto& row : rows) sums.add(row[r.arm_a], row[r.arm_b]);
+    sums.into(r);
   }
   return out;
 }

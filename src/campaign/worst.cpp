@@ -64,6 +64,7 @@ class Search {
       throw InputError("--metric: unknown metric '" + printable(o.metric) + "'; the metrics are " + names);
     }
     field_ = static_cast<size_t>(it - f.begin());
+    r.field = field_;
     r.metric = it->name;
     r.unit = it->unit;
     auto a = std::find_if(c.arms.begin(), c.arms.end(), [&](const Arm& x) { return o.arm.empty() || x.name == o.arm; });

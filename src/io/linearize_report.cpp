@@ -6,6 +6,7 @@
 
 #include "tethersim/analysis/linearize.hpp"
 #include "tethersim/control/controller.hpp"
+#include "tethersim/control/sensors.hpp"
 #include "tethersim/io/summary.hpp"
 #include "tethersim/text.hpp"
 
@@ -99,9 +100,9 @@ nlohmann::json loop_json(const Model& model, const LinearPlant& p, const LoopRep
   for (const LoopReport::PoleSet& ps : r.pole_sets) {
     t[ps.key] = complex_list(loop_poles(ps.loop));
     if (ps.sampled) {
-      // The vision's latency in whole control steps, as the sensors round it.
+      // The vision's latency in whole control steps, as the sensor rounds it.
       const double period = 1.0 / model.controller.sample_rate_hz;
-      const int delay = static_cast<int>(std::lround(model.sensors.delta_v_latency / period));
+      const int delay = VisionSensor(model.sensors, period).delay_samples();
       t[ps.key + "_sampled"] = sampled_json(p, *ps.sampled, period, delay);
     }
   }

@@ -43,18 +43,21 @@ double impedance(const Campaign& c, double m2) {
   return std::sqrt(k * m1 * m2 / (m1 + m2));
 }
 
+/// The closing speed's dispersion every campaign here has [m/s].
+const std::string kClosingSpeed = R"([[dispersion]]
+key = "target.velocity[0]"
+distribution = "uniform"
+min = -2.5
+max = -1.5
+)";
+
 // The peak of the sampled spring is the closed form to 1e-5 (the grid
 // campaign test's tolerance: sampled at the solver's steps and 1 ms outputs).
 constexpr double kPeakRel = 1e-5;
 
 TEST(Worst, AnUndampedSpringsWorstPeakIsItsFastestHeaviestCorner) {
   // Peak = |v0| sqrt(k m1 m2/(m1 + m2)): largest at v0 = -2.5 m/s, m2 = 120 kg.
-  const Campaign c = braked("corner.toml", R"([[dispersion]]
-key = "target.velocity[0]"
-distribution = "uniform"
-min = -2.5
-max = -1.5
-[[dispersion]]
+  const Campaign c = braked("corner.toml", kClosingSpeed + R"([[dispersion]]
 key = "target.mass"
 distribution = "truncated_normal"
 mean = 100.0
@@ -90,12 +93,7 @@ key = "tether.damping"
 distribution = "uniform"
 min = 10.0
 max = 300.0
-[[dispersion]]
-key = "target.velocity[0]"
-distribution = "uniform"
-min = -2.5
-max = -1.5
-)";
+)" + kClosingSpeed;
   const Campaign c = braked("interior.toml", body);
   WorstOptions o;
   o.metric = "peak_tension_N";
@@ -183,12 +181,7 @@ TEST(Worst, TheCommandWritesTheWorstCaseAndItsRunFile) {
   std::ofstream(p) << "[campaign]\ncase = \"" << testing::source_path("cases/paper_closed_loop.toml") << "\"\n"
                    << R"(models = ["single_spring"]
 set = ["simulation.t_end=1", "drum.brake=true", "controller.enabled=false"]
-[[dispersion]]
-key = "target.velocity[0]"
-distribution = "uniform"
-min = -2.5
-max = -1.5
-)";
+)" << kClosingSpeed;
   const fs::path case_out = work_dir() / "w.toml", run_out = work_dir() / "w.h5";
   const testing::CliResult r = testing::run_cli("worst " + p.string() + " --metric peak_tension_target_N --json -o " +
                                                     run_out.string() + " --case-output " + case_out.string(),

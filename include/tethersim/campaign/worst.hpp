@@ -48,6 +48,7 @@ struct WorstEvaluation {
 
 struct WorstResult {
   std::string metric, unit, arm;
+  size_t field = 0;                 ///< the metric's index in metric_fields()
   bool minimize = false;
   std::vector<WorstInput> inputs;
   double value = std::numeric_limits<double>::quiet_NaN();  ///< the metric at the worst case
