@@ -94,6 +94,7 @@ add_library(tethersim_core
   src/analysis/sampled_loop.cpp
   src/analysis/sobol.cpp
   src/analysis/statistics.cpp
+  src/analysis/subset.cpp
   src/io/case_reader.cpp
   src/io/case_schema.cpp
   src/io/strict_toml.cpp
@@ -108,6 +109,8 @@ add_library(tethersim_core
   src/campaign/checkpoint.cpp
   src/campaign/loss.cpp
   src/campaign/mpi_sweep.cpp
+  src/campaign/performance.cpp
+  src/campaign/subset_sweep.cpp
   src/campaign/worst.cpp
 )
 add_dependencies(tethersim_core tethersim_version_header)
@@ -158,7 +161,7 @@ if(TETHERSIM_FUZZ)
   target_compile_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   add_executable(campaign_parser_fuzz tests/fuzz/campaign_parser_fuzz.cpp src/campaign/campaign.cpp src/campaign/loss.cpp
-                                      src/analysis/sobol.cpp src/io/metric_table.cpp
+                                      src/analysis/sobol.cpp src/analysis/statistics.cpp src/io/metric_table.cpp
                                       ${TETHERSIM_READER_SOURCES})
   target_include_directories(campaign_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src ${RANDOM123_INCLUDE_DIR})
   target_compile_definitions(campaign_parser_fuzz PRIVATE TETHERSIM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -168,7 +171,7 @@ if(TETHERSIM_FUZZ)
   target_link_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   # The checkpoint journal's reader on its own.
   add_executable(checkpoint_fuzz tests/fuzz/checkpoint_fuzz.cpp src/campaign/checkpoint.cpp src/campaign/campaign.cpp
-                                 src/campaign/loss.cpp src/analysis/sobol.cpp src/io/metric_table.cpp
+                                 src/campaign/loss.cpp src/analysis/sobol.cpp src/analysis/statistics.cpp src/io/metric_table.cpp
                                  ${TETHERSIM_READER_SOURCES})
   target_include_directories(checkpoint_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src ${RANDOM123_INCLUDE_DIR})
   target_compile_definitions(checkpoint_fuzz PRIVATE TETHERSIM_VERSION="${PROJECT_VERSION}")

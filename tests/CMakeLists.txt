@@ -4,6 +4,7 @@ add_executable(tethersim_tests
   campaign/campaign_test.cpp
   campaign/hostile_campaign_test.cpp
   campaign/worst_test.cpp
+  campaign/subset_campaign_test.cpp
   cli/cli_test.cpp
   cli/hostile_cli_test.cpp
   unit/case_reader_test.cpp
@@ -12,6 +13,7 @@ add_executable(tethersim_tests
   unit/sensors_test.cpp
   unit/simulation_test.cpp
   unit/sobol_test.cpp
+  unit/subset_test.cpp
   unit/hold_response_test.cpp
   unit/serial_vector_ops_test.cpp
   unit/jacobian_test.cpp

@@ -185,4 +185,16 @@ double spearman(const std::vector<double>& x, const std::vector<double>& y) {
   return sab / std::sqrt(saa * sbb);
 }
 
+double normal_cdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+double normal_quantile(double u) {
+  double x = std::log(u / (1.0 - u)) / 1.702;  // the logistic approximation of the probit
+  for (int it = 0; it < 60; ++it) {
+    const double pdf = std::exp(-0.5 * x * x) / std::sqrt(2.0 * 3.14159265358979323846);
+    const double step = (normal_cdf(x) - u) / pdf;
+    x -= step;
+    if (std::abs(step) <= 1e-15 * std::max(1.0, std::abs(x))) break;
+  }
+  return x;
+}
+
 }  // namespace tethersim

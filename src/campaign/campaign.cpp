@@ -136,6 +136,16 @@ long long Campaign::grid_points() const {
   return n;
 }
 
+long long Campaign::total_samples() const {
+  switch (design) {
+    case Design::Sobol: return samples * (static_cast<long long>(dispersions.size()) + 2);
+    case Design::Subset:
+      return samples + (max_levels - 1) * (samples - std::llround(static_cast<double>(samples) * level_probability));
+    case Design::MonteCarlo: break;
+  }
+  return grid_points() * samples;
+}
+
 std::vector<std::string> Campaign::input_names() const {
   std::vector<std::string> v;
   for (const Dispersion& d : dispersions) v.push_back(d.key);
@@ -384,6 +394,31 @@ std::vector<TetherModel> parse_models(const toml::table& cam, const std::string&
   return models;
 }
 
+/// [campaign] level_probability and max_levels: subset simulation's only.
+void parse_subset_keys(const toml::table& cam, const std::string& origin, Campaign& c) {
+  const bool subset = c.design == Design::Subset;
+  for (const char* k : {"level_probability", "max_levels"})
+    if (cam.contains(k) && !subset)
+      fail(origin, std::string("campaign.") + k, "applies to method = \"subset\" only");
+  if (!subset) return;
+  if (const toml::node* n = cam.get("level_probability")) {
+    const double p = n->is_number() ? n->value<double>().value_or(kNaN) : kNaN;
+    const double inv = 1.0 / p;
+    if (!(p > 0.0 && p <= 0.5) || std::abs(inv - std::round(inv)) > 1e-9)
+      fail(origin, "campaign.level_probability", "expected 1/k for a whole k >= 2 (0.1, 0.2, 0.25, 0.5)");
+    c.level_probability = p;
+  }
+  if (const toml::node* n = cam.get("max_levels")) {
+    const auto* i = n->as_integer();
+    if (!i || i->get() < 1 || i->get() > 30) fail(origin, "campaign.max_levels", "expected an integer in [1, 30]");
+    c.max_levels = static_cast<int>(i->get());
+  }
+  const double seeds = static_cast<double>(c.samples) * c.level_probability;
+  if (std::abs(seeds - std::round(seeds)) > 1e-6 || seeds < 1.0)
+    fail(origin, "campaign.samples", "samples x level_probability = " + number_text(seeds) +
+                                         ": a level's seeds must be a whole number >= 1 (e.g. samples = 500 with 0.1)");
+}
+
 /// The [campaign] table's own keys (the base case's path, not its text).
 void parse_campaign_table(const toml::table& root, const std::string& path, long long samples_override, Campaign& c) {
   const std::string origin = printable(path);
@@ -393,7 +428,7 @@ void parse_campaign_table(const toml::table& root, const std::string& path, long
   only_keys(root, origin, "", {"campaign", "dispersion", "grid", "variant"});
   only_keys(*cam, origin, "campaign",
             {"case", "samples", "seed", "models", "lumped_segments", "keep_runs", "settle_fraction", "loss", "method",
-             "set"});
+             "level_probability", "max_levels", "set"});
   auto integer = [&](const char* name, long long lo, long long hi, long long def) {
     const toml::node* n = cam->get(name);
     if (!n) return def;
@@ -420,10 +455,11 @@ void parse_campaign_table(const toml::table& root, const std::string& path, long
   if (const toml::node* n = cam->get("loss")) c.loss = parse_loss_criterion(*n, origin);
   if (const toml::node* n = cam->get("method")) {
     const auto* m = n->as_string();
-    if (!m || (m->get() != "monte_carlo" && m->get() != "sobol"))
-      fail(origin, "campaign.method", "expected \"monte_carlo\" or \"sobol\"");
-    c.design = m->get() == "sobol" ? Design::Sobol : Design::MonteCarlo;
+    if (!m || (m->get() != "monte_carlo" && m->get() != "sobol" && m->get() != "subset"))
+      fail(origin, "campaign.method", "expected \"monte_carlo\", \"sobol\" or \"subset\"");
+    c.design = m->get() == "sobol" ? Design::Sobol : m->get() == "subset" ? Design::Subset : Design::MonteCarlo;
   }
+  parse_subset_keys(*cam, origin, c);
   if (const toml::node* n = cam->get("set")) c.case_set = strict_toml::strings(*n, origin, "campaign.set", "\"KEY=VALUE\" strings");
   c.models = parse_models(*cam, origin);
 }
@@ -493,9 +529,14 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
   if (c.design == Design::Sobol && c.dispersions.size() < 2)
     fail(origin, "campaign.method", "method = \"sobol\" needs at least two [[dispersion]] inputs to apportion the "
                                     "variance among");
+  if (c.design == Design::Subset && !c.grid.empty())
+    fail(origin, "grid", "method = \"subset\" draws the dispersions in its chains; a grid axis has no place in it");
+  if (c.design == Design::Subset && c.dispersions.empty())
+    fail(origin, "campaign.method", "method = \"subset\" needs at least one [[dispersion]] input");
   double total = static_cast<double>(c.samples);  // in double: the product of the axes may overflow an integer
   for (const GridAxis& g : c.grid) total *= static_cast<double>(g.values.size());
   if (c.design == Design::Sobol) total *= static_cast<double>(c.dispersions.size() + 2);
+  if (c.design == Design::Subset) total *= 1.0 + (c.max_levels - 1) * (1.0 - c.level_probability);
   if (total > static_cast<double>(kMaxCampaignSamples))
     fail(origin, "campaign.samples", "grid points x samples = " + exact_number_text(total) + " exceeds the limit of " +
                                          std::to_string(kMaxCampaignSamples));
@@ -503,22 +544,6 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
 }
 
 namespace {
-
-/// Dispersion ds's value for sample ui: Philox counters (seed, sample, key
-/// hash, attempt), so a draw depends on nothing else.
-/// The standard normal's CDF and its inverse (Newton on erfc from a
-/// logistic start; to a few ulps of the CDF).
-double normal_cdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
-double normal_quantile(double u) {
-  double x = std::log(u / (1.0 - u)) / 1.702;  // the logistic approximation of the probit
-  for (int it = 0; it < 60; ++it) {
-    const double pdf = std::exp(-0.5 * x * x) / std::sqrt(2.0 * 3.14159265358979323846);
-    const double step = (normal_cdf(x) - u) / pdf;
-    x -= step;
-    if (std::abs(step) <= 1e-15 * std::max(1.0, std::abs(x))) break;
-  }
-  return x;
-}
 
 /// The value at cumulative probability u in (0, 1) of a dispersion (a Sobol design's input).
 double quantile(const Dispersion& d, double u) {
@@ -536,6 +561,20 @@ double quantile(const Dispersion& d, double u) {
   return kNaN;
 }
 
+}  // namespace
+
+double dispersion_at_normal(const Dispersion& d, double u) {
+  switch (d.distribution) {
+    case Distribution::Normal: return d.mean + d.std * u;
+    case Distribution::Lognormal: return std::exp(d.mu + d.sigma * u);
+    default: return quantile(d, std::clamp(normal_cdf(u), 0.0, std::nextafter(1.0, 0.0)));
+  }
+}
+
+namespace {
+
+/// Dispersion ds's value for sample ui: Philox counters (seed, sample, key
+/// hash, attempt), so a draw depends on nothing else.
 double draw_value(const Campaign& c, const Dispersion& ds, uint64_t ui) {
   const uint64_t kh = fnv1a(ds.key);
   double v = kNaN;

@@ -21,6 +21,7 @@
 #include <cstring>
 #include <cstdio>
 
+#include "campaign/journal.hpp"
 #include "io/hdf5_io.hpp"
 #include "tethersim/campaign/campaign.hpp"
 #include "tethersim/analysis/sobol.hpp"
@@ -56,22 +57,6 @@ std::string outcome_names() {
   return comma_list(all, outcome_name);
 }
 
-void write_root(hid_t file, const Campaign& c, long long begin, long long end) {
-  string_attribute(file, "tethersim_version", version());
-  string_attribute(file, "campaign", c.toml);
-  string_attribute(file, "campaign_hash", c.hash());
-  string_attribute(file, "case", c.case_text);
-  string_attribute(file, "campaign_path", c.path);
-  number_attribute(file, "samples", c.samples);
-  number_attribute(file, "seed", static_cast<long long>(c.seed));
-  number_attribute(file, "samples_total", c.total_samples());
-  number_attribute(file, "range_begin", begin);
-  number_attribute(file, "range_end", end);
-  number_attribute(file, "complete", 1LL);
-  string_attribute(file, "models", comma_list(c.models, model_name));
-  string_attribute(file, "arms", comma_list(c.arms, [](const Arm& a) { return a.name; }));
-  if (!c.variants.empty()) string_attribute(file, "variants", comma_list(c.variants, [](const Variant& v) { return v.name; }));
-}
 
 /// The outcomes `loss` counts lost, in code order (the campaign file's
 /// /statistics/ARM/loss lost_outcomes: what plot scripts count).
@@ -108,121 +93,6 @@ struct Progress {
   long long done = 0, failures = 0;
 };
 
-/// The checkpoint file, held open and locked (flock) while the sweep runs:
-/// a second sweep on the same output is refused. Records are appended with
-/// one write each, so a killed process leaves whole records and at most one
-/// torn one; sync() makes them durable.
-class Journal {
- public:
-  /// The checkpoint `path`: resumed (it must exist; its records go into
-  /// `p`), or started anew (refused over an existing one unless `force`).
-  Journal(const std::string& path, const CheckpointHeader& h, bool resume, bool force, Progress& p,
-          const std::atomic<bool>* cancel = nullptr)
-      : path_(path), header_(h) {
-    struct stat st {};
-    const bool exists = ::lstat(path.c_str(), &st) == 0;
-    if (resume && !exists)
-      throw InputError("--resume: no checkpoint '" + printable(path) +
-                       "' to resume (it is removed when a campaign completes)");
-    if (!resume && exists && !force)
-      throw InputError("'" + printable(path) + "': a checkpoint of an unfinished sweep is there; continue it with "
-                       "--resume, or discard it with --force");
-    fd_ = ::open(path.c_str(), O_RDWR | O_CLOEXEC | O_NOFOLLOW | O_NONBLOCK | (resume ? 0 : O_CREAT), 0666);
-    if (fd_ < 0) throw InputError("'" + printable(path) + "': cannot open the checkpoint: " + std::strerror(errno));
-    if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode))
-      throw InputError("'" + printable(path) + "': the checkpoint is not a regular file");
-    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0)
-      throw InputError("'" + printable(path) + "': another sweep is writing this campaign's checkpoint (it is "
-                       "locked); wait for it, or give another -o");
-    if (resume) {
-      // A long checkpoint (2.5 GB for 1e7 samples) is read with an ear for signals.
-      const CheckpointScan scan = scan_checkpoint(buffered_reader(reader(), static_cast<uint64_t>(st.st_size)),
-                                                  static_cast<uint64_t>(st.st_size), path, h,
-                                                  [&](CheckpointRow&& r, uint64_t at) {
-                                                    if (cancel && cancel->load())
-                                                      throw InterruptedError("interrupted while reading the checkpoint '" +
-                                                                             printable(path) + "'; it is unchanged");
-                                                    p.add(r, at);
-                                                  });
-      end_ = scan.good_bytes;
-      if (scan.torn_tail) {
-        std::fprintf(stderr, "tethersim sweep: '%s': dropped a record cut short at byte %llu (its sample runs again)\n",
-                     printable(path).c_str(), static_cast<unsigned long long>(end_));
-        truncate_to_end();
-      }
-    } else {
-      if (::ftruncate(fd_, 0) != 0) throw RunError("'" + printable(path) + "': " + std::strerror(errno));
-      end_ = 0;
-      write_at_end(encode_checkpoint_header(h));
-      sync();
-    }
-  }
-  ~Journal() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  Journal(const Journal&) = delete;
-  Journal& operator=(const Journal&) = delete;
-
-  /// Appends a row; returns its offset. A failed write (a full disk) cuts
-  /// the file back to its whole records and throws.
-  uint64_t append(const CheckpointRow& r) {
-    const uint64_t at = end_;
-    write_at_end(encode_checkpoint_row(r));
-    return at;
-  }
-  void sync() {
-    if (::fdatasync(fd_) != 0) throw RunError("syncing the checkpoint '" + printable(path_) + "': " + std::strerror(errno));
-  }
-  ByteReader reader() const {
-    const int fd = fd_;
-    return [fd](uint64_t off, void* buf, size_t n) {
-      char* b = static_cast<char*>(buf);
-      while (n > 0) {
-        const ssize_t r = ::pread(fd, b, n, static_cast<off_t>(off));
-        if (r < 0 && errno == EINTR) continue;
-        if (r <= 0) return false;
-        b += r;
-        off += static_cast<uint64_t>(r);
-        n -= static_cast<size_t>(r);
-      }
-      return true;
-    };
-  }
-  CheckpointRow row_at(uint64_t at) const { return read_checkpoint_row(reader(), at, path_, header_); }
-  /// Removes the checkpoint once the campaign file is in place.
-  void remove() { ::unlink(path_.c_str()); }
-  const std::string& path() const { return path_; }
-
- private:
-  void write_at_end(const std::string& bytes) {
-    const char* d = bytes.data();
-    size_t n = bytes.size();
-    uint64_t at = end_;
-    while (n > 0) {
-      const ssize_t w = ::pwrite(fd_, d, n, static_cast<off_t>(at));
-      if (w < 0 && errno == EINTR) continue;
-      if (w <= 0) {
-        const int err = errno;
-        truncate_to_end();
-        throw RunError("writing the checkpoint '" + printable(path_) + "': " + std::strerror(w < 0 ? err : ENOSPC));
-      }
-      d += w;
-      at += static_cast<uint64_t>(w);
-      n -= static_cast<size_t>(w);
-    }
-    end_ = at;
-  }
-  void truncate_to_end() {
-    if (::ftruncate(fd_, static_cast<off_t>(end_)) != 0)
-      throw RunError("cutting the checkpoint '" + printable(path_) + "' back to its whole records: " +
-                     std::strerror(errno));
-  }
-  std::string path_;
-  CheckpointHeader header_;
-  int fd_ = -1;
-  uint64_t end_ = 0;
-};
-
 constexpr hsize_t kSlabRows = 1u << 16;
 
 void interrupted_check(const std::atomic<bool>* cancel) {
@@ -230,6 +100,23 @@ void interrupted_check(const std::atomic<bool>* cancel) {
 }
 
 }  // namespace
+
+void write_campaign_root(hid_t file, const Campaign& c, long long begin, long long end) {
+  string_attribute(file, "tethersim_version", version());
+  string_attribute(file, "campaign", c.toml);
+  string_attribute(file, "campaign_hash", c.hash());
+  string_attribute(file, "case", c.case_text);
+  string_attribute(file, "campaign_path", c.path);
+  number_attribute(file, "samples", c.samples);
+  number_attribute(file, "seed", static_cast<long long>(c.seed));
+  number_attribute(file, "samples_total", c.total_samples());
+  number_attribute(file, "range_begin", begin);
+  number_attribute(file, "range_end", end);
+  number_attribute(file, "complete", 1LL);
+  string_attribute(file, "models", comma_list(c.models, model_name));
+  string_attribute(file, "arms", comma_list(c.arms, [](const Arm& a) { return a.name; }));
+  if (!c.variants.empty()) string_attribute(file, "variants", comma_list(c.variants, [](const Variant& v) { return v.name; }));
+}
 
 Interval loss_of(const std::vector<long long>& counts, const LossCriterion& loss) {
   long long lost = 0, ran = 0;
@@ -483,6 +370,7 @@ struct Slab {
   std::vector<std::vector<long long>> status, outcome;   ///< [arm][k]
   std::vector<std::vector<char>> message;                ///< [arm] fixed-width bytes
   std::vector<std::vector<std::vector<double>>> metric;  ///< [arm][field][k]
+  std::vector<std::vector<double>> performance;          ///< [arm][k]
 
   /// Room for `cnt` rows of `inputs` inputs, and per arm its message width and `fields` metrics.
   void reset(size_t cnt, size_t n_inputs, const std::vector<size_t>& message_width, size_t fields) {
@@ -496,6 +384,7 @@ struct Slab {
     message.resize(arms);
     for (size_t m = 0; m < arms; ++m) message[m].assign(cnt * message_width[m], '\0');
     metric.assign(arms, std::vector<std::vector<double>>(fields, std::vector<double>(cnt)));
+    performance.assign(arms, std::vector<double>(cnt));
   }
   /// Row k from a journal record.
   void fill(size_t k, const CheckpointRow& r, const std::vector<size_t>& message_width) {
@@ -509,6 +398,7 @@ struct Slab {
       std::memcpy(message[m].data() + k * message_width[m], a.message.data(),
                   std::min(a.message.size(), message_width[m]));
       for (size_t q = 0; q < metric[m].size(); ++q) metric[m][q][k] = a.metrics[q];
+      performance[m][k] = a.performance;
     }
   }
 };
@@ -569,6 +459,9 @@ class SampleDatasets {
       outcome_.emplace_back(mg.get(), "outcome", H5T_NATIVE_LLONG, n, "-");
       string_attribute(outcome_.back().get(), "names", outcome_names());
       for (const MetricField& f : fields) metric_[m].emplace_back(mg.get(), f.name, H5T_NATIVE_DOUBLE, n, f.unit);
+      performance_.emplace_back(mg.get(), "performance", H5T_NATIVE_DOUBLE, n, "-");
+      string_attribute(performance_.back().get(), "definition", kPerformanceDefinition);
+      string_attribute(performance_.back().get(), "criterion", c.loss.text());
     }
   }
 
@@ -582,12 +475,13 @@ class SampleDatasets {
       message_[m].write(s0, cnt, b.message[m].data());
       outcome_[m].write(s0, cnt, b.outcome[m].data());
       for (size_t q = 0; q < metric_[m].size(); ++q) metric_[m][q].write(s0, cnt, b.metric[m][q].data());
+      performance_[m].write(s0, cnt, b.performance[m].data());
     }
   }
 
  private:
   std::optional<SlabDataset> index_, done_, grid_;
-  std::vector<SlabDataset> input_, status_, message_, outcome_;
+  std::vector<SlabDataset> input_, status_, message_, outcome_, performance_;
   std::vector<std::vector<SlabDataset>> metric_;
   std::vector<Handle> message_types_;
 };
@@ -665,46 +559,13 @@ FinishedStatistics CampaignWriter::finish(const Campaign& c, const Progress& p, 
     for (size_t v = 0; v < comparisons.size(); ++v) sums[v].into(comparisons[v]);
   }  // every dataset and group of /samples closed
   FinishedStatistics out{comparisons, write_statistics(f, c, p, comparisons, cancel)};
-  write_root(f, c, p.begin, p.end);
+  write_campaign_root(f, c, p.begin, p.end);
   runs_.close();
   file_.commit(cancel);
   return out;
 }
 
 }  // namespace
-
-namespace {
-
-bool holds(const LossCriterion::Condition& c, const RunResult& r, double settle_fraction) {
-  const RunMetrics& m = r.metrics;
-  auto tether_end = [&r] {
-    return std::any_of(r.events.begin(), r.events.end(), [](const Event& e) { return e.kind == EventKind::TetherEnd; });
-  };
-  switch (c.outcome) {
-    case Outcome::Rupture: return m.rupture;
-    case Outcome::Collision: return m.collision;
-    case Outcome::AttachmentLost: return r.end_reason == EndReason::AttachmentLimit;
-    case Outcome::SlackAfterCapture: return m.first_slack_s || tether_end();
-    case Outcome::TetherEnd: return tether_end();
-    case Outcome::NotSettled:
-      return std::abs(m.final_delta_v_mps) > settle_fraction * std::abs(m.initial_delta_v_mps);
-    case Outcome::LongSlack: return m.longest_slack_s > c.value;
-    case Outcome::LowTension:
-      return r.tension_floor.from(std::isnan(c.after) ? m.capture_window_s : c.after) < c.value;
-    default: return false;
-  }
-}
-
-}  // namespace
-
-Outcome classify(const RunResult& r, const LossCriterion& loss, double settle_fraction) {
-  for (const LossCriterion::Condition& c : loss.conditions)
-    if (holds(c, r, settle_fraction)) return c.outcome;
-  // The run's physical ends are named even when they are not losses.
-  for (Outcome o : {Outcome::Rupture, Outcome::Collision, Outcome::AttachmentLost})
-    if (holds({o}, r, settle_fraction)) return o;
-  return holds({Outcome::NotSettled}, r, settle_fraction) ? Outcome::NotSettled : Outcome::Captured;
-}
 
 std::vector<VariantComparison> variant_pairs(const Campaign& c) {
   std::vector<VariantComparison> out;
@@ -732,11 +593,16 @@ std::vector<VariantComparison> compare_variants(const Campaign& c, const std::ve
 
 SampleResult run_sample(const Campaign& c, long long i, const Arm& arm, const std::atomic<bool>* cancel,
                         RunResult* series, Case* case_out, bool lift_wall_time) {
+  return run_draw(c, draw_sample(c, i), arm, cancel, series, case_out, lift_wall_time);
+}
+
+SampleResult run_draw(const Campaign& c, const Draw& d, const Arm& arm, const std::atomic<bool>* cancel,
+                      RunResult* series, Case* case_out, bool lift_wall_time) {
   SampleResult s;
   s.metrics.assign(metric_fields().size(), kNaN);
   Case kase;
   try {
-    kase = sample_case(c, i, arm, series != nullptr || case_out != nullptr);
+    kase = draw_case(c, d, arm, series != nullptr || case_out != nullptr);
   } catch (const InputError& e) {
     s.status = RunStatus::InvalidInput;
     s.outcome = Outcome::InvalidDraw;
@@ -760,6 +626,7 @@ SampleResult run_sample(const Campaign& c, long long i, const Arm& arm, const st
     return s;
   }
   s.outcome = classify(a.result, c.loss, c.settle_fraction);
+  s.performance = performance(a.result, kase, c.loss, c.settle_fraction);
   for (size_t k = 0; k < metric_fields().size(); ++k) s.metrics[k] = metric_fields()[k].get(a.result);
   if (series) *series = std::move(a.result);
   if (case_out) *case_out = std::move(kase);
@@ -930,6 +797,7 @@ Distributed run_samples(const Campaign& c, const SweepOptions& opt, const std::v
 }  // namespace
 
 SweepSummary run_sweep(const Campaign& c, const SweepOptions& opt) {
+  if (c.design == Design::Subset) return run_subset_sweep(c, opt);
   const auto wall0 = std::chrono::steady_clock::now();
   auto elapsed = [wall0] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
   const long long total = c.total_samples();
@@ -1055,6 +923,8 @@ void read_slab_arm(hid_t f, const std::string& path, const Campaign& c, size_t m
   }
   std::vector<std::vector<double>> metrics(nf, std::vector<double>(cnt));
   for (size_t q = 0; q < nf; ++q) read_slab(f, g + fields[q].name, H5T_NATIVE_DOUBLE, s0, cnt, metrics[q].data());
+  std::vector<double> perf(cnt);
+  read_slab(f, g + "performance", H5T_NATIVE_DOUBLE, s0, cnt, perf.data());
   for (hsize_t k = 0; k < cnt; ++k) {
     const std::string where = printable(path) + ": " + g + "[" + std::to_string(s0 + k) + "]";
     for (auto [name, v, hi] : {std::tuple{"status", status[k], 3LL}, {"outcome", outcome[k], kOutcomes - 1LL}})
@@ -1067,6 +937,7 @@ void read_slab_arm(hid_t f, const std::string& path, const Campaign& c, size_t m
     r.message.assign(s, strnlen(s, width));
     r.metrics.resize(nf);
     for (size_t q = 0; q < nf; ++q) r.metrics[q] = metrics[q][k];
+    r.performance = perf[k];
     check_sample_result(r, nf, where);
   }
 }

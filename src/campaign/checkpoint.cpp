@@ -19,7 +19,9 @@ namespace tethersim {
 namespace {
 
 constexpr size_t kReadWindow = 1u << 20;  ///< buffered_reader's window
-constexpr char kMagic[8] = {'T', 'S', 'I', 'M', 'C', 'K', 'P', '1'};
+/// Layout 2: a record's arms end with their performance (layout 1 had none).
+constexpr char kMagic[8] = {'T', 'S', 'I', 'M', 'C', 'K', 'P', '2'};
+constexpr char kMagicLayout1[8] = {'T', 'S', 'I', 'M', 'C', 'K', 'P', '1'};
 
 uint32_t crc_of(const std::string& payload) {
   return static_cast<uint32_t>(
@@ -109,6 +111,7 @@ CheckpointRow decode_row(const std::string& payload, const std::string& where, c
     if (fields != h.fields) r.fail(std::to_string(fields) + " metrics where the campaign has " + std::to_string(h.fields));
     s.metrics.resize(fields);
     for (double& v : s.metrics) v = r.get<double>("a metric");
+    s.performance = r.get<double>("the performance");
     check_sample_result(s, h.fields, where + ", arm " + std::to_string(a));
   }
   r.end();
@@ -130,6 +133,9 @@ bool all_zero(const ByteReader& read, uint64_t from, uint64_t size) {
 CheckpointHeader parse_header(const ByteReader& read, uint64_t size, const std::string& shown, uint64_t& bytes) {
   auto bad = [&](const std::string& why) { return InputError(shown + ": " + why); };
   char magic[sizeof kMagic];
+  if (size >= sizeof magic && read(0, magic, sizeof magic) && std::memcmp(magic, kMagicLayout1, sizeof magic) == 0)
+    throw bad("a checkpoint of an earlier tethersim (record layout 1, without the runs' performance): finish it "
+              "with that version, or run with --force to start over");
   if (size < sizeof magic + 8 || !read(0, magic, sizeof magic) || std::memcmp(magic, kMagic, sizeof magic) != 0)
     throw bad("not a tethersim checkpoint (no checkpoint header; remove it, or run with --force to start over)");
   uint32_t frame[2];
@@ -186,7 +192,8 @@ CheckpointHeader read_checkpoint_header(const ByteReader& read, uint64_t size, c
 
 bool is_checkpoint(const ByteReader& read, uint64_t size) {
   char magic[sizeof kMagic];
-  return size >= sizeof magic && read(0, magic, sizeof magic) && std::memcmp(magic, kMagic, sizeof magic) == 0;
+  return size >= sizeof magic && read(0, magic, sizeof magic) &&
+         (std::memcmp(magic, kMagic, sizeof magic) == 0 || std::memcmp(magic, kMagicLayout1, sizeof magic) == 0);
 }
 
 namespace {
@@ -260,6 +267,7 @@ std::string encode_checkpoint_row(const CheckpointRow& row) {
     w.put_string(s.message.size() > kMaxMessageBytes ? s.message.substr(0, kMaxMessageBytes) : s.message);
     w.put(static_cast<uint32_t>(s.metrics.size()));
     for (double v : s.metrics) w.put(v);
+    w.put(s.performance);
   }
   return framed(w.s);
 }

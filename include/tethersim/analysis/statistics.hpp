@@ -59,6 +59,11 @@ PairedProportions paired_proportions(const std::vector<unsigned char>& a, const 
 
 /// Spearman rank correlation of the pairs where both are finite (ties get
 /// their average rank); NaN with fewer than 3 pairs or a constant side.
+/// The standard normal's CDF and its inverse (Newton on erfc from a
+/// logistic start; to a few ulps of the CDF). normal_quantile(p) for p in (0, 1).
+double normal_cdf(double x);
+double normal_quantile(double p);
+
 double spearman(const std::vector<double>& x, const std::vector<double>& y);
 
 }  // namespace tethersim

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "tethersim/analysis/statistics.hpp"
+#include "tethersim/analysis/subset.hpp"
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/numerics/simulation.hpp"
 
@@ -125,7 +126,8 @@ LossCriterion default_loss_criterion();
 /// How a campaign draws its samples ([campaign] method).
 enum class Design {
   MonteCarlo,  ///< "monte_carlo": each sample's draws from Philox on (seed, sample, key)
-  Sobol        ///< "sobol": a Saltelli design of `samples` rows, samples (d + 2) runs (analysis/sobol.hpp)
+  Sobol,       ///< "sobol": a Saltelli design of `samples` rows, samples (d + 2) runs (analysis/sobol.hpp)
+  Subset       ///< "subset": subset simulation of the loss, `samples` runs a level, per arm (analysis/subset.hpp)
 };
 
 struct Campaign {
@@ -135,8 +137,10 @@ struct Campaign {
   std::string case_text;     ///< its text
   std::optional<ParsedCase> parsed_case;  ///< case_text parsed once: every sample's case is parsed_case->with(overrides)
   std::vector<std::string> case_set;  ///< [campaign] set: overrides of the base case
-  long long samples = 1;     ///< Monte Carlo repeats per grid point; a Sobol design's rows
+  long long samples = 1;     ///< Monte Carlo repeats per grid point; a Sobol design's rows; subset: runs a level
   Design design = Design::MonteCarlo;
+  double level_probability = 0.1;  ///< subset: p0, the fraction of a level seeding the next
+  int max_levels = 8;              ///< subset: levels at most, the first (plain draws) included
   uint64_t seed = 1;
   std::vector<TetherModel> models;
   std::vector<Variant> variants;  ///< [[variant]]; empty: the case as given
@@ -151,9 +155,10 @@ struct Campaign {
   std::map<std::string, Vec3> base_vectors;  ///< base-case values of the vector keys with a dispersed component
 
   long long grid_points() const;           ///< product of the axis sizes (1 without a grid)
-  long long total_samples() const {
-    return design == Design::Sobol ? samples * (static_cast<long long>(dispersions.size()) + 2) : grid_points() * samples;
-  }
+  /// Runs a sample index can name per arm: the grid's samples, the Sobol
+  /// design's runs, or the most a subset simulation can ask for
+  /// (samples + (max_levels - 1) samples (1 - level_probability)).
+  long long total_samples() const;
   /// The inputs of every sample, in order: dispersed keys, then grid keys.
   std::vector<std::string> input_names() const;
   /// Hash of what decides the datasets (campaign text, base case, samples, version), as hex.
@@ -169,6 +174,11 @@ Campaign parse_campaign(const std::string& text, const std::string& path, long l
                         const std::string* case_text = nullptr);
 /// Whether a TOML file is a campaign (has a [campaign] table).
 bool is_campaign_file(const std::string& path);
+
+/// A dispersion's value at standard-normal coordinate u: x = F^-1(Phi(u))
+/// (normal and lognormal directly: mean + std u, exp(mu + sigma u)). What
+/// subset simulation's points become.
+double dispersion_at_normal(const Dispersion& d, double u);
 
 /// The inputs of sample i (input_names() order) and its overrides of the base case.
 struct Draw {
@@ -197,6 +207,8 @@ struct SampleResult {
   Outcome outcome = Outcome::Failed;
   std::string message;
   std::vector<double> metrics;  ///< metric_fields() order; NaN when absent
+  /// The loss criterion's margin (performance()); NaN when the run did not end.
+  double performance = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// The overrides of arm `a` on sample i, in the order they apply:
@@ -220,9 +232,36 @@ Case draw_case(const Campaign& c, const Draw& d, const Arm& a, bool with_text);
 /// does not change a run's series, and a busy machine must not lose one).
 SampleResult run_sample(const Campaign& c, long long i, const Arm& a, const std::atomic<bool>* cancel,
                         RunResult* series = nullptr, Case* case_out = nullptr, bool lift_wall_time = false);
+/// run_sample() for any draw (draw_at()).
+SampleResult run_draw(const Campaign& c, const Draw& d, const Arm& a, const std::atomic<bool>* cancel,
+                      RunResult* series = nullptr, Case* case_out = nullptr, bool lift_wall_time = false);
 
 /// Outcome of a finished run under the loss criterion (LossCriterion).
 Outcome classify(const RunResult& r, const LossCriterion& loss, double settle_fraction);
+
+/// A finished run's performance under the loss criterion: a continuous,
+/// dimensionless margin, the least over the criterion's conditions of
+///   rupture              safety_factor - 1 (fracture tension / peak tension - 1);
+///   collision            (least separation - contact distance) / (initial separation - contact distance);
+///   attachment_lost      1 - largest attachment angle / its limit;
+///   slack_after_capture  the least of (least target-end tension after the first peak / the peak
+///                        tension) and the tether_end margin;
+///   tether_end           tether on the drum at the end / on it at the start;
+///   not_settled          1 - |delta v(t_end)| / (settle_fraction |delta v(0)|);
+///   slack_longer_than S  1 - longest slack / S after a slack, else 1 + the slack margin above;
+///   min_tension_below N  least target-end tension from its time on / N - 1;
+/// and at most 0 when the capture is lost (so lost implies <= 0; +inf when
+/// no condition bounds it). What subset simulation steps down (campaign method "subset").
+double performance(const RunResult& r, const Case& k, const LossCriterion& loss, double settle_fraction);
+/// performance() in a sentence, for /samples/<arm>/performance@definition.
+inline constexpr const char* kPerformanceDefinition =
+    "the loss criterion's margin, dimensionless: the least over its conditions of rupture: safety factor - 1; "
+    "collision: (least separation - contact distance) / (initial separation - contact distance); attachment_lost: "
+    "1 - largest attachment angle / limit; slack_after_capture: least target-end tension after the first peak / the "
+    "peak, or the tether_end margin; tether_end: tether on the drum at the end / at the start; not_settled: 1 - "
+    "|delta v(t_end)| / (settle_fraction |delta v(0)|); slack_longer_than S: 1 - longest slack / S, or 1 + the slack "
+    "margin before any slack; min_tension_below N: least tension from its time on / N - 1; at most 0 whenever "
+    "the capture is lost; NaN for a run that did not end";
 
 /// The loss of the capture of one arm from its outcome counts ([outcome]),
 /// with its 95 % Wilson interval: among the runs that reached their end
@@ -294,6 +333,7 @@ struct SweepSummary {
   std::vector<std::vector<long long>> counts;  ///< [arm][outcome]
   std::vector<VariantComparison> comparisons;  ///< with two or more variants
   std::vector<std::vector<Summary>> metrics;   ///< [arm][metric_fields()], when the campaign file was written
+  std::vector<SubsetResult> rare;              ///< [arm], method "subset" (without its points)
 };
 
 /// How /statistics and `sweep --json` give a quantile's interval.
