@@ -11,6 +11,12 @@ Writes into DIR:
                    lumped vs single spring of peak tension (anywhere, at the
                    target), settling time and paid-out length over the first
                    two grid axes, outcome disagreement outlined
+  sobol.png        (method = "sobol") first-order and total Sobol indices with
+                   their bootstrap 95 % intervals, per arm, of the loss and of
+                   the target-end peak tension
+  rare.png         (method = "subset", the only figure of such a file) each
+                   level's performance against its index, the thresholds, and
+                   P(loss) with its 95 % interval per arm
 """
 import argparse
 import os
@@ -48,6 +54,11 @@ def main():
         f = h5py.File(a.campaign, "r")
     except OSError as e:
         sys.exit(f"plot_campaign: cannot read {a.campaign}: {e}")
+    if "rare" in f:
+        os.makedirs(a.output, exist_ok=True)
+        plot_rare(f, a.output, os.path.basename(a.campaign))
+        print(f"plot_campaign: wrote {a.output}")
+        return
     if "samples" not in f or "statistics" not in f:
         sys.exit(f"plot_campaign: {a.campaign} is not a complete campaign file (no /samples or /statistics)")
     os.makedirs(a.output, exist_ok=True)
@@ -173,7 +184,91 @@ def main():
             fig.tight_layout()
             save_figure(fig, os.path.join(a.output, "breakdown.png"), dpi=110)
             plt.close(fig)
+    if "sobol" in f["statistics"]:
+        plot_sobol(f, a.output, title)
     print(f"plot_campaign: wrote {a.output}")
+
+
+SOBOL_PANELS = [("loss", "loss of the capture (1 lost, 0 kept)"),
+                ("peak_tension_target_N", "peak target-end tension")]
+
+
+def plot_sobol(f, out, title):
+    """First-order and total indices with their intervals, an arm a row."""
+    sg = f["statistics/sobol"]
+    arms = list(sg.keys())
+    inputs = text(sg.attrs["inputs"]).split(",")
+    fig, axes = plt.subplots(len(arms), len(SOBOL_PANELS), figsize=(6.5 * len(SOBOL_PANELS), 0.5 * len(inputs) * len(arms) + 1.5),
+                             squeeze=False)
+    y = np.arange(len(inputs))
+    for r, arm in enumerate(arms):
+        for c, (name, label) in enumerate(SOBOL_PANELS):
+            ax = axes[r, c]
+            if name not in sg[arm]:
+                ax.axis("off")
+                continue
+            for k, (kind, colour, dy) in enumerate([("first", "tab:blue", -0.18), ("total", "tab:red", 0.18)]):
+                t = sg[arm][name][kind][:]
+                err = [np.clip(t[:, 0] - t[:, 1], 0, None), np.clip(t[:, 2] - t[:, 0], 0, None)]
+                ax.barh(y + dy, t[:, 0], 0.36, xerr=err, color=colour, capsize=2,
+                        label="first order S_i" if kind == "first" else "total S_Ti")
+            ax.set_yticks(y)
+            ax.set_yticklabels(inputs, fontsize=8)
+            ax.invert_yaxis()
+            ax.axvline(0.0, color="0.5", lw=0.8)
+            ax.set_xlim(-0.1, 1.05)
+            ax.set_xlabel("Sobol index [-] (bootstrap 95 % interval)")
+            ax.set_title(f"{arm}: {label}", fontsize=9)
+            ax.legend(fontsize=7, loc="lower right")
+    rows = text(sg.attrs.get("rows", "")) if "rows" in sg.attrs else ""
+    fig.suptitle(f"{title}: what drives the loss and the peak (Saltelli design{', ' + rows + ' rows' if rows else ''})")
+    fig.tight_layout()
+    save_figure(fig, os.path.join(out, "sobol.png"), dpi=110)
+    plt.close(fig)
+
+
+def plot_rare(f, out, title):
+    """A subset simulation: each level's performance by run, the thresholds, P(loss)."""
+    arms = list(f["rare"].keys())
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.5))
+    ax = axes[0]
+    for j, arm in enumerate(arms):
+        g = f["rare"][arm]
+        perf, level, lost = g["performance"][:], g["level"][:], g["lost"][:] == 1
+        for lv in np.unique(level):
+            sel = level == lv
+            ax.scatter(np.nonzero(sel)[0], perf[sel], s=4, color=COLOURS[int(lv) % len(COLOURS)],
+                       label=f"{arm}: level {lv}" if len(arms) == 1 else None)
+        ax.scatter(np.nonzero(lost)[0], perf[lost], s=14, facecolors="none", edgecolors="black",
+                   label=f"{arm}: lost" if j == 0 else None)
+        st = f["statistics/rare"][arm]
+        for b in st["threshold"][:-1]:
+            ax.axhline(b, color="0.4", lw=0.7, ls="--")
+    ax.axhline(0.0, color="black", lw=1.0)
+    ax.set_yscale("symlog", linthresh=1e-2)
+    ax.set_xlabel("point (level by level)")
+    ax.set_ylabel("performance (the criterion's margin) [-]; dashed: thresholds")
+    ax.legend(fontsize=7, markerscale=2)
+    ax = axes[1]
+    for j, arm in enumerate(arms):
+        st = f["statistics/rare"][arm]
+        p = np.cumprod(st["conditional_probability"][:])
+        ax.plot(np.arange(p.size), p, "o-", label=f"{arm}: P(next domain), level by level")
+        pr, lo, hi = st.attrs["probability"], st.attrs["lo"], st.attrs["hi"]
+        if st.attrs["reached"]:
+            ax.errorbar([p.size - 1 + 0.1 * (j + 1)], [pr], yerr=[[pr - lo], [hi - pr]], fmt="s", capsize=4,
+                        color="black", label=f"{arm}: P(loss) = {pr:.3g} [{lo:.3g}, {hi:.3g}] (95 %)")
+        else:
+            ax.plot([p.size - 1], [st.attrs["bound_hi"]], "v", color="black",
+                    label=f"{arm}: not reached, P(loss) <= {st.attrs['bound_hi']:.3g} (95 %)")
+    ax.set_yscale("log")
+    ax.set_xlabel("level")
+    ax.set_ylabel("probability")
+    ax.legend(fontsize=7)
+    fig.suptitle(f"{title}: subset simulation of the loss")
+    fig.tight_layout()
+    save_figure(fig, os.path.join(out, "rare.png"), dpi=110)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

@@ -298,6 +298,20 @@ nlohmann::json metrics_json(const std::vector<tethersim::Summary>& arm) {
   return out;
 }
 
+/// A subset simulation's answer for one arm (/statistics/rare/<arm>).
+nlohmann::json rare_json(const tethersim::Campaign& c, const tethersim::SubsetResult& r) {
+  nlohmann::json levels = nlohmann::json::array();
+  for (const tethersim::SubsetLevel& l : r.levels)
+    levels.push_back({{"threshold", l.threshold}, {"conditional_probability", l.conditional_probability},
+                      {"cov", l.cov}, {"gamma", l.gamma}, {"runs", l.evaluations},
+                      {"acceptance", std::isnan(l.acceptance) ? nlohmann::json() : nlohmann::json(l.acceptance)}});
+  return {{"probability", r.probability}, {"cov", r.cov}, {"ci95", {r.lo, r.hi}}, {"reached", r.reached},
+          {"bound", r.bound}, {"bound_ci95_hi", r.bound_hi}, {"runs", r.evaluations},
+          {"failed_runs", r.failed_evaluations}, {"samples_per_level", c.samples},
+          {"level_probability", c.level_probability}, {"criterion", c.loss.text()},
+          {"definition", c.loss.definition()}, {"levels", levels}};
+}
+
 /// `sweep --json`: the outcome counts with their intervals, per arm, and the variants' comparisons.
 nlohmann::json sweep_json(const SweepArgs& a, const tethersim::Campaign& c, const tethersim::SweepSummary& s,
                           const tethersim::SweepOptions& opt, const tethersim::MpiSession* mpi) {
@@ -312,6 +326,11 @@ nlohmann::json sweep_json(const SweepArgs& a, const tethersim::Campaign& c, cons
   j["threads"] = opt.threads;
   j["ranks"] = mpi ? mpi->size() : 1;
   j["quantile_ci95"] = kQuantileIntervalMethod;
+  if (c.design == Design::Subset) {
+    j["runs"] = s.done;
+    for (size_t m = 0; m < c.arms.size(); ++m) j["models"][c.arms[m].name]["rare"] = rare_json(c, s.rare[m]);
+    return j;
+  }
   for (size_t m = 0; m < c.arms.size(); ++m) {
     nlohmann::json mj;
     for (Outcome o : c.loss.outcomes()) {
@@ -349,6 +368,18 @@ void print_sweep_summary(const tethersim::Campaign& c, const tethersim::SweepSum
                "wrote %s\n",
                s.total, s.run_now, s.wall_time_s, samples_per_s(s), mpi ? mpi->size() : 1,
                opt.threads, printable(opt.output).c_str());
+  if (c.design == Design::Subset) {
+    for (size_t m = 0; m < c.arms.size(); ++m) {
+      const SubsetResult& r = s.rare[m];
+      if (r.reached)
+        std::fprintf(stderr, "  %-14s P(loss) %.3g [%.3g, %.3g] (95 %%), c.o.v. %.2f; %zu levels, %lld runs\n",
+                     c.arms[m].name.c_str(), r.probability, r.lo, r.hi, r.cov, r.levels.size(), r.evaluations);
+      else
+        std::fprintf(stderr, "  %-14s loss not reached in %zu levels: P(loss) <= %.3g (95 %% upper %.3g); %lld runs\n",
+                     c.arms[m].name.c_str(), r.levels.size(), r.bound, r.bound_hi, r.evaluations);
+    }
+    return;
+  }
   for (size_t m = 0; m < c.arms.size(); ++m) {
     std::fprintf(stderr, "  %-14s", c.arms[m].name.c_str());
     for (Outcome o : c.loss.outcomes())
@@ -369,6 +400,9 @@ void print_sweep_summary(const tethersim::Campaign& c, const tethersim::SweepSum
 int cmd_sweep(const SweepArgs& a, const tethersim::MpiSession* mpi) {
   using namespace tethersim;
   const Campaign c = read_campaign(a.campaign, a.samples);
+  if (mpi && c.design == Design::Subset)
+    throw InputError("'" + printable(a.campaign) + "': method = \"subset\" runs on the threads of one process (its "
+                     "levels follow one another); run it without mpirun");
   const bool worker = mpi && mpi->rank() != 0;
   SweepOptions opt;
   opt.output = a.out.empty() ? std::filesystem::path(a.campaign).stem().string() + ".h5" : a.out;
@@ -457,8 +491,17 @@ int cmd_check(const std::string& case_path, const std::vector<std::string>& sets
     if (valid == 0)
       throw InputError(printable(case_path) + ": every one of the first " + std::to_string(probe) +
                        " draws is an invalid case (" + first_error + ")");
-    std::cerr << printable(case_path) << ": valid campaign, " << cam.total_samples() << " samples ("
-              << cam.grid_points() << " grid points x " << cam.samples << "), " << cam.models.size() << " model(s)"
+    const std::string design =
+        cam.design == Design::Subset
+            ? "subset simulation, " + std::to_string(cam.samples) + " runs a level, level probability " +
+                  number_text(cam.level_probability) + ", at most " + std::to_string(cam.max_levels) + " levels (" +
+                  std::to_string(cam.total_samples()) + " runs at most a model)"
+        : cam.design == Design::Sobol
+            ? std::to_string(cam.total_samples()) + " samples (a Sobol design of " + std::to_string(cam.samples) +
+                  " rows x " + std::to_string(cam.dispersions.size() + 2) + " runs)"
+            : std::to_string(cam.total_samples()) + " samples (" + std::to_string(cam.grid_points()) +
+                  " grid points x " + std::to_string(cam.samples) + ")";
+    std::cerr << printable(case_path) << ": valid campaign, " << design << ", " << cam.models.size() << " model(s)"
               << (cam.variants.empty() ? std::string() : " x " + std::to_string(cam.variants.size()) + " variants")
               << "\n  loss = " << cam.loss.text() << "\n  " << cam.loss.definition() << "\n";
     if (json)

@@ -636,9 +636,15 @@ struct DrawnKeys {
 Draw draw_sample(const Campaign& c, long long i) {
   std::vector<double> inputs;
   if (c.design == Design::Sobol) {
-    const std::vector<double> u = saltelli_point(i, static_cast<int>(c.dispersions.size()), c.seed);
+    const long long w = static_cast<long long>(c.dispersions.size()) + 2;
+    const std::vector<double> u = saltelli_point(i, static_cast<int>(w - 2), c.seed);
     for (size_t k = 0; k < c.dispersions.size(); ++k) inputs.push_back(quantile(c.dispersions[k], u[k]));
-    return draw_at(c, i, std::move(inputs));
+    // The sensor noise is one more input of the design: a's (the row's first
+    // run's seed) in a and in every ab_i, b's in b.
+    const long long noise_run = i - i % w + (i % w == 1 ? 1 : 0);
+    Draw d = draw_at(c, noise_run, std::move(inputs));
+    d.grid_point = 0;
+    return d;
   }
   for (const Dispersion& ds : c.dispersions) inputs.push_back(draw_value(c, ds, static_cast<uint64_t>(i)));
   long long g = i / c.samples;

@@ -27,7 +27,7 @@ std::string plain_names() {
   return s;
 }
 
-/// One inline table: { slack_longer_than = S } or { min_tension_below = N, after = S }.
+/// One inline table: { slack_longer_than = S } or { min_tension_below = N, after = S | before = S }.
 LossCriterion::Condition table_condition(const toml::table& t, const std::string& origin, const std::string& where) {
   LossCriterion::Condition c;
   if (t.contains("slack_longer_than")) {
@@ -38,7 +38,7 @@ LossCriterion::Condition table_condition(const toml::table& t, const std::string
     return c;
   }
   if (t.contains("min_tension_below")) {
-    strict_toml::only_keys(t, origin, where, {"min_tension_below", "after"});
+    strict_toml::only_keys(t, origin, where, {"min_tension_below", "after", "before"});
     c.outcome = Outcome::LowTension;
     c.value = strict_toml::number(t, origin, where, "min_tension_below");
     if (c.value <= 0.0) fail(origin, where + ".min_tension_below", "expected a tension > 0 N");
@@ -46,9 +46,14 @@ LossCriterion::Condition table_condition(const toml::table& t, const std::string
       c.after = strict_toml::number(t, origin, where, "after");
       if (c.after < 0.0) fail(origin, where + ".after", "expected a time >= 0 s");
     }
+    if (t.contains("before")) {
+      if (t.contains("after")) fail(origin, where, "give 'after' (from a time on) or 'before' (up to a time), not both");
+      c.before = strict_toml::number(t, origin, where, "before");
+      if (!(c.before > 0.0)) fail(origin, where + ".before", "expected a time > 0 s");
+    }
     return c;
   }
-  fail(origin, where, "expected { slack_longer_than = S } or { min_tension_below = N, after = S }");
+  fail(origin, where, "expected { slack_longer_than = S } or { min_tension_below = N, after = S } (or before = S)");
 }
 
 LossCriterion::Condition condition(const toml::node& n, const std::string& origin, const std::string& where) {
@@ -98,7 +103,8 @@ std::string LossCriterion::text() const {
       s += "{ slack_longer_than = " + number_text(c.value) + " }";
     } else if (c.outcome == Outcome::LowTension) {
       s += "{ min_tension_below = " + number_text(c.value) +
-           (std::isnan(c.after) ? std::string() : ", after = " + number_text(c.after)) + " }";
+           (std::isnan(c.after) ? std::string() : ", after = " + number_text(c.after)) +
+           (std::isnan(c.before) ? std::string() : ", before = " + number_text(c.before)) + " }";
     } else {
       s += std::string("\"") + outcome_name(c.outcome) + "\"";
     }
@@ -117,7 +123,10 @@ std::string LossCriterion::definition() const {
       case Outcome::LongSlack: s += "slack_longer_than (a slack stretch longer than " + seconds(c.value) + ")"; break;
       case Outcome::LowTension:
         s += "min_tension_below (the target end's tension below " + number_text(c.value) + " N " +
-             (std::isnan(c.after) ? std::string("after the capture window") : "from " + seconds(c.after) + " on") + ")";
+             (!std::isnan(c.before) ? "up to " + seconds(c.before)
+              : std::isnan(c.after) ? std::string("after the capture window")
+                                    : "from " + seconds(c.after) + " on") +
+             ")";
         break;
       default: s += outcome_name(c.outcome);
     }

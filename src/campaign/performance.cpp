@@ -13,6 +13,13 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+/// The least target-end tension min_tension_below looks at: up to `before`,
+/// or from `after` (the end of the capture window when neither is given) on.
+double low_tension_floor(const LossCriterion::Condition& c, const RunResult& r) {
+  if (!std::isnan(c.before)) return r.tension_floor.until(c.before);
+  return r.tension_floor.from(std::isnan(c.after) ? r.metrics.capture_window_s : c.after);
+}
+
 bool tether_ended(const RunResult& r) {
   return std::any_of(r.events.begin(), r.events.end(), [](const Event& e) { return e.kind == EventKind::TetherEnd; });
 }
@@ -54,7 +61,7 @@ double margin(const LossCriterion::Condition& c, const RunResult& r, const Case&
     case Outcome::LongSlack:
       return m.first_slack_s ? 1.0 - m.longest_slack_s / c.value : 1.0 + slack_margin(m);
     case Outcome::LowTension:
-      return r.tension_floor.from(std::isnan(c.after) ? m.capture_window_s : c.after) / c.value - 1.0;
+      return low_tension_floor(c, r) / c.value - 1.0;
     default: return kInf;
   }
 }
@@ -72,7 +79,7 @@ bool holds(const LossCriterion::Condition& c, const RunResult& r, double settle_
       return std::abs(m.final_delta_v_mps) > settle_fraction * std::abs(m.initial_delta_v_mps);
     case Outcome::LongSlack: return m.longest_slack_s > c.value;
     case Outcome::LowTension:
-      return r.tension_floor.from(std::isnan(c.after) ? m.capture_window_s : c.after) < c.value;
+      return low_tension_floor(c, r) < c.value;
     default: return false;
   }
 }

@@ -375,6 +375,9 @@ TEST(CampaignLoss, CriteriaReadBackAsTheirTextAndBadOnesNameTheEntry) {
   EXPECT_NE(c.loss.definition().find("longer than 0.5 s"), std::string::npos) << c.loss.definition();
   EXPECT_TRUE(c.loss.lost(Outcome::NotSettled));
   EXPECT_FALSE(c.loss.lost(Outcome::Rupture));
+  const Campaign b = read_campaign(campaign_file("before.toml", "loss = [{ min_tension_below = 0.1, before = 20.0 }]\n"));
+  EXPECT_EQ(b.loss.text(), "[{ min_tension_below = 0.1, before = 20 }]");
+  EXPECT_NE(b.loss.definition().find("up to 20 s"), std::string::npos) << b.loss.definition();
   // Rupture is not a loss here but still an outcome a run can have.
   const std::vector<Outcome> o = c.loss.outcomes();
   EXPECT_NE(std::find(o.begin(), o.end(), Outcome::Rupture), o.end());
@@ -388,7 +391,9 @@ TEST(CampaignLoss, CriteriaReadBackAsTheirTextAndBadOnesNameTheEntry) {
       {"loss = [{ slack_longer_than = -1.0 }]\n", "campaign.loss[0].slack_longer_than"},
       {"loss = [{ min_tension_below = 0.0 }]\n", "campaign.loss[0].min_tension_below"},
       {"loss = [{ min_tension_below = 0.1, after = -2.0 }]\n", "campaign.loss[0].after"},
-      {"loss = [{ min_tension_below = 0.1, before = 2.0 }]\n", "before"},
+      {"loss = [{ min_tension_below = 0.1, after = 1.0, before = 2.0 }]\n", "not both"},
+      {"loss = [{ min_tension_below = 0.1, before = 0.0 }]\n", "campaign.loss[0].before"},
+      {"loss = [{ min_tension_below = 0.1, upto = 2.0 }]\n", "upto"},
       {"loss = [{ slack_shorter_than = 1.0 }]\n", "campaign.loss[0]"},
       {"loss = [3]\n", "campaign.loss[0]"},
   };
@@ -422,6 +427,16 @@ TEST(CampaignLoss, TheFirstConditionThatHoldsNamesTheOutcome) {
   EXPECT_EQ(classify(r, with({C{Outcome::LowTension, 0.4, nan}}), 0.01), Outcome::Collision);
   EXPECT_EQ(classify(r, with({C{Outcome::LowTension, 0.6, nan}}), 0.01), Outcome::LowTension);
   EXPECT_EQ(classify(r, with({C{Outcome::LowTension, 0.1, 2.0}}), 0.01), Outcome::LowTension);
+  // Up to 2 s the least tension is 3 N; up to 3 s, 0.05 N.
+  EXPECT_EQ(classify(r, with({C{Outcome::LowTension, 1.0, nan, 2.0}}), 0.01), Outcome::Collision);
+  EXPECT_EQ(classify(r, with({C{Outcome::LowTension, 1.0, nan, 3.0}}), 0.01), Outcome::LowTension);
+  // The performance is the criterion's margin: (least tension / N - 1), at
+  // most 0 once lost; the collision's margin 0 when only it is listed.
+  Case k = parse_case(read_input_file(testing::source_path("cases/paper_closed_loop.toml"), "case"), "case");
+  EXPECT_DOUBLE_EQ(performance(r, k, with({C{Outcome::LowTension, 1.0, nan, 2.0}}), 0.01), 2.0);
+  EXPECT_LE(performance(r, k, with({C{Outcome::LowTension, 1.0, nan, 3.0}}), 0.01), 0.0);
+  EXPECT_DOUBLE_EQ(performance(r, k, with({C{Outcome::LowTension, 0.1, nan, 3.0}}), 0.01), -0.5);
+  EXPECT_LE(performance(r, k, with({C{Outcome::Collision}}), 0.01), 0.0);
   r.metrics.collision = false;
   EXPECT_EQ(classify(r, with({C{Outcome::LongSlack, 0.5}}), 0.01), Outcome::NotSettled);
   EXPECT_EQ(classify(r, with({C{Outcome::LongSlack, 0.5}}), 0.6), Outcome::Captured);

@@ -31,6 +31,30 @@ for f in histograms outcomes scatter breakdown; do
   [[ "$(head -c 8 "$p" | od -An -tx1 | tr -d ' \n')" == "89504e470d0a1a0a" ]] || { echo "not a PNG: $p"; exit 1; }
   (( $(stat -c %s "$p") > 20000 )) || { echo "PNG too small: $p"; exit 1; }
 done
+# A Sobol design draws its indices too, and a subset simulation its levels.
+braked='set = ["tether.damping=0", "simulation.t_end=1.5", "controller.enabled=false", "drum.brake=true", "tether.fracture_tension=420"]
+[[dispersion]]
+key = "target.velocity[0]"
+distribution = "normal"
+mean = -2.0
+std = 0.2
+[[dispersion]]
+key = "target.mass"
+distribution = "uniform"
+min = 90.0
+max = 110.0'
+printf '[campaign]\ncase = "%s"\nmethod = "sobol"\nsamples = 16\nmodels = ["single_spring"]\nloss = ["rupture"]\n%s\n' \
+  "$root/cases/paper_open_loop.toml" "$braked" > "$work/sobol.toml"
+printf '[campaign]\ncase = "%s"\nmethod = "subset"\nsamples = 100\nmodels = ["single_spring"]\nloss = ["rupture"]\n%s\n' \
+  "$root/cases/paper_open_loop.toml" "$braked" > "$work/subset.toml"
+"$bin" sweep "$work/sobol.toml" -o "$work/sobol.h5" --threads 2 --quiet
+"$bin" sweep "$work/subset.toml" -o "$work/subset.h5" --threads 2 --quiet
+/usr/bin/python3 "$root/scripts/plot_campaign.py" "$work/sobol.h5" -o "$work/sobol"
+/usr/bin/python3 "$root/scripts/plot_campaign.py" "$work/subset.h5" -o "$work/subset"
+for p in "$work/sobol/sobol.png" "$work/subset/rare.png"; do
+  [[ "$(head -c 8 "$p" | od -An -tx1 | tr -d ' \n')" == "89504e470d0a1a0a" ]] || { echo "not a PNG: $p"; exit 1; }
+  (( $(stat -c %s "$p") > 20000 )) || { echo "PNG too small: $p"; exit 1; }
+done
 if /usr/bin/python3 "$root/scripts/plot_campaign.py" "$work/missing.h5" -o "$work/x" 2>/dev/null; then
   echo "missing input accepted"; exit 1
 fi

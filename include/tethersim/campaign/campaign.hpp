@@ -110,6 +110,8 @@ struct LossCriterion {
     /// min_tension_below: from this time on [s]; NaN: from the end of the
     /// capture window (RunMetrics::capture_window_s).
     double after = std::numeric_limits<double>::quiet_NaN();
+    /// min_tension_below: up to this time [s] instead (the capture itself); NaN: not given.
+    double before = std::numeric_limits<double>::quiet_NaN();
   };
   std::vector<Condition> conditions;
 
@@ -249,7 +251,7 @@ Outcome classify(const RunResult& r, const LossCriterion& loss, double settle_fr
 ///   tether_end           tether on the drum at the end / on it at the start;
 ///   not_settled          1 - |delta v(t_end)| / (settle_fraction |delta v(0)|);
 ///   slack_longer_than S  1 - longest slack / S after a slack, else 1 + the slack margin above;
-///   min_tension_below N  least target-end tension from its time on / N - 1;
+///   min_tension_below N  least target-end tension from its time on (or up to `before`) / N - 1;
 /// and at most 0 when the capture is lost (so lost implies <= 0; +inf when
 /// no condition bounds it). What subset simulation steps down (campaign method "subset").
 double performance(const RunResult& r, const Case& k, const LossCriterion& loss, double settle_fraction);
@@ -260,7 +262,7 @@ inline constexpr const char* kPerformanceDefinition =
     "1 - largest attachment angle / limit; slack_after_capture: least target-end tension after the first peak / the "
     "peak, or the tether_end margin; tether_end: tether on the drum at the end / at the start; not_settled: 1 - "
     "|delta v(t_end)| / (settle_fraction |delta v(0)|); slack_longer_than S: 1 - longest slack / S, or 1 + the slack "
-    "margin before any slack; min_tension_below N: least tension from its time on / N - 1; at most 0 whenever "
+    "margin before any slack; min_tension_below N: least tension from its time on (up to its 'before') / N - 1; at most 0 whenever "
     "the capture is lost; NaN for a run that did not end";
 
 /// The loss of the capture of one arm from its outcome counts ([outcome]),
