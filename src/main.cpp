@@ -456,6 +456,21 @@ int cmd_merge(const std::vector<std::string>& shards, const std::string& out, bo
   return 0;
 }
 
+/// How many samples a campaign runs, in words, for `check`.
+std::string design_text(const tethersim::Campaign& cam) {
+  using namespace tethersim;
+  return
+      cam.design == Design::Subset
+          ? "subset simulation, " + std::to_string(cam.samples) + " runs a level, level probability " +
+              number_text(cam.level_probability) + ", at most " + std::to_string(cam.max_levels) + " levels (" +
+              std::to_string(cam.total_samples()) + " runs at most a model)"
+      : cam.design == Design::Sobol
+          ? std::to_string(cam.total_samples()) + " samples (a Sobol design of " + std::to_string(cam.samples) +
+              " rows x " + std::to_string(cam.dispersions.size() + 2) + " runs)"
+          : std::to_string(cam.total_samples()) + " samples (" + std::to_string(cam.grid_points()) +
+              " grid points x " + std::to_string(cam.samples) + ")";
+}
+
 int cmd_check(const std::string& case_path, const std::vector<std::string>& sets, bool json) {
   using namespace tethersim;
   if (is_checkpoint_file(case_path)) {
@@ -491,16 +506,7 @@ int cmd_check(const std::string& case_path, const std::vector<std::string>& sets
     if (valid == 0)
       throw InputError(printable(case_path) + ": every one of the first " + std::to_string(probe) +
                        " draws is an invalid case (" + first_error + ")");
-    const std::string design =
-        cam.design == Design::Subset
-            ? "subset simulation, " + std::to_string(cam.samples) + " runs a level, level probability " +
-                  number_text(cam.level_probability) + ", at most " + std::to_string(cam.max_levels) + " levels (" +
-                  std::to_string(cam.total_samples()) + " runs at most a model)"
-        : cam.design == Design::Sobol
-            ? std::to_string(cam.total_samples()) + " samples (a Sobol design of " + std::to_string(cam.samples) +
-                  " rows x " + std::to_string(cam.dispersions.size() + 2) + " runs)"
-            : std::to_string(cam.total_samples()) + " samples (" + std::to_string(cam.grid_points()) +
-                  " grid points x " + std::to_string(cam.samples) + ")";
+    const std::string design = design_text(cam);
     std::cerr << printable(case_path) << ": valid campaign, " << design << ", " << cam.models.size() << " model(s)"
               << (cam.variants.empty() ? std::string() : " x " + std::to_string(cam.variants.size()) + " variants")
               << "\n  loss = " << cam.loss.text() << "\n  " << cam.loss.definition() << "\n";

@@ -118,6 +118,25 @@ Level grow_chains(int d, const SubsetOptions& o, const SubsetEvaluator& evaluate
   return lv;
 }
 
+/// Level 0: N plain draws u ~ N(0, I), ids 0 .. N - 1, one batch.
+Level first_level(int d, const SubsetOptions& o, const SubsetEvaluator& evaluate) {
+  const long long n = o.per_level;
+  std::vector<long long> ids(static_cast<size_t>(n));
+  std::vector<std::vector<double>> u(static_cast<size_t>(n), std::vector<double>(static_cast<size_t>(d)));
+  for (long long i = 0; i < n; ++i) {
+    ids[static_cast<size_t>(i)] = i;
+    for (int k = 0; k < d; ++k) u[static_cast<size_t>(i)][static_cast<size_t>(k)] = draws(o, i, k).z;
+  }
+  std::vector<SubsetValue> val(static_cast<size_t>(n));
+  evaluate(ids, u, val);
+  Level lv;
+  lv.chains = n;
+  lv.states = 1;
+  for (long long i = 0; i < n; ++i)
+    lv.points.push_back({i, 0, std::move(u[static_cast<size_t>(i)]), val[static_cast<size_t>(i)]});
+  return lv;
+}
+
 void check_options(int d, const SubsetOptions& o) {
   const double nc = static_cast<double>(o.per_level) * o.level_probability, ns = 1.0 / o.level_probability;
   if (d < 1) throw std::invalid_argument("subset simulation needs at least one input");
@@ -136,6 +155,20 @@ std::pair<double, double> lognormal_interval(double p, double cov) {
   return {p * std::exp(-kZ95 * s), p * std::exp(kZ95 * s)};
 }
 
+/// The last level's answer: P = (product of the levels before) x the
+/// fraction of its points lost, and the bound P(F_m) (p_last: the
+/// fraction in the next domain, F itself when reached).
+void conclude(const Level& lv, double product, double p_last, double cov, bool reached, SubsetResult& res) {
+  const double lost = static_cast<double>(
+      std::count_if(lv.points.begin(), lv.points.end(), [](const SubsetPoint& p) { return p.value.failed; }));
+  res.reached = reached;
+  res.probability = product * lost / static_cast<double>(lv.points.size());
+  res.bound = product * p_last;
+  res.cov = cov;
+  std::tie(res.lo, res.hi) = lognormal_interval(res.probability, res.cov);
+  res.bound_hi = lognormal_interval(res.bound, res.cov).second;
+}
+
 }  // namespace
 
 SubsetResult subset_simulation(int d, const SubsetOptions& o, const SubsetEvaluator& evaluate_points) {
@@ -149,21 +182,7 @@ SubsetResult subset_simulation(int d, const SubsetOptions& o, const SubsetEvalua
   const long long n = o.per_level, nc = std::llround(static_cast<double>(n) * o.level_probability),
                   ns = std::llround(1.0 / o.level_probability);
   SubsetResult res;
-  Level lv;
-  {
-    std::vector<long long> ids(static_cast<size_t>(n));
-    std::vector<std::vector<double>> u(static_cast<size_t>(n), std::vector<double>(static_cast<size_t>(d)));
-    for (long long i = 0; i < n; ++i) {
-      ids[static_cast<size_t>(i)] = i;
-      for (int k = 0; k < d; ++k) u[static_cast<size_t>(i)][static_cast<size_t>(k)] = draws(o, i, k).z;
-    }
-    std::vector<SubsetValue> val(static_cast<size_t>(n));
-    evaluate(ids, u, val);
-    lv.chains = n;
-    lv.states = 1;
-    for (long long i = 0; i < n; ++i)
-      lv.points.push_back({i, 0, std::move(u[static_cast<size_t>(i)]), val[static_cast<size_t>(i)]});
-  }
+  Level lv = first_level(d, o, evaluate);
   long long next_id = n;
   double product = 1.0, cov2 = 0.0;
   SubsetLevel stats;
@@ -195,15 +214,7 @@ SubsetResult subset_simulation(int d, const SubsetOptions& o, const SubsetEvalua
     res.evaluations += stats.evaluations;
     cov2 += stats.cov * stats.cov;
     if (last) {
-      const double pf = static_cast<double>(std::count_if(lv.points.begin(), lv.points.end(),
-                                                          [](const SubsetPoint& p) { return p.value.failed; })) /
-                        static_cast<double>(n);
-      res.reached = reached;
-      res.probability = product * pf;
-      res.bound = product * stats.conditional_probability;
-      res.cov = std::sqrt(cov2);
-      std::tie(res.lo, res.hi) = lognormal_interval(res.probability, res.cov);
-      res.bound_hi = lognormal_interval(res.bound, res.cov).second;
+      conclude(lv, product, stats.conditional_probability, std::sqrt(cov2), reached, res);
       break;
     }
     product *= stats.conditional_probability;

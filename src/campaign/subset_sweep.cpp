@@ -252,17 +252,48 @@ CheckpointHeader subset_header(const Campaign& c) {
   return h;
 }
 
+/// The campaign file: /rare, /statistics/rare, the kept lost runs, the root.
+void write_subset_file(const Campaign& c, const SweepOptions& opt, const std::vector<SubsetResult>& results,
+                       const RunStore& store) {
+  DiskFile file(opt.output);
+  {
+    Handle rare = group(file.get(), "rare");
+    Handle st = group(file.get(), "statistics");
+    Handle srare = group(st.get(), "rare");
+    Handle runs = group(file.get(), "runs");
+    for (size_t a = 0; a < c.arms.size(); ++a) {
+      Handle rg = group(rare.get(), c.arms[a].name.c_str());
+      write_points(rg.get(), c, a, results[a], store);
+      Handle sg = group(srare.get(), c.arms[a].name.c_str());
+      write_rare_statistics(sg.get(), c, results[a]);
+      keep_lost_runs(runs.get(), c, a, results[a], store, opt.cancel);
+    }
+    string_attribute(file.get(), "outcome_names", [] {
+      std::string s;
+      for (int o = 0; o < kOutcomes; ++o) s += std::string(o ? "," : "") + outcome_name(static_cast<Outcome>(o));
+      return s;
+    }());
+    write_campaign_root(file.get(), c, 0, c.total_samples());
+  }
+  file.commit(opt.cancel);
+}
+
+/// What a subset sweep refuses: a range, MPI ranks, an output over an input.
+void check_subset_options(const Campaign& c, const SweepOptions& opt, const std::string& partial) {
+  if (opt.range_begin != 0 || opt.range_end >= 0)
+    throw InputError("--range: a subset simulation's levels follow one another; it runs whole (on threads)");
+  if (opt.distribute) throw InputError("method = \"subset\" runs on the threads of one process, not over MPI ranks");
+  check_output_path(opt.output, {c.path, c.case_path});
+  check_output_path(partial, {c.path, c.case_path, opt.output});
+}
+
 }  // namespace
 
 SweepSummary run_subset_sweep(const Campaign& c, const SweepOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   auto elapsed = [wall0] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
-  if (opt.range_begin != 0 || opt.range_end >= 0)
-    throw InputError("--range: a subset simulation's levels follow one another; it runs whole (on threads)");
-  if (opt.distribute) throw InputError("method = \"subset\" runs on the threads of one process, not over MPI ranks");
   const std::string partial = opt.output + ".partial";
-  check_output_path(opt.output, {c.path, c.case_path});
-  check_output_path(partial, {c.path, c.case_path, opt.output});
+  check_subset_options(c, opt, partial);
   RunStore store;
   Journal journal(partial, subset_header(c), opt.resume, opt.force, store, opt.cancel);
   if (const int stale = remove_stale_temporaries(opt.output))
@@ -302,27 +333,7 @@ SweepSummary run_subset_sweep(const Campaign& c, const SweepOptions& opt) {
   }
   journal.sync();
   try {
-    DiskFile file(opt.output);
-    {
-      Handle rare = group(file.get(), "rare");
-      Handle st = group(file.get(), "statistics");
-      Handle srare = group(st.get(), "rare");
-      Handle runs = group(file.get(), "runs");
-      for (size_t a = 0; a < c.arms.size(); ++a) {
-        Handle rg = group(rare.get(), c.arms[a].name.c_str());
-        write_points(rg.get(), c, a, results[a], store);
-        Handle sg = group(srare.get(), c.arms[a].name.c_str());
-        write_rare_statistics(sg.get(), c, results[a]);
-        keep_lost_runs(runs.get(), c, a, results[a], store, opt.cancel);
-      }
-      string_attribute(file.get(), "outcome_names", [] {
-        std::string s;
-        for (int o = 0; o < kOutcomes; ++o) s += std::string(o ? "," : "") + outcome_name(static_cast<Outcome>(o));
-        return s;
-      }());
-      write_campaign_root(file.get(), c, 0, c.total_samples());
-    }
-    file.commit(opt.cancel);
+    write_subset_file(c, opt, results, store);
   } catch (const std::exception& e) {
     throw RunError(std::string(e.what()) + "; the checkpoint '" + printable(partial) + "' holds every run (" +
                    std::to_string(store.done) + "): sweep --resume writes the campaign file from it");
