@@ -187,10 +187,16 @@ double spearman(const std::vector<double>& x, const std::vector<double>& y) {
 
 double normal_cdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
 double normal_quantile(double u) {
-  double x = std::log(u / (1.0 - u)) / 1.702;  // the logistic approximation of the probit
-  for (int it = 0; it < 60; ++it) {
+  // The upper half by symmetry: 1 - u is exact there, and Newton on the
+  // lower tail, where erfc keeps its relative accuracy, converges (on the
+  // upper tail the CDF rounds to 1 and the step runs off to infinity).
+  if (u > 0.5) return -normal_quantile(1.0 - u);
+  // Start: the logistic approximation of the probit, or in the tail the
+  // asymptote -sqrt(-2 ln u); steps of at most 1.
+  double x = u < 0.02 ? -std::sqrt(-2.0 * std::log(u)) : std::log(u / (1.0 - u)) / 1.702;
+  for (int it = 0; it < 100; ++it) {
     const double pdf = std::exp(-0.5 * x * x) / std::sqrt(2.0 * 3.14159265358979323846);
-    const double step = (normal_cdf(x) - u) / pdf;
+    const double step = std::clamp((normal_cdf(x) - u) / pdf, -1.0, 1.0);
     x -= step;
     if (std::abs(step) <= 1e-15 * std::max(1.0, std::abs(x))) break;
   }

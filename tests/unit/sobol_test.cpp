@@ -2,6 +2,7 @@
 // function's closed-form indices, a function of one input alone, and the
 // design's determinism.
 #include "tethersim/analysis/sobol.hpp"
+#include "tethersim/analysis/statistics.hpp"
 
 #include <gtest/gtest.h>
 
@@ -79,6 +80,25 @@ TEST(Sobol, TheDesignIsAFunctionOfPointDimensionAndSeedAlone) {
   }
   // Too few rows or no variance: NaN, not a number that looks like an answer.
   EXPECT_TRUE(std::isnan(sobol_indices(std::vector<double>(8, 1.0), 2).first[0].value));
+}
+
+}  // namespace
+}  // namespace tethersim
+
+namespace tethersim {
+namespace {
+
+// The inverse normal CDF on both tails: finite, symmetric, and inverting the
+// CDF to a few ulps (the upper tail once ran off to infinity near 1 - 2^-53).
+TEST(NormalQuantile, IsFiniteAndInvertsTheCdfOnBothTails) {
+  for (double u : {0x1p-53, 1e-12, 1e-6, 0.01, 0.3, 0.5, 0.7, 0.99, 1.0 - 1e-6, 1.0 - 1e-12, 1.0 - 0x1p-53}) {
+    const double x = normal_quantile(u);
+    ASSERT_TRUE(std::isfinite(x)) << u;
+    if (u > 0.5) EXPECT_EQ(x, -normal_quantile(1.0 - u)) << u;  // 1 - u exact there (Sterbenz)
+    const double back = u <= 0.5 ? normal_cdf(x) : 1.0 - normal_cdf(-x);
+    EXPECT_NEAR(back, u, 1e-13 * std::min(u, 1.0 - u) + 1e-16) << u;
+  }
+  EXPECT_NEAR(normal_quantile(0.975), 1.959963984540054, 1e-14);
 }
 
 }  // namespace
