@@ -110,6 +110,7 @@ add_library(tethersim_core
   src/campaign/loss.cpp
   src/campaign/mpi_sweep.cpp
   src/campaign/performance.cpp
+  src/campaign/rerun.cpp
   src/campaign/subset_sweep.cpp
   src/campaign/worst.cpp
 )

@@ -91,6 +91,17 @@ class PyCase {
   const Case& get() const { return c_; }
 
   py::object item(const std::string& key) const {
+    // "key[i]": one component of a vector key, as --set and the dispersions name it.
+    if (const size_t lb = key.find('['); lb != std::string::npos) {
+      const std::string name = key.substr(0, lb), index = key.substr(lb + 1);
+      const KeySpec* k = find_key(name);
+      if (!k || (k->kind != KeyKind::Vector3 && k->kind != KeyKind::Vector4))
+        throw py::key_error("'" + name + "' is not a vector case key; key[i] names one component of one");
+      const py::list v = item(name).cast<py::list>();
+      if (index.size() != 2 || index[1] != ']' || index[0] < '0' || index[0] - '0' >= static_cast<int>(v.size()))
+        throw py::key_error("'" + key + "': expected a component index in [0, " + std::to_string(v.size() - 1) + "]");
+      return v[static_cast<size_t>(index[0] - '0')];
+    }
     if (!find_key(key)) throw py::key_error("unknown case key '" + key + "' (tethersim keys lists them)");
     const toml::table t = toml::parse(c_.toml);
     const toml::node_view<const toml::node> n = t.at_path(key);

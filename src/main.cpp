@@ -18,6 +18,7 @@
 #include "tethersim/analysis/statistics.hpp"
 
 #include "tethersim/campaign/campaign.hpp"
+#include "tethersim/campaign/rerun.hpp"
 #include "tethersim/campaign/checkpoint.hpp"
 #include "tethersim/campaign/mpi_sweep.hpp"
 #include "tethersim/campaign/worst.hpp"
@@ -210,6 +211,64 @@ int cmd_worst(WorstArgs a) {
                  r.corners, r.failures, r.local.c_str());
   if (a.json) emit(worst_json(a, r).dump(2) + "\n");
   return 0;
+}
+
+struct RerunArgs {
+  std::string campaign, out, case_out, arm;
+  long long sample = -1;
+  bool json = false;
+};
+
+/// rerun: one sample of a campaign file run again, checked against its row.
+int cmd_rerun(const RerunArgs& a) {
+  using namespace tethersim;
+  if (!a.out.empty()) check_output_path(a.out, {a.campaign});
+  if (!a.case_out.empty()) {
+    try {
+      check_output_path(a.case_out, {a.campaign, a.out});
+    } catch (const InputError& e) {  // its message names -o
+      const std::string m = e.what();
+      throw InputError("--export-case" + (m.rfind("-o", 0) == 0 ? m.substr(2) : ": " + m));
+    }
+  }
+  const Rerun r = rerun_sample(a.campaign, a.sample, a.arm, &g_cancel);
+  const std::string what = "sample " + std::to_string(a.sample) + " of arm " + r.campaign.arms[r.arm].name + " of " +
+                           printable(a.campaign);
+  const bool ok = r.again.status == RunStatus::Ok;
+  if (!a.case_out.empty()) {
+    if (r.again.status == RunStatus::InvalidInput)
+      throw InputError(what + " is an invalid draw (" + r.again.message + "): it has no case to write");
+    write_text_file(a.case_out, "# " + what + " (tethersim rerun): its draw applied to the campaign's base case\n" +
+                                     r.kase.toml, &g_cancel);
+    std::cerr << "tethersim: wrote " << printable(a.case_out) << " (tethersim run reads it)\n";
+  }
+  if (!a.out.empty() && ok) {
+    write_run_file(a.out, r.kase, r.series, &g_cancel);
+    std::cerr << "tethersim: wrote " << printable(a.out) << "\n";
+  }
+  if (!r.same_version)
+    std::cerr << "tethersim: warning: " << printable(a.campaign) << " was written by another tethersim version or "
+              << "campaign hash; the run need not reproduce it\n";
+  std::cerr << what << ": " << outcome_name(r.again.outcome) << (ok ? "" : " (" + printable(r.again.message, 300) + ")");
+  if (r.differences.empty()) {
+    std::cerr << "; reproduced bit for bit (status, outcome, " << (r.campaign.design == Design::Subset ? "" : "message, ")
+              << metric_fields().size() << " metrics and the performance as the file's row)\n";
+  } else {
+    std::cerr << "; NOT reproduced, " << r.differences.size() << " difference(s) from the file's row:\n";
+    for (const std::string& d : r.differences) std::cerr << "  " << d << "\n";
+  }
+  if (!a.out.empty() && !ok) std::cerr << "tethersim: the run did not reach its end, as recorded: no run file written\n";
+  if (a.json) {
+    nlohmann::json m;
+    for (size_t q = 0; q < metric_fields().size(); ++q) m[metric_fields()[q].name] = r.again.metrics[q];
+    emit(nlohmann::json{{"campaign", a.campaign}, {"sample", a.sample}, {"arm", r.campaign.arms[r.arm].name},
+                        {"status", static_cast<int>(r.again.status)}, {"outcome", outcome_name(r.again.outcome)},
+                        {"message", r.again.message}, {"reproduced", r.differences.empty()},
+                        {"differences", r.differences}, {"performance", r.again.performance}, {"metrics", m},
+                        {"run_file", ok ? a.out : std::string()}, {"case_file", a.case_out}}
+             .dump(2) + "\n");
+  }
+  return r.differences.empty() ? 0 : 1;
 }
 
 struct SweepArgs {
@@ -565,13 +624,15 @@ struct Args {
   bool merge_quiet = false;
   SweepArgs sw;
   WorstArgs worst;
+  RerunArgs rerun;
 };
 
 /// The subcommands, and the -o options whose presence with an empty path is an error.
 struct Commands {
   CLI::App *run = nullptr, *xdmf = nullptr, *lin = nullptr, *check = nullptr, *keys = nullptr, *merge = nullptr,
-           *sweep = nullptr, *worst = nullptr;
-  CLI::Option *run_out = nullptr, *lin_out = nullptr, *sweep_out = nullptr, *worst_out = nullptr, *worst_case = nullptr;
+           *sweep = nullptr, *worst = nullptr, *rerun = nullptr;
+  CLI::Option *run_out = nullptr, *lin_out = nullptr, *sweep_out = nullptr, *worst_out = nullptr, *worst_case = nullptr,
+              *rerun_out = nullptr, *rerun_case = nullptr;
 };
 
 /// run, xdmf, linearize, check and keys: the commands on one case.
@@ -625,6 +686,17 @@ void add_campaign_commands(CLI::App& app, Args& a, Commands& k) {
                       "seconds between syncs of the checkpoint OUT.h5.partial to disk; every finished sample is "
                       "appended to it at once (default 5)")
       ->check(CLI::Range(0.0, 86400.0));
+
+  k.rerun = app.add_subcommand("rerun", "run one sample of a campaign file again, checked bit for bit against its row; "
+                                        "write its run file and its case file");
+  k.rerun->add_option("campaign", a.rerun.campaign, "campaign HDF5 file (tethersim sweep)")->required();
+  k.rerun->add_option("--sample", a.rerun.sample, "the sample's index (a subset file: the run id, /rare/ARM/id)")
+      ->required()
+      ->check(CLI::Range(0LL, std::numeric_limits<long long>::max()));
+  k.rerun->add_option("--arm", a.rerun.arm, "the arm (default: the campaign's first)");
+  k.rerun_out = k.rerun->add_option("-o,--output", a.rerun.out, "run file to write (HDF5)");
+  k.rerun_case = k.rerun->add_option("--export-case", a.rerun.case_out, "case file of the sample's draw (TOML, for tethersim run)");
+  k.rerun->add_flag("--json", a.rerun.json, "print the run's status, outcome and metrics and whether they match, as JSON");
 
   k.worst = app.add_subcommand("worst", "the worst case of a campaign's inputs for one metric: the corners of their bounds, "
                                         "then a bounded local search; writes its case file and run file");
@@ -731,14 +803,17 @@ int dispatch(const Commands& k, const Args& a, int* argc, char*** argv) {
   if ((k.run_out->count() > 0 || k.lin_out->count() > 0) && a.out.empty())
     throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
   if ((k.sweep_out->count() > 0 && a.sw.out.empty()) || (k.worst_out->count() > 0 && a.worst.out.empty()) ||
-      (k.worst_case->count() > 0 && a.worst.case_out.empty()))
+      (k.worst_case->count() > 0 && a.worst.case_out.empty()) || (k.rerun_out->count() > 0 && a.rerun.out.empty()))
     throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
+  if (k.rerun_case->count() > 0 && a.rerun.case_out.empty())
+    throw tethersim::InputError("--export-case: empty output path (expected a file path, e.g. --export-case sample.toml)");
   if (*k.run) return cmd_run(a.case_path, a.sets, a.out, a.json, a.run_xdmf);
   if (*k.xdmf) return cmd_xdmf(a);
   if (*k.check) return cmd_check(a.case_path, a.sets, a.json);
   if (*k.sweep) return launch_sweep(a.sw, argc, argv);
   if (*k.merge) return cmd_merge(a.shards, a.merge_out, a.merge_quiet, a.json);
   if (*k.worst) return cmd_worst(a.worst);
+  if (*k.rerun) return cmd_rerun(a.rerun);
   if (*k.lin) return cmd_linearize(a.case_path, a.sets, a.out, a.json);
   if (*k.keys) {
     emit(tethersim::schema_markdown());

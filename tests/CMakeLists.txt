@@ -5,6 +5,7 @@ add_executable(tethersim_tests
   campaign/hostile_campaign_test.cpp
   campaign/worst_test.cpp
   campaign/subset_campaign_test.cpp
+  campaign/rerun_test.cpp
   cli/cli_test.cpp
   cli/hostile_cli_test.cpp
   unit/case_reader_test.cpp

@@ -71,6 +71,17 @@ def test_case_keys_read_and_set_with_validation():
         tethersim.read_case(CLOSED, {"platform.mass": "heavy"})
     with pytest.raises(KeyError):
         c["no.such_key"]
+    # One component of a vector key, as --set and the dispersions name it.
+    assert c["target.velocity[0]"] == -2.0
+    c["target.velocity[1]"] = 0.1
+    assert c["target.velocity"] == [-2.0, 0.1, 0.0]
+    assert tethersim.read_case(CLOSED, {"platform.position[0]": 160.0})["platform.position"] == [160.0, 0.0, 0.0]
+    with pytest.raises(KeyError, match="component index"):
+        c["target.velocity[3]"]
+    with pytest.raises(KeyError, match="not a vector"):
+        c["target.mass[0]"]
+    with pytest.raises(ValueError, match="component index"):
+        c["target.velocity[5]"] = 1.0
     with pytest.raises(ValueError, match="no such case file|cannot"):
         tethersim.read_case(os.path.join(SRC, "cases", "missing.toml"))
 

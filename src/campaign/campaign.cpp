@@ -658,6 +658,12 @@ Draw draw_sample(const Campaign& c, long long i) {
   return draw_at(c, i, std::move(inputs));
 }
 
+Draw draw_at_normal(const Campaign& c, long long i, const std::vector<double>& u) {
+  std::vector<double> x(u.size());
+  for (size_t k = 0; k < u.size(); ++k) x[k] = dispersion_at_normal(c.dispersions[k], u[k]);
+  return draw_at(c, i, std::move(x));
+}
+
 Draw draw_at(const Campaign& c, long long i, std::vector<double> inputs) {
   Draw d;
   const uint64_t ui = static_cast<uint64_t>(i);

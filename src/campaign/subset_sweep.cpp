@@ -64,12 +64,6 @@ SubsetValue value_of(const SampleResult& s, const LossCriterion& loss) {
   return {s.performance, loss.lost(s.outcome)};
 }
 
-Draw point_draw(const Campaign& c, long long id, const std::vector<double>& u) {
-  std::vector<double> x(u.size());
-  for (size_t k = 0; k < u.size(); ++k) x[k] = dispersion_at_normal(c.dispersions[k], u[k]);
-  return draw_at(c, id, std::move(x));
-}
-
 /// Runs the batch's points of arm `a` the store lacks, on the threads, each
 /// into the journal as it finishes.
 class ArmEvaluator {
@@ -98,7 +92,7 @@ class ArmEvaluator {
     for (long long j = 0; j < static_cast<long long>(todo.size()); ++j) {
       if (interrupted.load() || (opt_.cancel && opt_.cancel->load())) continue;
       const size_t k = todo[static_cast<size_t>(j)];
-      const SampleResult s = run_draw(c_, point_draw(c_, ids[k], u[k]), c_.arms[a_], opt_.cancel);
+      const SampleResult s = run_draw(c_, draw_at_normal(c_, ids[k], u[k]), c_.arms[a_], opt_.cancel);
       if (s.status == RunStatus::Interrupted) {
         interrupted = true;
         continue;
@@ -155,7 +149,7 @@ void write_points(hid_t rg, const Campaign& c, size_t a, const SubsetResult& r, 
     outcome[k] = static_cast<long long>(s.outcome);
     lost[k] = p.value.failed;
     perf[k] = s.performance;
-    const Draw dr = point_draw(c, p.id, p.u);
+    const Draw dr = draw_at_normal(c, p.id, p.u);
     for (size_t q = 0; q < d; ++q) {
       u[k * d + q] = p.u[q];
       x[q][k] = dr.inputs[q];
@@ -224,7 +218,7 @@ void keep_lost_runs(hid_t runs, const Campaign& c, size_t a, const SubsetResult&
   for (const auto& [id, p] : lost) {
     if (kept++ >= c.keep_runs) break;
     std::pair<Case, RunResult> s;
-    const SampleResult again = run_draw(c, point_draw(c, id, p->u), c.arms[a], cancel, &s.second, &s.first, true);
+    const SampleResult again = run_draw(c, draw_at_normal(c, id, p->u), c.arms[a], cancel, &s.second, &s.first, true);
     if (again.status == RunStatus::Interrupted) throw InterruptedError("interrupted while running the kept runs again");
     const SampleResult& was = store.rows.at(static_cast<long long>(a) * c.total_samples() + id).arms[0];
     if (again.status != RunStatus::Ok ||

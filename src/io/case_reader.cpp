@@ -121,6 +121,48 @@ std::string override_key(const std::string& text) {
 
 namespace {
 
+/// "KEY[i]=VALUE": component i of a vector key, its other components as
+/// the case (or the key's default) has them.
+void apply_component_override(toml::table& root, const std::string& text, const std::string& key,
+                              const std::string& value, Origins& origins) {
+  const std::string origin = "--set '" + printable(text) + "'";
+  const size_t lb = key.find('[');
+  const std::string name = key.substr(0, lb), index = key.substr(lb + 1);
+  const KeySpec* spec = find_key(name);
+  if (!spec || (spec->kind != KeyKind::Vector3 && spec->kind != KeyKind::Vector4))
+    throw InputError(origin + ": '" + printable(name) + "' is not a vector key; KEY[i] sets one component of one");
+  const size_t n = spec->kind == KeyKind::Vector3 ? 3 : 4;
+  if (index.size() != 2 || index[1] != ']' || index[0] < '0' || static_cast<size_t>(index[0] - '0') >= n)
+    fail(origin, name, "expected a component index in [0, " + std::to_string(n - 1) + "], as " + name + "[0]");
+  const size_t i = static_cast<size_t>(index[0] - '0');
+  std::optional<double> x;
+  try {
+    const toml::table parsed = toml::parse("v = " + value, std::string_view{"--set"});
+    if (parsed.size() == 1) x = parsed.get("v")->value<double>();
+  } catch (const toml::parse_error&) {
+  }
+  if (!x) fail(origin, name, "expected a number for component " + std::to_string(i));
+  const std::string sec = name.substr(0, name.find('.')), leaf = name.substr(name.find('.') + 1);
+  toml::node* s = root.get(sec);
+  if (s && !s->is_table()) fail(origin, name, "section [" + sec + "] is " + type_name(*s) + " in the case, not a table");
+  if (!s) root.insert(sec, toml::table{});
+  toml::table& t = *root.get(sec)->as_table();
+  std::vector<double> v;
+  if (const toml::array* a = t.get_as<toml::array>(leaf)) {
+    for (const toml::node& e : *a) v.push_back(e.value<double>().value_or(std::numeric_limits<double>::quiet_NaN()));
+  } else if (spec->default_value) {
+    if (const Vec3* d3 = std::get_if<Vec3>(&*spec->default_value)) v.assign(d3->data(), d3->data() + 3);
+    if (const Vec4* d4 = std::get_if<Vec4>(&*spec->default_value)) v.assign(d4->data(), d4->data() + 4);
+  }
+  if (v.size() != n)
+    fail(origin, name, "the case gives no " + std::to_string(n) + "-vector to set a component of; give the whole key");
+  v[i] = *x;
+  toml::array out;
+  for (double e : v) out.push_back(e);
+  t.insert_or_assign(leaf, std::move(out));
+  origins.set(name, text);
+}
+
 // Applies one "KEY=VALUE" override to the parsed table.
 void apply_override(toml::table& root, const std::string& text, Origins& origins) {
   const std::string origin = "--set '" + printable(text) + "'";
@@ -129,6 +171,7 @@ void apply_override(toml::table& root, const std::string& text, Origins& origins
     throw InputError(origin + ": expected KEY=VALUE, e.g. --set tether.segments=64");
   const std::string key = override_key(text);
   const std::string value = text.substr(eq + 1);
+  if (key.find('[') != std::string::npos) return apply_component_override(root, text, key, value, origins);
   const KeySpec* spec = find_key(key);
   if (!spec) {
     const std::string sec = key.substr(0, key.find('.'));

@@ -48,6 +48,24 @@ TEST(CaseReader, ReadsTable1) {
   EXPECT_NE(c.toml.find("mass"), std::string::npos);
 }
 
+TEST(CaseReader, AComponentOverrideSetsOneComponentOfAVectorKey) {
+  // The case's own vector, one component replaced; later overrides see it.
+  const Case c = parse_case(table1_toml(), "t.toml", {"target.velocity[1]=0.25", "target.velocity[0]=-1.5"});
+  EXPECT_EQ(c.model.target.velocity, Vec3(-1.5, 0.25, 0.0));
+  // A key the case leaves out: its default's other components (a rigid
+  // target's angular velocity, default 0); a required key has none.
+  const Case d = parse_case(table1_toml(), "t.toml", {"target.inertia=[10.0, 10.0, 10.0]", "target.angular_velocity[2]=0.5"});
+  EXPECT_EQ(d.model.target.angular_velocity, Vec3(0.0, 0.0, 0.5));
+  expect_input_error(replace(table1_toml(), "velocity = [0.0, 0.0, 0.0]", ""), {"platform.velocity", "give the whole key"},
+                     {"platform.velocity[2]=0.5"});
+  // The component's value is range-checked as the whole key is.
+  expect_input_error(table1_toml(), {"target.velocity", "finite"}, {"target.velocity[0]=inf"});
+  expect_input_error(table1_toml(), {"target.velocity", "index in [0, 2]"}, {"target.velocity[3]=1"});
+  expect_input_error(table1_toml(), {"target.velocity", "index"}, {"target.velocity[x]=1"});
+  expect_input_error(table1_toml(), {"target.mass", "not a vector key"}, {"target.mass[0]=1"});
+  expect_input_error(table1_toml(), {"target.velocity", "a number"}, {"target.velocity[0]=[1]"});
+}
+
 TEST(CaseReader, UnknownKeyAndSection) {
   expect_input_error(replace(table1_toml(), "mass = 100.0", "mass = 100.0\nmas = 3"),
                      {"bad.toml", "target.mas", "unknown key"});

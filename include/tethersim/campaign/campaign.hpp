@@ -193,6 +193,9 @@ Draw draw_sample(const Campaign& c, long long i);
 /// order; integer keys rounded): what sample i gives where its draws are
 /// these values. The sensor-noise seed is sample i's unless dispersed.
 Draw draw_at(const Campaign& c, long long i, std::vector<double> inputs);
+/// The draw of run i of a subset simulation at standard-normal point u:
+/// each dispersion at dispersion_at_normal(u_k), the noise seed run i's.
+Draw draw_at_normal(const Campaign& c, long long i, const std::vector<double>& u);
 
 /// Per-sample, per-model scalar results, by name (see metric_fields()).
 struct MetricField {
