@@ -153,8 +153,9 @@ std::vector<std::string> Campaign::input_names() const {
   return v;
 }
 
-std::string Campaign::hash() const {
-  std::string s = toml + '\x1f' + case_text + '\x1f' + std::to_string(samples) + '\x1f' + TETHERSIM_VERSION;
+std::string Campaign::hash(bool with_samples) const {
+  std::string s = toml + '\x1f' + case_text + '\x1f' + (with_samples ? std::to_string(samples) : "") + '\x1f' +
+                  TETHERSIM_VERSION;
   for (const std::string& o : case_set) s += '\x1f' + o;
   char b[24];
   std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(fnv1a(s)));
@@ -311,7 +312,11 @@ Dispersion parse_dispersion(const toml::table& t, const std::string& origin, con
   Dispersion d;
   d.integer = claims.read_key(t, where, "missing; expected a case key such as \"target.mass\"", d.key, d.case_key,
                               d.component);
-  parse_distribution(t, origin, where, d);
+  try {
+    parse_distribution(t, origin, where, d);
+  } catch (const InputError& e) {
+    throw InputError(std::string(e.what()) + " (the dispersion of " + d.key + ")");
+  }
   return d;
 }
 
@@ -345,7 +350,11 @@ GridAxis parse_grid_axis(const toml::table& t, const std::string& origin, const 
   only_keys(t, origin, where, {"key", "values", "linspace", "logspace", "link"});
   GridAxis g;
   g.integer = claims.read_key(t, where, "missing; expected a case key", g.key, g.case_key, g.component);
-  g.values = grid_values(t, origin, where);
+  try {
+    g.values = grid_values(t, origin, where);
+  } catch (const InputError& e) {
+    throw InputError(std::string(e.what()) + " (the grid axis of " + g.key + ")");
+  }
   if (const toml::node* ln = t.get("link")) {
     for (const std::string& key : strict_toml::strings(*ln, origin, where + ".link", "case keys")) {
       LinkedKey lk;

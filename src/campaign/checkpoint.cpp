@@ -137,7 +137,7 @@ CheckpointHeader parse_header(const ByteReader& read, uint64_t size, const std::
     throw bad("a checkpoint of an earlier tethersim (record layout 1, without the runs' performance): finish it "
               "with that version, or run with --force to start over");
   if (size < sizeof magic + 8 || !read(0, magic, sizeof magic) || std::memcmp(magic, kMagic, sizeof magic) != 0)
-    throw bad("not a tethersim checkpoint (no checkpoint header; remove it, or run with --force to start over)");
+    throw bad("not a tethersim checkpoint (no checkpoint header): give another -o, or --force to write over it");
   uint32_t frame[2];
   if (!read(sizeof magic, frame, sizeof frame)) throw bad("the checkpoint header is cut short");
   if (frame[0] > 4096 || sizeof magic + 8 + frame[0] > size) throw bad("the checkpoint header is cut short or damaged");
@@ -152,6 +152,8 @@ CheckpointHeader parse_header(const ByteReader& read, uint64_t size, const std::
   h.arms = r.get<uint32_t>("arms");
   h.fields = r.get<uint32_t>("fields");
   h.inputs = r.get<uint32_t>("inputs");
+  h.samples = r.get<long long>("samples");
+  h.design_hash = r.get_string("design_hash", 256);
   r.end();
   if (h.begin < 0 || h.end <= h.begin || h.end - h.begin > (1LL << 40) || h.arms == 0 || h.arms > 4096 ||
       h.fields > 4096 || h.inputs > 4096)
@@ -240,6 +242,8 @@ CheckpointHeader checkpoint_header_of(const Campaign& c, long long begin, long l
   h.arms = static_cast<uint32_t>(c.arms.size());
   h.fields = static_cast<uint32_t>(metric_fields().size());
   h.inputs = static_cast<uint32_t>(c.input_names().size());
+  h.samples = c.samples;
+  h.design_hash = c.hash(false);
   return h;
 }
 
@@ -251,6 +255,8 @@ std::string encode_checkpoint_header(const CheckpointHeader& h) {
   w.put(h.arms);
   w.put(h.fields);
   w.put(h.inputs);
+  w.put(h.samples);
+  w.put_string(h.design_hash);
   return std::string(kMagic, sizeof kMagic) + framed(w.s);
 }
 
@@ -302,9 +308,16 @@ CheckpointScan scan_checkpoint(const ByteReader& read, uint64_t size, const std:
   CheckpointScan scan;
   scan.header = parse_header(read, size, shown, header_bytes);
   const CheckpointHeader& h = scan.header;
+  if (h.campaign_hash != expect.campaign_hash && h.design_hash == expect.design_hash && h.samples != expect.samples)
+    throw bad("checkpoint of this campaign with samples = " + std::to_string(h.samples) + ", where this sweep has " +
+              std::to_string(expect.samples) + ": resume it with --samples " + std::to_string(h.samples) +
+              " (as it was started), or run the new count into another -o; --force starts over and discards its "
+              "finished samples");
   if (h.campaign_hash != expect.campaign_hash)
     throw bad("checkpoint of a different campaign (campaign_hash " + printable(h.campaign_hash) + ", this one " +
-              expect.campaign_hash + "); remove it, or run with --force to start over");
+              expect.campaign_hash + ": the campaign file, its base case or the tethersim version changed): resume it "
+              "with what it was started with, or run this campaign into another -o; --force starts over and discards "
+              "its finished samples");
   if (h.begin != expect.begin || h.end != expect.end)
     throw bad("checkpoint of samples " + std::to_string(h.begin) + ":" + std::to_string(h.end) + ", this sweep runs " +
               std::to_string(expect.begin) + ":" + std::to_string(expect.end) + "; resume with the same --range");

@@ -243,6 +243,8 @@ CheckpointHeader subset_header(const Campaign& c) {
   h.arms = 1;
   h.fields = static_cast<uint32_t>(metric_fields().size());
   h.inputs = static_cast<uint32_t>(c.dispersions.size());
+  h.samples = c.samples;
+  h.design_hash = c.hash(false);
   return h;
 }
 

@@ -492,6 +492,13 @@ TEST(HostileCampaign, MessagesNameWhatIsWrongAndExitCodesSayWho) {
   r = cli("check " + wide.string());
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find("overflows"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("(the dispersion of target.mass)"), std::string::npos) << r.err;  // the key, not only dispersion[0]
+  const fs::path backwards = work_dir() / "backwards.toml";
+  std::ofstream(backwards) << "[campaign]\ncase = \"" << kClosedLoop << "\"\nsamples = 2\n[[grid]]\nkey = "
+                           << "\"target.velocity[0]\"\nlinspace = [1.0, 2.0, 0]\n";
+  r = cli("check " + backwards.string());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("(the grid axis of target.velocity[0])"), std::string::npos) << r.err;
   const fs::path invalid = work_dir() / "invalid.toml";
   std::ofstream(invalid) << "[campaign]\ncase = \"" << kClosedLoop << "\"\nsamples = 4\n[[dispersion]]\nkey = "
                          << "\"target.mass\"\ndistribution = \"uniform\"\nmin = -20.0\nmax = -10.0\n";
@@ -563,6 +570,13 @@ TEST(HostileCampaign, TheLossLeavesFailedRunsOutAndCheckpointsAreNeverDiscardedS
   int status = 0;
   ::waitpid(pid, &status, 0);
   ASSERT_TRUE(fs::exists(out.string() + ".partial"));
+  // A resume with another --samples says which count the checkpoint has and
+  // how to go on, and never suggests removing it.
+  r = cli("sweep " + file + " -o " + out.string() + " --quiet --resume --samples 150");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("samples = 200, where this sweep has 150: resume it with --samples 200"), std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.err.find("remove"), std::string::npos) << r.err;
   // --force starts anew over it (a short campaign of the same output).
   r = cli("sweep " + campaign_file("lock.toml", 2) + " -o " + out.string() + " --quiet --force");
   EXPECT_EQ(r.code, 0) << r.err;

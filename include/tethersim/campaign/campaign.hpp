@@ -163,8 +163,9 @@ struct Campaign {
   long long total_samples() const;
   /// The inputs of every sample, in order: dispersed keys, then grid keys.
   std::vector<std::string> input_names() const;
-  /// Hash of what decides the datasets (campaign text, base case, samples, version), as hex.
-  std::string hash() const;
+  /// Hash of what decides the datasets (campaign text, base case, samples, version), as hex;
+  /// without the samples when `with_samples` is false.
+  std::string hash(bool with_samples = true) const;
 };
 
 /// Reads and validates a campaign file; InputError (exit 2) names the file,

@@ -23,6 +23,8 @@ struct CheckpointHeader {
   std::string campaign_hash;
   long long begin = 0, end = 0;  ///< the sample range [begin, end)
   uint32_t arms = 0, fields = 0, inputs = 0;
+  long long samples = 0;    ///< the campaign's samples ([campaign] samples or --samples)
+  std::string design_hash;  ///< Campaign::hash(false): the campaign without its samples
 };
 
 /// The header a sweep of samples [begin, end) of campaign c writes and expects.
