@@ -46,6 +46,8 @@ add_test(NAME PlotScript.WritesPngForSingleAndLumpedRuns
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plot/plot_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
 add_test(NAME PlotScript.CampaignFiguresForAGridAndMonteCarloCampaign
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plot/plot_campaign_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
+add_test(NAME Readme.TheH5pySnippetReadsACampaignWithVariants
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plot/readme_h5py_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
 add_test(NAME PlotScript.ControllersCampaignFigureAndTable
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plot/plot_controllers_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
 add_test(NAME PlotScript.TumblingCampaignFigureAndTable

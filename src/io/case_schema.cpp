@@ -375,7 +375,7 @@ std::vector<KeySpec> build_schema() {
   s.push_back(nonnegative("sensors.tension_noise_std", "N", 1e6, 0.0,
                           "white noise on the roller normal force F_N (sampled control only)",
                           [](Case& c, double v) { c.model.sensors.tension_noise_std = v; }));
-  s.push_back(real("sensors.tension_bias", "N", -1e6, 1e6, false, false, 0.0, "bias of the normal force F_N",
+  s.push_back(real("sensors.tension_bias", "N", -1e6, 1e6, false, false, 0.0, "bias b of the normal force F_N: the tension reads b/(2 sin(alpha/2)) high, b/2 at alpha = pi",
                    [](Case& c, double v) { c.model.sensors.tension_bias = v; }));
   s.push_back(nonnegative("sensors.encoder_roller_radius", "m", 10.0, 0.0,
                           "length-encoder roller radius r, l = n r (eq. 19); 0: ideal",
