@@ -403,6 +403,73 @@ std::vector<TetherModel> parse_models(const toml::table& cam, const std::string&
   return models;
 }
 
+/// One [campaign] keep entry: "first:K", "lost", "outcome:NAME", "worst:METRIC:K", "least:METRIC:K".
+KeepRule parse_keep_rule(const std::string& text, const std::string& origin, const std::string& where) {
+  KeepRule r;
+  r.text = text;
+  const auto count = [&](const std::string& n) {
+    char* end = nullptr;
+    const long long k = std::strtoll(n.c_str(), &end, 10);
+    if (n.empty() || *end != '\0' || k < 1 || k > 100000)
+      fail(origin, where, "'" + printable(text) + "': expected a count in [1, 100000] after the last ':'");
+    return k;
+  };
+  const size_t a = text.find(':'), b = a == std::string::npos ? a : text.find(':', a + 1);
+  const std::string head = text.substr(0, a);
+  if (text == "lost") {
+    r.kind = KeepRule::Kind::Lost;
+  } else if (head == "first" && b == std::string::npos && a != std::string::npos) {
+    r.kind = KeepRule::Kind::First;
+    r.count = count(text.substr(a + 1));
+  } else if (head == "outcome" && b == std::string::npos && a != std::string::npos) {
+    r.kind = KeepRule::Kind::Outcome;
+    const std::string name = text.substr(a + 1);
+    int k = 0;
+    while (k < kOutcomes && name != outcome_name(static_cast<Outcome>(k))) ++k;
+    if (k == kOutcomes) {
+      std::string names;
+      for (int o = 0; o < kOutcomes; ++o) names += std::string(o ? ", " : "") + outcome_name(static_cast<Outcome>(o));
+      fail(origin, where, "'" + printable(text) + "': unknown outcome; expected one of " + names);
+    }
+    r.outcome = static_cast<Outcome>(k);
+  } else if ((head == "worst" || head == "least") && b != std::string::npos) {
+    r.kind = head == "worst" ? KeepRule::Kind::Worst : KeepRule::Kind::Least;
+    const std::string metric = text.substr(a + 1, b - a - 1);
+    const auto& f = metric_fields();
+    r.field = f.size();
+    for (size_t q = 0; q < f.size(); ++q)
+      if (metric == f[q].name) r.field = q;
+    if (r.field == f.size())
+      fail(origin, where, "'" + printable(text) + "': unknown metric '" + printable(metric) + "' (a run --json number)");
+    r.count = count(text.substr(b + 1));
+  } else {
+    fail(origin, where, "'" + printable(text) + "': expected \"first:K\", \"lost\", \"outcome:NAME\", "
+                        "\"worst:METRIC:K\" or \"least:METRIC:K\"");
+  }
+  return r;
+}
+
+/// [campaign] keep and keep_limit_mb; keep_runs = K is keep = ["first:K"].
+void parse_keep(const toml::table& cam, const std::string& origin, Campaign& c) {
+  if (const toml::node* n = cam.get("keep")) {
+    if (cam.contains("keep_runs"))
+      fail(origin, "campaign.keep", "give keep or keep_runs, not both (keep_runs = K is keep = [\"first:K\"])");
+    const std::vector<std::string> rules = strict_toml::strings(*n, origin, "campaign.keep", "retention rules");
+    for (size_t k = 0; k < rules.size(); ++k)
+      c.keep.push_back(parse_keep_rule(rules[k], origin, "campaign.keep[" + std::to_string(k) + "]"));
+  } else if (c.keep_runs > 0) {
+    c.keep.push_back(parse_keep_rule("first:" + std::to_string(c.keep_runs), origin, "campaign.keep_runs"));
+  }
+  c.keep_runs = 0;
+  for (const KeepRule& r : c.keep)
+    if (r.kind == KeepRule::Kind::First) c.keep_runs = std::max(c.keep_runs, r.count);
+  if (const toml::node* n = cam.get("keep_limit_mb")) {
+    const double v = n->is_number() ? n->value<double>().value_or(kNaN) : kNaN;
+    if (!(v > 0.0 && v <= 1e7)) fail(origin, "campaign.keep_limit_mb", "expected a size in (0, 1e7] MiB");
+    c.keep_limit_mb = v;
+  }
+}
+
 /// [campaign] level_probability and max_levels: subset simulation's only.
 void parse_subset_keys(const toml::table& cam, const std::string& origin, Campaign& c) {
   const bool subset = c.design == Design::Subset;
@@ -436,8 +503,8 @@ void parse_campaign_table(const toml::table& root, const std::string& path, long
     throw InputError(origin + ": not a campaign file: no [campaign] table (a case file runs with tethersim run)");
   only_keys(root, origin, "", {"campaign", "dispersion", "grid", "variant"});
   only_keys(*cam, origin, "campaign",
-            {"case", "samples", "seed", "models", "lumped_segments", "keep_runs", "settle_fraction", "loss", "method",
-             "level_probability", "max_levels", "set"});
+            {"case", "samples", "seed", "models", "lumped_segments", "keep_runs", "keep", "keep_limit_mb",
+             "settle_fraction", "loss", "method", "level_probability", "max_levels", "set"});
   auto integer = [&](const char* name, long long lo, long long hi, long long def) {
     const toml::node* n = cam->get(name);
     if (!n) return def;
@@ -456,6 +523,7 @@ void parse_campaign_table(const toml::table& root, const std::string& path, long
   c.seed = static_cast<uint64_t>(integer("seed", 0, std::numeric_limits<long long>::max(), 1));
   c.lumped_segments = static_cast<int>(integer("lumped_segments", 2, kMaxSegments, 50));
   c.keep_runs = integer("keep_runs", 0, 1000, 0);
+  parse_keep(*cam, origin, c);
   if (const toml::node* n = cam->get("settle_fraction")) {
     const double v = n->is_number() ? n->value<double>().value_or(kNaN) : kNaN;
     if (!(v > 0.0 && v <= 1.0)) fail(origin, "campaign.settle_fraction", "expected a number in (0, 1]");

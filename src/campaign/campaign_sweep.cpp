@@ -511,6 +511,12 @@ class CampaignWriter {
     written_.insert({i, arm});
   }
   bool has_run(long long i, size_t arm) const { return written_.count({i, arm}) > 0; }
+  /// The file's size so far [MiB].
+  double megabytes() const {
+    hsize_t size = 0;
+    H5Fget_filesize(file_.get(), &size);
+    return static_cast<double>(size) / (1024.0 * 1024.0);
+  }
   void note_missing(const std::string& why) { missing_.push_back(why); }
 
   /// Writes /samples, /statistics and the root attributes from the journal
@@ -674,34 +680,101 @@ namespace {
 
 std::string partial_path(const std::string& out) { return out + ".partial"; }
 
-/// The kept runs of [begin, end) not written yet (samples finished before a
-/// resume, or in shards): run again, a run being a pure function of its
-/// case, with the wall-time budget lifted (a busy machine must not lose a
-/// series the campaign has), and written only when the re-run reproduces
-/// the campaign's own metrics; otherwise the run is absent and the reason
-/// is in /runs@missing and on stderr.
-void replay_kept_runs(const Campaign& c, const Progress& p, const Journal& j, CampaignWriter& w,
-                      const std::atomic<bool>* cancel) {
-  for (long long i = p.begin; i < std::min(p.end, c.keep_runs); ++i) {
+/// The (sample, arm) pairs the keep rules select in [begin, end), in the
+/// rules' order, each once: one pass over the journal's records.
+std::vector<std::pair<long long, size_t>> kept_pairs(const Campaign& c, const Progress& p, const Journal& j) {
+  using Kind = KeepRule::Kind;
+  const size_t arms = c.arms.size();
+  std::vector<std::vector<std::pair<long long, size_t>>> by_rule(c.keep.size());
+  // worst / least: per rule and arm the K best (value, sample), as a heap whose top is the one to drop.
+  std::vector<std::vector<std::vector<std::pair<double, long long>>>> top(c.keep.size(),
+                                                                          std::vector<std::vector<std::pair<double, long long>>>(arms));
+  const bool scan = std::any_of(c.keep.begin(), c.keep.end(), [](const KeepRule& r) { return r.kind != Kind::First; });
+  for (long long i = p.begin; scan && i < p.end; ++i) {
     const CheckpointRow row = j.row_at(p.offset[static_cast<size_t>(i - p.begin)]);
-    for (size_t m = 0; m < c.arms.size(); ++m) {
-      if (w.has_run(i, m) || row.arms[m].status != RunStatus::Ok) continue;
-      std::pair<Case, RunResult> s;
-      const SampleResult again = run_sample(c, i, c.arms[m], cancel, &s.second, &s.first, true);
-      if (again.status == RunStatus::Interrupted) throw InterruptedError("interrupted while running the kept runs again");
-      std::string why;
-      if (again.status != RunStatus::Ok)
-        why = "the run again failed: " + again.message;
-      else if (std::memcmp(again.metrics.data(), row.arms[m].metrics.data(), again.metrics.size() * sizeof(double)) != 0)
-        why = "the run again did not reproduce the campaign's metrics (another build or machine?)";
-      if (why.empty()) {
-        w.add_run(i, c, m, s.first, s.second);
-      } else {
-        const std::string note = "runs/" + std::to_string(i) + "/" + c.arms[m].name + ": " + why;
-        std::fprintf(stderr, "tethersim: warning: kept run %s\n", printable(note).c_str());
-        w.note_missing(note);
+    for (size_t r = 0; r < c.keep.size(); ++r) {
+      const KeepRule& k = c.keep[r];
+      for (size_t m = 0; m < arms; ++m) {
+        const SampleResult& a = row.arms[m];
+        if (a.status != RunStatus::Ok) continue;  // no series to keep: `tethersim rerun` reproduces it
+        if ((k.kind == Kind::Lost && c.loss.lost(a.outcome)) || (k.kind == Kind::Outcome && a.outcome == k.outcome))
+          by_rule[r].push_back({i, m});
+        if (k.kind != Kind::Worst && k.kind != Kind::Least) continue;
+        const double v = k.kind == Kind::Worst ? a.metrics[k.field] : -a.metrics[k.field];
+        if (!std::isfinite(v)) continue;
+        auto& h = top[r][m];  // min-heap on v: the top is the least of the K largest
+        auto cmp = [](const std::pair<double, long long>& x, const std::pair<double, long long>& y) { return x > y; };
+        h.push_back({v, -i});  // ties: the earlier sample kept
+        std::push_heap(h.begin(), h.end(), cmp);
+        if (static_cast<long long>(h.size()) > k.count) {
+          std::pop_heap(h.begin(), h.end(), cmp);
+          h.pop_back();
+        }
       }
     }
+  }
+  std::vector<std::pair<long long, size_t>> out;
+  std::set<std::pair<long long, size_t>> seen;
+  auto add = [&](long long i, size_t m) {
+    if (seen.insert({i, m}).second) out.push_back({i, m});
+  };
+  for (size_t r = 0; r < c.keep.size(); ++r) {
+    const KeepRule& k = c.keep[r];
+    if (k.kind == Kind::First)
+      for (long long i = p.begin; i < std::min(p.end, k.count); ++i)
+        for (size_t m = 0; m < arms; ++m) add(i, m);
+    for (const auto& [i, m] : by_rule[r]) add(i, m);
+    for (size_t m = 0; m < arms; ++m) {
+      auto h = top[r][m];
+      std::sort(h.begin(), h.end(), std::greater<>());
+      for (const auto& [v, negi] : h) add(-negi, m);
+    }
+  }
+  return out;
+}
+
+/// The kept runs (kept_pairs) not written yet (samples finished before a
+/// resume, in shards, or selected only now that every sample ran): run
+/// again, a run being a pure function of its case, with the wall-time
+/// budget lifted (a busy machine must not lose a series the campaign has),
+/// and written only when the re-run reproduces the campaign's own metrics;
+/// otherwise the run is absent and the reason is in /runs@missing and on
+/// stderr. Runs past keep_limit_mb of file are dropped, and said.
+void replay_kept_runs(const Campaign& c, const Progress& p, const Journal& j, CampaignWriter& w,
+                      const std::atomic<bool>* cancel) {
+  long long dropped = 0;
+  std::string first_dropped;
+  for (const auto& [i, m] : kept_pairs(c, p, j)) {
+    if (w.has_run(i, m)) continue;
+    const CheckpointRow row = j.row_at(p.offset[static_cast<size_t>(i - p.begin)]);
+    if (row.arms[m].status != RunStatus::Ok) continue;
+    const std::string name = "runs/" + std::to_string(i) + "/" + c.arms[m].name;
+    if (w.megabytes() > c.keep_limit_mb) {
+      if (dropped++ == 0) first_dropped = name;
+      continue;
+    }
+    std::pair<Case, RunResult> s;
+    const SampleResult again = run_sample(c, i, c.arms[m], cancel, &s.second, &s.first, true);
+    if (again.status == RunStatus::Interrupted) throw InterruptedError("interrupted while running the kept runs again");
+    std::string why;
+    if (again.status != RunStatus::Ok)
+      why = "the run again failed: " + again.message;
+    else if (std::memcmp(again.metrics.data(), row.arms[m].metrics.data(), again.metrics.size() * sizeof(double)) != 0)
+      why = "the run again did not reproduce the campaign's metrics (another build or machine?)";
+    if (why.empty()) {
+      w.add_run(i, c, m, s.first, s.second);
+    } else {
+      const std::string note = name + ": " + why;
+      std::fprintf(stderr, "tethersim: warning: kept run %s\n", printable(note).c_str());
+      w.note_missing(note);
+    }
+  }
+  if (dropped > 0) {
+    const std::string note = "keep_limit_mb = " + number_text(c.keep_limit_mb) + " MiB reached: " +
+                             std::to_string(dropped) + " kept run(s) dropped, from " + first_dropped +
+                             " on (tethersim rerun writes any of them)";
+    std::fprintf(stderr, "tethersim sweep: %s\n", printable(note).c_str());
+    w.note_missing(note);
   }
 }
 

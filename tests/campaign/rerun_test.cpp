@@ -6,6 +6,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <set>
 
 #include "io/hdf5_io.hpp"
 #include "support/cli.hpp"
@@ -91,6 +92,99 @@ TEST(Rerun, ARowThatDoesNotMatchIsSaidWithWhatDiffers) {
   const Rerun r = rerun_sample(out, 1, "");
   ASSERT_EQ(r.differences.size(), 1u);
   EXPECT_NE(r.differences[0].find("peak_tension_N"), std::string::npos) << r.differences[0];
+}
+
+}  // namespace
+}  // namespace tethersim
+
+namespace tethersim {
+namespace {
+
+/// The names in an HDF5 group.
+std::vector<std::string> names_in(hid_t g) {
+  H5G_info_t info{};
+  H5Gget_info(g, &info);
+  std::vector<std::string> out;
+  for (hsize_t k = 0; k < info.nlinks; ++k) {
+    char name[256] = {};
+    H5Lget_name_by_idx(g, ".", H5_INDEX_NAME, H5_ITER_INC, k, name, sizeof name, H5P_DEFAULT);
+    out.push_back(name);
+  }
+  return out;
+}
+
+/// The "sample/arm" names under /runs of a campaign file.
+std::set<std::string> kept_runs(const std::string& path) {
+  std::set<std::string> out;
+  h5::Handle f = h5::open_read(path);
+  h5::Handle runs(H5Gopen2(f.get(), "runs", H5P_DEFAULT), H5Gclose, "runs");
+  for (const std::string& i : names_in(runs.get())) {
+    h5::Handle s(H5Gopen2(runs.get(), i.c_str(), H5P_DEFAULT), H5Gclose, i);
+    for (const std::string& arm : names_in(s.get())) out.insert(i + "/" + arm);
+  }
+  return out;
+}
+
+// keep = [...]: the first samples, every lost run on the arm that lost it,
+// each arm's largest peaks; nothing else; a bound that drops runs says so.
+TEST(Keep, ARetentionPolicyKeepsWhatItSelectsAndABoundSaysWhatItDropped) {
+  const fs::path toml = work_dir() / "keep.toml";
+  const std::string keep = "keep = [\"first:1\", \"lost\", \"worst:peak_tension_N:2\"]\n";
+  std::ofstream(toml) << "[campaign]\ncase = \"" << testing::source_path("cases/paper_open_loop.toml") << "\"\n"
+                      << keep << kBody;
+  const Campaign c = read_campaign(toml.string());
+  ASSERT_EQ(c.keep.size(), 3u);
+  EXPECT_EQ(c.keep_runs, 1);
+  const std::string out = (work_dir() / "keep.h5").string();
+  SweepOptions o;
+  o.output = out;
+  o.threads = 2;
+  run_sweep(c, o);
+  // What the rules select, from the file's own rows.
+  std::set<std::string> expected;
+  h5::Handle f = h5::open_read(out);
+  for (const std::string arm : {"single_spring", "lumped"}) {
+    const std::vector<long long> status = h5::read_ints(f.get(), "samples/" + arm + "/status");
+    const std::vector<long long> outcome = h5::read_ints(f.get(), "samples/" + arm + "/outcome");
+    const std::vector<double> peak = h5::read_doubles(f.get(), "samples/" + arm + "/peak_tension_N");
+    std::vector<std::pair<double, long long>> ok;
+    for (size_t i = 0; i < status.size(); ++i) {
+      if (status[i] != 0) continue;
+      if (i == 0 || c.loss.lost(static_cast<Outcome>(outcome[i]))) expected.insert(std::to_string(i) + "/" + arm);
+      ok.push_back({peak[i], -static_cast<long long>(i)});
+    }
+    std::sort(ok.rbegin(), ok.rend());
+    for (size_t k = 0; k < 2 && k < ok.size(); ++k) expected.insert(std::to_string(-ok[k].second) + "/" + arm);
+  }
+  EXPECT_GT(expected.size(), 4u);
+  EXPECT_EQ(kept_runs(out), expected);
+  // keep_runs and keep together, an unknown rule, outcome and metric are refused.
+  for (const auto& [line, what] : std::vector<std::pair<std::string, std::string>>{
+           {"keep_runs = 2\nkeep = [\"lost\"]\n", "not both"},
+           {"keep = [\"last:3\"]\n", "campaign.keep[0]"},
+           {"keep = [\"outcome:crash\"]\n", "unknown outcome"},
+           {"keep = [\"worst:peak:3\"]\n", "unknown metric"},
+           {"keep = [\"first:0\"]\n", "count"},
+           {"keep_limit_mb = 0\n", "campaign.keep_limit_mb"}}) {
+    std::ofstream(toml) << "[campaign]\ncase = \"" << testing::source_path("cases/paper_open_loop.toml") << "\"\n"
+                        << line << kBody;
+    try {
+      read_campaign(toml.string());
+      ADD_FAILURE() << line;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  }
+  // A bound of 0.05 MiB: the first runs fill it, the rest are dropped and said.
+  std::ofstream(toml) << "[campaign]\ncase = \"" << testing::source_path("cases/paper_open_loop.toml") << "\"\n"
+                      << keep << "keep_limit_mb = 0.05\n" << kBody;
+  const std::string small = (work_dir() / "small.h5").string();
+  o.output = small;
+  run_sweep(read_campaign(toml.string()), o);
+  EXPECT_LT(kept_runs(small).size(), expected.size());
+  h5::Handle g = h5::open_read(small);
+  EXPECT_NE(h5::read_string_attribute(g.get(), "runs", "missing").find("keep_limit_mb = 0.05 MiB reached"),
+            std::string::npos);
 }
 
 }  // namespace

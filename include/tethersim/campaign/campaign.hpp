@@ -125,6 +125,20 @@ struct LossCriterion {
 };
 LossCriterion default_loss_criterion();
 
+/// Which runs' time series a campaign file keeps ([campaign] keep): each
+/// rule selects (sample, arm) pairs; a pair is kept once, for the first
+/// rule that selects it. "first:K" every arm of samples 0..K-1; "lost" every
+/// arm's runs whose outcome the loss criterion counts lost; "outcome:NAME"
+/// the runs with that outcome; "worst:METRIC:K" and "least:METRIC:K" each
+/// arm's K runs of largest (least) METRIC.
+struct KeepRule {
+  enum class Kind { First, Lost, Outcome, Worst, Least } kind = Kind::First;
+  long long count = 0;               ///< first, worst, least
+  Outcome outcome = Outcome::Captured;  ///< outcome
+  size_t field = 0;                  ///< worst, least: metric_fields() index
+  std::string text;                  ///< as written
+};
+
 /// How a campaign draws its samples ([campaign] method).
 enum class Design {
   MonteCarlo,  ///< "monte_carlo": each sample's draws from Philox on (seed, sample, key)
@@ -148,7 +162,9 @@ struct Campaign {
   std::vector<Variant> variants;  ///< [[variant]]; empty: the case as given
   std::vector<Arm> arms;          ///< what each sample runs, in this order (see Arm)
   int lumped_segments = 50;
-  long long keep_runs = 0;   ///< time series of the first K samples
+  long long keep_runs = 0;   ///< time series of the first K samples (kept as they finish): keep's largest "first:K"
+  std::vector<KeepRule> keep;  ///< [campaign] keep (keep_runs = K is ["first:K"]), in order of priority
+  double keep_limit_mb = 1024.0;  ///< [campaign] keep_limit_mb: the kept runs' bound on the campaign file [MiB]
   /// |delta v(t_end)| above this fraction of |delta v(0)| is not settled.
   double settle_fraction = kSettlingFraction;
   LossCriterion loss = default_loss_criterion();  ///< [campaign] loss
