@@ -12,6 +12,34 @@ for f in "$work/cl.png" "$work/lumped.png"; do
   [[ "$(head -c 8 "$f" | od -An -tx1 | tr -d ' \n')" == "89504e470d0a1a0a" ]] || { echo "not a PNG: $f"; exit 1; }
   (( $(stat -c %s "$f") > 20000 )) || { echo "PNG too small: $f"; exit 1; }
 done
+# A time window, and a kept run straight from a campaign file.
+/usr/bin/python3 "$root/scripts/plot_run.py" "$work/cl.h5" -o "$work/window.png" --window 0:0.5
+cat > "$work/c.toml" <<TOML
+[campaign]
+case = "$root/cases/paper_closed_loop.toml"
+samples = 2
+models = ["single_spring", "lumped"]
+lumped_segments = 4
+keep = ["first:1"]
+set = ["simulation.t_end=1"]
+TOML
+"$bin" sweep "$work/c.toml" -o "$work/c.h5" --threads 2 --quiet
+/usr/bin/python3 "$root/scripts/plot_run.py" "$work/c.h5" --sample 0 --arm lumped -o "$work/kept.png"
+for f in "$work/window.png" "$work/kept.png"; do
+  (( $(stat -c %s "$f") > 20000 )) || { echo "PNG too small: $f"; exit 1; }
+done
+# A sample the file does not keep, a campaign file without --sample, a bad
+# window: exit 2 with the way on.
+set +e
+/usr/bin/python3 "$root/scripts/plot_run.py" "$work/c.h5" --sample 1 -o "$work/x.png" 2>"$work/err"; rc=$?
+set -e
+(( rc == 2 )) && grep -q "tethersim rerun" "$work/err" || { echo "unkept sample: rc $rc, $(cat "$work/err")"; exit 1; }
+for bad in "$work/c.h5" "$work/cl.h5 --window 2:1" "$work/cl.h5 --window 50:60"; do
+  set +e
+  /usr/bin/python3 "$root/scripts/plot_run.py" $bad -o "$work/x.png" 2>/dev/null; rc=$?
+  set -e
+  (( rc == 2 )) || { echo "accepted or not exit 2 ($rc): $bad"; exit 1; }
+done
 # A missing file is a clear error, exit 2.
 if /usr/bin/python3 "$root/scripts/plot_run.py" "$work/missing.h5" -o "$work/x.png" 2>/dev/null; then
   echo "missing input accepted"; exit 1
