@@ -1,12 +1,15 @@
 #!/usr/bin/python3
 """Plots of a tethersim campaign file (tethersim sweep).
 
-    /usr/bin/python3 scripts/plot_campaign.py CAMPAIGN.h5 -o DIR
+    /usr/bin/python3 scripts/plot_campaign.py CAMPAIGN.h5 -o DIR [--arm ARM]
 
 Writes into DIR:
-  histograms.png   per metric, one histogram per model
-  outcomes.png     outcome probabilities per model with 95 % Wilson intervals
-  scatter.png      each input against the peak tension, coloured by outcome
+  histograms.png   per metric, one outlined histogram per arm on shared bins,
+                   each arm's p99 marked
+  outcomes.png     outcome probabilities per arm with 95 % Wilson intervals,
+                   and the loss of the capture (the campaign's criterion)
+  scatter.png      each input against the peak tension of one arm (--arm,
+                   default the last), coloured by outcome
   breakdown.png    (grids with lumped and single_spring) relative difference
                    lumped vs single spring of peak tension (anywhere, at the
                    target), settling time and paid-out length over the first
@@ -49,6 +52,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("campaign", help="campaign HDF5 file")
     ap.add_argument("-o", "--output", required=True, help="directory for the PNG files")
+    ap.add_argument("--arm", help="the arm of the scatter plot (default: the last)")
     a = ap.parse_args()
     try:
         f = h5py.File(a.campaign, "r")
@@ -71,37 +75,54 @@ def main():
         inputs = text(f["statistics/sensitivity"].attrs["inputs"]).split(",")
     title = os.path.basename(a.campaign)
 
-    # Histograms.
+    # Histograms: every arm on the same bins, outlined, its p99 marked.
     fig, axes = plt.subplots(2, 3, figsize=(13, 7))
     for ax, (m, label) in zip(axes.flat, METRICS):
-        for model in models:
-            v = s[model][m][:]
-            v = v[np.isfinite(v)]
-            if v.size:
-                ax.hist(v, bins=min(40, max(5, v.size // 5)), alpha=0.55, label=f"{model} (n = {v.size})")
+        values = {model: s[model][m][:][np.isfinite(s[model][m][:])] for model in models}
+        every = np.concatenate([v for v in values.values() if v.size] or [np.zeros(0)])
+        if every.size:
+            bins = np.histogram_bin_edges(every, bins=min(40, max(5, every.size // (5 * len(models)))))
+            for j, model in enumerate(models):
+                v = values[model]
+                if not v.size:
+                    continue
+                colour = f"C{j}"
+                ax.hist(v, bins=bins, histtype="step", lw=1.4, color=colour, label=f"{model} (n = {v.size})")
+                ax.axvline(np.percentile(v, 99), color=colour, ls="--", lw=1.0)
         ax.set_xlabel(label)
         ax.set_ylabel("samples")
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=7)
-    fig.suptitle(f"{title}: metrics per model")
+            ax.legend(fontsize=7, title="dashed: p99", title_fontsize=7)
+    fig.suptitle(f"{title}: metrics per arm")
     fig.tight_layout()
     save_figure(fig, os.path.join(a.output, "histograms.png"), dpi=110)
     plt.close(fig)
 
-    # Outcome probabilities with Wilson intervals.
-    fig, ax = plt.subplots(figsize=(10, 4.5))
+    # Outcome probabilities with Wilson intervals, and the loss of the capture.
+    fig, ax = plt.subplots(figsize=(11, 4.5))
     width = 0.8 / len(models)
-    x = np.arange(len(names))
+    bars = names + ["lost"]
+    x = np.arange(len(bars))
+    criterion = ""
     for j, model in enumerate(models):
         t = f["statistics"][model]["outcomes"][:]
-        p, lo, hi = t[:, 0], t[:, 1], t[:, 2]
-        ax.bar(x + (j - (len(models) - 1) / 2) * width, p, width, yerr=[np.clip(p - lo, 0, None), np.clip(hi - p, 0, None)], capsize=3, label=model)
+        p, lo, hi = list(t[:, 0]), list(t[:, 1]), list(t[:, 2])
+        if "loss" in f["statistics"][model]:
+            loss = f["statistics"][model]["loss"]
+            p.append(loss[0]), lo.append(loss[1]), hi.append(loss[2])
+            criterion = text(loss.attrs.get("criterion", ""))
+        else:
+            p.append(np.nan), lo.append(np.nan), hi.append(np.nan)
+        p, lo, hi = np.array(p), np.array(lo), np.array(hi)
+        ax.bar(x + (j - (len(models) - 1) / 2) * width, p, width,
+               yerr=[np.clip(p - lo, 0, None), np.clip(hi - p, 0, None)], capsize=3, label=model)
+    ax.axvline(len(names) - 0.5, color="0.5", lw=0.8)
     ax.set_xticks(x)
-    ax.set_xticklabels(names, rotation=20)
+    ax.set_xticklabels(bars, rotation=20)
     ax.set_ylabel("probability (95 % Wilson interval)")
     ax.set_ylim(0, 1)
     ax.legend()
-    ax.set_title(f"{title}: outcomes of {s['index'].shape[0]} samples")
+    ax.set_title(f"{title}: outcomes of {s['index'].shape[0]} samples; lost: {criterion}", fontsize=9)
     fig.tight_layout()
     save_figure(fig, os.path.join(a.output, "outcomes.png"), dpi=110)
     plt.close(fig)
@@ -112,7 +133,9 @@ def main():
         cols = min(4, n)
         rows = (n + cols - 1) // cols
         fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.0 * rows), squeeze=False)
-        model = models[-1]
+        model = a.arm or models[-1]
+        if model not in models:
+            sys.exit(f"plot_campaign: --arm {model}: the file has the arms {', '.join(models)}")
         oc = s[model]["outcome"][:]
         peak = s[model]["peak_tension_N"][:]
         for ax, key in zip(axes.flat, inputs):
@@ -133,7 +156,10 @@ def main():
         plt.close(fig)
 
     # Breakdown map over the first two grid axes (later axes: one row each value).
-    if "grid_point" in s and "lumped" in models and "single_spring" in models and len(inputs) >= 2:
+    # The models' arms of the first variant (or of the campaign without variants).
+    lum_arm = next((m for m in models if m.split(".")[-1] == "lumped"), None)
+    one_arm = lum_arm[: -len("lumped")] + "single_spring" if lum_arm else None
+    if "grid_point" in s and lum_arm and one_arm in models and len(inputs) >= 2:
         grid_keys = [k for k in inputs if np.unique(s["inputs"][k][:]).size > 1][-3:]
         if len(grid_keys) >= 2:
             kx, ky = grid_keys[0], grid_keys[1]
@@ -145,11 +171,11 @@ def main():
                       ("settling_time_s", "settling time"), ("deployed_length_final_m", "paid out")]
             fig, axes = plt.subplots(len(zs), len(panels), figsize=(4.2 * len(panels), 3.6 * len(zs)),
                                      squeeze=False)
-            disagree = s["lumped"]["outcome"][:] != s["single_spring"]["outcome"][:]
+            disagree = s[lum_arm]["outcome"][:] != s[one_arm]["outcome"][:]
             for r, zv in enumerate(zs):
                 for cidx, (m, label) in enumerate(panels):
                     ax = axes[r, cidx]
-                    lum, one = s["lumped"][m][:], s["single_spring"][m][:]
+                    lum, one = s[lum_arm][m][:], s[one_arm][m][:]
                     with np.errstate(divide="ignore", invalid="ignore"):
                         rel = (lum - one) / np.abs(one)
                     img = np.full((ys.size, xs.size), np.nan)
@@ -162,8 +188,20 @@ def main():
                         dis[iy, ix] = disagree[i]
                     cmap = matplotlib.colormaps["RdBu_r"].copy()
                     cmap.set_bad("0.8")  # no value: a run failed, or the metric has none (never settled)
-                    im = ax.pcolormesh(np.arange(xs.size + 1), np.arange(ys.size + 1), np.ma.masked_invalid(img),
-                                       cmap=cmap, vmin=-1.0, vmax=1.0, shading="flat")
+                    # In percent, as the cells' labels, to the panel's largest |difference|
+                    # (at least 1 %): linear up to 100 %, beyond it a symmetric log scale,
+                    # linear within ±10 %; said on the colour bar.
+                    pct = 100.0 * img
+                    finite = np.abs(pct[np.isfinite(pct)])
+                    span = max(1.0, float(finite.max())) if finite.size else 1.0
+                    if span > 100.0:
+                        norm = matplotlib.colors.SymLogNorm(linthresh=10.0, vmin=-span, vmax=span, base=10)
+                        scale = "symmetric log, linear within ±10 %"
+                    else:
+                        norm = matplotlib.colors.Normalize(vmin=-span, vmax=span)
+                        scale = "linear"
+                    im = ax.pcolormesh(np.arange(xs.size + 1), np.arange(ys.size + 1), np.ma.masked_invalid(pct),
+                                       cmap=cmap, norm=norm, shading="flat")
                     for iy in range(ys.size):
                         for ix in range(xs.size):
                             if dis[iy, ix]:
@@ -179,8 +217,10 @@ def main():
                     ax.set_ylabel(ky)
                     ax.set_title(f"{label}: (lumped - single)/single [%]" + (f"\n{kz} = {zv:.3g}" if kz else ""),
                                  fontsize=8)
-                    fig.colorbar(im, ax=ax, fraction=0.046)
-            fig.suptitle(f"{title}: where the single spring breaks down (outlined: the models disagree on the outcome)")
+                    cb = fig.colorbar(im, ax=ax, fraction=0.046)
+                    cb.set_label(f"[%], {scale}", fontsize=7)
+            fig.suptitle(f"{title}: where the single spring breaks down ({lum_arm} against {one_arm}; outlined: the "
+                         "models disagree on the outcome)")
             fig.tight_layout()
             save_figure(fig, os.path.join(a.output, "breakdown.png"), dpi=110)
             plt.close(fig)
