@@ -11,9 +11,16 @@ came by then. The third panel and --horizons use that to show P(lost) as a
 function of the horizon T <= t_end, and the loss whose slack began before
 delta v settled (the capture's course, not its end) with its paired test.
 
-usage: /usr/bin/python3 scripts/plot_controllers.py FAULTS.h5 [NOMINAL.h5] -o OUT.png [--horizons 20,25,30]
+usage: /usr/bin/python3 scripts/plot_controllers.py FIRST.h5 [SECOND.h5] -o OUT.png [--horizons 20,25,30]
+                                                    [--labels "sensor faults,nominal sensors"]
+
+Each file is labelled by its campaign's name (the campaign file's stem) or
+by --labels. The last panel draws a kept run of the first file: the first
+kept sample that some variant lost, else the first kept one; its tension on
+a log axis, slack drawn at 1 mN and shaded.
 """
 import argparse
+import os
 import sys
 
 import h5py
@@ -103,6 +110,8 @@ def main():
     ap.add_argument("nominal", nargs="?")
     ap.add_argument("-o", "--output", required=True)
     ap.add_argument("--horizons", help="comma-separated horizons T [s] for a second table: P(lost by T)")
+    ap.add_argument("--labels", help="comma-separated names of the files in the figure and tables "
+                                     "(default: each campaign file's stem)")
     a = ap.parse_args()
     horizons = []
     if a.horizons:
@@ -117,9 +126,15 @@ def main():
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    files = [("sensor faults", CampaignFile(a.faults))]
-    if a.nominal:
-        files.append(("nominal sensors", CampaignFile(a.nominal)))
+    paths = [a.faults] + ([a.nominal] if a.nominal else [])
+    cfs = [CampaignFile(p) for p in paths]
+    if a.labels:
+        labels = [x.strip() for x in a.labels.split(",")]
+        if len(labels) != len(cfs) or not all(labels):
+            fail(f"--labels: expected {len(cfs)} comma-separated names, got '{a.labels}'")
+    else:
+        labels = [os.path.splitext(os.path.basename(text(cf.f.attrs.get("campaign_path", cf.path))))[0] for cf in cfs]
+    files = list(zip(labels, cfs))
     F = files[0][1]
     ref = F.variants[0]
 
@@ -157,27 +172,37 @@ def main():
     ax3.set_xlabel("horizon T [s] (the runs' t_end = %g s)" % t_end)
     ax3.set_ylabel("P(capture lost by T) [-]")
     ax3.set_ylim(0, 1.05)
-    ax3.set_title("sensor faults: loss against the horizon")
+    ax3.set_title(f"{files[0][0]}: loss against the horizon")
     ax3.legend(loc="upper left")
 
-    # The kept run 0 of the faults file, lumped when there is one.
+    # A kept run of the first file, lumped when there is one: the first kept
+    # sample some variant lost, else the first kept.
     model = "lumped" if "lumped" in F.models else F.models[0]
-    drawn = 0
+    kept = sorted(int(i) for i in F.f["runs"]) if "runs" in F.f else []
+    kept = [i for i in kept if all(f"runs/{i}/{v}.{model}" in F.f for v in F.variants)]
+    lost_any = np.zeros(F.n, bool)
     for v in F.variants:
-        g = f"runs/0/{v}.{model}"
-        if g not in F.f:
-            continue
-        t = F.f[g]["time"][:]
-        ax2.plot(t, F.f[g]["tether/tension_target"][:], lw=0.8, label=f"{v}: target end")
-        drawn += 1
-    ax2.set_xlabel("t [s]")
-    ax2.set_ylabel("tension [N]")
-    if drawn:
-        ax2.set_yscale("symlog", linthresh=1.0)
-        ax2.set_title(f"sample 0 of the sensor-fault draws, {model}")
-        ax2.legend()
+        lost_any |= F.losses(v, model)[0]
+    chosen = next((i for i in kept if lost_any[i]), kept[0] if kept else None)
+    floor = 1e-3  # N: where a slack (0 N) is drawn on the log axis
+    if chosen is not None:
+        for j, v in enumerate(F.variants):
+            g = F.f[f"runs/{chosen}/{v}.{model}"]
+            t, T = g["time"][:], g["tether/tension_target"][:]
+            ax2.plot(t, np.maximum(T, floor), lw=0.8, color=f"C{j}", label=f"{v}: target end")
+            slack = T <= 0.0
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], slack.astype(int), [0]])))
+            for a0, a1 in zip(edges[::2], edges[1::2]):
+                ax2.axvspan(t[a0], t[min(a1, t.size - 1)], facecolor=f"C{j}", alpha=0.15, edgecolor=f"C{j}", lw=0.6)
+        ax2.set_yscale("log")
+        ax2.set_ylim(floor / 2, None)
+        state = "lost by " + ", ".join(v for v in F.variants if F.losses(v, model)[0][chosen]) if lost_any[chosen] else "kept by every variant"
+        ax2.set_title(f"{files[0][0]}: sample {chosen}, {model} ({state})", fontsize=9)
+        ax2.legend(title="slack drawn at 1 mN, shaded", fontsize=8, title_fontsize=8)
     else:
-        ax2.set_title("no kept runs (campaign keep_runs = 0)")
+        ax2.set_title("no kept runs (campaign keep)")
+    ax2.set_xlabel("t [s]")
+    ax2.set_ylabel("tension [N] (log)")
     fig.tight_layout()
     save_figure(fig, a.output, dpi=110)
 

@@ -35,8 +35,15 @@ p="$work/c.png"
 (( $(stat -c %s "$p") > 20000 )) || { echo "PNG too small: $p"; exit 1; }
 # Header, rule, and 2 files x 2 models x 2 variants.
 (( $(wc -l < "$work/table.md") == 10 )) || { cat "$work/table.md"; echo "table rows"; exit 1; }
+# The files' labels: each campaign's name, or --labels.
+grep -q "| faults | lumped | extended |" "$work/table.md" || { cat "$work/table.md"; exit 1; }
+grep -q "| nominal | single_spring | paper |" "$work/table.md" || { cat "$work/table.md"; exit 1; }
+/usr/bin/python3 "$root/scripts/plot_controllers.py" "$work/faults.h5" "$work/nominal.h5" -o "$work/c.png" \
+    --labels "sensor faults,nominal sensors" > "$work/table.md"
 grep -q "| sensor faults | lumped | extended |" "$work/table.md" || { cat "$work/table.md"; exit 1; }
 grep -q "| nominal sensors | single_spring | paper |" "$work/table.md" || { cat "$work/table.md"; exit 1; }
+if /usr/bin/python3 "$root/scripts/plot_controllers.py" "$work/faults.h5" "$work/nominal.h5" -o "$work/c.png" \
+    --labels "one" > /dev/null 2>&1; then echo "a label short accepted"; exit 1; fi
 # --horizons adds a table of P(lost by T). A braked drum without control
 # (variant "braked") leaves the single spring k = EA/l = 325 N/m between the
 # bodies: the tension falls to zero half a period after capture,
