@@ -103,6 +103,7 @@ add_library(tethersim_core
   src/io/run_writer.cpp
   src/io/summary.cpp
   src/io/metric_table.cpp
+  src/io/report.cpp
   src/io/xdmf.cpp
   src/campaign/campaign.cpp
   src/campaign/campaign_sweep.cpp

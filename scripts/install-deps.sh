@@ -15,8 +15,9 @@ if [[ "${TETHERSIM_SANITIZE_DEPS:-0}" == 1 ]]; then
   packages+=(clang-14 libclang-rt-14-dev)
 fi
 if [[ "${TETHERSIM_VIEW_DEPS:-0}" == 1 ]]; then
-  # ParaView's pvbatch under a virtual X server, and ffmpeg for MP4 animations.
-  packages+=(paraview python3-paraview xvfb xauth ffmpeg)
+  # ParaView's pvbatch under a virtual X server, ffmpeg for MP4 animations, and
+  # headless Chromium to load and screenshot an HTML report.
+  packages+=(paraview python3-paraview xvfb xauth ffmpeg chromium)
 fi
 if [[ "${TETHERSIM_PACKAGE_DEPS:-0}" == 1 ]]; then
   packages+=(dpkg-dev file man-db)

@@ -19,6 +19,7 @@
 
 #include "tethersim/campaign/campaign.hpp"
 #include "tethersim/campaign/rerun.hpp"
+#include "tethersim/io/report.hpp"
 #include "tethersim/campaign/checkpoint.hpp"
 #include "tethersim/campaign/mpi_sweep.hpp"
 #include "tethersim/campaign/worst.hpp"
@@ -210,6 +211,20 @@ int cmd_worst(WorstArgs a) {
                  r.metric.c_str(), r.value, r.unit.c_str(), r.minimize ? "least" : "largest", r.history.size(),
                  r.corners, r.failures, r.local.c_str());
   if (a.json) emit(worst_json(a, r).dump(2) + "\n");
+  return 0;
+}
+
+struct ReportArgs {
+  std::string campaign, out;
+};
+
+/// report: a campaign file as one self-contained HTML page.
+int cmd_report(const ReportArgs& a) {
+  using namespace tethersim;
+  const std::string out = a.out.empty() ? std::filesystem::path(a.campaign).stem().string() + ".html" : a.out;
+  check_output_path(out, {a.campaign});
+  write_text_file(out, campaign_report_html(a.campaign), &g_cancel);
+  std::cerr << "tethersim: wrote " << printable(out) << " (one file: open it in a browser, or print it to PDF)\n";
   return 0;
 }
 
@@ -625,14 +640,15 @@ struct Args {
   SweepArgs sw;
   WorstArgs worst;
   RerunArgs rerun;
+  ReportArgs report;
 };
 
 /// The subcommands, and the -o options whose presence with an empty path is an error.
 struct Commands {
   CLI::App *run = nullptr, *xdmf = nullptr, *lin = nullptr, *check = nullptr, *keys = nullptr, *merge = nullptr,
-           *sweep = nullptr, *worst = nullptr, *rerun = nullptr;
+           *sweep = nullptr, *worst = nullptr, *rerun = nullptr, *report = nullptr;
   CLI::Option *run_out = nullptr, *lin_out = nullptr, *sweep_out = nullptr, *worst_out = nullptr, *worst_case = nullptr,
-              *rerun_out = nullptr, *rerun_case = nullptr;
+              *rerun_out = nullptr, *rerun_case = nullptr, *report_out = nullptr;
 };
 
 /// run, xdmf, linearize, check and keys: the commands on one case.
@@ -697,6 +713,12 @@ void add_campaign_commands(CLI::App& app, Args& a, Commands& k) {
   k.rerun_out = k.rerun->add_option("-o,--output", a.rerun.out, "run file to write (HDF5)");
   k.rerun_case = k.rerun->add_option("--export-case", a.rerun.case_out, "case file of the sample's draw (TOML, for tethersim run)");
   k.rerun->add_flag("--json", a.rerun.json, "print the run's status, outcome and metrics and whether they match, as JSON");
+
+  k.report = app.add_subcommand("report", "a campaign file as one self-contained HTML report (figures inline, "
+                                          "prints to PDF): outcomes, quantiles, comparisons, sensitivities, the "
+                                          "failed and lost samples with their rerun commands, provenance");
+  k.report->add_option("campaign", a.report.campaign, "campaign HDF5 file (tethersim sweep)")->required();
+  k.report_out = k.report->add_option("-o,--output", a.report.out, "HTML file to write (default: CAMPAIGN stem .html)");
 
   k.worst = app.add_subcommand("worst", "the worst case of a campaign's inputs for one metric: the corners of their bounds, "
                                         "then a bounded local search; writes its case file and run file");
@@ -803,7 +825,8 @@ int dispatch(const Commands& k, const Args& a, int* argc, char*** argv) {
   if ((k.run_out->count() > 0 || k.lin_out->count() > 0) && a.out.empty())
     throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
   if ((k.sweep_out->count() > 0 && a.sw.out.empty()) || (k.worst_out->count() > 0 && a.worst.out.empty()) ||
-      (k.worst_case->count() > 0 && a.worst.case_out.empty()) || (k.rerun_out->count() > 0 && a.rerun.out.empty()))
+      (k.worst_case->count() > 0 && a.worst.case_out.empty()) || (k.rerun_out->count() > 0 && a.rerun.out.empty()) ||
+      (k.report_out->count() > 0 && a.report.out.empty()))
     throw tethersim::InputError("-o: empty output path (expected a file path, e.g. -o run.h5)");
   if (k.rerun_case->count() > 0 && a.rerun.case_out.empty())
     throw tethersim::InputError("--export-case: empty output path (expected a file path, e.g. --export-case sample.toml)");
@@ -814,6 +837,7 @@ int dispatch(const Commands& k, const Args& a, int* argc, char*** argv) {
   if (*k.merge) return cmd_merge(a.shards, a.merge_out, a.merge_quiet, a.json);
   if (*k.worst) return cmd_worst(a.worst);
   if (*k.rerun) return cmd_rerun(a.rerun);
+  if (*k.report) return cmd_report(a.report);
   if (*k.lin) return cmd_linearize(a.case_path, a.sets, a.out, a.json);
   if (*k.keys) {
     emit(tethersim::schema_markdown());
