@@ -107,6 +107,7 @@ add_library(tethersim_core
   src/io/xdmf.cpp
   src/campaign/campaign.cpp
   src/campaign/campaign_sweep.cpp
+  src/campaign/campaign_keys.cpp
   src/campaign/checkpoint.cpp
   src/campaign/loss.cpp
   src/campaign/mpi_sweep.cpp
@@ -162,7 +163,7 @@ if(TETHERSIM_FUZZ)
   target_link_libraries(case_parser_fuzz PRIVATE Eigen3::Eigen tomlplusplus::tomlplusplus)
   target_compile_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(case_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-  add_executable(campaign_parser_fuzz tests/fuzz/campaign_parser_fuzz.cpp src/campaign/campaign.cpp src/campaign/loss.cpp
+  add_executable(campaign_parser_fuzz tests/fuzz/campaign_parser_fuzz.cpp src/campaign/campaign.cpp src/campaign/campaign_keys.cpp src/campaign/loss.cpp
                                       src/analysis/sobol.cpp src/analysis/statistics.cpp src/io/metric_table.cpp
                                       ${TETHERSIM_READER_SOURCES})
   target_include_directories(campaign_parser_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src ${RANDOM123_INCLUDE_DIR})
@@ -172,7 +173,7 @@ if(TETHERSIM_FUZZ)
   target_compile_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
   target_link_options(campaign_parser_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   # The checkpoint journal's reader on its own.
-  add_executable(checkpoint_fuzz tests/fuzz/checkpoint_fuzz.cpp src/campaign/checkpoint.cpp src/campaign/campaign.cpp
+  add_executable(checkpoint_fuzz tests/fuzz/checkpoint_fuzz.cpp src/campaign/checkpoint.cpp src/campaign/campaign.cpp src/campaign/campaign_keys.cpp
                                  src/campaign/loss.cpp src/analysis/sobol.cpp src/analysis/statistics.cpp src/io/metric_table.cpp
                                  ${TETHERSIM_READER_SOURCES})
   target_include_directories(checkpoint_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/src ${RANDOM123_INCLUDE_DIR})

@@ -631,7 +631,7 @@ namespace {
 struct Args {
   std::string case_path, out;
   std::vector<std::string> sets;
-  bool json = false, run_xdmf = false;
+  bool json = false, run_xdmf = false, keys_campaign = false;
   std::string xdmf_in, xdmf_out;
   int xdmf_stride = 1;
   std::vector<std::string> shards;
@@ -677,6 +677,7 @@ void add_case_commands(CLI::App& app, Args& a, Commands& k) {
   k.check->add_flag("--json", a.json, "print {\"valid\": true} on success");
 
   k.keys = app.add_subcommand("keys", "print the case-key reference as a Markdown table");
+  k.keys->add_flag("--campaign", a.keys_campaign, "the campaign-file keys instead, with their meaning and range");
 }
 
 /// merge and sweep: the commands on a campaign.
@@ -840,7 +841,7 @@ int dispatch(const Commands& k, const Args& a, int* argc, char*** argv) {
   if (*k.report) return cmd_report(a.report);
   if (*k.lin) return cmd_linearize(a.case_path, a.sets, a.out, a.json);
   if (*k.keys) {
-    emit(tethersim::schema_markdown());
+    emit(a.keys_campaign ? tethersim::campaign_keys_markdown() : tethersim::schema_markdown());
     return 0;
   }
   return 2;

@@ -211,7 +211,7 @@ static void parse_variants(const toml::table& root, const std::string& origin, C
     const std::string where = "variant[" + std::to_string(idx++) + "]";
     const toml::table* t = e.as_table();
     if (!t) fail(origin, where, "expected a table");
-    only_keys(*t, origin, where, {"name", "set"});
+    only_keys(*t, origin, where, campaign_table_keys("variant"));
     Variant v;
     const auto* name = t->get_as<std::string>("name");
     if (!name) fail(origin, where + ".name", "missing; expected a name such as \"paper\"");
@@ -308,7 +308,7 @@ void parse_distribution(const toml::table& t, const std::string& origin, const s
 
 Dispersion parse_dispersion(const toml::table& t, const std::string& origin, const std::string& where,
                             KeyClaims& claims) {
-  only_keys(t, origin, where, {"key", "distribution", "mean", "std", "min", "max", "mu", "sigma", "values"});
+  only_keys(t, origin, where, campaign_table_keys("dispersion"));
   Dispersion d;
   d.integer = claims.read_key(t, where, "missing; expected a case key such as \"target.mass\"", d.key, d.case_key,
                               d.component);
@@ -347,7 +347,7 @@ std::vector<double> grid_values(const toml::table& t, const std::string& origin,
 
 GridAxis parse_grid_axis(const toml::table& t, const std::string& origin, const std::string& where,
                          KeyClaims& claims) {
-  only_keys(t, origin, where, {"key", "values", "linspace", "logspace", "link"});
+  only_keys(t, origin, where, campaign_table_keys("grid"));
   GridAxis g;
   g.integer = claims.read_key(t, where, "missing; expected a case key", g.key, g.case_key, g.component);
   try {
@@ -502,9 +502,7 @@ void parse_campaign_table(const toml::table& root, const std::string& path, long
   if (!cam)
     throw InputError(origin + ": not a campaign file: no [campaign] table (a case file runs with tethersim run)");
   only_keys(root, origin, "", {"campaign", "dispersion", "grid", "variant"});
-  only_keys(*cam, origin, "campaign",
-            {"case", "samples", "seed", "models", "lumped_segments", "keep_runs", "keep", "keep_limit_mb",
-             "settle_fraction", "loss", "method", "level_probability", "max_levels", "set"});
+  only_keys(*cam, origin, "campaign", campaign_table_keys("campaign"));
   auto integer = [&](const char* name, long long lo, long long hi, long long def) {
     const toml::node* n = cam->get(name);
     if (!n) return def;

@@ -10,6 +10,7 @@
 
 #include "support/cli.hpp"
 #include "support/test_cases.hpp"
+#include "tethersim/campaign/campaign.hpp"
 
 namespace fs = std::filesystem;
 
@@ -157,3 +158,21 @@ TEST(Cli, CheckExplainsACampaignsLossCriterion) {
   const nlohmann::json j = nlohmann::json::parse(r.out);
   EXPECT_EQ(j["loss"]["criterion"], R"(["collision", { min_tension_below = 0.2, after = 5 }])");
 }
+
+namespace tethersim {
+namespace {
+
+// keys --campaign: every key a campaign file takes, the table the parser
+// accepts them from; a key it does not list is refused by the parser.
+TEST(Cli, KeysCampaignListsEveryCampaignKeyTheParserTakes) {
+  const CliResult r = cli("keys --campaign");
+  ASSERT_EQ(r.code, 0) << r.err;
+  for (const CampaignKey& k : campaign_keys())
+    EXPECT_NE(r.out.find("`" + k.key + "` | " + k.range.substr(0, 10)), std::string::npos) << k.table << "." << k.key;
+  for (const char* table : {"campaign", "dispersion", "grid", "variant"}) EXPECT_FALSE(campaign_table_keys(table).empty());
+  EXPECT_EQ(campaign_table_keys("campaign").count("keep_limit_mb"), 1u);
+  EXPECT_EQ(campaign_table_keys("dispersion").count("sigma"), 1u);
+}
+
+}  // namespace
+}  // namespace tethersim

@@ -14,6 +14,7 @@
 #include <limits>
 #include <map>
 #include <optional>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -183,6 +184,17 @@ struct Campaign {
   /// without the samples when `with_samples` is false.
   std::string hash(bool with_samples = true) const;
 };
+
+/// One key of a campaign file: its table ("campaign", "dispersion", "grid",
+/// "variant"), name, range and meaning (`tethersim keys --campaign`).
+struct CampaignKey {
+  std::string table, key, range, meaning;
+};
+const std::vector<CampaignKey>& campaign_keys();
+/// The keys a table takes (what the parser accepts, from campaign_keys()).
+std::set<std::string> campaign_table_keys(const std::string& table);
+/// campaign_keys() as a Markdown table.
+std::string campaign_keys_markdown();
 
 /// Reads and validates a campaign file; InputError (exit 2) names the file,
 /// the key and what was expected. `samples_override` > 0 replaces [campaign] samples.
