@@ -352,7 +352,7 @@ void RunFileWriter::append(TimeSeries& block) { impl_->hand_over(block); }
 double RunFileWriter::block_values(double expected_values) {
   // At most half the default block: two in flight hold what one did. A run
   // in 8 blocks rather than 32: each block has an overhead (peak memory and
-  // timings measured: README, "Benchmarks", process and output).
+  // timings measured: docs/benchmarks.md, process and output).
   constexpr double kMin = 1 << 14, kMax = kSinkBlockValues / 2, kBlocksPerRun = 8.0;
   if (!(expected_values > 0.0)) return kMax;
   return std::clamp(expected_values / kBlocksPerRun, kMin, kMax);

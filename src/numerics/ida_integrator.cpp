@@ -166,7 +166,7 @@ IdaIntegrator::IdaIntegrator(DaeSystem& sys, const SolverOptions& opt, double t0
   if (!m.LS) throw RunError("SUNLinSol_KLU failed");
   m.LS->ops->initialize = klu_initialize_keep_analysis;
   // AMD rather than SUNDIALS' default COLAMD: on the tether's block-banded
-  // pattern it factors with less fill (measured: README, "Benchmarks").
+  // pattern it factors with less fill (measured: docs/benchmarks.md).
   m.check(SUNLinSol_KLUSetOrdering(m.LS, kKluOrderingAmd), "SUNLinSol_KLUSetOrdering");
   m.check(IDASetLinearSolver(m.mem, m.LS, m.A), "IDASetLinearSolver");
   m.check(IDASetJacFn(m.mem, jacobian_cb), "IDASetJacFn");

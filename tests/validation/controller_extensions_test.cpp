@@ -1,4 +1,4 @@
-// The controller options beyond the paper's eq. 15-17 (README "Beyond the
+// The controller options beyond the paper's eq. 15-17 (docs/results.md, "Beyond the
 // paper's controller"): each off by default, each checked against the
 // algebra or the linear model that motivates it.
 #include <gtest/gtest.h>
@@ -223,7 +223,7 @@ double noise_response_std(const RunResult& noisy, const RunResult& clean, double
   return summarize(d).std;
 }
 
-// The hold phase's linear-model argument (README "Beyond the paper's
+// The hold phase's linear-model argument (docs/results.md, "Beyond the paper's
 // controller"): the noise on the measured tension reaches the tether as
 // tension_noise_gain of it, 0.269 with the retuned gains and 0.114 with
 // them x 0.2, so the hold phase cuts the tether's jitter by 0.42, and eq. 17's

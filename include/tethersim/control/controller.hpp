@@ -89,7 +89,7 @@ class ReferenceShaper {
 /// yields to the capture's wave and the reflection slackens the tether. Once
 /// the reference decays as eq. 17's e^(-lambda t), the loop only has to
 /// follow it, and its bandwidth is what passes the roller's noise to the
-/// tether (README, "Beyond the paper's controller"). The phase begins when
+/// tether (docs/results.md, "Beyond the paper's controller"). The phase begins when
 /// the shaped reference, having risen above hold_tension, falls back below
 /// it, and lasts to the end of the run.
 class HoldPhase {

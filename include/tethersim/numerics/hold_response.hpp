@@ -8,7 +8,7 @@
 /// L/r = 0.13 ms, and through the drum's inertia and the tether's damping
 /// (R^2 c, the fastest of the drum's terms) it puts kinks in I and omega.
 /// IDA's error test then cuts its order and step at every t_k and builds
-/// them back over tens of steps per 5 ms hold (README, "Benchmarks", the
+/// them back over tens of steps per 5 ms hold (docs/benchmarks.md, the
 /// realistic sample).
 ///
 /// The state IDA integrates is written y = y_r + u(t), with u the exact
