@@ -49,6 +49,8 @@ add_test(NAME PlotScript.CampaignFiguresForAGridAndMonteCarloCampaign
 add_test(NAME Report.AHeadlessBrowserLoadsPrintsAndReadsTheReport
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report/report_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
 set_tests_properties(Report.AHeadlessBrowserLoadsPrintsAndReadsTheReport PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 400)
+add_test(NAME PlotScript.EveryScriptOnACampaignWithVariantsAGridAndFailures
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plot/plot_every_script_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
 add_test(NAME Readme.TheWalkthroughRunsAsWritten
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/plot/readme_walkthrough_test.sh $<TARGET_FILE:tethersim> ${PROJECT_SOURCE_DIR})
 set_tests_properties(Readme.TheWalkthroughRunsAsWritten PROPERTIES TIMEOUT 600)
