@@ -25,9 +25,10 @@ constexpr double kRho = 0.8;
 const double kSpread = std::sqrt(1.0 - kRho * kRho);
 
 /// The random numbers of evaluation `id`, input k: a standard normal z (a
-/// level-0 coordinate, or a proposal's step).
+/// level-0 coordinate, or a proposal's step) and a uniform w in (0, 1)
+/// (input 0's: whether a candidate holds its state's source).
 struct Draws {
-  double z;
+  double z, w;
 };
 Draws draws(const SubsetOptions& o, long long id, int k) {
   r123::Philox4x32 gen;
@@ -36,7 +37,8 @@ Draws draws(const SubsetOptions& o, long long id, int k) {
   const r123::Philox4x32::ctr_type ctr = {
       {static_cast<uint32_t>(i), static_cast<uint32_t>(i >> 32), static_cast<uint32_t>(k), static_cast<uint32_t>(o.stream)}};
   const r123::Philox4x32::ctr_type r = gen(ctr, key);
-  return {r123::boxmuller(r[0], r[1]).x};
+  const uint64_t bits = (static_cast<uint64_t>(r[2]) << 32) | r[3];
+  return {r123::boxmuller(r[0], r[1]).x, (static_cast<double>(bits >> 11) + 0.5) * 0x1.0p-53};
 }
 
 /// g for ordering: a failed evaluation (NaN) after every value.
@@ -89,7 +91,7 @@ Level grow_chains(int d, const SubsetOptions& o, const SubsetEvaluator& evaluate
   for (long long c = 0; c < chains; ++c) lv.points[static_cast<size_t>(c * states)] = seeds[static_cast<size_t>(c)];
   long long accepted = 0, evaluated = 0;
   for (long long s = 1; s < states; ++s) {
-    std::vector<long long> ids, which;
+    std::vector<long long> ids, which, sources;
     std::vector<std::vector<double>> cand;
     for (long long c = 0; c < chains; ++c) {
       const SubsetPoint& cur = lv.points[static_cast<size_t>(c * states + s - 1)];
@@ -99,16 +101,17 @@ Level grow_chains(int d, const SubsetOptions& o, const SubsetEvaluator& evaluate
         xi[static_cast<size_t>(k)] = kRho * cur.u[static_cast<size_t>(k)] + kSpread * draws(o, id, k).z;
       lv.points[static_cast<size_t>(c * states + s)] = cur;  // repeated unless the candidate is taken
       ids.push_back(id);
+      sources.push_back(draws(o, id, 0).w < o.hold_source ? cur.source : id);
       which.push_back(c);
       cand.push_back(std::move(xi));
     }
     std::vector<SubsetValue> val(ids.size());
-    if (!ids.empty()) evaluate(ids, cand, val);
+    if (!ids.empty()) evaluate(ids, sources, cand, val);
     evaluated += static_cast<long long>(ids.size());
     for (size_t k = 0; k < ids.size(); ++k) {
       if (!(val[k].g <= b)) continue;  // NaN: never in a domain
       SubsetPoint& p = lv.points[static_cast<size_t>(which[k] * states + s)];
-      p = {ids[k], 0, std::move(cand[k]), val[k]};
+      p = {ids[k], sources[k], 0, std::move(cand[k]), val[k]};
       ++accepted;
     }
   }
@@ -128,12 +131,12 @@ Level first_level(int d, const SubsetOptions& o, const SubsetEvaluator& evaluate
     for (int k = 0; k < d; ++k) u[static_cast<size_t>(i)][static_cast<size_t>(k)] = draws(o, i, k).z;
   }
   std::vector<SubsetValue> val(static_cast<size_t>(n));
-  evaluate(ids, u, val);
+  evaluate(ids, ids, u, val);
   Level lv;
   lv.chains = n;
   lv.states = 1;
   for (long long i = 0; i < n; ++i)
-    lv.points.push_back({i, 0, std::move(u[static_cast<size_t>(i)]), val[static_cast<size_t>(i)]});
+    lv.points.push_back({i, i, 0, std::move(u[static_cast<size_t>(i)]), val[static_cast<size_t>(i)]});
   return lv;
 }
 
@@ -146,6 +149,7 @@ void check_options(int d, const SubsetOptions& o) {
     throw std::invalid_argument("1 / level probability and samples per level x level probability must be whole numbers "
                                 "(got " + std::to_string(ns) + " and " + std::to_string(nc) + ")");
   if (o.max_levels < 1) throw std::invalid_argument("at least one level");
+  if (!(o.hold_source >= 0.0 && o.hold_source <= 1.0)) throw std::invalid_argument("hold_source must lie in [0, 1]");
 }
 
 /// The lognormal 95 % limits of p with c.o.v. cov.
@@ -174,9 +178,9 @@ void conclude(const Level& lv, double product, double p_last, double cov, bool r
 SubsetResult subset_simulation(int d, const SubsetOptions& o, const SubsetEvaluator& evaluate_points) {
   check_options(d, o);
   long long nan_values = 0;
-  const SubsetEvaluator evaluate = [&](const std::vector<long long>& ids, const std::vector<std::vector<double>>& u,
-                                       std::vector<SubsetValue>& out) {
-    evaluate_points(ids, u, out);
+  const SubsetEvaluator evaluate = [&](const std::vector<long long>& ids, const std::vector<long long>& sources,
+                                       const std::vector<std::vector<double>>& u, std::vector<SubsetValue>& out) {
+    evaluate_points(ids, sources, u, out);
     for (const SubsetValue& v : out) nan_values += std::isnan(v.g);
   };
   const long long n = o.per_level, nc = std::llround(static_cast<double>(n) * o.level_probability),

@@ -473,7 +473,7 @@ void parse_keep(const toml::table& cam, const std::string& origin, Campaign& c) 
 /// [campaign] level_probability and max_levels: subset simulation's only.
 void parse_subset_keys(const toml::table& cam, const std::string& origin, Campaign& c) {
   const bool subset = c.design == Design::Subset;
-  for (const char* k : {"level_probability", "max_levels"})
+  for (const char* k : {"level_probability", "max_levels", "noise_hold"})
     if (cam.contains(k) && !subset)
       fail(origin, std::string("campaign.") + k, "applies to method = \"subset\" only");
   if (!subset) return;
@@ -488,6 +488,11 @@ void parse_subset_keys(const toml::table& cam, const std::string& origin, Campai
     const auto* i = n->as_integer();
     if (!i || i->get() < 1 || i->get() > 30) fail(origin, "campaign.max_levels", "expected an integer in [1, 30]");
     c.max_levels = static_cast<int>(i->get());
+  }
+  if (const toml::node* n = cam.get("noise_hold")) {
+    const double q = n->is_number() ? n->value<double>().value_or(kNaN) : kNaN;
+    if (!(q >= 0.0 && q < 1.0)) fail(origin, "campaign.noise_hold", "expected a probability in [0, 1)");
+    c.noise_hold = q;
   }
   const double seeds = static_cast<double>(c.samples) * c.level_probability;
   if (std::abs(seeds - std::round(seeds)) > 1e-6 || seeds < 1.0)

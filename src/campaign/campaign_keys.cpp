@@ -22,6 +22,8 @@ const std::vector<CampaignKey>& campaign_keys() {
        "how the draws are made: plain draws, a Saltelli design (Sobol indices), subset simulation of the loss"},
       {"campaign", "level_probability", "1/k for a whole k >= 2; default 0.1", "subset: the fraction of a level seeding the next"},
       {"campaign", "max_levels", "integer in [1, 30]; default 8", "subset: levels at most, the first included"},
+      {"campaign", "noise_hold", "number in [0, 1); default 0.8",
+       "subset: the probability a chain's candidate keeps its state's sensor noise (else a fresh draw)"},
       {"campaign", "loss", "array of conditions; default [\"rupture\", \"collision\", \"attachment_lost\", "
                            "\"slack_after_capture\"]",
        "what loses the capture: rupture, collision, attachment_lost, slack_after_capture, tether_end, not_settled, "

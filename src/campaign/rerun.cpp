@@ -131,7 +131,8 @@ Rerun rerun_sample(const std::string& path, long long sample, const std::string&
       Handle mem(H5Screate_simple(2, count, nullptr), H5Sclose, "H5Screate_simple");
       check(H5Dread(ds.get(), H5T_NATIVE_DOUBLE, mem.get(), space.get(), H5P_DEFAULT, u.data()), "reading " + g + "/u");
     }
-    r.draw = draw_at_normal(c, sample, u);
+    const long long source = exists(f.get(), g + "/source") ? int_at(f.get(), g + "/source", k) : sample;
+    r.draw = draw_at_normal(c, source, u);
     r.recorded = recorded_row(f.get(), g, k, false);
   } else {
     const hsize_t k = row_of(f.get(), "samples/index", sample, shown);

@@ -3,16 +3,18 @@
 /// the loss of the capture, one chain of levels per arm, over the runs'
 /// performance (performance()).
 ///
-/// A point's evaluation id names its run: the draw is the point's
-/// dispersion values (dispersion_at_normal) with the sensor-noise seed of
-/// sample `id` (draw_at), so the first level of every arm runs the same
-/// draws, as a plain campaign's arms do. The noise is then an input of the
-/// chain too, redrawn with every candidate and kept with the state a
-/// candidate does not displace: a Metropolis step whose proposal for it is
-/// its own distribution, always accepted on its own.
+/// A point's run is its dispersion values (dispersion_at_normal) with the
+/// sensor-noise seed of sample `source` (draw_at): its own id at the first
+/// level, so every arm's first level runs the same draws, as a plain
+/// campaign's arms do. The noise is then an input of the chain too: a
+/// candidate keeps its state's source with probability noise_hold, else
+/// takes its own id's (a fresh draw), and a rejected candidate leaves the
+/// state's in place; the proposal is symmetric under the noise's uniform
+/// prior, so the step stays a valid Metropolis step.
 ///
 /// The runs go into the checkpoint as they finish (record index arm x
-/// total_samples() + id, one arm a record, the inputs the point's u). A
+/// total_samples() + id, one arm a record, the inputs the point's u, the
+/// grid_point field its source). A
 /// resume runs the algorithm again and takes every run it has from the
 /// checkpoint: the levels are a function of the runs alone.
 #include <omp.h>
@@ -43,7 +45,8 @@ constexpr const char* kRareMethod =
     "0.8 u + 0.6 z) within "
     "performance <= b_j, b_j midway between the N p0-th and the next performance; stops when N p0 points are lost; "
     "P = p0^(m-1) N_lost / N; c.o.v. sqrt(sum_j (1 - p_j)/(N p_j) (1 + gamma_j)), the levels taken as uncorrelated; "
-    "95 % interval lognormal; the sensor noise redrawn with every candidate";
+    "95 % interval lognormal; a candidate keeps its state's sensor noise with probability noise_hold, else draws "
+    "it afresh";
 
 /// The runs a subset sweep has: from the checkpoint, then as they finish.
 struct RunStore {
@@ -72,8 +75,8 @@ class ArmEvaluator {
                std::function<void()> progress)
       : c_(c), opt_(opt), a_(a), store_(store), journal_(journal), progress_(std::move(progress)) {}
 
-  void operator()(const std::vector<long long>& ids, const std::vector<std::vector<double>>& u,
-                  std::vector<SubsetValue>& out) {
+  void operator()(const std::vector<long long>& ids, const std::vector<long long>& sources,
+                  const std::vector<std::vector<double>>& u, std::vector<SubsetValue>& out) {
     std::vector<size_t> todo;
     for (size_t k = 0; k < ids.size(); ++k) {
       auto it = store_.rows.find(index(ids[k]));
@@ -81,7 +84,7 @@ class ArmEvaluator {
         todo.push_back(k);
         continue;
       }
-      if (it->second.inputs != u[k])
+      if (it->second.inputs != u[k] || it->second.grid_point != sources[k])
         throw InputError("'" + printable(journal_.path()) + "': the record of run " + std::to_string(ids[k]) + " of arm " +
                          c_.arms[a_].name + " holds another point than this campaign asks for there");
       out[k] = value_of(it->second.arms[0], c_.loss);
@@ -92,7 +95,7 @@ class ArmEvaluator {
     for (long long j = 0; j < static_cast<long long>(todo.size()); ++j) {
       if (interrupted.load() || (opt_.cancel && opt_.cancel->load())) continue;
       const size_t k = todo[static_cast<size_t>(j)];
-      const SampleResult s = run_draw(c_, draw_at_normal(c_, ids[k], u[k]), c_.arms[a_], opt_.cancel);
+      const SampleResult s = run_draw(c_, draw_at_normal(c_, sources[k], u[k]), c_.arms[a_], opt_.cancel);
       if (s.status == RunStatus::Interrupted) {
         interrupted = true;
         continue;
@@ -100,7 +103,7 @@ class ArmEvaluator {
 #pragma omp critical(tethersim_subset_results)
       {
         try {
-          CheckpointRow row{index(ids[k]), 0, u[k], {s}};
+          CheckpointRow row{index(ids[k]), sources[k], u[k], {s}};  // a subset record's grid_point: its noise source
           store_.add(row, journal_.append(row));
           out[k] = value_of(s, c_.loss);
           progress_();
@@ -131,25 +134,27 @@ SubsetOptions subset_options(const Campaign& c, size_t arm) {
   o.max_levels = c.max_levels;
   o.seed = c.seed;
   o.stream = arm;
+  o.hold_source = c.noise_hold;
   return o;
 }
 
 /// /rare/<arm>: every level's points with their runs.
 void write_points(hid_t rg, const Campaign& c, size_t a, const SubsetResult& r, const RunStore& store) {
   const size_t n = r.points.size(), d = c.dispersions.size();
-  std::vector<long long> id(n), level(n), status(n), outcome(n), lost(n);
+  std::vector<long long> id(n), source(n), level(n), status(n), outcome(n), lost(n);
   std::vector<double> u(n * d), perf(n);
   std::vector<std::vector<double>> x(d, std::vector<double>(n)), metric(metric_fields().size(), std::vector<double>(n));
   for (size_t k = 0; k < n; ++k) {
     const SubsetPoint& p = r.points[k];
     const SampleResult& s = store.rows.at(static_cast<long long>(a) * c.total_samples() + p.id).arms[0];
     id[k] = p.id;
+    source[k] = p.source;
     level[k] = p.level;
     status[k] = static_cast<long long>(s.status);
     outcome[k] = static_cast<long long>(s.outcome);
     lost[k] = p.value.failed;
     perf[k] = s.performance;
-    const Draw dr = draw_at_normal(c, p.id, p.u);
+    const Draw dr = draw_at_normal(c, p.source, p.u);
     for (size_t q = 0; q < d; ++q) {
       u[k * d + q] = p.u[q];
       x[q][k] = dr.inputs[q];
@@ -157,6 +162,7 @@ void write_points(hid_t rg, const Campaign& c, size_t a, const SubsetResult& r, 
     for (size_t q = 0; q < metric.size(); ++q) metric[q][k] = s.metrics[q];
   }
   int_dataset(rg, "id", id, "-");
+  int_dataset(rg, "source", source, "the run id whose sensor noise it ran with");
   int_dataset(rg, "level", level, "-");
   dataset(rg, "u", {n, d}, u, "-");
   int_dataset(rg, "status", status, "0 ok, 1 invalid input, 2 solver failure, 3 budget exceeded");
@@ -218,7 +224,8 @@ void keep_lost_runs(hid_t runs, const Campaign& c, size_t a, const SubsetResult&
   for (const auto& [id, p] : lost) {
     if (kept++ >= c.keep_runs) break;
     std::pair<Case, RunResult> s;
-    const SampleResult again = run_draw(c, draw_at_normal(c, id, p->u), c.arms[a], cancel, &s.second, &s.first, true);
+    const SampleResult again =
+        run_draw(c, draw_at_normal(c, p->source, p->u), c.arms[a], cancel, &s.second, &s.first, true);
     if (again.status == RunStatus::Interrupted) throw InterruptedError("interrupted while running the kept runs again");
     const SampleResult& was = store.rows.at(static_cast<long long>(a) * c.total_samples() + id).arms[0];
     if (again.status != RunStatus::Ok ||

@@ -16,7 +16,8 @@ using Limit = std::function<double(const std::vector<double>&)>;
 
 /// An evaluator of g(u) = limit(u), lost where g <= 0.
 SubsetEvaluator formula(const Limit& g) {
-  return [g](const std::vector<long long>&, const std::vector<std::vector<double>>& u, std::vector<SubsetValue>& out) {
+  return [g](const std::vector<long long>&, const std::vector<long long>&, const std::vector<std::vector<double>>& u,
+             std::vector<SubsetValue>& out) {
     for (size_t k = 0; k < u.size(); ++k) {
       out[k].g = g(u[k]);
       out[k].failed = out[k].g <= 0.0;
@@ -95,11 +96,11 @@ TEST(Subset, TheResultIsAFunctionOfTheSeedAndTheValuesAlone) {
   o.seed = 7;
   const SubsetResult a = subset_simulation(4, o, formula(linear(3.0)));
   // The same values evaluated one point at a time, in reverse order.
-  const SubsetEvaluator one_by_one = [](const std::vector<long long>& ids, const std::vector<std::vector<double>>& u,
-                                        std::vector<SubsetValue>& out) {
+  const SubsetEvaluator one_by_one = [](const std::vector<long long>& ids, const std::vector<long long>& src,
+                                        const std::vector<std::vector<double>>& u, std::vector<SubsetValue>& out) {
     for (size_t k = u.size(); k-- > 0;) {
       std::vector<SubsetValue> v(1);
-      formula(linear(3.0))({ids[k]}, {u[k]}, v);
+      formula(linear(3.0))({ids[k]}, {src[k]}, {u[k]}, v);
       out[k] = v[0];
     }
   };
@@ -116,10 +117,10 @@ TEST(Subset, TheChainsStayInTheirDomainAndEveryEvaluationIdIsNew) {
   SubsetOptions o;
   o.per_level = 1000;
   std::vector<long long> seen;
-  const SubsetEvaluator record = [&](const std::vector<long long>& ids, const std::vector<std::vector<double>>& u,
-                                     std::vector<SubsetValue>& out) {
+  const SubsetEvaluator record = [&](const std::vector<long long>& ids, const std::vector<long long>& src,
+                                     const std::vector<std::vector<double>>& u, std::vector<SubsetValue>& out) {
     seen.insert(seen.end(), ids.begin(), ids.end());
-    formula(linear(3.5))(ids, u, out);
+    formula(linear(3.5))(ids, src, u, out);
   };
   const SubsetResult r = subset_simulation(2, o, record);
   std::vector<long long> sorted = seen;
@@ -133,6 +134,34 @@ TEST(Subset, TheChainsStayInTheirDomainAndEveryEvaluationIdIsNew) {
     EXPECT_LT(r.levels[j].threshold, r.levels[j - 1].threshold);
     EXPECT_GT(r.levels[j].acceptance, 0.2);  // rho = 0.8 in 2-D: about 0.5 (measured)
   }
+}
+
+TEST(Subset, ACandidateHoldsItsStatesSourceAtTheStatedRateAndLevelZeroRunsItsOwn) {
+  // hold_source = 0.8: about 80 % of the chains' candidates run with their
+  // state's source (an earlier id), the rest with their own; none at 0.
+  for (double hold : {0.0, 0.8}) {
+    SubsetOptions o;
+    o.per_level = 1000;
+    o.hold_source = hold;
+    long long held = 0, candidates = 0;
+    const SubsetEvaluator count = [&](const std::vector<long long>& ids, const std::vector<long long>& src,
+                                      const std::vector<std::vector<double>>& u, std::vector<SubsetValue>& out) {
+      for (size_t k = 0; k < ids.size(); ++k) {
+        EXPECT_LE(src[k], ids[k]);
+        if (ids[k] < 1000) EXPECT_EQ(src[k], ids[k]);  // level 0
+        if (ids[k] >= 1000) ++candidates, held += src[k] != ids[k];
+      }
+      formula(linear(3.5))(ids, src, u, out);
+    };
+    const SubsetResult r = subset_simulation(2, o, count);
+    const double rate = static_cast<double>(held) / static_cast<double>(candidates);
+    // Binomial: 4 standard deviations of the rate over the candidates.
+    EXPECT_NEAR(rate, hold, 4.0 * std::sqrt(0.8 * 0.2 / static_cast<double>(candidates)) + 1e-12) << hold;
+    for (const SubsetPoint& p : r.points) EXPECT_LE(p.source, p.id);
+  }
+  SubsetOptions bad;
+  bad.hold_source = 1.5;
+  EXPECT_THROW(subset_simulation(2, bad, formula(linear(3.0))), std::invalid_argument);
 }
 
 TEST(Subset, AnUnreachedLossGivesAnUpperBoundThatHoldsIt) {

@@ -30,6 +30,12 @@ struct SubsetOptions {
   int max_levels = 10;             ///< levels at most, level 0 included
   uint64_t seed = 1;
   uint64_t stream = 0;  ///< another chain of random numbers under the same seed (one per campaign arm)
+  /// The probability that a candidate keeps its state's source (the id
+  /// whose unlisted random inputs, a run's sensor noise, it runs with);
+  /// otherwise its source is its own id, a fresh draw of them. 0: always
+  /// fresh. Either way a valid Metropolis step on (u, source): the source's
+  /// proposal is symmetric under its uniform prior.
+  double hold_source = 0.0;
 };
 
 /// What an evaluation gives: the performance g (<= 0 in F; NaN: a failed
@@ -41,13 +47,16 @@ struct SubsetValue {
 };
 
 /// Evaluates a batch: point k has evaluation id ids[k] (0, 1, ... in the
-/// order the algorithm asks for them) and coordinates u[k]. Fills out[k]. May run
+/// order the algorithm asks for them), source sources[k] (its own id, or
+/// the id whose unlisted inputs it holds: SubsetOptions::hold_source) and coordinates u[k]. Fills out[k]. May run
 /// the batch in parallel.
-using SubsetEvaluator = std::function<void(const std::vector<long long>& ids, const std::vector<std::vector<double>>& u,
-                                           std::vector<SubsetValue>& out)>;
+using SubsetEvaluator =
+    std::function<void(const std::vector<long long>& ids, const std::vector<long long>& sources,
+                       const std::vector<std::vector<double>>& u, std::vector<SubsetValue>& out)>;
 
 struct SubsetPoint {
-  long long id = 0;  ///< the evaluation that gave it
+  long long id = 0;      ///< the evaluation that gave it
+  long long source = 0;  ///< the id whose unlisted inputs it ran with (id itself, or held from its chain)
   int level = 0;
   std::vector<double> u;
   SubsetValue value;

@@ -158,6 +158,7 @@ struct Campaign {
   Design design = Design::MonteCarlo;
   double level_probability = 0.1;  ///< subset: p0, the fraction of a level seeding the next
   int max_levels = 8;              ///< subset: levels at most, the first (plain draws) included
+  double noise_hold = 0.8;         ///< subset: a candidate keeps its chain's sensor noise with this probability
   uint64_t seed = 1;
   std::vector<TetherModel> models;
   std::vector<Variant> variants;  ///< [[variant]]; empty: the case as given
