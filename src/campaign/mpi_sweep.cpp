@@ -113,8 +113,8 @@ void check(int rc, const std::string& what) {
                  " (a rank or its node is lost?)");
 }
 
-/// A finished row as bytes: index, then per model status, outcome, metrics
-/// and message. Doubles travel as their bytes, so rank 0 stores exactly what
+/// A finished row as bytes: index, then per model status, outcome, metrics,
+/// performance and message. Doubles travel as their bytes, so rank 0 stores exactly what
 /// the running rank computed.
 class Packer {
  public:
@@ -167,6 +167,7 @@ std::vector<char> encode(const FinishedSample& f) {
     p.put(static_cast<int>(r.outcome));
     p.put(static_cast<long long>(r.metrics.size()));
     for (double v : r.metrics) p.put(v);
+    p.put(r.performance);
     p.put(r.message);
   }
   return std::move(p.bytes);
@@ -187,6 +188,7 @@ FinishedSample decode(const std::vector<char>& bytes, const Campaign& c) {
     if (k != static_cast<long long>(metric_fields().size())) throw RunError("MPI: a result message of another version");
     r.metrics.resize(static_cast<size_t>(k));
     for (double& v : r.metrics) v = u.get<double>();
+    r.performance = u.get<double>();
     r.message = u.get_string();
     try {
       check_sample_result(r, metric_fields().size(), "MPI: sample " + std::to_string(f.index));
