@@ -163,6 +163,17 @@ nlohmann::json worst_json(const WorstArgs& a, const tethersim::WorstResult& r) {
           {"run_file", a.out},      {"history", history}};
 }
 
+/// check_output_path for an output given by `flag` rather than -o: its
+/// refusal names the flag.
+void check_output_flag(const char* flag, const std::string& path, const std::vector<std::string>& inputs) {
+  try {
+    tethersim::check_output_path(path, inputs);
+  } catch (const tethersim::InputError& e) {  // its message names -o
+    const std::string m = e.what();
+    throw tethersim::InputError(flag + (m.rfind("-o", 0) == 0 ? m.substr(2) : ": " + m));
+  }
+}
+
 /// worst: the corners and a local search; the worst draw as a case file,
 /// run again into a run file.
 int cmd_worst(WorstArgs a) {
@@ -171,12 +182,7 @@ int cmd_worst(WorstArgs a) {
   const std::string stem = std::filesystem::path(a.campaign).stem().string() + "_worst";
   if (a.case_out.empty()) a.case_out = stem + ".toml";
   if (a.out.empty()) a.out = stem + ".h5";
-  try {
-    check_output_path(a.case_out, {a.campaign, c.case_path});
-  } catch (const InputError& e) {  // its message names -o
-    const std::string m = e.what();
-    throw InputError("--case-output" + (m.rfind("-o", 0) == 0 ? m.substr(2) : ": " + m));
-  }
+  check_output_flag("--case-output", a.case_out, {a.campaign, c.case_path});
   check_output_path(a.out, {a.campaign, c.case_path, a.case_out});
   WorstOptions o;
   o.metric = a.metric;
@@ -239,12 +245,7 @@ int cmd_rerun(const RerunArgs& a) {
   using namespace tethersim;
   if (!a.out.empty()) check_output_path(a.out, {a.campaign});
   if (!a.case_out.empty()) {
-    try {
-      check_output_path(a.case_out, {a.campaign, a.out});
-    } catch (const InputError& e) {  // its message names -o
-      const std::string m = e.what();
-      throw InputError("--export-case" + (m.rfind("-o", 0) == 0 ? m.substr(2) : ": " + m));
-    }
+    check_output_flag("--export-case", a.case_out, {a.campaign, a.out});
   }
   const Rerun r = rerun_sample(a.campaign, a.sample, a.arm, &g_cancel);
   const std::string what = "sample " + std::to_string(a.sample) + " of arm " + r.campaign.arms[r.arm].name + " of " +

@@ -51,11 +51,6 @@ std::string comma_list(const Range& r, Name name) {
   return s;
 }
 
-std::string outcome_names() {
-  std::vector<Outcome> all;
-  for (int k = 0; k < kOutcomes; ++k) all.push_back(static_cast<Outcome>(k));
-  return comma_list(all, outcome_name);
-}
 
 
 /// The outcomes `loss` counts lost, in code order (the campaign file's
@@ -100,6 +95,22 @@ void interrupted_check(const std::atomic<bool>* cancel) {
 }
 
 }  // namespace
+
+std::string outcome_names() {
+  std::vector<Outcome> all;
+  for (int k = 0; k < kOutcomes; ++k) all.push_back(static_cast<Outcome>(k));
+  return comma_list(all, outcome_name);
+}
+
+void write_kept_run(hid_t runs, long long sample, const std::string& arm, const Case& k, const RunResult& r) {
+  const std::string idx = std::to_string(sample);
+  if (!exists(runs, idx)) {
+    Handle created = group(runs, idx.c_str());
+  }
+  Handle ig(H5Gopen2(runs, idx.c_str(), H5P_DEFAULT), H5Gclose, "opening runs/" + idx);
+  Handle mg = group(ig.get(), arm.c_str());
+  write_run_group(mg.get(), k, r, 1);
+}
 
 void write_campaign_root(hid_t file, const Campaign& c, long long begin, long long end) {
   string_attribute(file, "tethersim_version", version());
@@ -501,13 +512,7 @@ class CampaignWriter {
   CampaignWriter(const std::string& output) : file_(output), runs_(group(file_.get(), "runs")) {}
 
   void add_run(long long i, const Campaign& c, size_t arm, const Case& k, const RunResult& r) {
-    const std::string idx = std::to_string(i);
-    if (!exists(runs_.get(), idx)) {
-      Handle created = group(runs_.get(), idx.c_str());
-    }
-    Handle ig(H5Gopen2(runs_.get(), idx.c_str(), H5P_DEFAULT), H5Gclose, "opening runs/" + idx);
-    Handle mg = group(ig.get(), c.arms[arm].name.c_str());
-    write_run_group(mg.get(), k, r, 1);
+    write_kept_run(runs_.get(), i, c.arms[arm].name, k, r);
     written_.insert({i, arm});
   }
   bool has_run(long long i, size_t arm) const { return written_.count({i, arm}) > 0; }
@@ -678,7 +683,6 @@ Distributed run_on_threads(const Campaign& c, const std::vector<long long>& todo
 
 namespace {
 
-std::string partial_path(const std::string& out) { return out + ".partial"; }
 
 /// The (sample, arm) pairs the keep rules select in [begin, end), in the
 /// rules' order, each once: one pass over the journal's records.

@@ -29,6 +29,15 @@ SweepSummary run_subset_sweep(const Campaign& c, const SweepOptions& opt);
 /// The root attributes of a campaign file of samples [begin, end).
 void write_campaign_root(hid_t file, const Campaign& c, long long begin, long long end);
 
+/// A sweep's checkpoint beside its campaign file OUT.h5: OUT.h5.partial.
+inline std::string partial_path(const std::string& out) { return out + ".partial"; }
+
+/// Every outcome's name in code order, comma-separated (the outcome datasets' `names`).
+std::string outcome_names();
+
+/// Writes a kept run's series under `runs` as <sample>/<arm>.
+void write_kept_run(hid_t runs, long long sample, const std::string& arm, const Case& k, const RunResult& r);
+
 /// The checkpoint file, held open and locked (flock) while the sweep runs:
 /// a second sweep on the same output is refused. Records are appended with
 /// one write each, so a killed process leaves whole records and at most one

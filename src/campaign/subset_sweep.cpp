@@ -234,24 +234,13 @@ void keep_lost_runs(hid_t runs, const Campaign& c, size_t a, const SubsetResult&
                    c.arms[a].name.c_str());
       continue;
     }
-    const std::string idx = std::to_string(id);
-    if (!exists(runs, idx)) Handle created = group(runs, idx.c_str());
-    Handle ig(H5Gopen2(runs, idx.c_str(), H5P_DEFAULT), H5Gclose, "opening runs/" + idx);
-    Handle mg = group(ig.get(), c.arms[a].name.c_str());
-    write_run_group(mg.get(), s.first, s.second, 1);
+    write_kept_run(runs, id, c.arms[a].name, s.first, s.second);
   }
 }
 
 CheckpointHeader subset_header(const Campaign& c) {
-  CheckpointHeader h;
-  h.campaign_hash = c.hash();
-  h.begin = 0;
-  h.end = static_cast<long long>(c.arms.size()) * c.total_samples();
-  h.arms = 1;
-  h.fields = static_cast<uint32_t>(metric_fields().size());
-  h.inputs = static_cast<uint32_t>(c.dispersions.size());
-  h.samples = c.samples;
-  h.design_hash = c.hash(false);
+  CheckpointHeader h = checkpoint_header_of(c, 0, static_cast<long long>(c.arms.size()) * c.total_samples());
+  h.arms = 1;  // one arm a record
   return h;
 }
 
@@ -271,11 +260,7 @@ void write_subset_file(const Campaign& c, const SweepOptions& opt, const std::ve
       write_rare_statistics(sg.get(), c, results[a]);
       keep_lost_runs(runs.get(), c, a, results[a], store, opt.cancel);
     }
-    string_attribute(file.get(), "outcome_names", [] {
-      std::string s;
-      for (int o = 0; o < kOutcomes; ++o) s += std::string(o ? "," : "") + outcome_name(static_cast<Outcome>(o));
-      return s;
-    }());
+    string_attribute(file.get(), "outcome_names", outcome_names());
     write_campaign_root(file.get(), c, 0, c.total_samples());
   }
   file.commit(opt.cancel);
@@ -295,7 +280,7 @@ void check_subset_options(const Campaign& c, const SweepOptions& opt, const std:
 SweepSummary run_subset_sweep(const Campaign& c, const SweepOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   auto elapsed = [wall0] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count(); };
-  const std::string partial = opt.output + ".partial";
+  const std::string partial = partial_path(opt.output);
   check_subset_options(c, opt, partial);
   RunStore store;
   Journal journal(partial, subset_header(c), opt.resume, opt.force, store, opt.cancel);
