@@ -14,7 +14,7 @@ subs=$(printf '%s\n' "$top" | awk '/^Subcommands:/{on=1; next} on && /^  [a-z]/{
 {
   echo ".TH TETHERSIM 1 \"\" \"tethersim $version\" \"User Commands\""
   echo ".SH NAME"
-  printf 'tethersim \\- %s\n' "$(printf '%s\n' "$top" | head -1 | sed 's/^tethersim: //' | esc)"
+  printf 'tethersim \\- %s\n' "$(printf '%s\n' "$top" | sed -n '1{s/^tethersim: //; p}' | esc)"
   echo ".SH SYNOPSIS"
   for s in $subs; do
     echo ".br"

@@ -10,6 +10,8 @@ bin="$(realpath "$1")"; root="$2"
 browser="$(command -v chromium || command -v chromium-browser || true)"
 [[ -n "$browser" ]] || { echo "report_test: no chromium: skipped"; exit 77; }
 work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
+# A failing command names its line (set -e alone ends the test silently).
+trap 'echo "report_test: line $LINENO failed (exit $?)" >&2' ERR
 # Variants, both models, lost runs (the open loop slackens at 1.7 s),
 # failed runs (a step budget of 100) and invalid draws (negative masses).
 cat > "$work/c.toml" <<TOML
@@ -44,7 +46,10 @@ TOML
 "$bin" report "$work/c.h5" -o "$work/report.html"
 # Self-contained: no resource from elsewhere.
 if grep -Eq '(src|href)=' "$work/report.html"; then echo "the report loads something"; exit 1; fi
-run_browser() { timeout 120 "$browser" --headless --no-sandbox --disable-gpu --hide-scrollbars "$@" 2>/dev/null; }
+run_browser() {
+  timeout 120 "$browser" --headless --no-sandbox --disable-gpu --hide-scrollbars "$@" 2> "$work/browser.err" || {
+    local rc=$?; echo "chromium exited $rc:"; grep -v dbus "$work/browser.err" | tail -20; return "$rc"; }
+}
 run_browser --window-size=1280,900 --dump-dom "file://$work/report.html" > "$work/dom.html"
 grep -q 'data-ready="1"' "$work/dom.html" || { echo "the page did not load"; head -c 2000 "$work/dom.html"; exit 1; }
 width=$(grep -o 'data-scroll-width="[0-9]*"' "$work/dom.html" | grep -o '[0-9]*')
@@ -70,7 +75,7 @@ PY
 got=$(grep -o 'class="rerun"' "$work/dom.html" | wc -l)
 (( expected > 0 && got == expected )) || { echo "rerun commands: $got, failed or lost runs: $expected"; exit 1; }
 # A command from the page reproduces its sample.
-cmd=$(grep -o '<code class="rerun">[^<]*' "$work/dom.html" | head -1 | sed 's/<code class="rerun">//; s/^tethersim //')
+cmd=$(grep -o '<code class="rerun">[^<]*' "$work/dom.html" | sed -n '1{s/<code class="rerun">//; s/^tethersim //; p}')
 (cd "$work" && "$bin" $cmd) 2> "$work/rerun.err" || { cat "$work/rerun.err"; exit 1; }
 grep -q "reproduced bit for bit" "$work/rerun.err" || { cat "$work/rerun.err"; exit 1; }
 # A screenshot at 1280 px and a PDF print.
