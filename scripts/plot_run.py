@@ -155,16 +155,16 @@ def main(argv=None):
         U = g["motor/voltage"][:][sel]
         I = g["motor/current"][:][sel]
         seg_T = g["tether/segments/tension"][:][sel] if "tether/segments/tension" in g else None
-        # A rigid target: its body-frame rate and the tether's angle at its attachment.
-        w = g["target/angular_velocity"][:][sel] if "target/angular_velocity" in g else None
-        angle = g["target/attachment_angle"][:][sel] if w is not None else None
+        # Each rigid body: its body-frame rate and the tether's angle at its attachment.
+        rigid = [(b, g[f"{b}/angular_velocity"][:][sel], g[f"{b}/attachment_angle"][:][sel])
+                 for b in ("platform", "target") if f"{b}/angular_velocity" in g]
         title = title_of(g)
         transit = wave_transit(tomllib.loads(text_attr(g, "case")))
     if args.sample is not None:
         title += f" (sample {args.sample}, {args.arm or 'first arm'})"
     zoom = np.isfinite(transit) and window is None and t[-1] > 12 * transit
 
-    nrows = 5 + (seg_T is not None) + (w is not None) + zoom
+    nrows = 5 + (seg_T is not None) + len(rigid) + zoom
     fig, ax = plt.subplots(nrows, 1, figsize=(9, 2.3 * nrows), sharex=False, constrained_layout=True)
     ax[0].plot(t, x1, label="platform x1")
     ax[0].plot(t, x2, label="target x2")
@@ -215,16 +215,17 @@ def main(argv=None):
         ax[row].set_ylabel("segment (0 = drum)")
         fig.colorbar(im, ax=ax[row], label="tension [N]")
         row += 1
-    if w is not None:
+    for body, w, angle in rigid:
         for k, name in enumerate("xyz"):
-            ax[row].plot(t, np.degrees(w[:, k]), label=f"target omega_{name} (body)")
+            ax[row].plot(t, np.degrees(w[:, k]), label=f"{body} omega_{name} (body)")
         ax[row].plot(t, np.degrees(np.linalg.norm(w, axis=1)), "k--", label="|omega|")
         ax[row].set_ylabel("rate [deg/s]")
         axb = ax[row].twinx()
-        axb.plot(t, np.degrees(angle), color="tab:purple", alpha=0.7, label="tether angle at the attachment")
+        axb.plot(t, np.degrees(angle), color="tab:purple", alpha=0.7, label=f"tether angle at the {body}'s attachment")
         axb.set_ylabel("attachment angle [deg]")
         lines = ax[row].get_lines() + axb.get_lines()
         ax[row].legend(lines, [ln.get_label() for ln in lines], loc="best", fontsize=8)
+        row += 1
     for a in ax:
         a.set_xlabel("time [s]")
         a.grid(alpha=0.3)

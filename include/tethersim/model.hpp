@@ -83,6 +83,11 @@ struct DrumParams {
   bool brake = false;                 ///< electromagnetic brake locks the drum
   /// Drum rate at which the regularised Coulomb sign reaches tanh(1) = 0.76 [rad/s].
   double coulomb_smoothing = 1e-3;
+  /// Initial drum rate relative to the platform [rad/s]; negative pays out.
+  double initial_rate = 0.0;
+  /// Unit vector of the drum's axis in the platform's body frame [-]; a
+  /// rigid platform carries the drum's angular momentum about it (a gyrostat).
+  Vec3 axis = Vec3::UnitZ();
 };
 
 /// DC servo motor and reducer (eq. 3).

@@ -219,6 +219,8 @@ void check_controller(const Case& c, const Origins& o) {
   control_law(m.controller.type).check(m, sampled, fail);
   if (m.controller.enabled && m.drum.brake)
     fail("controller.enabled", "the controller cannot act with drum.brake = true");
+  if (m.drum.brake && m.drum.initial_rate != 0.0)
+    fail(o.blame("drum.initial_rate", "drum.brake"), "a braked drum starts at rest: drum.initial_rate must be 0");
 }
 
 /// A body's attitude keys against each other.
@@ -253,9 +255,19 @@ void check_rigid_body(const Origins& o, const std::string& name, const BodyParam
 
 void cross_check(const Case& c, const Origins& o) {
   const Model& m = c.model;
+  check_rigid_body(o, "platform", m.platform);
   check_rigid_body(o, "target", m.target);
   // Each failure names the source of the key it blames.
   auto fail = [&](const std::string& key, const std::string& what) { tethersim::fail(o.of(key), key, what); };
+  if (m.platform.rigid() && m.platform.fixed)
+    fail(o.blame("platform.fixed", "platform.inertia"),
+         "a fixed platform does not turn: leave out platform.inertia, or platform.fixed");
+  if (m.drum.axis != Vec3::UnitZ()) {
+    if (!m.platform.rigid())
+      fail("drum.axis", "the drum's axis matters only on a rigid platform: set platform.inertia [kg m^2] as well");
+    if (std::abs(m.drum.axis.norm() - 1.0) > 1e-6)
+      fail("drum.axis", "expected a unit vector; its norm is " + number_text(m.drum.axis.norm()));
+  }
   if (m.tether.deployed_length > m.tether.length_total)
     fail(o.blame("tether.deployed_length", "tether.length_total"),
          "expected at most tether.length_total = " + std::to_string(m.tether.length_total) + " m");

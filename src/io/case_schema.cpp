@@ -177,6 +177,29 @@ void of_law(std::vector<KeySpec>& s, const std::string& law, const std::vector<s
       if (k.path == "controller." + leaf) k.law = law;
 }
 
+/// A body's attitude keys: `name`.inertia, .attitude, .angular_velocity and
+/// .attachment (`held`: what the attachment is on this body).
+void rigid_body_keys(std::vector<KeySpec>& s, const std::string& name, const std::string& held,
+                     BodyParams& (*body)(Case&)) {
+  s.push_back(inertia(name + ".inertia", 1e12,
+                      "inertia tensor about the centre of mass, body frame: [Ixx, Iyy, Izz], or [Ixx, Iyy, Izz, "
+                      "Ixy, Ixz, Iyz] with the tensor's off-diagonal entries (Ixy = -sum m x y); absent or zero: a "
+                      "point mass" + std::string(name == "platform" ? " (the drum included, locked)" : ""),
+                      [body](Case& c, const Vec6& v) {
+                        body(c).inertia = v.head<3>();
+                        body(c).inertia_products = v.tail<3>();
+                      }));
+  s.push_back(vector4(name + ".attitude", "-", 1.0, Vec4(1.0, 0.0, 0.0, 0.0),
+                      "initial attitude, unit quaternion [w, x, y, z] from the body frame to the inertial one",
+                      [body](Case& c, const Vec4& v) { body(c).attitude = v; }));
+  s.push_back(vector3(name + ".angular_velocity", "rad/s", 1e3, Vec3::Zero(),
+                      "initial angular velocity, body frame, relative to the frame of the simulation (the Hill frame "
+                      "in orbit)",
+                      [body](Case& c, const Vec3& v) { body(c).angular_velocity = v; }));
+  s.push_back(vector3(name + ".attachment", "m", 1e4, Vec3::Zero(), held + ", from the centre of mass, body frame",
+                      [body](Case& c, const Vec3& v) { body(c).attachment = v; }));
+}
+
 std::vector<KeySpec> build_schema() {
   std::vector<KeySpec> s;
   // [simulation]
@@ -220,6 +243,8 @@ std::vector<KeySpec> build_schema() {
   s.push_back(nonnegative("platform.contact_distance", "m", 1e6, 0.0,
                           "distance between the bodies at which they collide (0: point bodies, colliding where they meet)",
                           [](Case& c, double v) { c.model.platform.contact_distance = v; }));
+  rigid_body_keys(s, "platform", "the tether's exit point (where it leaves the drum)",
+                  [](Case& c) -> BodyParams& { return c.model.platform; });
   // [target]
   s.push_back(positive("target.mass", "kg", 1e9, std::nullopt, "target mass m2",
                        [](Case& c, double v) { c.model.target.mass = v; }));
@@ -227,22 +252,7 @@ std::vector<KeySpec> build_schema() {
                       [](Case& c, const Vec3& v) { c.model.target.position = v; }));
   s.push_back(vector3("target.velocity", "m/s", 1e5, "initial velocity v2",
                       [](Case& c, const Vec3& v) { c.model.target.velocity = v; }));
-  s.push_back(inertia("target.inertia", 1e12,
-                      "inertia tensor about the centre of mass, body frame: [Ixx, Iyy, Izz], or [Ixx, Iyy, Izz, "
-                      "Ixy, Ixz, Iyz] with the tensor's off-diagonal entries (Ixy = -sum m x y); absent or zero: a "
-                      "point mass",
-                      [](Case& c, const Vec6& v) {
-                        c.model.target.inertia = v.head<3>();
-                        c.model.target.inertia_products = v.tail<3>();
-                      }));
-  s.push_back(vector4("target.attitude", "-", 1.0, Vec4(1.0, 0.0, 0.0, 0.0),
-                      "initial attitude, unit quaternion [w, x, y, z] from the body frame to the inertial one",
-                      [](Case& c, const Vec4& v) { c.model.target.attitude = v; }));
-  s.push_back(vector3("target.angular_velocity", "rad/s", 1e3, Vec3::Zero(), "initial angular velocity, body frame, relative to the frame of the simulation (the Hill frame in orbit)",
-                      [](Case& c, const Vec3& v) { c.model.target.angular_velocity = v; }));
-  s.push_back(vector3("target.attachment", "m", 1e4, Vec3::Zero(),
-                      "where the tether is held, from the centre of mass, body frame",
-                      [](Case& c, const Vec3& v) { c.model.target.attachment = v; }));
+  rigid_body_keys(s, "target", "where the tether is held", [](Case& c) -> BodyParams& { return c.model.target; });
   s.push_back(may_be_absent(real("target.attachment_angle_limit", "rad", 0.0, 3.14159265358979323846, true, false,
                                  std::nullopt,
                                  "largest angle of the tether from the attachment's outward direction (the hull in the "
@@ -292,6 +302,14 @@ std::vector<KeySpec> build_schema() {
   s.push_back(positive("drum.coulomb_smoothing", "rad/s", 1e3, 1e-3,
                        "drum rate scale of the Coulomb regularisation sgn(w) ~ tanh(w/w_s)",
                        [](Case& c, double v) { c.model.drum.coulomb_smoothing = v; }));
+  s.push_back(real("drum.initial_rate", "rad/s", -1e4, 1e4, false, false, 0.0,
+                   "initial drum rate relative to the platform (negative pays out: the drum angle measures the "
+                   "wound tether)",
+                   [](Case& c, double v) { c.model.drum.initial_rate = v; }));
+  s.push_back(vector3("drum.axis", "-", 1.0, Vec3::UnitZ(),
+                      "unit vector of the drum's axis in the platform's body frame (a rigid platform: its Euler "
+                      "equations carry the drum's angular momentum J (omega_drum + axis . omega) about it)",
+                      [](Case& c, const Vec3& v) { c.model.drum.axis = v; }));
   // [motor]
   s.push_back(positive("motor.torque_constant", "N m/A", 1e3, std::nullopt,
                        "torque constant K_e (= back-EMF constant, V/(rad/s))",

@@ -142,7 +142,7 @@ std::vector<SeriesDataset> series_datasets(const RunResult& r) { return series_d
 std::vector<SeriesDataset> series_datasets(const TimeSeries& s) {
   const size_t nt = s.samples();
   std::vector<SeriesDataset> v;
-  auto view = [&](const char* path, std::vector<size_t> shape, const std::vector<double>& data, const char* unit) {
+  auto view = [&](const std::string& path, std::vector<size_t> shape, const std::vector<double>& data, const char* unit) {
     v.push_back({path, std::move(shape), &data, {}, unit});
   };
   auto own = [&](const char* path, std::vector<size_t> shape, std::vector<double> data, const char* unit) {
@@ -169,15 +169,18 @@ std::vector<SeriesDataset> series_datasets(const TimeSeries& s) {
     own("tether/segments/tension", {nt, ns}, s.padded(s.segment_tension, s.segments, 1, 0), "N");
     own("tether/segments/count", {nt}, std::vector<double>(s.segment_count.begin(), s.segment_count.end()), "-");
   }
-  if (!s.target_attitude.empty()) {
-    view("target/attitude", {nt, 4}, s.target_attitude, "-");
-    view("target/angular_velocity", {nt, 3}, s.target_angular_velocity, "rad/s");
-    view("target/attachment_angle", {nt}, s.target_attachment_angle, "rad");
-    view("target/attachment_position", {nt, 3}, s.target_attachment_position, "m");
-    view("target/attachment_velocity", {nt, 3}, s.target_attachment_velocity, "m/s");
-    view("target/body_axes", {nt, 3, 3}, s.target_body_axes, "-");
-    view("invariants/angular_momentum", {nt, 3}, s.angular_momentum, "kg m^2/s");
+  for (size_t b = 0; b < 2; ++b) {
+    const BodySeries& bs = s.body[b];
+    if (bs.attitude.empty()) continue;
+    const std::string g = b == 0 ? "platform/" : "target/";
+    view(g + "attitude", {nt, 4}, bs.attitude, "-");
+    view(g + "angular_velocity", {nt, 3}, bs.angular_velocity, "rad/s");
+    view(g + "attachment_angle", {nt}, bs.attachment_angle, "rad");
+    view(g + "attachment_position", {nt, 3}, bs.attachment_position, "m");
+    view(g + "attachment_velocity", {nt, 3}, bs.attachment_velocity, "m/s");
+    view(g + "body_axes", {nt, 3, 3}, bs.body_axes, "-");
   }
+  if (!s.angular_momentum.empty()) view("invariants/angular_momentum", {nt, 3}, s.angular_momentum, "kg m^2/s");
   view("invariants/total_mass", {nt}, s.total_mass, "kg");
   view("invariants/momentum", {nt, 3}, s.momentum, "kg m/s");
   view("drum/angle", {nt}, s.drum_angle, "rad");

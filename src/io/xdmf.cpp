@@ -1,6 +1,7 @@
 // The XDMF sidecar: XML that references the run file's datasets.
 #include "tethersim/io/xdmf.hpp"
 
+#include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -98,8 +99,11 @@ namespace {
 struct RunShape {
   std::vector<double> time, count;
   std::vector<hsize_t> node_dims, seg_dims, body_dims;
-  std::vector<hsize_t> axes_dims;  ///< a rigid target's target/body_axes (nt, 3, 3); empty for a point mass
+  /// A rigid body's <body>/body_axes (nt, 3, 3), platform then target; empty for a point mass.
+  std::array<std::vector<hsize_t>, 2> axes_dims;
 };
+
+constexpr std::array<const char*, 2> kBodyGroup = {"platform", "target"};
 
 RunShape read_run_shape(const std::string& run_h5) {
   RunShape r;
@@ -113,12 +117,15 @@ RunShape read_run_shape(const std::string& run_h5) {
     r.count = h5::read_doubles(f.get(), "tether/segments/count");
     r.node_dims = h5::dataset_dims(f.get(), "tether/nodes/position");
     r.seg_dims = h5::dataset_dims(f.get(), "tether/segments/tension");
-    if (h5::exists(f.get(), "target/body_axes")) r.axes_dims = h5::dataset_dims(f.get(), "target/body_axes");
+    for (size_t b = 0; b < 2; ++b)
+      if (const std::string axes = std::string(kBodyGroup[b]) + "/body_axes"; h5::exists(f.get(), axes))
+        r.axes_dims[b] = h5::dataset_dims(f.get(), axes);
   } catch (const RunError& e) {
     throw InputError(printable(run_h5) + ": not a tethersim run file (" + e.what() + ")");
   }
-  const bool axes_ok = r.axes_dims.empty() || (r.axes_dims.size() == 3 && r.axes_dims[0] == r.time.size() &&
-                                               r.axes_dims[1] == 3 && r.axes_dims[2] == 3);
+  bool axes_ok = true;
+  for (const std::vector<hsize_t>& d : r.axes_dims)
+    axes_ok = axes_ok && (d.empty() || (d.size() == 3 && d[0] == r.time.size() && d[1] == 3 && d[2] == 3));
   if (r.count.size() != r.time.size() || r.body_dims.empty() || r.body_dims[0] != r.time.size() || !axes_ok)
     throw InputError(printable(run_h5) + ": not a tethersim run file (its series have different lengths)");
   return r;
@@ -164,16 +171,17 @@ class XdmfText {
       << joined("velocity", "tether/nodes/velocity", i, n, "     ") << "    </Attribute>\n   </Grid>\n";
   }
 
-  /// Sample i of a rigid target: its centre of mass with its body axes as
+  /// Sample i of rigid body b: its centre of mass with its body axes as
   /// the vectors x_axis, y_axis, z_axis (for ParaView's Glyph filter).
-  void axes_grid(StreamedText& x, size_t i) const {
+  void axes_grid(StreamedText& x, size_t b, size_t i) const {
+    const std::string g = kBodyGroup[b];
     x << "   <Grid Name=\"a" << i << "\" GridType=\"Uniform\">\n    <Time Value=\"" << exact_number_text(r_.time[i])
       << "\"/>\n    <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"1\" NodesPerElement=\"1\"/>\n"
       << "    <Geometry GeometryType=\"XYZ\">\n"
-      << slab(file_, "target/position", r_.body_dims, i, 3, "     ") << "    </Geometry>\n";
+      << slab(file_, g + "/position", r_.body_dims, i, 3, "     ") << "    </Geometry>\n";
     for (size_t k = 0; k < 3; ++k)
       x << "    <Attribute Name=\"" << std::string(1, "xyz"[k]) << "_axis\" AttributeType=\"Vector\" Center=\"Node\">\n"
-        << slab(file_, "target/body_axes", r_.axes_dims, i, 1, "     ", k) << "    </Attribute>\n";
+        << slab(file_, g + "/body_axes", r_.axes_dims[b], i, 1, "     ", k) << "    </Attribute>\n";
     x << "   </Grid>\n";
   }
 
@@ -195,12 +203,13 @@ class XdmfText {
     // All beads absorbed (one live segment): the platform and the target only.
     j << in << "<DataItem ItemType=\"Function\" Function=\"" << (n > 1 ? "JOIN($0; $1; $2)" : "JOIN($0; $1)")
       << "\" Dimensions=\"" << n + 1 << " 3\">\n";
-    j << slab(file_, std::string("platform/") + body_path, r_.body_dims, i, 3, (in + "  ").c_str());
+    // A rigid body holds the tether at its attachment point.
+    auto end = [&](size_t b) {
+      return std::string(kBodyGroup[b]) + (r_.axes_dims[b].empty() ? "/" : "/attachment_") + body_path;
+    };
+    j << slab(file_, end(0), r_.body_dims, i, 3, (in + "  ").c_str());
     if (n > 1) j << slab(file_, node_path, r_.node_dims, i, static_cast<size_t>(n - 1), (in + "  ").c_str());
-    // A rigid target holds the tether at its attachment point.
-    const std::string end = r_.axes_dims.empty() ? std::string("target/") + body_path
-                                                  : std::string("target/attachment_") + body_path;
-    j << slab(file_, end, r_.body_dims, i, 3, (in + "  ").c_str());
+    j << slab(file_, end(1), r_.body_dims, i, 3, (in + "  ").c_str());
     j << in << "</DataItem>\n";
     return j.str();
   }
@@ -234,9 +243,10 @@ void write_xdmf(const std::string& run_h5, const std::string& xdmf_path, int str
   x << "  </Grid>\n  <Grid Name=\"bodies\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
   for (size_t i = 0; i < r.time.size(); i += static_cast<size_t>(stride)) text.body_grid(x, i);
   x << "  </Grid>\n";
-  if (!r.axes_dims.empty()) {
-    x << "  <Grid Name=\"target_axes\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
-    for (size_t i = 0; i < r.time.size(); i += static_cast<size_t>(stride)) text.axes_grid(x, i);
+  for (size_t b = 0; b < 2; ++b) {
+    if (r.axes_dims[b].empty()) continue;
+    x << "  <Grid Name=\"" << kBodyGroup[b] << "_axes\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
+    for (size_t i = 0; i < r.time.size(); i += static_cast<size_t>(stride)) text.axes_grid(x, b, i);
     x << "  </Grid>\n";
   }
   x << " </Domain>\n</Xdmf>\n";

@@ -61,13 +61,14 @@ PartPtr make_payout_flux(const Plant& p, Assembly& a);     ///< paid-out mass in
 PartPtr make_thrust(const Plant& p, Assembly& a);          ///< the platform's thrust along the tether (loads.cpp)
 PartPtr make_kelvin_chain(const Plant& p, Assembly& a);    ///< the tether's segments (kelvin_chain.cpp)
 PartPtr make_drum_motor(const Plant& p, Assembly& a);      ///< drum, motor, armature (drum_motor.cpp)
+PartPtr make_drum_in_platform(const Plant& p, Assembly& a);  ///< a rigid platform's drum: a gyrostat (rigid_bodies.cpp)
 PartPtr make_continuous_control(const Plant& p, Assembly& a);  ///< the control law's rows (continuous_control.cpp)
 
 /// The plant's parts in the order of every sum.
 inline std::vector<PartPtr> plant_parts(const Plant& p, Assembly& a) {
   std::vector<PartPtr> parts;
   for (auto make : {make_node_inertia, make_rigid_bodies, make_orbit_load, make_payout_flux, make_thrust, make_kelvin_chain,
-                    make_drum_motor, make_continuous_control})
+                    make_drum_motor, make_drum_in_platform, make_continuous_control})
     if (PartPtr part = make(p, a)) parts.push_back(std::move(part));
   return parts;
 }

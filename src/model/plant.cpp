@@ -50,6 +50,7 @@ Plant::Plant(const Model& model, int active_segments, double segment_length)
     pb.angular_velocity = f.axes.transpose() * given.angular_velocity;
     pb.attachment = f.axes.transpose() * given.attachment;
   }
+  drum_axis_ = frames_[0].identity ? model_.drum.axis : Vec3(frames_[0].axes.transpose() * model_.drum.axis);
   const TetherParams& tp = model_.tether;
   const int N = layout_.segments();
   EA_ = tp.EA();
@@ -128,6 +129,7 @@ void Plant::initial_state(std::vector<double>& y, std::vector<double>& yp, Discr
   }
   y[static_cast<size_t>(L.drum_angle())] =
       (model_.tether.length_total - model_.tether.deployed_length) / model_.drum.radius;
+  y[static_cast<size_t>(L.drum_rate())] = model_.drum.initial_rate;
   ds.segment.assign(static_cast<size_t>(N), SegmentMode::Slack);
   ds.drum_locked = model_.drum.brake;
   for (int s = 0; s < N; ++s) ds.segment[static_cast<size_t>(s)] = mode_from_state(y.data(), s);
@@ -285,6 +287,8 @@ Vec3 Plant::total_angular_momentum(const double* y) const {
   for (int n = 0; n < layout_.nodes(); ++n) H += node_pos(y, n).cross(node_mass(y, n) * node_vel(y, n));
   for (int b = 0; b < 2; ++b)
     if (layout_.rigid(b)) H += rotate(body_attitude(y, b), body(b).inertia.cwiseProduct(body_rate(y, b)));
+  // A rigid platform carries the drum's spin relative to it, J omega_d n.
+  if (layout_.rigid(0)) H += rotate(body_attitude(y, 0), model_.drum.inertia * y[layout_.drum_rate()] * drum_axis_);
   return H;
 }
 
@@ -421,6 +425,9 @@ double Plant::jacobi_integral(const double* y, const DiscreteState& ds) const {
       E += 0.5 * w.dot(body(b).inertia.cwiseProduct(w));
     }
   const double om = y[layout_.drum_rate()];
+  // The drum turns at omega_d relative to a rigid platform, whose inertia
+  // holds it locked: the cross term J omega_d n . omega.
+  if (layout_.rigid(0)) E += model_.drum.inertia * om * drum_axis_.dot(body_rate(y, 0));
   return E + 0.5 * model_.drum.inertia * om * om;
 }
 
@@ -462,11 +469,26 @@ void Plant::consistent_derivatives(double t, const double* y, const DiscreteStat
     const double m = node_free(nd) ? node_mass(y, nd) : 1.0;
     for (int i = 0; i < 3; ++i) yp[L.vel(nd, i)] /= m;
   }
-  yp[L.drum_rate()] /= model_.drum.inertia;
   yp[L.current()] /= model_.motor.inductance;
-  for (int b = 0; b < 2; ++b)
-    if (L.rigid(b))
-      for (int k = 0; k < 3; ++k) yp[L.body_rate(b, k)] /= body(b).inertia[k];
+  if (L.rigid(0)) gyrostat_derivatives(ds, yp);
+  else yp[L.drum_rate()] /= model_.drum.inertia;
+  if (L.rigid(1))
+    for (int k = 0; k < 3; ++k) yp[L.body_rate(1, k)] /= body(1).inertia[k];
+}
+
+void Plant::gyrostat_derivatives(const DiscreteState& ds, double* yp) const {
+  // [I, J n; J n^T, J] (omega', omega_d')^T = -F(y, 0); a locked drum's row is J omega_d' = 0.
+  const StateLayout& L = layout_;
+  const double J = model_.drum.inertia;
+  Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+  M.topLeftCorner<3, 3>() = body(0).inertia.asDiagonal();
+  M.topRightCorner<3, 1>() = J * drum_axis_;
+  if (!ds.drum_locked) M.bottomLeftCorner<1, 3>() = J * drum_axis_.transpose();
+  M(3, 3) = J;
+  Eigen::Vector4d b(yp[L.body_rate(0, 0)], yp[L.body_rate(0, 1)], yp[L.body_rate(0, 2)], yp[L.drum_rate()]);
+  const Eigen::Vector4d x = M.partialPivLu().solve(b);
+  for (int k = 0; k < 3; ++k) yp[L.body_rate(0, k)] = x[k];
+  yp[L.drum_rate()] = x[3];
 }
 
 int Plant::residual(double t, const double* y, const double* yp, const DiscreteState& ds, double* F) const {

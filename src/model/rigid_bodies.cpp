@@ -100,7 +100,63 @@ class RigidBodies final : public Part {
   std::vector<Body> bodies_;
 };
 
+/// The drum in a rigid platform (a gyrostat). The platform's inertia holds
+/// the drum locked; the drum turns at omega_d relative to it about the unit
+/// axis n (body frame), so the pair's angular momentum is
+/// H = I omega + J omega_d n. Euler's equations of the platform gain
+/// J omega_d' n + omega x (J omega_d n), and the free drum's row (J omega_d'
+/// + ... = 0, drum_motor.cpp) gains J n . omega': its inertia turns with the
+/// platform. The motor's torque and the friction act between drum and
+/// platform and cancel in H; the tether's pull R F_T on the drum is part of
+/// the torque a x R^T f at the exit point (kelvin_chain.cpp).
+class DrumInPlatform final : public Part {
+ public:
+  DrumInPlatform(const Plant& p, Assembly& a) {
+    const StateLayout& L = p.layout();
+    const std::vector<int> w = axes(L.body_rate(0));
+    w_drum_ = a.dense(w, {L.drum_rate()});
+    w_w_ = a.dense(w, w);
+    drum_w_ = a.dense({L.drum_rate()}, w);
+  }
+
+  int residual(const Plant& p, const Evaluation& e, double* F) const override {
+    const StateLayout& L = p.layout();
+    const double J = p.model().drum.inertia;
+    const Vec3& n = p.drum_axis();
+    const Vec3 w = p.body_rate(e.y, 0), wd = Eigen::Map<const Vec3>(e.yp + L.body_rate(0));
+    const Vec3 gyro = J * e.yp[L.drum_rate()] * n + w.cross(J * e.y[L.drum_rate()] * n);
+    for (int k = 0; k < 3; ++k) F[L.body_rate(0, k)] += gyro[k];
+    if (!e.ds.drum_locked) F[L.drum_rate()] += J * n.dot(wd);
+    return 0;
+  }
+
+  int jacobian(const Plant& p, const Evaluation& e, double* J) const override {
+    const Assembly& a = p.assembly();
+    const double Jd = p.model().drum.inertia;
+    const Vec3& n = p.drum_axis();
+    const Vec3 w = p.body_rate(e.y, 0);
+    const Vec3 d_drum = e.cj * Jd * n + Jd * w.cross(n);
+    // d(omega x h)/d omega = -[h]x, h = J omega_d n.
+    const Mat3 d_w = -cross_matrix(Jd * e.y[p.layout().drum_rate()] * n);
+    for (int i = 0; i < 3; ++i) {
+      J[a.slot(w_drum_, i)] += d_drum[i];
+      for (int j = 0; j < 3; ++j) J[a.slot(w_w_, i, j)] += d_w(i, j);
+      if (!e.ds.drum_locked) J[a.slot(drum_w_, 0, i)] += e.cj * Jd * n[i];
+    }
+    return 0;
+  }
+
+ private:
+  Block w_drum_;  ///< the platform's rate rows, column omega_d
+  Block w_w_;     ///< the platform's rate rows and columns
+  Block drum_w_;  ///< the drum's row, the platform's rate columns (explicit zeros with the drum locked)
+};
+
 }  // namespace
+
+PartPtr make_drum_in_platform(const Plant& p, Assembly& a) {
+  return p.layout().rigid(0) ? std::make_unique<DrumInPlatform>(p, a) : nullptr;
+}
 
 PartPtr make_rigid_bodies(const Plant& p, Assembly& a) {
   const bool any = p.layout().rigid(0) || p.layout().rigid(1);

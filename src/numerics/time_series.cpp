@@ -32,20 +32,25 @@ void record_sample(const Plant& p, double t, const double* y, const DiscreteStat
   s.total_mass.push_back(p.total_mass(y));
   const Vec3 P = p.total_momentum(y);
   s.momentum.insert(s.momentum.end(), P.data(), P.data() + 3);
-  if (L.rigid(1)) {
+  for (int b = 0; b < 2; ++b) {
+    if (!L.rigid(b)) continue;
+    BodySeries& bs = s.body[static_cast<size_t>(b)];
     // In the case's body frame (the plant integrates the principal one).
-    const Quat q = p.case_attitude(y, 1);
+    const Quat q = p.case_attitude(y, b);
     const Quat qn = q / q.norm();
-    s.target_attitude.insert(s.target_attitude.end(), qn.data(), qn.data() + 4);
-    const Vec3 w = p.case_rate(y, 1);
-    s.target_angular_velocity.insert(s.target_angular_velocity.end(), w.data(), w.data() + 3);
-    s.target_attachment_angle.push_back(p.attachment_angle(y, 1));
-    const Vec3 P = p.anchor_pos(y, L.target_node()), V = p.anchor_vel(y, L.target_node());
-    s.target_attachment_position.insert(s.target_attachment_position.end(), P.data(), P.data() + 3);
-    s.target_attachment_velocity.insert(s.target_attachment_velocity.end(), V.data(), V.data() + 3);
+    bs.attitude.insert(bs.attitude.end(), qn.data(), qn.data() + 4);
+    const Vec3 w = p.case_rate(y, b);
+    bs.angular_velocity.insert(bs.angular_velocity.end(), w.data(), w.data() + 3);
+    bs.attachment_angle.push_back(p.attachment_angle(y, b));
+    const int n = L.body_node(b);
+    const Vec3 P = p.anchor_pos(y, n), V = p.anchor_vel(y, n);
+    bs.attachment_position.insert(bs.attachment_position.end(), P.data(), P.data() + 3);
+    bs.attachment_velocity.insert(bs.attachment_velocity.end(), V.data(), V.data() + 3);
     const Mat3 R = rotation_matrix(q);
     for (int k = 0; k < 3; ++k)
-      for (int i = 0; i < 3; ++i) s.target_body_axes.push_back(R(i, k));
+      for (int i = 0; i < 3; ++i) bs.body_axes.push_back(R(i, k));
+  }
+  if (L.rigid(0) || L.rigid(1)) {
     const Vec3 H = p.total_angular_momentum(y);
     s.angular_momentum.insert(s.angular_momentum.end(), H.data(), H.data() + 3);
   }
@@ -82,11 +87,19 @@ template <class S>
 std::array<SeriesOf<S>*, 5> vector_series(S& s) {
   return {&s.platform_position, &s.platform_velocity, &s.target_position, &s.target_velocity, &s.momentum};
 }
-/// A rigid target's series (empty for a point mass): reserved like the others only when in use.
+/// The rigid bodies' series and the angular momentum (empty for point masses):
+/// reserved like the others only when in use.
 template <class S>
-std::array<SeriesOf<S>*, 7> body_series(S& s) {
-  return {&s.target_attitude,          &s.target_angular_velocity,    &s.target_attachment_angle, &s.angular_momentum,
-          &s.target_attachment_position, &s.target_attachment_velocity, &s.target_body_axes};
+std::array<SeriesOf<S>*, 13> body_series(S& s) {
+  std::array<SeriesOf<S>*, 13> out{};
+  out[0] = &s.angular_momentum;
+  for (size_t b = 0; b < 2; ++b) {
+    auto& bs = s.body[b];
+    const std::array<SeriesOf<S>*, 6> one{&bs.attitude,           &bs.angular_velocity,    &bs.attachment_angle,
+                                          &bs.attachment_position, &bs.attachment_velocity, &bs.body_axes};
+    std::copy(one.begin(), one.end(), out.begin() + 1 + 6 * static_cast<std::ptrdiff_t>(b));
+  }
+  return out;
 }
 template <class S>
 std::array<SeriesOf<S>*, 5> ragged_series(S& s) {

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <string>
 
@@ -16,10 +17,24 @@ struct CliResult {
   std::string out, err; ///< stdout (empty when redirected elsewhere) and stderr
 };
 
-/// A scratch directory of this test process: tmp/tethersim_<tag>_<pid>.
+/// A scratch directory of this test process: tmp/tethersim_<tag>_<pid>. It
+/// is empty at its first use in the process (what an earlier process of the
+/// same pid left there is removed: a stale output would pass a test that
+/// expects none) and is removed when the process exits.
 inline std::filesystem::path scratch_dir(const std::string& tag) {
+  struct Owned {
+    std::set<std::filesystem::path> dirs;
+    ~Owned() {
+      for (const std::filesystem::path& d : dirs) {
+        std::error_code ec;
+        std::filesystem::remove_all(d, ec);
+      }
+    }
+  };
+  static Owned owned;
   std::filesystem::path d =
       std::filesystem::temp_directory_path() / ("tethersim_" + tag + "_" + std::to_string(::getpid()));
+  if (owned.dirs.insert(d).second) std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;
 }

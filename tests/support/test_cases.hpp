@@ -1,7 +1,9 @@
 #pragma once
 // Shared helpers for the test suite: the paper's Table 1 case, built in code
 // so a unit test does not depend on a file's contents.
+#include <cstdio>
 #include <string>
+#include <vector>
 
 #include "tethersim/io/case_reader.hpp"
 
@@ -46,6 +48,24 @@ efficiency = 0.81
 
 inline Case table1_case(const std::vector<std::string>& overrides = {}, double t_end = 5.0) {
   return parse_case(table1_toml(t_end), "table1.toml", overrides);
+}
+
+/// A TOML array of the values, each to 17 significant digits (exact).
+inline std::string toml_vector(const std::vector<double>& v) {
+  std::string s = "[";
+  for (size_t i = 0; i < v.size(); ++i) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%.17g", v[i]);
+    s += (i ? ", " : "") + std::string(b);
+  }
+  return s + "]";
+}
+
+/// table1_case at rtol = 1e-12, atol = 1e-13 (before the overrides given):
+/// the tolerances of the tests on first integrals.
+inline Case tight_table1_case(std::vector<std::string> set, double t_end) {
+  set.insert(set.begin(), {"simulation.rtol=1e-12", "simulation.atol=1e-13"});
+  return table1_case(set, t_end);
 }
 
 inline std::string source_path(const std::string& rel) { return std::string(TETHERSIM_SOURCE_DIR) + "/" + rel; }

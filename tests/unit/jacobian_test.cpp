@@ -38,6 +38,7 @@ struct Scenario {
   double orbit_n = 0.0;     ///< Hill frame of this mean motion [rad/s]; 0: free space
   bool rigid = false;       ///< the target a rigid body holding the tether off its centre of mass
   bool brake = false;       ///< with `controller`: the payout_brake law instead of the double loop
+  bool rigid_platform = false;  ///< the platform a rigid body (a gyrostat: the drum's axis off its principal ones)
 };
 
 class JacobianTest : public ::testing::TestWithParam<Scenario> {};
@@ -67,6 +68,10 @@ TEST_P(JacobianTest, MatchesCentralDifferencesAndPatternCoversThem) {
   if (sc.rigid)
     set.insert(set.end(), {"target.inertia=[40, 55, 70]", "target.attachment=[1.0, 0.3, -0.2]",
                            "target.attitude=[0.8, 0.36, 0.0, 0.48]", "target.angular_velocity=[0.1, -0.2, 0.3]"});
+  if (sc.rigid_platform)
+    set.insert(set.end(), {"platform.inertia=[900, 1100, 1300]", "platform.attachment=[-0.8, 0.5, 0.3]",
+                           "platform.attitude=[0.6, 0.0, 0.48, 0.64]", "platform.angular_velocity=[-0.2, 0.1, 0.25]",
+                           "drum.axis=[0.6, 0.0, 0.8]"});
   const Case c = testing::table1_case(set);
   const Plant plant(c.model);
   const StateLayout& L = plant.layout();
@@ -90,12 +95,13 @@ TEST_P(JacobianTest, MatchesCentralDifferencesAndPatternCoversThem) {
     for (int s = 0; s < L.segments(); ++s)
       ds.segment[static_cast<size_t>(s)] = ((s + trial) % 2 == 0) ? SegmentMode::Taut : SegmentMode::Slack;
     for (int k = 0; k < L.controller_states(); ++k) y[static_cast<size_t>(L.controller(k))] = 0.5 * u(rng);
-    // A rigid target: a quaternion off the unit sphere (the residual holds
+    // A rigid body: a quaternion off the unit sphere (the residual holds
     // for any norm) and a random rate.
-    if (L.rigid(1))
-      for (int k = 0; k < 4; ++k) y[static_cast<size_t>(L.attitude(1, k))] += 0.3 * u(rng);
-    if (L.rigid(1))
-      for (int k = 0; k < 3; ++k) y[static_cast<size_t>(L.body_rate(1, k))] = 0.5 * u(rng);
+    for (int b = 0; b < 2; ++b) {
+      if (!L.rigid(b)) continue;
+      for (int k = 0; k < 4; ++k) y[static_cast<size_t>(L.attitude(b, k))] += 0.3 * u(rng);
+      for (int k = 0; k < 3; ++k) y[static_cast<size_t>(L.body_rate(b, k))] = 0.5 * u(rng);
+    }
     ds.voltage_mode = (trial % 3) - 1;  // saturated low, linear, saturated high
     const double cj = 10.0 + 100.0 * std::abs(u(rng));
 
@@ -159,13 +165,20 @@ INSTANTIATE_TEST_SUITE_P(Scenarios, JacobianTest,
                                            Scenario{3, false, false, 0.0, 18, false, 1e-2, true},
                                            // The second control law: no states, the pay-out rate's column.
                                            Scenario{1, false, false, 0.0, 19, true, 0.0, false, true},
-                                           Scenario{4, false, false, 5.0, 20, true, 0.0, true, true}),
+                                           Scenario{4, false, false, 5.0, 20, true, 0.0, true, true},
+                                           // A rigid platform carrying the drum (a gyrostat): alone, with
+                                           // the drum locked, with a rigid target, in orbit, on a chain.
+                                           Scenario{1, false, false, 10.0, 21, false, 0.0, false, false, true},
+                                           Scenario{1, true, false, 0.0, 22, false, 0.0, false, false, true},
+                                           Scenario{1, false, false, 10.0, 23, true, 0.0, true, false, true},
+                                           Scenario{1, false, false, 0.0, 24, true, 1e-2, true, false, true},
+                                           Scenario{4, false, false, 5.0, 25, true, 0.0, true, false, true}),
                          [](const ::testing::TestParamInfo<Scenario>& i) {
                            const Scenario& s = i.param;
                            return "N" + std::to_string(s.segments) + (s.drum_locked ? "_locked" : "") +
                                   (s.fixed_platform ? "_fixed" : "") + (s.thrust != 0.0 ? "_thrust" : "") +
                                   (s.controller ? (s.brake ? "_brake" : "_pid") : "") + (s.orbit_n > 0.0 ? "_orbit" : "") +
-                                  (s.rigid ? "_rigid" : "");
+                                  (s.rigid ? "_rigid" : "") + (s.rigid_platform ? "_gyrostat" : "");
                          });
 
 TEST(JacobianPattern, HasOrderNNonZeros) {

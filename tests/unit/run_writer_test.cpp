@@ -12,6 +12,7 @@
 #include <cstring>
 #include <set>
 
+#include "support/cli.hpp"
 #include "support/test_cases.hpp"
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/errors.hpp"
@@ -50,11 +51,7 @@ herr_t collect(hid_t, const char* name, const H5O_info_t* info, void* data) {
   return 0;
 }
 
-fs::path temp_dir() {
-  fs::path d = fs::temp_directory_path() / ("tethersim_test_" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return d;
-}
+fs::path temp_dir() { return testing::scratch_dir("test"); }
 
 TEST(RunWriter, RoundTrip) {
   for (int N : {1, 4}) {

@@ -43,38 +43,24 @@ constexpr double kLibrationRelTol = 1e-2;
 /// 1e-12 s at this rate of about 0.01 rad/s), far below this.
 constexpr double kLimitAngleTol = 1e-6;
 
-std::string vec(const std::vector<double>& v) {
-  std::string s = "[";
-  for (size_t i = 0; i < v.size(); ++i) {
-    char b[40];
-    std::snprintf(b, sizeof b, "%.17g", v[i]);
-    s += (i ? ", " : "") + std::string(b);
-  }
-  return s + "]";
-}
-
-/// The Table 1 case with a rigid target and the overrides given.
-Case rigid_case(std::vector<std::string> set, double t_end) {
-  set.insert(set.begin(), {"simulation.rtol=1e-12", "simulation.atol=1e-13"});
-  return testing::table1_case(set, t_end);
-}
+using testing::toml_vector;
 
 double rotational_energy(const TimeSeries& s, size_t i, const Eigen::Vector3d& I) {
   double E = 0.0;
-  for (int k = 0; k < 3; ++k) E += 0.5 * I[k] * s.target_angular_velocity[3 * i + k] * s.target_angular_velocity[3 * i + k];
+  for (int k = 0; k < 3; ++k) E += 0.5 * I[k] * s.body[1].angular_velocity[3 * i + k] * s.body[1].angular_velocity[3 * i + k];
   return E;
 }
 
 double body_momentum(const TimeSeries& s, size_t i, const Eigen::Vector3d& I) {
   double h = 0.0;
-  for (int k = 0; k < 3; ++k) h += std::pow(I[k] * s.target_angular_velocity[3 * i + k], 2);
+  for (int k = 0; k < 3; ++k) h += std::pow(I[k] * s.body[1].angular_velocity[3 * i + k], 2);
   return std::sqrt(h);
 }
 
 /// The tether stays slack (bodies at rest 100 m apart on 150 m of tether):
 /// the target spins free of torque.
 std::vector<std::string> free_spin(const Eigen::Vector3d& I, const Eigen::Vector3d& w) {
-  return {"target.inertia=" + vec({I[0], I[1], I[2]}), "target.angular_velocity=" + vec({w[0], w[1], w[2]}),
+  return {"target.inertia=" + toml_vector({I[0], I[1], I[2]}), "target.angular_velocity=" + toml_vector({w[0], w[1], w[2]}),
           "target.attachment=[0.5, 0.2, 0.1]", "target.velocity=[0, 0, 0]", "platform.position=[100, 0, 0]",
           "simulation.output_dt=0.1"};
 }
@@ -82,7 +68,7 @@ std::vector<std::string> free_spin(const Eigen::Vector3d& I, const Eigen::Vector
 TEST(Attitude, TorqueFreeBodyKeepsItsEnergyAndAngularMomentum) {
   const Eigen::Vector3d I(40.0, 55.0, 70.0), w0(0.3, 0.05, 1.0);
   const double period = 2.0 * kPi / w0.norm();
-  const RunResult r = simulate(rigid_case(free_spin(I, w0), 100.0 * period));
+  const RunResult r = simulate(testing::tight_table1_case(free_spin(I, w0), 100.0 * period));
   const TimeSeries& s = r.series;
   ASSERT_GT(s.samples(), 1000u);
   EXPECT_EQ(r.metrics.peak_tension_N, 0.0) << "the tether must stay slack";
@@ -105,13 +91,13 @@ TEST(Attitude, AxisymmetricBodyPrecessesAtTheEulerRate) {
   const Eigen::Vector3d I(50.0, 50.0, 80.0), w0(0.2, 0.0, 1.0);
   const double rate = (I[2] - I[0]) / I[0] * w0[2];  // body-frame precession [rad/s]
   const double t_end = 100.0;
-  const RunResult r = simulate(rigid_case(free_spin(I, w0), t_end));
+  const RunResult r = simulate(testing::tight_table1_case(free_spin(I, w0), t_end));
   const TimeSeries& s = r.series;
   // The transverse rate (wx, wy) turns at +rate in the body frame
   // (I1 wx' = (I1 - I3) w3 wy, I1 wy' = (I3 - I1) w3 wx); unwrap its phase.
-  double phase = 0.0, prev = std::atan2(s.target_angular_velocity[1], s.target_angular_velocity[0]);
+  double phase = 0.0, prev = std::atan2(s.body[1].angular_velocity[1], s.body[1].angular_velocity[0]);
   for (size_t i = 1; i < s.samples(); ++i) {
-    const double a = std::atan2(s.target_angular_velocity[3 * i + 1], s.target_angular_velocity[3 * i]);
+    const double a = std::atan2(s.body[1].angular_velocity[3 * i + 1], s.body[1].angular_velocity[3 * i]);
     phase += std::remainder(a - prev, 2.0 * kPi);
     prev = a;
   }
@@ -129,9 +115,9 @@ TEST(Attitude, TowedBodyHeldOffItsCentreOfMassPitchesAtSqrtTdOverI) {
   const double theta0 = 0.05;
   const double omega = std::sqrt(T * d / Izz);
   const double t_end = 6.0 * 2.0 * kPi / omega;
-  const Case c = rigid_case({"target.inertia=[8, 9, 10]", "target.attachment=[1, 0, 0]",
-                             "target.attitude=" + vec({std::cos(theta0 / 2), 0.0, 0.0, std::sin(theta0 / 2)}),
-                             "target.velocity=[0, 0, 0]", "platform.position=" + vec({L + d, 0.0, 0.0}),
+  const Case c = testing::tight_table1_case({"target.inertia=[8, 9, 10]", "target.attachment=[1, 0, 0]",
+                             "target.attitude=" + toml_vector({std::cos(theta0 / 2), 0.0, 0.0, std::sin(theta0 / 2)}),
+                             "target.velocity=[0, 0, 0]", "platform.position=" + toml_vector({L + d, 0.0, 0.0}),
                              "platform.thrust=" + std::to_string(F), "tether.length_total=2000",
                              // The tether at its steady stretch T/k, k = EA/L.
                              "tether.deployed_length=" + std::to_string(L / (1.0 + T / EA)), "tether.damping=0",
@@ -142,7 +128,7 @@ TEST(Attitude, TowedBodyHeldOffItsCentreOfMassPitchesAtSqrtTdOverI) {
   // Pitch about z from the quaternion; its upward zero crossings give the period.
   std::vector<double> up;
   for (size_t i = 1; i < s.samples(); ++i) {
-    auto pitch = [&](size_t j) { return 2.0 * std::atan2(s.target_attitude[4 * j + 3], s.target_attitude[4 * j]); };
+    auto pitch = [&](size_t j) { return 2.0 * std::atan2(s.body[1].attitude[4 * j + 3], s.body[1].attitude[4 * j]); };
     const double a = pitch(i - 1), b = pitch(i);
     if (a < 0.0 && b >= 0.0) up.push_back(s.time[i - 1] + (s.time[i] - s.time[i - 1]) * (-a) / (b - a));
   }
@@ -157,8 +143,8 @@ TEST(Attitude, FreeSpaceCaptureKeepsTheTotalAngularMomentum) {
   // tumbling at 5 deg/s about an axis off its principal ones, held 1 m off its
   // centre of mass: slack and taut phases, the drum paying out.
   const double w = 5.0 * kPi / 180.0;
-  const Case c = rigid_case({"target.inertia=[40, 55, 70]", "target.attachment=[1, 0.3, 0]",
-                             "target.angular_velocity=" + vec({w * 0.6, w * 0.48, w * 0.64}), "drum.brake=false",
+  const Case c = testing::tight_table1_case({"target.inertia=[40, 55, 70]", "target.attachment=[1, 0.3, 0]",
+                             "target.angular_velocity=" + toml_vector({w * 0.6, w * 0.48, w * 0.64}), "drum.brake=false",
                              "controller.enabled=true", "controller.outer_gain=20", "controller.kp=0.5",
                              "controller.ki=100"},
                             20.0);
@@ -194,26 +180,26 @@ TEST(Attitude, FullInertiaTensorIsItsPrincipalBodyTurned) {
                                            "controller.kp=0.5", "controller.ki=100"};
   auto with = [&](std::vector<std::string> body) {
     body.insert(body.end(), common.begin(), common.end());
-    return simulate(rigid_case(body, 10.0));
+    return simulate(testing::tight_table1_case(body, 10.0));
   };
-  const RunResult pr = with({"target.inertia=" + vec({I[0], I[1], I[2]}),
-                             "target.attitude=" + vec({q_pr.w(), q_pr.x(), q_pr.y(), q_pr.z()}),
-                             "target.angular_velocity=" + vec({w_pr[0], w_pr[1], w_pr[2]}),
-                             "target.attachment=" + vec({a_pr[0], a_pr[1], a_pr[2]})});
-  const RunResult tu = with({"target.inertia=" + vec({T(0, 0), T(1, 1), T(2, 2), T(0, 1), T(0, 2), T(1, 2)}),
-                             "target.attitude=" + vec({q_case.w(), q_case.x(), q_case.y(), q_case.z()}),
-                             "target.angular_velocity=" + vec({w_case[0], w_case[1], w_case[2]}),
-                             "target.attachment=" + vec({a_case[0], a_case[1], a_case[2]})});
+  const RunResult pr = with({"target.inertia=" + toml_vector({I[0], I[1], I[2]}),
+                             "target.attitude=" + toml_vector({q_pr.w(), q_pr.x(), q_pr.y(), q_pr.z()}),
+                             "target.angular_velocity=" + toml_vector({w_pr[0], w_pr[1], w_pr[2]}),
+                             "target.attachment=" + toml_vector({a_pr[0], a_pr[1], a_pr[2]})});
+  const RunResult tu = with({"target.inertia=" + toml_vector({T(0, 0), T(1, 1), T(2, 2), T(0, 1), T(0, 2), T(1, 2)}),
+                             "target.attitude=" + toml_vector({q_case.w(), q_case.x(), q_case.y(), q_case.z()}),
+                             "target.angular_velocity=" + toml_vector({w_case[0], w_case[1], w_case[2]}),
+                             "target.attachment=" + toml_vector({a_case[0], a_case[1], a_case[2]})});
   ASSERT_EQ(pr.series.samples(), tu.series.samples());
   // Both integrate the same principal body; they differ only by the rounding
   // of P (1e-16) amplified through IDA's error control at rtol = 1e-12.
   constexpr double kTurnedFrameTol = 1e-8;
   double d_path = 0.0, d_tension = 0.0, d_H = 0.0, d_rate = 0.0;
   for (size_t i = 0; i < pr.series.samples(); ++i) {
-    const Eigen::Map<const Eigen::Vector3d> xa(&pr.series.target_attachment_position[3 * i]),
-        xb(&tu.series.target_attachment_position[3 * i]), Ha(&pr.series.angular_momentum[3 * i]),
-        Hb(&tu.series.angular_momentum[3 * i]), wa(&pr.series.target_angular_velocity[3 * i]),
-        wb(&tu.series.target_angular_velocity[3 * i]);
+    const Eigen::Map<const Eigen::Vector3d> xa(&pr.series.body[1].attachment_position[3 * i]),
+        xb(&tu.series.body[1].attachment_position[3 * i]), Ha(&pr.series.angular_momentum[3 * i]),
+        Hb(&tu.series.angular_momentum[3 * i]), wa(&pr.series.body[1].angular_velocity[3 * i]),
+        wb(&tu.series.body[1].angular_velocity[3 * i]);
     d_path = std::max(d_path, (xa - xb).norm());
     d_tension = std::max(d_tension, std::abs(pr.series.tension_target[i] - tu.series.tension_target[i]));
     d_H = std::max(d_H, (Ha - Hb).norm() / Ha.norm());
@@ -228,17 +214,17 @@ TEST(Attitude, FullInertiaTensorIsItsPrincipalBodyTurned) {
   EXPECT_LT(d_rate, kTurnedFrameTol);
   // The case's attitude is the turned one: R_case = R_pr P^T.
   const size_t last = pr.series.samples() - 1;
-  const Eigen::Quaterniond qa(pr.series.target_attitude[4 * last], pr.series.target_attitude[4 * last + 1],
-                              pr.series.target_attitude[4 * last + 2], pr.series.target_attitude[4 * last + 3]);
-  const Eigen::Quaterniond qb(tu.series.target_attitude[4 * last], tu.series.target_attitude[4 * last + 1],
-                              tu.series.target_attitude[4 * last + 2], tu.series.target_attitude[4 * last + 3]);
+  const Eigen::Quaterniond qa(pr.series.body[1].attitude[4 * last], pr.series.body[1].attitude[4 * last + 1],
+                              pr.series.body[1].attitude[4 * last + 2], pr.series.body[1].attitude[4 * last + 3]);
+  const Eigen::Quaterniond qb(tu.series.body[1].attitude[4 * last], tu.series.body[1].attitude[4 * last + 1],
+                              tu.series.body[1].attitude[4 * last + 2], tu.series.body[1].attitude[4 * last + 3]);
   EXPECT_LT((qa.toRotationMatrix() * P.transpose() - qb.toRotationMatrix()).norm(), kTurnedFrameTol);
 }
 
 TEST(Attitude, InertiaTensorIsCheckedOnItsEigenvalues) {
   auto refusal = [](const std::string& inertia) {
     try {
-      rigid_case({"target.inertia=" + inertia, "target.attachment=[1, 0, 0]"}, 1.0);
+      testing::tight_table1_case({"target.inertia=" + inertia, "target.attachment=[1, 0, 0]"}, 1.0);
     } catch (const InputError& e) {
       return std::string(e.what());
     }
@@ -279,8 +265,8 @@ TEST(Attitude, RigidBodyInOrbitLibratesInPitchAtTheGravityGradientRate) {
   const Eigen::Vector3d I(10.0, 20.0, 25.0);
   const double omega = n * std::sqrt(3.0 * (I[1] - I[0]) / I[2]);
   const double t_end = 3.0 * 2.0 * kPi / omega;
-  const Case c = rigid_case({"target.inertia=" + vec({I[0], I[1], I[2]}),
-                             "target.attitude=" + vec({std::cos(theta0 / 2), 0.0, 0.0, std::sin(theta0 / 2)}),
+  const Case c = testing::tight_table1_case({"target.inertia=" + toml_vector({I[0], I[1], I[2]}),
+                             "target.attitude=" + toml_vector({std::cos(theta0 / 2), 0.0, 0.0, std::sin(theta0 / 2)}),
                              "target.attachment=[0.5, 0, 0]", "target.velocity=[0, 0, 0]",
                              "platform.position=[0, 100, 0]", "orbit.enabled=true",
                              "orbit.mean_motion=" + std::to_string(n), "simulation.output_dt=0.5",
@@ -290,7 +276,7 @@ TEST(Attitude, RigidBodyInOrbitLibratesInPitchAtTheGravityGradientRate) {
   const TimeSeries& s = r.series;
   EXPECT_EQ(r.metrics.peak_tension_N, 0.0) << "the tether must stay slack";
   std::vector<double> up;
-  auto pitch = [&](size_t j) { return 2.0 * std::atan2(s.target_attitude[4 * j + 3], s.target_attitude[4 * j]); };
+  auto pitch = [&](size_t j) { return 2.0 * std::atan2(s.body[1].attitude[4 * j + 3], s.body[1].attitude[4 * j]); };
   for (size_t i = 1; i < s.samples(); ++i) {
     const double a = pitch(i - 1), b = pitch(i);
     if (a < 0.0 && b >= 0.0) up.push_back(s.time[i - 1] + (s.time[i] - s.time[i - 1]) * (-a) / (b - a));

@@ -222,6 +222,8 @@ class Plant {
   /// Body b as the plant integrates it: in its principal frame (the case's
   /// body frame when that is principal), so its inertia is diagonal.
   const BodyParams& body(int b) const { return bodies_[static_cast<size_t>(b)]; }
+  /// The drum's axis in a rigid platform's principal frame (drum.axis, turned) [-].
+  const Vec3& drum_axis() const { return drum_axis_; }
   /// Body b's principal frame in the case's body frame.
   const PrincipalFrame& principal(int b) const { return frames_[static_cast<size_t>(b)]; }
   /// Body b's attitude [w, x, y, z] of the case's body frame, of the state's norm [-].
@@ -313,9 +315,12 @@ class Plant {
   /// roots() writes through it, so the order of the list is stated once.
   std::array<int, kRootKindCount> scalar_root_;
   void add_scalar_root(RootKind k);
+  /// consistent_derivatives() of a rigid platform's rates and its drum's, coupled (a gyrostat).
+  void gyrostat_derivatives(const DiscreteState& ds, double* yp) const;
   double orbit_n_ = 0.0;                 ///< mean motion of the Hill frame; 0 in free space [rad/s]
   std::array<BodyParams, 2> bodies_;      ///< the bodies in their principal frames (body())
   std::array<PrincipalFrame, 2> frames_;
+  Vec3 drum_axis_ = Vec3::UnitZ();        ///< drum_axis()
   bool continuous_control_ = false;
   const ControlLaw* law_ = nullptr;       ///< controller.type's law; nullptr with the controller off
 };

@@ -2,6 +2,7 @@
 /// @file simulation.hpp
 /// One run of a case: a pure function of the case. It owns its integrator
 /// and workspace, so runs on different threads share nothing but the case.
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <functional>
@@ -32,6 +33,15 @@ inline double expected_stored_values(double t_end, double output_dt, bool lumped
   return (t_end / output_dt + 1.0) * stored_values_per_sample(lumped, segments);
 }
 
+/// A rigid body's time series (TimeSeries::body), in the case's body frame.
+struct BodySeries {
+  std::vector<double> attitude;             ///< (nt,4) quaternion [w, x, y, z], body to inertial [-]
+  std::vector<double> angular_velocity;     ///< (nt,3) body frame, relative to the frame of the simulation [rad/s]
+  std::vector<double> attachment_angle;     ///< (nt) tether against the attachment's outward direction [rad]
+  std::vector<double> attachment_position;  ///< (nt,3) where the tether is held [m]
+  std::vector<double> attachment_velocity;  ///< (nt,3) [m/s]
+  std::vector<double> body_axes;            ///< (nt,3,3) row k: body axis k in the inertial frame [-]
+};
 
 /// Stored time series (row-major; nt samples). Node and segment data are
 /// ragged where beads are activated at the drum: sample i holds
@@ -65,14 +75,9 @@ struct TimeSeries {
   std::vector<double> segment_tension;    ///< ragged (sum ns_i) [N]
   std::vector<double> total_mass;         ///< bodies + tether [kg]
   std::vector<double> momentum;           ///< (nt,3) total linear momentum [kg m/s]
-  // A rigid target only (empty otherwise):
-  std::vector<double> target_attitude;          ///< (nt,4) quaternion [w, x, y, z], body to inertial [-]
-  std::vector<double> target_angular_velocity;  ///< (nt,3) body frame [rad/s]
-  std::vector<double> target_attachment_angle;  ///< (nt) tether against the attachment's outward direction [rad]
-  std::vector<double> target_attachment_position;  ///< (nt,3) where the tether is held [m]
-  std::vector<double> target_attachment_velocity;  ///< (nt,3) [m/s]
-  std::vector<double> target_body_axes;            ///< (nt,3,3) row k: body axis k in the inertial frame [-]
-  std::vector<double> angular_momentum;         ///< (nt,3) total, about the origin [kg m^2/s]
+  /// A rigid body's series, body 0 the platform and 1 the target (empty for a point mass).
+  std::array<BodySeries, 2> body;
+  std::vector<double> angular_momentum;   ///< (nt,3) total, about the origin, with any rigid body [kg m^2/s]
   /// Ragged per-sample data padded with NaN to (nt, width, comps).
   std::vector<double> padded(const std::vector<double>& ragged, int width, int comps, int offset_per_sample) const;
   size_t samples() const { return time.size(); }
@@ -138,6 +143,8 @@ struct RunMetrics {
   std::optional<double> max_target_angular_rate_radps;
   std::optional<double> max_attachment_angle_rad;
   std::optional<double> final_target_angular_rate_radps;  ///< |omega| at the end
+  /// A rigid platform: the largest |omega| relative to the frame of the simulation [rad/s]; unset for a point mass.
+  std::optional<double> max_platform_angular_rate_radps;
   /// Time with some segment slack: in all, and the longest single stretch [s].
   double slack_total_s = 0.0;
   double longest_slack_s = 0.0;
