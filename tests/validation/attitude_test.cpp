@@ -47,7 +47,8 @@ using testing::toml_vector;
 
 double rotational_energy(const TimeSeries& s, size_t i, const Eigen::Vector3d& I) {
   double E = 0.0;
-  for (int k = 0; k < 3; ++k) E += 0.5 * I[k] * s.body[1].angular_velocity[3 * i + k] * s.body[1].angular_velocity[3 * i + k];
+  for (int k = 0; k < 3; ++k)
+    E += 0.5 * I[k] * s.body[1].angular_velocity[3 * i + k] * s.body[1].angular_velocity[3 * i + k];
   return E;
 }
 
@@ -60,8 +61,11 @@ double body_momentum(const TimeSeries& s, size_t i, const Eigen::Vector3d& I) {
 /// The tether stays slack (bodies at rest 100 m apart on 150 m of tether):
 /// the target spins free of torque.
 std::vector<std::string> free_spin(const Eigen::Vector3d& I, const Eigen::Vector3d& w) {
-  return {"target.inertia=" + toml_vector({I[0], I[1], I[2]}), "target.angular_velocity=" + toml_vector({w[0], w[1], w[2]}),
-          "target.attachment=[0.5, 0.2, 0.1]", "target.velocity=[0, 0, 0]", "platform.position=[100, 0, 0]",
+  return {"target.inertia=" + toml_vector({I[0], I[1], I[2]}),
+          "target.angular_velocity=" + toml_vector({w[0], w[1], w[2]}),
+          "target.attachment=[0.5, 0.2, 0.1]",
+          "target.velocity=[0, 0, 0]",
+          "platform.position=[100, 0, 0]",
           "simulation.output_dt=0.1"};
 }
 
@@ -115,14 +119,15 @@ TEST(Attitude, TowedBodyHeldOffItsCentreOfMassPitchesAtSqrtTdOverI) {
   const double theta0 = 0.05;
   const double omega = std::sqrt(T * d / Izz);
   const double t_end = 6.0 * 2.0 * kPi / omega;
-  const Case c = testing::tight_table1_case({"target.inertia=[8, 9, 10]", "target.attachment=[1, 0, 0]",
-                             "target.attitude=" + toml_vector({std::cos(theta0 / 2), 0.0, 0.0, std::sin(theta0 / 2)}),
-                             "target.velocity=[0, 0, 0]", "platform.position=" + toml_vector({L + d, 0.0, 0.0}),
-                             "platform.thrust=" + std::to_string(F), "tether.length_total=2000",
-                             // The tether at its steady stretch T/k, k = EA/L.
-                             "tether.deployed_length=" + std::to_string(L / (1.0 + T / EA)), "tether.damping=0",
-                             "simulation.output_dt=0.01", "simulation.rtol=1e-10", "simulation.atol=1e-12"},
-                            t_end);
+  const Case c = testing::tight_table1_case(
+      {"target.inertia=[8, 9, 10]", "target.attachment=[1, 0, 0]",
+       "target.attitude=" + toml_vector({std::cos(theta0 / 2), 0.0, 0.0, std::sin(theta0 / 2)}),
+       "target.velocity=[0, 0, 0]", "platform.position=" + toml_vector({L + d, 0.0, 0.0}),
+       "platform.thrust=" + std::to_string(F), "tether.length_total=2000",
+       // The tether at its steady stretch T/k, k = EA/L.
+       "tether.deployed_length=" + std::to_string(L / (1.0 + T / EA)), "tether.damping=0", "simulation.output_dt=0.01",
+       "simulation.rtol=1e-10", "simulation.atol=1e-12"},
+      t_end);
   const RunResult r = simulate(c);
   const TimeSeries& s = r.series;
   // Pitch about z from the quaternion; its upward zero crossings give the period.
@@ -143,11 +148,11 @@ TEST(Attitude, FreeSpaceCaptureKeepsTheTotalAngularMomentum) {
   // tumbling at 5 deg/s about an axis off its principal ones, held 1 m off its
   // centre of mass: slack and taut phases, the drum paying out.
   const double w = 5.0 * kPi / 180.0;
-  const Case c = testing::tight_table1_case({"target.inertia=[40, 55, 70]", "target.attachment=[1, 0.3, 0]",
-                             "target.angular_velocity=" + toml_vector({w * 0.6, w * 0.48, w * 0.64}), "drum.brake=false",
-                             "controller.enabled=true", "controller.outer_gain=20", "controller.kp=0.5",
-                             "controller.ki=100"},
-                            20.0);
+  const Case c = testing::tight_table1_case(
+      {"target.inertia=[40, 55, 70]", "target.attachment=[1, 0.3, 0]",
+       "target.angular_velocity=" + toml_vector({w * 0.6, w * 0.48, w * 0.64}), "drum.brake=false",
+       "controller.enabled=true", "controller.outer_gain=20", "controller.kp=0.5", "controller.ki=100"},
+      20.0);
   const RunResult r = simulate(c);
   const TimeSeries& s = r.series;
   ASSERT_GT(r.metrics.peak_tension_N, 10.0) << "the capture must load the tether";
@@ -265,13 +270,13 @@ TEST(Attitude, RigidBodyInOrbitLibratesInPitchAtTheGravityGradientRate) {
   const Eigen::Vector3d I(10.0, 20.0, 25.0);
   const double omega = n * std::sqrt(3.0 * (I[1] - I[0]) / I[2]);
   const double t_end = 3.0 * 2.0 * kPi / omega;
-  const Case c = testing::tight_table1_case({"target.inertia=" + toml_vector({I[0], I[1], I[2]}),
-                             "target.attitude=" + toml_vector({std::cos(theta0 / 2), 0.0, 0.0, std::sin(theta0 / 2)}),
-                             "target.attachment=[0.5, 0, 0]", "target.velocity=[0, 0, 0]",
-                             "platform.position=[0, 100, 0]", "orbit.enabled=true",
-                             "orbit.mean_motion=" + std::to_string(n), "simulation.output_dt=0.5",
-                             "simulation.rtol=1e-10", "simulation.atol=1e-12"},
-                            t_end);
+  const Case c = testing::tight_table1_case(
+      {"target.inertia=" + toml_vector({I[0], I[1], I[2]}),
+       "target.attitude=" + toml_vector({std::cos(theta0 / 2), 0.0, 0.0, std::sin(theta0 / 2)}),
+       "target.attachment=[0.5, 0, 0]", "target.velocity=[0, 0, 0]", "platform.position=[0, 100, 0]",
+       "orbit.enabled=true", "orbit.mean_motion=" + std::to_string(n), "simulation.output_dt=0.5",
+       "simulation.rtol=1e-10", "simulation.atol=1e-12"},
+      t_end);
   const RunResult r = simulate(c);
   const TimeSeries& s = r.series;
   EXPECT_EQ(r.metrics.peak_tension_N, 0.0) << "the tether must stay slack";

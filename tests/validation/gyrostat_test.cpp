@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
-
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -46,10 +45,10 @@ struct FreeGyrostat {
   Case make(double t_end) const {
     return testing::tight_table1_case(
         {"platform.inertia=" + toml_vector({I[0], I[1], I[2]}),
-         "platform.angular_velocity=" + toml_vector({w0[0], w0[1], w0[2]}), "drum.axis=" + toml_vector({n[0], n[1], n[2]}),
-         "platform.attachment=[-1, 0, 0]", "drum.brake=false", "drum.inertia=" + std::to_string(J),
-         "drum.initial_rate=" + std::to_string(wd0), "drum.viscous_friction=0", "drum.coulomb_torque=0",
-         "drum.roller_friction=0", "motor.torque_constant=1e-12", "target.velocity=[0, 0, 0]",
+         "platform.angular_velocity=" + toml_vector({w0[0], w0[1], w0[2]}),
+         "drum.axis=" + toml_vector({n[0], n[1], n[2]}), "platform.attachment=[-1, 0, 0]", "drum.brake=false",
+         "drum.inertia=" + std::to_string(J), "drum.initial_rate=" + std::to_string(wd0), "drum.viscous_friction=0",
+         "drum.coulomb_torque=0", "drum.roller_friction=0", "motor.torque_constant=1e-12", "target.velocity=[0, 0, 0]",
          "platform.position=[100, 0, 0]", "tether.length_total=5000", "simulation.output_dt=0.1"},
         t_end);
   }
@@ -126,8 +125,10 @@ TEST(Gyrostat, FreeDrumOffThePrincipalAxesKeepsItsAbsoluteSpinAndTheEnergy) {
     dE = std::max(dE, std::abs(energy(i) / energy(0) - 1.0));
     dn = std::max(dn, std::abs(g.n.dot(at(i)) - g.n.dot(at(0))));
   }
-  std::printf("free drum off the principal axes: omega . n moved by %.3g rad/s; absolute spin %.3g, energy %.3g "
-              "relative\n", dn, dspin, dE);
+  std::printf(
+      "free drum off the principal axes: omega . n moved by %.3g rad/s; absolute spin %.3g, energy %.3g "
+      "relative\n",
+      dn, dspin, dE);
   EXPECT_GT(dn, 1e-3) << "the test needs omega . n to change";
   EXPECT_LT(dspin, kInvariantRelTol);
   EXPECT_LT(dE, kInvariantRelTol);
@@ -140,13 +141,13 @@ TEST(Gyrostat, CaptureWithBothBodiesRigidKeepsTheTotalAngularMomentum) {
   // its principal axes: the motor's torque and the friction act between
   // drum and platform and must cancel in H.
   const double w = 5.0 * kPi / 180.0;
-  const Case c = testing::tight_table1_case({"target.inertia=[40, 55, 70]", "target.attachment=[1, 0.3, 0]",
-                             "target.angular_velocity=" + toml_vector({w * 0.6, w * 0.48, w * 0.64}),
-                             "platform.inertia=[900, 1100, 1300]", "platform.attachment=[-1, 0.4, 0.2]",
-                             "platform.attitude=[0.96, 0.0, 0.28, 0.0]", "drum.axis=[0.0, 0.6, 0.8]",
-                             "drum.brake=false", "controller.enabled=true", "controller.outer_gain=20",
-                             "controller.kp=0.5", "controller.ki=100"},
-                            20.0);
+  const Case c = testing::tight_table1_case(
+      {"target.inertia=[40, 55, 70]", "target.attachment=[1, 0.3, 0]",
+       "target.angular_velocity=" + toml_vector({w * 0.6, w * 0.48, w * 0.64}), "platform.inertia=[900, 1100, 1300]",
+       "platform.attachment=[-1, 0.4, 0.2]", "platform.attitude=[0.96, 0.0, 0.28, 0.0]", "drum.axis=[0.0, 0.6, 0.8]",
+       "drum.brake=false", "controller.enabled=true", "controller.outer_gain=20", "controller.kp=0.5",
+       "controller.ki=100"},
+      20.0);
   const RunResult r = simulate(c);
   const TimeSeries& s = r.series;
   ASSERT_GT(r.metrics.peak_tension_N, 10.0) << "the capture must load the tether";
@@ -160,9 +161,10 @@ TEST(Gyrostat, CaptureWithBothBodiesRigidKeepsTheTotalAngularMomentum) {
     drift = std::max(drift, (Eigen::Map<const Eigen::Vector3d>(&s.angular_momentum[3 * i]) - H0).norm() / spin);
     drum_spin = std::max(drum_spin, std::abs(1.32e-3 * s.drum_rate[i]) / spin);
   }
-  std::printf("capture, both bodies rigid: angular momentum drift %.3g of the target's spin %.4g kg m^2/s; "
-              "the drum's J omega_d reached %.3g of it; the platform turned at up to %.3g rad/s\n",
-              drift, spin, drum_spin, *r.metrics.max_platform_angular_rate_radps);
+  std::printf(
+      "capture, both bodies rigid: angular momentum drift %.3g of the target's spin %.4g kg m^2/s; "
+      "the drum's J omega_d reached %.3g of it; the platform turned at up to %.3g rad/s\n",
+      drift, spin, drum_spin, *r.metrics.max_platform_angular_rate_radps);
   // The drum's spin is far above the bound, so H is kept only with it in the platform's equations.
   EXPECT_GT(drum_spin, 1e3 * kAngularMomentumRelTol);
   EXPECT_GT(*r.metrics.max_platform_angular_rate_radps, 0.0);
