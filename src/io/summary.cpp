@@ -61,6 +61,8 @@ std::string run_summary_text(const Case& c, const RunResult& r) {
   if (m.max_target_angular_rate_radps)
     o << "  target max |omega|  " << *m.max_target_angular_rate_radps << " rad/s; max attachment angle "
       << m.max_attachment_angle_rad.value_or(std::nan("")) << " rad\n";
+  if (m.max_platform_angular_rate_radps)
+    o << "  platform max |omega| " << *m.max_platform_angular_rate_radps << " rad/s\n";
   const SolverCounters& k = r.counters;
   o << "  solver              " << k.steps << " steps, " << k.residual_evals << " residuals, " << k.jacobian_evals
     << " Jacobians, " << k.error_test_fails << " error-test fails, " << k.reinits << " re-initialisations; "

@@ -21,14 +21,17 @@ cd "$work"
 cmp -s run.xdmf again.xdmf || { echo "xdmf_test: tethersim xdmf and run --xdmf differ"; exit 1; }
 # A 24-bit screen for OpenGL (xvfb-run's default is 8-bit). A virtual X
 # server that is not up in time on a loaded machine makes the render window
-# abort: up to 3 attempts, each said.
-ok=0
-for attempt in 1 2 3; do
-  if timeout 300 xvfb-run -a -s "-screen 0 1024x768x24" pvbatch "$src/tests/paraview/xdmf_pvbatch.py" run.xdmf frame.png \
-       > pv.out 2> pv.err; then ok=1; break; fi
-  echo "xdmf_test: pvbatch attempt $attempt failed: $(grep -m1 -iE 'error|fatl' pv.err || tail -1 pv.err)"
-done
-(( ok )) || { tail -20 pv.err; echo "xdmf_test: pvbatch failed"; exit 1; }
+# abort: up to 3 attempts, each said. pv.out gets the reader's JSON.
+in_paraview() {
+  local ok=0
+  for attempt in 1 2 3; do
+    if timeout 300 xvfb-run -a -s "-screen 0 1024x768x24" pvbatch "$src/tests/paraview/xdmf_pvbatch.py" "$1" "$2" \
+         > pv.out 2> pv.err; then ok=1; break; fi
+    echo "xdmf_test: pvbatch attempt $attempt failed: $(grep -m1 -iE 'error|fatl' pv.err || tail -1 pv.err)"
+  done
+  (( ok )) || { tail -20 pv.err; echo "xdmf_test: pvbatch failed"; exit 1; }
+}
+in_paraview run.xdmf frame.png
 [[ -s frame.png ]] || { echo "xdmf_test: no rendered frame"; exit 1; }
 /usr/bin/python3 - "$(grep '^{' pv.out)" <<'PY'
 import json, sys
@@ -49,4 +52,26 @@ for s in pv["steps"]:
     xyz = np.vstack([f["platform/position"][i], f["tether/nodes/position"][i, :n - 1], f["target/position"][i]])
     assert np.array_equal(np.array(s["xyz"]), xyz), (s["xyz"], xyz)
 print(f"xdmf_test: ParaView read {pv['times']} steps; segment counts, tension ranges and node positions equal the run file's")
+PY
+# Both bodies rigid: the polyline runs from the platform's exit point to the
+# target's attachment, and each body has its grid of body axes.
+"$bin" run "$src/cases/capture_rigid_platform.toml" --set tether.segments=6 --set simulation.t_end=4 \
+  --set simulation.output_dt=0.5 -o rigid.h5 --xdmf 2> run.log || { cat run.log; exit 1; }
+for grid in platform_axes target_axes; do
+  grep -q "Grid Name=\"$grid\"" rigid.xdmf || { echo "xdmf_test: no $grid grid"; exit 1; }
+done
+in_paraview rigid.xdmf rigid.png
+/usr/bin/python3 - "$(grep '^{' pv.out)" <<'PY'
+import json, sys
+import h5py, numpy as np
+pv = json.loads(sys.argv[1])
+f = h5py.File("rigid.h5", "r")
+t = f["time"][()]
+for s in pv["steps"]:
+    i = int(np.argmin(np.abs(t - s["time"])))
+    n = int(f["tether/segments/count"][i])
+    xyz = np.vstack([f["platform/attachment_position"][i], f["tether/nodes/position"][i, :n - 1],
+                     f["target/attachment_position"][i]])
+    assert np.array_equal(np.array(s["xyz"]), xyz), (s["xyz"], xyz)
+print(f"xdmf_test: both bodies rigid: {pv['times']} steps, the polyline between the attachments")
 PY
