@@ -2,6 +2,8 @@
 
 #include <stdexcept>
 
+#include <Eigen/QR>
+
 namespace tethersim {
 namespace {
 
@@ -11,11 +13,62 @@ void copy_drum_and_controller(const StateLayout& A, const StateLayout& B, const 
   for (int q = A.drum_angle(); q < A.size(); ++q) z[static_cast<size_t>(q - A.drum_angle() + B.drum_angle())] = y[q];
 }
 
+/// Gives z (a state of `to`) the angular momentum H0 again after a change
+/// of topology, by the velocity change of least kinetic energy that keeps the
+/// momentum: a rigid rotation w x (r - c) of every node about the centre of
+/// mass c (about a fixed platform's centre, which absorbs momentum), the
+/// rigid bodies' rates turned with it, w = I_c^-1 (H0 - H(z)). A rigid
+/// rotation changes no distance's rate, so no segment's strain rate or
+/// tension changes. What it removes: the new nodes' trapezoid masses
+/// integrate r x v, quadratic along a segment, differently from the old
+/// ones, a jump of order m_0 |d x (v_1 - v_0)| / 6 at a release (segment 0's
+/// mass m_0 and chord d), and a merge or a coarsening moves mass off a bent
+/// tether. In orbit H is no invariant of the Hill frame: nothing is done.
+void restore_angular_momentum(const Plant& to, const Vec3& H0, std::vector<double>& z) {
+  if (to.orbit_mean_motion() != 0.0) return;
+  const StateLayout& B = to.layout();
+  const Vec3 dH = H0 - to.total_angular_momentum(z.data());
+  if (dH.isZero(0.0)) return;  // motion along one line: nothing to turn (and no bit of z changes)
+  const bool fixed = to.model().platform.fixed;
+  Vec3 c = to.node_pos(z.data(), 0);
+  if (!fixed) {
+    Vec3 mr = Vec3::Zero();
+    double m = 0.0;
+    for (int n = 0; n < B.nodes(); ++n) {
+      mr += to.node_mass(z.data(), n) * to.node_pos(z.data(), n);
+      m += to.node_mass(z.data(), n);
+    }
+    c = mr / m;
+  }
+  Mat3 I = Mat3::Zero();
+  for (int n = fixed ? 1 : 0; n < B.nodes(); ++n) {
+    const Vec3 r = to.node_pos(z.data(), n) - c;
+    I += to.node_mass(z.data(), n) * (r.squaredNorm() * Mat3::Identity() - r * r.transpose());
+  }
+  for (int b = 0; b < 2; ++b)
+    if (B.rigid(b)) {
+      const Mat3 R = rotation_matrix(to.body_attitude(z.data(), b));
+      I += R * to.body(b).inertia.asDiagonal() * R.transpose();
+    }
+  // Singular only for point masses on one line, whose H has no part off it.
+  const Vec3 w = I.completeOrthogonalDecomposition().solve(dH);
+  for (int n = fixed ? 1 : 0; n < B.nodes(); ++n) {
+    const Vec3 dv = w.cross(to.node_pos(z.data(), n) - c);
+    for (int i = 0; i < 3; ++i) z[static_cast<size_t>(B.vel(n, i))] += dv[i];
+  }
+  for (int b = 0; b < 2; ++b)
+    if (B.rigid(b)) {
+      const Vec3 dw = rotate_back(to.body_attitude(z.data(), b), w);
+      for (int i = 0; i < 3; ++i) z[static_cast<size_t>(B.body_rate(b, i))] += dw[i];
+    }
+}
+
 }  // namespace
 
 /// Maps the state of `from` to a topology with k more segments (k beads
 /// released at the drum) or one fewer (bead 1 absorbed), conserving mass
-/// and linear momentum exactly.
+/// and linear momentum exactly, and in free space the angular momentum
+/// (restore_angular_momentum).
 ///
 /// Split: segment 0 of rest length l0 becomes l0 - k l (drum side) and k
 /// segments of l; the new beads sit on the segment's line at the same strain,
@@ -50,13 +103,16 @@ std::vector<double> retopologise(const Plant& from, const Plant& to, const doubl
   // Drum, motor and controller first: the new node masses depend on phi.
   copy_drum_and_controller(A, B, y, z);
   if (k >= 1) {
-    const Vec3 r0 = get(A.pos(0)), r1 = get(A.pos(1)), v0 = get(A.vel(0)), v1 = get(A.vel(1));
+    // Segment 0 runs between the points where the tether is held: the
+    // platform's exit point (its centre for a point mass) and node 1.
+    const Vec3 r0 = from.anchor_pos(y, 0), r1 = from.anchor_pos(y, 1);
+    const Vec3 v0 = from.anchor_vel(y, 0), v1 = from.anchor_vel(y, 1);
     const double chord = (r1 - r0).norm();
     // A slack segment 0 carries no tension to keep (and may have no
     // direction, a pile at the drum): its beads take the linear velocity.
     const Vec3 e = taut && chord > 0.0 ? Vec3((r1 - r0) / chord) : Vec3::Zero();
     const double ldot = from.rest_length_rate(y, 0);
-    put(B.pos(0), r0);
+    put(B.pos(0), get(A.pos(0)));
     for (int n = 1; n <= A.target_node(); ++n) {
       put(B.pos(n + k), get(A.pos(n)));
       put(B.vel(n + k), get(A.vel(n)));
@@ -71,7 +127,8 @@ std::vector<double> retopologise(const Plant& from, const Plant& to, const doubl
       pushed += to.node_mass(z.data(), j) * paid;
     }
     const bool fixed = from.model().platform.fixed;
-    put(B.vel(0), fixed ? v0 : Vec3(v0 - pushed / to.node_mass(z.data(), 0)));
+    const Vec3 vp = get(A.vel(0));
+    put(B.vel(0), fixed ? vp : Vec3(vp - pushed / to.node_mass(z.data(), 0)));
   } else if (B.segments() == A.segments() - 1) {
     const double m0 = from.node_mass(y, 0), m2 = from.node_mass(y, 2);
     const double mu = from.model().tether.linear_density();
@@ -89,6 +146,7 @@ std::vector<double> retopologise(const Plant& from, const Plant& to, const doubl
   } else {
     throw std::logic_error("retopologise: a merge removes one segment at a time");
   }
+  restore_angular_momentum(to, from.total_angular_momentum(y), z);
   return z;
 }
 
@@ -116,8 +174,9 @@ std::vector<int> coarsened_nodes(const Plant& from, const double* y) {
 /// and b goes (1 - xi/S) of its mass to a and xi/S to b, with its momentum:
 /// the trapezoid masses of the fine nodes integrate these hat weights
 /// exactly, so a and b end with the masses of `to` (half of each adjacent
-/// coarse segment) and mass and momentum are exact. Positions are kept; a
-/// fixed platform keeps its zero velocity.
+/// coarse segment) and mass and momentum are exact, and in free space the
+/// angular momentum (restore_angular_momentum). Positions are kept; a fixed
+/// platform keeps its zero velocity.
 std::vector<double> remove_beads(const Plant& from, const Plant& to, const double* y, const std::vector<int>& kept) {
   const StateLayout& A = from.layout();
   const StateLayout& B = to.layout();
@@ -152,6 +211,7 @@ std::vector<double> remove_beads(const Plant& from, const Plant& to, const doubl
     }
   }
   copy_drum_and_controller(A, B, y, z);
+  restore_angular_momentum(to, from.total_angular_momentum(y), z);
   return z;
 }
 

@@ -35,6 +35,14 @@ constexpr double kTowedRelTol = 1e-2;
 /// Total angular momentum through a capture with slack and pay-out at
 /// rtol = 1e-12, relative to its spin part (the 1e-9).
 constexpr double kAngularMomentumRelTol = 1e-9;
+/// The lumped captures below (bead releases, a bead absorbed, slack,
+/// pay-out) at rtol = 1e-12, relative to the target's spin: the 1e-9.
+constexpr double kLumpedAngularMomentumRelTol = 1e-9;
+/// A free platform's angular momentum against its pay-out flux's moment
+/// integrated by the trapezoid rule on the 1 ms records: the rule's error on
+/// the smooth integrand, far below the bound, which the flux itself (4e-6 of
+/// the spin) exceeds 4000 times.
+constexpr double kFluxMomentRelTol = 1e-9;
 /// Pitch libration in a circular orbit against n sqrt(3 (I_t - I_r)/I_n)
 /// (the 1 %): the amplitude's shift theta0^2/16 = 2.5e-5.
 constexpr double kLibrationRelTol = 1e-2;
@@ -165,6 +173,89 @@ TEST(Attitude, FreeSpaceCaptureKeepsTheTotalAngularMomentum) {
     drift = std::max(drift, (Eigen::Map<const Eigen::Vector3d>(&s.angular_momentum[3 * i]) - H0).norm() / spin);
   std::printf("capture: angular momentum drift %.3g of the spin's %.4g kg m^2/s\n", drift, spin);
   EXPECT_LT(drift, kAngularMomentumRelTol);
+}
+
+/// The capture above on 20 lumped segments (a softer tether, E = 2 GPa, to
+/// keep the axial modes slow) with the target flying off the line: the
+/// controller reels in at first (a bead absorbed), the tether slackens, and
+/// the drum pays out 9 m (beads released).
+struct LumpedCapture {
+  Case c;
+  double spin;  ///< the target's |I omega| [kg m^2/s]
+  explicit LumpedCapture(std::vector<std::string> extra) {
+    const double w = 5.0 * kPi / 180.0;
+    std::vector<std::string> set = {"tether.segments=20", "tether.youngs_modulus=2e9", "target.inertia=[40, 55, 70]",
+                                    "target.attachment=[1, 0.3, 0]", "target.velocity=[-2, 0.3, 0.1]",
+                                    "target.angular_velocity=" + toml_vector({w * 0.6, w * 0.48, w * 0.64}),
+                                    "drum.brake=false", "controller.enabled=true", "controller.outer_gain=20",
+                                    "controller.kp=0.5", "controller.ki=100"};
+    set.insert(set.end(), extra.begin(), extra.end());
+    c = testing::tight_table1_case(set, 20.0);
+    spin = (Eigen::Vector3d(40.0, 55.0, 70.0).cwiseProduct(Eigen::Vector3d(0.6, 0.48, 0.64) * w)).norm();
+  }
+};
+
+int events_of(const RunResult& r, const std::string& kind) {
+  int n = 0;
+  for (const auto& e : r.events) n += event_kind_name(e.kind) == kind;
+  return n;
+}
+
+Eigen::Vector3d angular_momentum_at(const TimeSeries& s, size_t i) {
+  return Eigen::Map<const Eigen::Vector3d>(&s.angular_momentum[3 * i]);
+}
+
+TEST(Attitude, LumpedCaptureOnAFixedPlatformKeepsTheAngularMomentumThroughBeadReleases) {
+  // A fixed platform at the origin takes momentum but no moment about
+  // itself, and its zero velocity carries none into the tether with the
+  // paid-out mass: H about it is an invariant of the lumped model.
+  const LumpedCapture lc({"platform.fixed=true", "platform.position=[0, 0, 0]", "target.position=[-150, 0, 0]"});
+  const RunResult r = simulate(lc.c);
+  const TimeSeries& s = r.series;
+  ASSERT_GE(events_of(r, "bead_released"), 1);
+  ASSERT_GE(events_of(r, "bead_absorbed"), 1);
+  ASSERT_GT(r.metrics.slack_total_s, 0.0);
+  ASSERT_GT(r.metrics.deployed_length_final_m, 5.0) << "the drum must pay out (the paid-out length, m)";
+  double drift = 0.0;
+  for (size_t i = 0; i < s.samples(); ++i)
+    drift = std::max(drift, (angular_momentum_at(s, i) - angular_momentum_at(s, 0)).norm() / lc.spin);
+  std::printf("lumped capture, fixed platform: %d releases, %d absorbed, angular momentum drift %.3g of the spin\n",
+              events_of(r, "bead_released"), events_of(r, "bead_absorbed"), drift);
+  EXPECT_LT(drift, kLumpedAngularMomentumRelTol);
+}
+
+TEST(Attitude, LumpedCaptureOnAFreePlatformChangesItsAngularMomentumByThePayoutFluxOnly) {
+  // Node 1 accretes the paid-out mass (mu/2) dl0/dt from the platform with
+  // the platform's velocity: mass moves from r_0 to r_1 with momentum, so
+  // dH/dt = (mu/2) dl0/dt (r_1 - r_0) x v_0. No momentum flux along one
+  // line could keep H in every inertial frame (a boost u adds
+  // (mu/2) dl0/dt (r_1 - r_0) x u); the model keeps the momentum. The
+  // drift must be that integral and nothing else.
+  const LumpedCapture lc({"simulation.t_end=12", "simulation.output_dt=0.001", "simulation.rtol=1e-11",
+                          "simulation.atol=1e-12"});
+  const RunResult r = simulate(lc.c);
+  const TimeSeries& s = r.series;
+  ASSERT_GE(events_of(r, "bead_released"), 1);
+  const double mu = lc.c.model.tether.linear_density(), R = lc.c.model.drum.radius;
+  Eigen::Vector3d flux = Eigen::Vector3d::Zero(), prev = Eigen::Vector3d::Zero();
+  double drift = 0.0, residual = 0.0;
+  size_t bead = 0;  // node 1's row in the ragged node_position
+  for (size_t i = 0; i < s.samples(); ++i) {
+    const Eigen::Map<const Eigen::Vector3d> r0(&s.platform_position[3 * i]), v0(&s.platform_velocity[3 * i]),
+        r1(&s.node_position[3 * bead]);
+    const Eigen::Vector3d g = 0.5 * mu * (-R * s.drum_rate[i]) * (r1 - r0).cross(v0);
+    if (i > 0) flux += 0.5 * (g + prev) * (s.time[i] - s.time[i - 1]);
+    prev = g;
+    bead += static_cast<size_t>(s.segment_count[i] - 1);
+    const Eigen::Vector3d dH = angular_momentum_at(s, i) - angular_momentum_at(s, 0);
+    drift = std::max(drift, dH.norm() / lc.spin);
+    residual = std::max(residual, (dH - flux).norm() / lc.spin);
+  }
+  std::printf("lumped capture, free platform: angular momentum drift %.3g of the spin, %.3g without the pay-out "
+              "flux's moment\n",
+              drift, residual);
+  EXPECT_GT(drift, 1e3 * kFluxMomentRelTol) << "the flux must move H measurably";
+  EXPECT_LT(residual, kFluxMomentRelTol);
 }
 
 TEST(Attitude, FullInertiaTensorIsItsPrincipalBodyTurned) {

@@ -152,7 +152,7 @@ TEST(Gyrostat, CaptureWithBothBodiesRigidKeepsTheTotalAngularMomentum) {
   const TimeSeries& s = r.series;
   ASSERT_GT(r.metrics.peak_tension_N, 10.0) << "the capture must load the tether";
   ASSERT_TRUE(r.metrics.first_slack_s.has_value()) << "the capture must slacken the tether";
-  ASSERT_GT(std::abs(r.metrics.deployed_length_final_m - 150.0), 1.0) << "the drum must turn";
+  ASSERT_GT(r.metrics.deployed_length_final_m, 1.0) << "the drum must pay out (the paid-out length, m)";
   ASSERT_TRUE(r.metrics.max_platform_angular_rate_radps.has_value());
   const Eigen::Vector3d H0 = Eigen::Map<const Eigen::Vector3d>(&s.angular_momentum[0]);
   const double spin = (Eigen::Vector3d(40.0, 55.0, 70.0).cwiseProduct(Eigen::Vector3d(0.6, 0.48, 0.64) * w)).norm();
