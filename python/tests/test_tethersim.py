@@ -212,3 +212,18 @@ def test_a_rigid_target_gives_its_attitude_and_rates_and_a_point_mass_none():
     assert point["metrics"]["max_target_angular_rate_radps"] is None
     with pytest.raises(ValueError, match="target.attachment.*point-mass target has no attitude"):
         tethersim.read_case(CLOSED, {"target.attachment": [1.0, 0.0, 0.0]})
+
+
+def test_a_rigid_platform_gives_its_attitude_and_its_drum_axis_reads_back():
+    rigid = os.path.join(SRC, "cases", "capture_rigid_platform.toml")
+    c = tethersim.read_case(rigid, {"simulation.t_end": 2.0})
+    assert c["drum.axis"] == [0.0, 0.0, 1.0]
+    r = tethersim.run(c)
+    q = r["series"]["platform/attitude"]
+    assert q.shape == (len(r["series"]["time"]), 4)
+    # The exit point 0.3 m to the side: the capture's pull turns the platform.
+    assert r["metrics"]["max_platform_angular_rate_radps"] > 0.0
+    axes = r["series"]["platform/body_axes"]
+    assert np.allclose(np.einsum("tij,tkj->tik", axes, axes), np.eye(3), atol=1e-12)  # rows orthonormal
+    with pytest.raises(ValueError, match="drum.axis"):
+        tethersim.read_case(CLOSED, {"drum.axis": [0.0, 1.0, 0.0]})
