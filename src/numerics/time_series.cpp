@@ -7,6 +7,37 @@
 
 namespace tethersim {
 
+namespace {
+
+/// The rigid bodies' part of a sample (nothing for point masses).
+void record_bodies(const Plant& p, const double* y, TimeSeries& s) {
+  const StateLayout& L = p.layout();
+  for (int b = 0; b < 2; ++b) {
+    if (!L.rigid(b)) continue;
+    BodySeries& bs = s.body[static_cast<size_t>(b)];
+    // In the case's body frame (the plant integrates the principal one).
+    const Quat q = p.case_attitude(y, b);
+    const Quat qn = q / q.norm();
+    bs.attitude.insert(bs.attitude.end(), qn.data(), qn.data() + 4);
+    const Vec3 w = p.case_rate(y, b);
+    bs.angular_velocity.insert(bs.angular_velocity.end(), w.data(), w.data() + 3);
+    bs.attachment_angle.push_back(p.attachment_angle(y, b));
+    const int n = L.body_node(b);
+    const Vec3 P = p.anchor_pos(y, n), V = p.anchor_vel(y, n);
+    bs.attachment_position.insert(bs.attachment_position.end(), P.data(), P.data() + 3);
+    bs.attachment_velocity.insert(bs.attachment_velocity.end(), V.data(), V.data() + 3);
+    const Mat3 R = rotation_matrix(q);
+    for (int k = 0; k < 3; ++k)
+      for (int i = 0; i < 3; ++i) bs.body_axes.push_back(R(i, k));
+  }
+  if (L.rigid(0) || L.rigid(1)) {
+    const Vec3 H = p.total_angular_momentum(y);
+    s.angular_momentum.insert(s.angular_momentum.end(), H.data(), H.data() + 3);
+  }
+}
+
+}  // namespace
+
 void record_sample(const Plant& p, double t, const double* y, const DiscreteState& ds, double L_dep0, TimeSeries& s) {
   const StateLayout& L = p.layout();
   s.time.push_back(t);
@@ -32,28 +63,7 @@ void record_sample(const Plant& p, double t, const double* y, const DiscreteStat
   s.total_mass.push_back(p.total_mass(y));
   const Vec3 P = p.total_momentum(y);
   s.momentum.insert(s.momentum.end(), P.data(), P.data() + 3);
-  for (int b = 0; b < 2; ++b) {
-    if (!L.rigid(b)) continue;
-    BodySeries& bs = s.body[static_cast<size_t>(b)];
-    // In the case's body frame (the plant integrates the principal one).
-    const Quat q = p.case_attitude(y, b);
-    const Quat qn = q / q.norm();
-    bs.attitude.insert(bs.attitude.end(), qn.data(), qn.data() + 4);
-    const Vec3 w = p.case_rate(y, b);
-    bs.angular_velocity.insert(bs.angular_velocity.end(), w.data(), w.data() + 3);
-    bs.attachment_angle.push_back(p.attachment_angle(y, b));
-    const int n = L.body_node(b);
-    const Vec3 P = p.anchor_pos(y, n), V = p.anchor_vel(y, n);
-    bs.attachment_position.insert(bs.attachment_position.end(), P.data(), P.data() + 3);
-    bs.attachment_velocity.insert(bs.attachment_velocity.end(), V.data(), V.data() + 3);
-    const Mat3 R = rotation_matrix(q);
-    for (int k = 0; k < 3; ++k)
-      for (int i = 0; i < 3; ++i) bs.body_axes.push_back(R(i, k));
-  }
-  if (L.rigid(0) || L.rigid(1)) {
-    const Vec3 H = p.total_angular_momentum(y);
-    s.angular_momentum.insert(s.angular_momentum.end(), H.data(), H.data() + 3);
-  }
+  record_bodies(p, y, s);
   s.segment_count.push_back(L.segments());
   s.segments = std::max(s.segments, L.segments());
   s.beads = std::max(s.beads, L.beads());
