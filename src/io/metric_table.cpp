@@ -31,6 +31,7 @@ const std::vector<RunMetricField>& run_metric_fields() {
       {"final_target_angular_rate_radps", "rad/s", [](R r) { return r.metrics.final_target_angular_rate_radps; }},
       {"max_attachment_angle_rad", "rad", [](R r) { return r.metrics.max_attachment_angle_rad; }},
       {"max_platform_angular_rate_radps", "rad/s", [](R r) { return r.metrics.max_platform_angular_rate_radps; }},
+      {"max_platform_attachment_angle_rad", "rad", [](R r) { return r.metrics.max_platform_attachment_angle_rad; }},
       // How long and how safe (unset: the tension never rose).
       {"slack_total_s", "s", [](R r) -> O { return r.metrics.slack_total_s; }},
       {"longest_slack_s", "s", [](R r) -> O { return r.metrics.longest_slack_s; }},

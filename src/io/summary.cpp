@@ -62,7 +62,8 @@ std::string run_summary_text(const Case& c, const RunResult& r) {
     o << "  target max |omega|  " << *m.max_target_angular_rate_radps << " rad/s; max attachment angle "
       << m.max_attachment_angle_rad.value_or(std::nan("")) << " rad\n";
   if (m.max_platform_angular_rate_radps)
-    o << "  platform max |omega| " << *m.max_platform_angular_rate_radps << " rad/s\n";
+    o << "  platform max |omega| " << *m.max_platform_angular_rate_radps << " rad/s; max exit angle "
+      << m.max_platform_attachment_angle_rad.value_or(std::nan("")) << " rad\n";
   const SolverCounters& k = r.counters;
   o << "  solver              " << k.steps << " steps, " << k.residual_evals << " residuals, " << k.jacobian_evals
     << " Jacobians, " << k.error_test_fails << " error-test fails, " << k.reinits << " re-initialisations; "

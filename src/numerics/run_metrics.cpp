@@ -53,9 +53,13 @@ void MetricsTracker::observe(const Plant& p, double t, const double* y, const Di
     m.final_target_angular_rate_radps = w;
     if (std::isfinite(angle)) m.max_attachment_angle_rad = std::max(m.max_attachment_angle_rad.value_or(0.0), angle);
   }
-  if (p.layout().rigid(0))
+  if (p.layout().rigid(0)) {
     m.max_platform_angular_rate_radps =
         std::max(m.max_platform_angular_rate_radps.value_or(0.0), p.relative_rate(y, 0).norm());
+    const double angle = p.attachment_angle(y, 0);
+    if (std::isfinite(angle))
+      m.max_platform_attachment_angle_rad = std::max(m.max_platform_attachment_angle_rad.value_or(0.0), angle);
+  }
   double T = 0.0, Tmin = std::numeric_limits<double>::infinity(), T_drum = 0.0, T_target = 0.0;
   for (int s = 0; s < N; ++s) {
     const double Ts = p.tension(y, ds, s);

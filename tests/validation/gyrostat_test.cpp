@@ -172,6 +172,12 @@ TEST(Gyrostat, CaptureWithBothBodiesRigidKeepsTheTotalAngularMomentum) {
   // The run file's platform series: its attachment is where the tether starts.
   ASSERT_EQ(s.body[0].attachment_position.size(), 3 * s.samples());
   ASSERT_EQ(s.body[0].body_axes.size(), 9 * s.samples());
+  // The largest exit angle of the run covers every record's (the metric sees every step).
+  ASSERT_TRUE(r.metrics.max_platform_attachment_angle_rad.has_value());
+  double recorded = 0.0;
+  for (double a : s.body[0].attachment_angle) recorded = std::max(recorded, a);
+  EXPECT_GT(recorded, 0.0);
+  EXPECT_GE(*r.metrics.max_platform_attachment_angle_rad, recorded);
 }
 
 TEST(Gyrostat, BadPlatformAndDrumKeysAreRefusedByName) {

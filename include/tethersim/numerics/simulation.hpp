@@ -145,6 +145,8 @@ struct RunMetrics {
   std::optional<double> final_target_angular_rate_radps;  ///< |omega| at the end
   /// A rigid platform: the largest |omega| relative to the frame of the simulation [rad/s]; unset for a point mass.
   std::optional<double> max_platform_angular_rate_radps;
+  /// A rigid platform: the largest angle of the tether from its exit point's outward direction [rad].
+  std::optional<double> max_platform_attachment_angle_rad;
   /// Time with some segment slack: in all, and the longest single stretch [s].
   double slack_total_s = 0.0;
   double longest_slack_s = 0.0;
