@@ -45,8 +45,7 @@ void MetricsTracker::observe_slack(double t, const DiscreteState& ds) {
   }
 }
 
-void MetricsTracker::observe(const Plant& p, double t, const double* y, const DiscreteState& ds) {
-  const int N = p.layout().segments();
+void MetricsTracker::observe_bodies(const Plant& p, const double* y) {
   if (p.layout().rigid(1)) {
     const double w = p.relative_rate(y, 1).norm(), angle = p.attachment_angle(y, 1);
     m.max_target_angular_rate_radps = std::max(m.max_target_angular_rate_radps.value_or(0.0), w);
@@ -60,6 +59,11 @@ void MetricsTracker::observe(const Plant& p, double t, const double* y, const Di
     if (std::isfinite(angle))
       m.max_platform_attachment_angle_rad = std::max(m.max_platform_attachment_angle_rad.value_or(0.0), angle);
   }
+}
+
+void MetricsTracker::observe(const Plant& p, double t, const double* y, const DiscreteState& ds) {
+  const int N = p.layout().segments();
+  observe_bodies(p, y);
   double T = 0.0, Tmin = std::numeric_limits<double>::infinity(), T_drum = 0.0, T_target = 0.0;
   for (int s = 0; s < N; ++s) {
     const double Ts = p.tension(y, ds, s);

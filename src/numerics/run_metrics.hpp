@@ -21,6 +21,8 @@ class MetricsTracker {
  private:
   /// The slack stretches (slack_total_s, longest_slack_s).
   void observe_slack(double t, const DiscreteState& ds);
+  /// The rigid bodies' rates and attachment angles (nothing for point masses).
+  void observe_bodies(const Plant& p, const double* y);
   bool first_peak_found_ = false;
   std::optional<double> dv0_;  ///< |delta v| at t = 0 [m/s]
   double running_max_ = 0.0;
