@@ -94,7 +94,8 @@ void BM_RealisticSample(benchmark::State& state) {
   const Case c = read_case(testing::source_path("cases/paper_closed_loop.toml"),
                            {"tether.segments=" + std::to_string(state.range(0)), "controller.sample_rate_hz=200",
                             "motor.voltage_limit=12", "sensors.tension_noise_std=0.2",
-                            "sensors.delta_v_noise_std=0.01", "simulation.t_end=30"});
+                            "sensors.delta_v_noise_std=0.01", "simulation.t_end=30",
+                            state.range(1) ? "drum.coulomb_model=\"stick_slip\"" : "drum.coulomb_model=\"smooth\""});
   RunOptions opt;
   opt.store_series = false;
   RunResult r;
@@ -108,7 +109,11 @@ void BM_RealisticSample(benchmark::State& state) {
   state.counters["reinits"] = static_cast<double>(r.counters.reinits);
   state.counters["events"] = static_cast<double>(r.events.size());
 }
-BENCHMARK(BM_RealisticSample)->Arg(1)->Arg(10)->Arg(50)->Unit(benchmark::kMillisecond)->Iterations(1);
+// Second argument: 0 the case's drum.coulomb_model = "smooth", 1 "stick_slip".
+BENCHMARK(BM_RealisticSample)
+    ->ArgsProduct({{1, 10, 50}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
 
 // Runs the sweep once per iteration and reports samples per second of its
 // own wall time; the campaign file is removed at the end.

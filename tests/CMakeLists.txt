@@ -23,6 +23,7 @@ add_executable(tethersim_tests
   unit/sparse_pattern_test.cpp
   validation/attitude_test.cpp
   validation/gyrostat_test.cpp
+  validation/stick_slip_test.cpp
   validation/controller_extensions_test.cpp
   validation/hostile_physics_test.cpp
   validation/linearize_test.cpp

@@ -83,6 +83,9 @@ struct DrumParams {
   bool brake = false;                 ///< electromagnetic brake locks the drum
   /// Drum rate at which the regularised Coulomb sign reaches tanh(1) = 0.76 [rad/s].
   double coulomb_smoothing = 1e-3;
+  /// Eq. 7's sgn(omega) as a stuck mode and two sliding modes switched by
+  /// events (drum.coulomb_model = "stick_slip"), instead of tanh(omega / w_s).
+  bool stick_slip = false;
   /// Initial drum rate relative to the platform [rad/s]; negative pays out.
   double initial_rate = 0.0;
   /// Unit vector of the drum's axis in the platform's body frame [-]; a

@@ -154,7 +154,7 @@ def long_campaign(tmp_path, samples=400):
 
 
 def test_keyboard_interrupt_stops_a_sweep_and_leaves_a_resumable_checkpoint(tmp_path):
-    camp, out = long_campaign(tmp_path), tmp_path / "long.h5"
+    camp, out = long_campaign(tmp_path, samples=2000), tmp_path / "long.h5"
     timer = threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT))
     timer.start()
     t0 = time.monotonic()
@@ -162,8 +162,9 @@ def test_keyboard_interrupt_stops_a_sweep_and_leaves_a_resumable_checkpoint(tmp_
         tethersim.sweep(camp, out, threads=2)
     stopped = time.monotonic() - t0
     timer.join()
-    # The signal is seen within 50 ms and ends the runs under way (0.1 s each
-    # here); the 400 samples would take tens of seconds.
+    # The signal is seen within 50 ms and ends the runs under way (about 3 ms
+    # each here); the 2000 samples take about 3 s on 2 threads, six times the
+    # timer's 0.5 s (400 once took longer than the timer, and no longer do).
     assert stopped < 5.0
     assert not out.exists()
     partial = tmp_path / "long.h5.partial"
@@ -172,7 +173,7 @@ def test_keyboard_interrupt_stops_a_sweep_and_leaves_a_resumable_checkpoint(tmp_
     with pytest.raises(ValueError, match="--force"):
         tethersim.sweep(camp, out, threads=2)
     s = tethersim.sweep(camp, out, threads=2, resume=True)
-    assert s["samples"] == 400 and 0 < s["samples_run_now"] < 400
+    assert s["samples"] == 2000 and 0 < s["samples_run_now"] < 2000
     assert not partial.exists()
 
 

@@ -221,6 +221,11 @@ void check_controller(const Case& c, const Origins& o) {
     fail("controller.enabled", "the controller cannot act with drum.brake = true");
   if (m.drum.brake && m.drum.initial_rate != 0.0)
     fail(o.blame("drum.initial_rate", "drum.brake"), "a braked drum starts at rest: drum.initial_rate must be 0");
+  // A stuck drum turns with a rigid platform, and the torque that holds it
+  // then involves the platform's angular acceleration, not modelled here.
+  if (m.drum.stick_slip && m.platform.rigid())
+    fail(o.blame("drum.coulomb_model", "platform.inertia"),
+         "\"stick_slip\" needs a point-mass platform (platform.inertia absent)");
 }
 
 /// A body's attitude keys against each other.

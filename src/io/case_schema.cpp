@@ -302,6 +302,10 @@ std::vector<KeySpec> build_schema() {
   s.push_back(positive("drum.coulomb_smoothing", "rad/s", 1e3, 1e-3,
                        "drum rate scale of the Coulomb regularisation sgn(w) ~ tanh(w/w_s)",
                        [](Case& c, double v) { c.model.drum.coulomb_smoothing = v; }));
+  s.push_back(choice("drum.coulomb_model", {"smooth", "stick_slip"}, "smooth",
+                     "eq. 7's sgn(w): \"smooth\" tanh(w/w_s); \"stick_slip\" exact, the drum held by its friction "
+                     "at rest (events drum_stuck, drum_sliding)",
+                     [](Case& c, const std::string& v) { c.model.drum.stick_slip = v == "stick_slip"; }));
   s.push_back(real("drum.initial_rate", "rad/s", -1e4, 1e4, false, false, 0.0,
                    "initial drum rate relative to the platform (negative pays out: the drum angle measures the "
                    "wound tether)",

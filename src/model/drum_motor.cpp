@@ -8,7 +8,9 @@ namespace tethersim {
 namespace {
 
 /// phi' - omega = 0; J omega' + b omega - eta i K_e I_a + (tau_c + R f_c) s(omega) + R F_T = 0
-/// (J omega' = 0 with the drum locked); L_a I_a' - U + i K_e omega + r_a I_a = 0.
+/// (J omega' = 0 with the drum locked or stuck); L_a I_a' - U + i K_e omega + r_a I_a = 0.
+/// s(omega) is tanh(omega / w_s), or with drum.coulomb_model = "stick_slip"
+/// the sliding direction DiscreteState::drum_slip, constant between events.
 class DrumMotor final : public Part {
  public:
   DrumMotor(const Plant& p, Assembly& a) {
@@ -30,7 +32,7 @@ class DrumMotor final : public Part {
       F[L.drum_rate()] = dr.inertia * e.yp[L.drum_rate()];
     } else {
       const double T0 = e.ds.segment[0] == SegmentMode::Taut ? p.kelvin_force(e.y, 0) : 0.0;
-      const double S = std::tanh(omega / dr.coulomb_smoothing);
+      const double S = dr.stick_slip ? e.ds.drum_slip : std::tanh(omega / dr.coulomb_smoothing);
       F[L.drum_rate()] = dr.inertia * e.yp[L.drum_rate()] + dr.viscous_friction * omega -
                          mo.efficiency * mo.reduction * mo.torque_constant * Ia +
                          (dr.coulomb_torque + dr.radius * dr.roller_friction) * S + dr.radius * T0;
@@ -57,9 +59,11 @@ class DrumMotor final : public Part {
     if (drum_free) {
       const double omega = e.y[p.layout().drum_rate()];
       const double S = std::tanh(omega / dr.coulomb_smoothing);
-      J[a.slot(own_, kOmegaOmega)] += e.cj * dr.inertia + dr.viscous_friction +
-                                      (dr.coulomb_torque + dr.radius * dr.roller_friction) * (1.0 - S * S) /
-                                          dr.coulomb_smoothing;
+      // Sliding under stick-slip, sgn(omega) is constant: no term.
+      const double coulomb = dr.stick_slip ? 0.0
+                                           : (dr.coulomb_torque + dr.radius * dr.roller_friction) * (1.0 - S * S) /
+                                                 dr.coulomb_smoothing;
+      J[a.slot(own_, kOmegaOmega)] += e.cj * dr.inertia + dr.viscous_friction + coulomb;
       J[a.slot(own_, kOmegaI)] -= mo.efficiency * mo.reduction * mo.torque_constant;
     } else {
       J[a.slot(own_, kOmegaOmega)] += e.cj * dr.inertia;

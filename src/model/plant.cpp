@@ -78,6 +78,7 @@ Plant::Plant(const Model& model, int active_segments, double segment_length)
     add_scalar_root(RootKind::VoltageLow);
   }
   if (layout_.rigid(1) && std::isfinite(model_.target.attachment_angle_limit)) add_scalar_root(RootKind::AttachmentAngle);
+  if (model_.drum.stick_slip && !model_.drum.brake) add_scalar_root(RootKind::DrumFriction);
   assembly_ = Assembly(layout_.size());
   parts_ = plant_parts(*this, assembly_);
   assembly_.finalize();
@@ -133,6 +134,13 @@ void Plant::initial_state(std::vector<double>& y, std::vector<double>& yp, Discr
   ds.segment.assign(static_cast<size_t>(N), SegmentMode::Slack);
   ds.drum_locked = model_.drum.brake;
   for (int s = 0; s < N; ++s) ds.segment[static_cast<size_t>(s)] = mode_from_state(y.data(), s);
+  if (model_.drum.stick_slip && !model_.drum.brake) {
+    const double w0 = model_.drum.initial_rate;
+    if (w0 == 0.0)
+      stop_drum(y.data(), ds);  // the current starts at 0: stuck unless the tether's pull exceeds the friction
+    else
+      ds.drum_slip = w0 > 0.0 ? 1 : -1;
+  }
   if (continuous_control_) {
     law_->initial_states(model_, control_signals(y.data(), ds), y.data() + L.controller(0));
     ds.voltage_mode = voltage_mode_from_state(y.data(), ds);
@@ -308,6 +316,26 @@ double Plant::tension(const double* y, const DiscreteState& ds, int s) const {
   // The residual uses the smooth Kelvin force inside the taut mode; at the root
   // that ends the mode it may be a rounding error below zero. A tether never pushes.
   return ds.segment[static_cast<size_t>(s)] == SegmentMode::Taut ? std::max(0.0, kelvin_force(y, s)) : 0.0;
+}
+
+double Plant::drum_drive_torque(const double* y, const DiscreteState& ds) const {
+  const DrumParams& dr = model_.drum;
+  const MotorParams& mo = model_.motor;
+  // As in the drum's row (drum_motor.cpp): the Kelvin force unclamped inside the taut mode.
+  const double T0 = ds.segment[0] == SegmentMode::Taut ? kelvin_force(y, 0) : 0.0;
+  return mo.efficiency * mo.reduction * mo.torque_constant * y[layout_.current()] -
+         dr.viscous_friction * y[layout_.drum_rate()] - dr.radius * T0;
+}
+
+double Plant::drum_friction_torque() const {
+  return model_.drum.coulomb_torque + model_.drum.radius * model_.drum.roller_friction;
+}
+
+void Plant::stop_drum(const double* y, DiscreteState& ds) const {
+  const double tau = drum_drive_torque(y, ds);
+  ds.drum_stuck = std::abs(tau) <= drum_friction_torque();
+  ds.drum_locked = ds.drum_stuck;
+  if (!ds.drum_stuck) ds.drum_slip = tau > 0.0 ? 1 : -1;
 }
 
 SegmentMode Plant::mode_from_state(const double* y, int s) const {
@@ -603,6 +631,19 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
   }
   if (scalar_root_[static_cast<size_t>(RootKind::AttachmentAngle)] >= 0)
     set(RootKind::AttachmentAngle, attachment_limit_function(y, 1));
+  if (scalar_root_[static_cast<size_t>(RootKind::DrumFriction)] >= 0) {
+    // Sliding in direction s: s omega falls through 0 (a hysteresis of 1e-9
+    // w_s, 1e-12 rad/s by default, keeps a slide that starts at rest off its
+    // own zero). Stuck: the drive's torque reaches the friction's.
+    const double tf = drum_friction_torque();
+    if (ds.drum_stuck)
+      set(RootKind::DrumFriction, tf * (1.0 + kModeHysteresis) - std::abs(drum_drive_torque(y, ds)));
+    else if (ds.drum_locked)
+      set(RootKind::DrumFriction, 1.0);  // the tether's end: locked for good
+    else
+      set(RootKind::DrumFriction,
+          ds.drum_slip * y[layout_.drum_rate()] + kModeHysteresis * model_.drum.coulomb_smoothing);
+  }
   if (scalar_root_[static_cast<size_t>(RootKind::VoltageHigh)] >= 0) {
     const double u = voltage_command(y, ds), lim = model_.motor.voltage_limit;
     const double epsU = kModeHysteresis * lim;

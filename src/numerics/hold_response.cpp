@@ -15,6 +15,12 @@ namespace {
 /// about 8 of double's 16 for u, which is itself a correction to y).
 constexpr double kMaxEigenvectorCondition = 1e8;
 
+/// Modes decaying faster than this [1/s] are what take_fast_modes moves into
+/// u: e^-5 within a 5 ms hold. The armature's (r_a/L = 7.7e3 1/s in the
+/// paper's motor) is one; the drum and tether's (-65 +- 134j 1/s in the Fig. 4
+/// case) are not, and a slack drum's phi mode (lambda = 0) must not be.
+constexpr double kFastModeRate = 1e3;
+
 /// phi_1(z) = (e^z - 1) / z, by its series where the quotient cancels.
 std::complex<double> phi1(std::complex<double> z) {
   if (std::abs(z) < 0.5) {
@@ -105,8 +111,32 @@ void HoldResponse::hold(double t, double U) {
   dU_ = U - U0_;
 }
 
-void HoldResponse::add(double t, double* y, double* yp) const {
+void HoldResponse::take_fast_modes(const double* yp) {
   if (n_ == 0) return;
+  Eigen::MatrixXcd V(n_, n_);
+  Eigen::VectorXcd d(n_);
+  for (int i = 0; i < n_; ++i) {
+    for (int j = 0; j < n_; ++j) V(i, j) = V_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+    d(i) = yp[index_[static_cast<size_t>(i)]];
+  }
+  const Eigen::VectorXcd w = V.partialPivLu().solve(d);  // y' in the modes
+  for (int i = 0; i < n_; ++i) {
+    const cplx l = lambda_[static_cast<size_t>(i)];
+    q0_[static_cast<size_t>(i)] = l.real() < -kFastModeRate ? w(i) / l : cplx(0.0);
+  }
+  cache_valid_ = false;
+}
+
+void HoldResponse::subtract(double t, double* y, double* yp) const {
+  if (n_ == 0) return;
+  evaluate(t);
+  for (int i = 0; i < n_; ++i) {
+    y[index_[static_cast<size_t>(i)]] -= cache_u_[static_cast<size_t>(i)];
+    yp[index_[static_cast<size_t>(i)]] -= cache_ud_[static_cast<size_t>(i)];
+  }
+}
+
+void HoldResponse::evaluate(double t) const {
   // IDA evaluates the residual, the Jacobian and the roots at the same t
   // several times (Newton iterations, root checks): u(t) is computed once.
   if (!(t == cache_t_ && cache_valid_)) {
@@ -125,6 +155,11 @@ void HoldResponse::add(double t, double* y, double* yp) const {
     cache_t_ = t;
     cache_valid_ = true;
   }
+}
+
+void HoldResponse::add(double t, double* y, double* yp) const {
+  if (n_ == 0) return;
+  evaluate(t);
   for (int i = 0; i < n_; ++i) {
     y[index_[static_cast<size_t>(i)]] += cache_u_[static_cast<size_t>(i)];
     if (yp) yp[index_[static_cast<size_t>(i)]] += cache_ud_[static_cast<size_t>(i)];

@@ -174,6 +174,10 @@ class Run {
   /// The continuous controller's voltage reached (side = +1, -1) or left the
   /// limit; whether the mode changed.
   bool on_voltage_limit(double t, int side);
+  /// All tether paid out: the drum is locked for good. Whether it changed the mode.
+  bool on_tether_end(double t, double* y);
+  /// drum.coulomb_model = "stick_slip": the drum sticks, slides or reverses.
+  void on_drum_friction(double t, double* y);
   void change_topology(double t, int delta);
   /// Coarsens the stage a release has just built (plant, discrete state and
   /// its state z) to every other bead, segments of twice the length.
@@ -225,6 +229,7 @@ class Run {
   double block_values_ = 0.0;  ///< values stored since the last block went to the series sink
   std::vector<double> buf_;
   std::vector<double> ys_, yps_;  ///< state(): y and y' of the DAE
+  std::vector<double> yr_, ypr_;  ///< IDA's y_r, y_r' at a restart
   int holds_in_epoch_ = 0;        ///< control steps since the held voltage's response was re-based
 };
 
@@ -440,14 +445,7 @@ void Run::on_root(double t, const RootInfo& info, double* y, Roots& r) {
       // finds |d| - c negative inside and reports the collision instead.
       break;
     case RootKind::TetherEnd:
-      if (!ds.drum_locked) {
-        const StateLayout& L = plant.layout();
-        event(t, EventKind::TetherEnd,
-              "all tether off the drum; end fixed, drum stopped from " + fmt(y[L.drum_rate()]) + " rad/s");
-        ds.drum_locked = true;
-        y[L.drum_rate()] = 0.0;
-        r.changed = true;
-      }
+      r.changed |= on_tether_end(t, y);
       break;
     case RootKind::ReelInLimit:
       event(t, EventKind::ReelInLimit, "first segment reeled in to its minimum length");
@@ -471,8 +469,43 @@ void Run::on_root(double t, const RootInfo& info, double* y, Roots& r) {
       result_.end_reason = EndReason::AttachmentLimit;
       stop_ = true;
       break;
+    case RootKind::DrumFriction:
+      on_drum_friction(t, y);
+      r.changed = true;
+      break;
     case RootKind::Count:  // not a kind
       break;
+  }
+}
+
+bool Run::on_tether_end(double t, double* y) {
+  DiscreteState& ds = st_.ds;
+  if (ds.drum_locked) return false;
+  const int om = st_.plant->layout().drum_rate();
+  event(t, EventKind::TetherEnd, "all tether off the drum; end fixed, drum stopped from " + fmt(y[om]) + " rad/s");
+  ds.drum_locked = true;
+  y[om] = 0.0;
+  return true;
+}
+
+void Run::on_drum_friction(double t, double* y) {
+  // Stuck: the drive's torque has reached the friction's, and the drum
+  // slides towards it. Sliding: the drum has come to rest (omega within the
+  // root's 1e-12 rad/s of 0, set to 0) and either sticks or reverses.
+  const Plant& plant = *st_.plant;
+  DiscreteState& ds = st_.ds;
+  const int om = plant.layout().drum_rate();
+  const bool was_stuck = ds.drum_stuck;
+  const int was_slip = ds.drum_slip;
+  y[om] = 0.0;
+  plant.stop_drum(y, ds);
+  const double tau = plant.drum_drive_torque(y, ds);
+  if (ds.drum_stuck) {
+    event(t, EventKind::DrumStuck, "drive torque " + fmt(tau) + " N m within the friction's " +
+                                       fmt(plant.drum_friction_torque()) + " N m");
+  } else if (was_stuck || ds.drum_slip != was_slip) {
+    event(t, EventKind::DrumSliding, std::string(ds.drum_slip > 0 ? "omega > 0" : "omega < 0") + ", drive torque " +
+                                         fmt(tau) + " N m");
   }
 }
 
@@ -584,9 +617,24 @@ void Run::restart_after_switch(double t) {
   }
   // IDA estimates the first step itself: a fast mode (the armature's
   // L/r = 0.13 ms) can need a far smaller step than the one before the event.
-  // A new epoch of the held voltage's response: u(t) = 0, so y_r = y.
-  if (hold_wanted()) st_.hold.start(plant, t, y, yp, ds);
-  ida.restart(t, y, yp);
+  // A new epoch of the held voltage's response: u(t) = 0, so y_r = y. Under
+  // stick-slip, u starts with the block's fast modes instead: a drum that
+  // sticks stops decelerating at once (86 rad/s^2 at the paper's friction),
+  // and the armature current, which lagged its back-EMF's fall by L/r_a,
+  // settles with a transient of L/r_a = 0.13 ms (a few mA, resolved to atol
+  // in tens of steps). u carries that transient, IDA restarts from
+  // y_r = y - u(t). The smooth model keeps u(t) = 0, so its runs are those
+  // of earlier versions bit for bit.
+  yr_.assign(y, y + plant.size());
+  ypr_.assign(yp, yp + plant.size());
+  if (hold_wanted()) {
+    st_.hold.start(plant, t, y, yp, ds);
+    if (c_.model.drum.stick_slip) {
+      st_.hold.take_fast_modes(yp);
+      st_.hold.subtract(t, yr_.data(), ypr_.data());
+    }
+  }
+  ida.restart(t, yr_.data(), ypr_.data());
   ida.set_stop_time(stop_time());
   observe(t, y);
 }
@@ -719,6 +767,8 @@ const char* event_kind_name(EventKind k) {
     case EventKind::VoltageLinear: return "voltage_linear";
     case EventKind::ReelInLimit: return "reel_in_limit";
     case EventKind::AttachmentLimit: return "attachment_angle_limit";
+    case EventKind::DrumStuck: return "drum_stuck";
+    case EventKind::DrumSliding: return "drum_sliding";
   }
   return "unknown";
 }

@@ -46,7 +46,12 @@ enum class SegmentMode : uint8_t { Slack = 0, Taut = 1, Broken = 2 };
 /// The discrete part of the state, switched only at events.
 struct DiscreteState {
   std::vector<SegmentMode> segment;   ///< per segment
-  bool drum_locked = false;           ///< brake on, or tether end reached
+  bool drum_locked = false;           ///< brake on, tether end reached, or held by static friction
+  /// drum.coulomb_model = "stick_slip": the drum is held by its Coulomb
+  /// friction (drum_locked is set too, and released by an event)...
+  bool drum_stuck = false;
+  /// ...or slides with sgn(omega) = drum_slip (+1 or -1) in eq. 7.
+  int drum_slip = 1;
   int voltage_mode = 0;               ///< continuous control: -1, +1 saturated at -+U_max, 0 linear
   // Sampled-data control: what the zero-order hold holds until the next sample.
   double held_voltage = 0.0;          ///< U [V]
@@ -74,6 +79,7 @@ enum class RootKind {
   VoltageHigh,
   VoltageLow,
   AttachmentAngle,  ///< target.attachment_angle_limit: the tether's angle at the attachment rising through it
+  DrumFriction,     ///< stick-slip: a sliding drum comes to rest, or a stuck one's torque reaches the friction
   Count  ///< the number of kinds: a new kind goes before it
 };
 
@@ -169,6 +175,13 @@ class Plant {
   /// Derivatives of a taut segment's force (its Kelvin force as the tension).
   SegmentForceJacobian segment_force_jacobian(const double* y, int segment) const;
   double tension(const double* y, const DiscreteState& ds, int segment) const;  ///< [N]
+  /// The drum's torques but its Coulomb friction (eq. 7): eta i K_e I_a - b omega - R F_T [N m].
+  double drum_drive_torque(const double* y, const DiscreteState& ds) const;
+  /// Eq. 7's Coulomb friction at the drum, tau_c + R f_c [N m].
+  double drum_friction_torque() const;
+  /// drum.coulomb_model = "stick_slip", the drum at rest in y: stuck while
+  /// |drum_drive_torque| < drum_friction_torque, else sliding towards it.
+  void stop_drum(const double* y, DiscreteState& ds) const;
   double motor_voltage(double t, const double* y, const DiscreteState& ds) const;  ///< U [V]
   /// F_Tref of eq. 16 [N]; NaN without the controller.
   double tension_reference(const double* y, const DiscreteState& ds) const;

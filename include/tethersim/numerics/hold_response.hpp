@@ -50,8 +50,17 @@ class HoldResponse {
   }
   /// A new held voltage U from t on. u stays continuous at t.
   void hold(double t, double U);
+  /// Right after start() at a restart: u takes over the block's fast modes
+  /// (Re lambda < -kFastModeRate) from y' = `yp`, the DAE's consistent
+  /// derivative at t0, so that y_r' has no component along them. A fast
+  /// transient under way at t0 (the armature's, after the drum sticks) then
+  /// decays in u, in closed form, instead of in what IDA integrates. To first
+  /// order in the slow forcing's rate over lambda, which this leaves in y_r.
+  void take_fast_modes(const double* yp);
   /// y += u(t) and, when yp is not null, yp += u'(t), on the block's entries.
   void add(double t, double* y, double* yp) const;
+  /// y -= u(t), yp -= u'(t): from the DAE's state to IDA's.
+  void subtract(double t, double* y, double* yp) const;
   bool active() const { return n_ > 0; }
   /// The block's size (0 when inactive).
   int size() const { return n_; }
@@ -60,6 +69,8 @@ class HoldResponse {
   using cplx = std::complex<double>;
   /// Modal coordinates at t, s = t - t_k.
   void modes(double s, std::array<cplx, 3>& q) const;
+  /// u(t) and u'(t) into the cache.
+  void evaluate(double t) const;
 
   int n_ = 0;                     ///< block size
   std::array<int, 3> index_{};    ///< state indices of the block

@@ -103,7 +103,9 @@ enum class EventKind : uint8_t {
   VoltageLinear,
   ReelInLimit,
   TetherCoarsened,  ///< a paid-out lumped tether regridded to segments of twice the length
-  AttachmentLimit   ///< the tether reached target.attachment_angle_limit at the target (the run ends)
+  AttachmentLimit,  ///< the tether reached target.attachment_angle_limit at the target (the run ends)
+  DrumStuck,        ///< drum.coulomb_model = "stick_slip": the sliding drum stopped and its friction holds it
+  DrumSliding       ///< ... the drum slides (from rest, or reversing through omega = 0)
 };
 const char* event_kind_name(EventKind k);
 
