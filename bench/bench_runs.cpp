@@ -95,7 +95,8 @@ void BM_RealisticSample(benchmark::State& state) {
                            {"tether.segments=" + std::to_string(state.range(0)), "controller.sample_rate_hz=200",
                             "motor.voltage_limit=12", "sensors.tension_noise_std=0.2",
                             "sensors.delta_v_noise_std=0.01", "simulation.t_end=30",
-                            state.range(1) ? "drum.coulomb_model=\"stick_slip\"" : "drum.coulomb_model=\"smooth\""});
+                            state.range(1) ? "drum.coulomb_model=\"stick_slip\"" : "drum.coulomb_model=\"smooth\"",
+                            "simulation.hold_beads=" + std::to_string(state.range(2))});
   RunOptions opt;
   opt.store_series = false;
   RunResult r;
@@ -109,9 +110,12 @@ void BM_RealisticSample(benchmark::State& state) {
   state.counters["reinits"] = static_cast<double>(r.counters.reinits);
   state.counters["events"] = static_cast<double>(r.events.size());
 }
-// Second argument: 0 the case's drum.coulomb_model = "smooth", 1 "stick_slip".
+// Second argument: 0 the case's drum.coulomb_model = "smooth", 1 "stick_slip";
+// third: simulation.hold_beads.
 BENCHMARK(BM_RealisticSample)
-    ->ArgsProduct({{1, 10, 50}, {0, 1}})
+    ->ArgsProduct({{1, 10, 50}, {0, 1}, {0}})
+    ->Args({10, 1, 2})
+    ->Args({50, 1, 2})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 

@@ -179,6 +179,8 @@ struct SolverOptions {
   /// linear response to the held voltage (hold_response.hpp). Off: IDA
   /// integrates y itself and resolves every voltage jump.
   bool hold_response = true;
+  /// Beads next to the drum whose response u carries too (lumped tether).
+  int hold_beads = 0;
   long max_steps = 5'000'000;         ///< total internal steps allowed in one run [-]
   double max_wall_s = 3600.0;         ///< wall-clock limit of one run [s]
 };

@@ -222,6 +222,10 @@ std::vector<KeySpec> build_schema() {
                       "sampled control: take the drum and motor's linear response to each held voltage out of what "
                       "IDA integrates (exact; the same answer in fewer steps)",
                       [](Case& c, bool v) { c.solver.hold_response = v; }));
+  s.push_back(integer("simulation.hold_beads", 0, kMaxHoldBeads, 0,
+                      "with simulation.hold_response, a lumped tether's first beads whose linear response to the "
+                      "held voltage is taken out of what IDA integrates too (0: the drum and motor only)",
+                      [](Case& c, long long v) { c.solver.hold_beads = static_cast<int>(v); }));
   s.push_back(integer("simulation.max_steps", 100, 1'000'000'000, 5'000'000,
                       "internal IDA steps allowed in one run",
                       [](Case& c, long long v) { c.solver.max_steps = static_cast<long>(v); }));

@@ -2,6 +2,7 @@
 
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -46,18 +47,44 @@ double entry(const Plant& p, const std::vector<double>& values, int row, int col
 
 }  // namespace
 
+bool HoldResponse::adopt(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, const std::vector<int>& index) {
+  const int n = static_cast<int>(index.size());
+  if (!A.allFinite() || !b.allFinite()) return false;
+  Eigen::EigenSolver<Eigen::MatrixXd> es(A);
+  if (es.info() != Eigen::Success) return false;
+  const Eigen::MatrixXcd V = es.eigenvectors();
+  Eigen::JacobiSVD<Eigen::MatrixXcd> svd(V);
+  const auto sv = svd.singularValues();
+  if (!(sv(n - 1) > 0.0) || sv(0) / sv(n - 1) > kMaxEigenvectorCondition) return false;
+  const Eigen::VectorXcd beta = V.partialPivLu().solve(b.cast<std::complex<double>>());
+  n_ = n;
+  index_ = index;
+  V_ = V;
+  lambda_.resize(static_cast<size_t>(n));
+  beta_.resize(static_cast<size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    lambda_[static_cast<size_t>(i)] = es.eigenvalues()(i);
+    beta_[static_cast<size_t>(i)] = beta(i);
+  }
+  q0_.assign(static_cast<size_t>(n), cplx(0.0));
+  q_.resize(static_cast<size_t>(n));
+  cache_u_.resize(static_cast<size_t>(n));
+  cache_ud_.resize(static_cast<size_t>(n));
+  return true;
+}
+
 void HoldResponse::start(const Plant& p, double t0, const double* y, const double* yp, const DiscreteState& ds,
-                         double U0) {
+                         double U0, int beads) {
   n_ = 0;
   cache_valid_ = false;
   tk_ = t0;
   dU_ = 0.0;
   U0_ = std::isnan(U0) ? ds.held_voltage : U0;
-  q0_.fill(0.0);
   const StateLayout& L = p.layout();
   std::vector<double> G(p.pattern().row_index().size()), GM(G.size());
   p.jacobian(t0, 0.0, y, yp, ds, G.data());
   p.jacobian(t0, 1.0, y, yp, ds, GM.data());
+  if (!ds.drum_locked && beads > 0 && L.beads() > 0 && with_beads(p, G, GM, std::min(beads, L.beads()))) return;
   const std::array<int, 3> full{L.drum_angle(), L.drum_rate(), L.current()};
   // Blocks from the largest down: {phi, omega, I}, {omega, I}, {I}.
   for (int first = ds.drum_locked ? 2 : 0; first < 3; ++first) {
@@ -76,26 +103,37 @@ void HoldResponse::start(const Plant& p, double t0, const double* y, const doubl
       }
       if (r == L.current()) b(i) = 1.0 / m;  // dF_I/dU = -1
     }
-    if (!ok || !A.allFinite()) continue;
-    Eigen::EigenSolver<Eigen::MatrixXd> es(A);
-    if (es.info() != Eigen::Success) continue;
-    const Eigen::MatrixXcd V = es.eigenvectors();
-    Eigen::JacobiSVD<Eigen::MatrixXcd> svd(V);
-    const auto sv = svd.singularValues();
-    if (!(sv(n - 1) > 0.0) || sv(0) / sv(n - 1) > kMaxEigenvectorCondition) continue;
-    const Eigen::VectorXcd beta = V.partialPivLu().solve(b.cast<std::complex<double>>());
-    n_ = n;
-    for (int i = 0; i < n; ++i) {
-      index_[static_cast<size_t>(i)] = full[static_cast<size_t>(first + i)];
-      lambda_[static_cast<size_t>(i)] = es.eigenvalues()(i);
-      beta_[static_cast<size_t>(i)] = beta(i);
-      for (int j = 0; j < n; ++j) V_[static_cast<size_t>(i)][static_cast<size_t>(j)] = V(i, j);
-    }
-    return;
+    if (ok && adopt(A, b, std::vector<int>(full.begin() + first, full.end()))) return;
   }
 }
 
-void HoldResponse::modes(double s, std::array<cplx, 3>& q) const {
+bool HoldResponse::with_beads(const Plant& p, const std::vector<double>& G, const std::vector<double>& GM,
+                              int beads) {
+  const StateLayout& L = p.layout();
+  std::vector<int> index{L.drum_angle(), L.drum_rate(), L.current()};
+  for (int k = 1; k <= beads; ++k) {
+    for (int a = 0; a < 3; ++a) index.push_back(L.pos(k, a));
+    for (int a = 0; a < 3; ++a) index.push_back(L.vel(k, a));
+  }
+  const int n = static_cast<int>(index.size());
+  // M dy_b' + G dy_b = e_I dU on the block (the rest of the state held):
+  // M is not diagonal here (a bead's mass moves with phi).
+  Eigen::MatrixXd Gb(n, n), Mb(n, n);
+  Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
+  for (int i = 0; i < n; ++i) {
+    for (int j = 0; j < n; ++j) {
+      const double g = entry(p, G, index[static_cast<size_t>(i)], index[static_cast<size_t>(j)]);
+      Gb(i, j) = g;
+      Mb(i, j) = entry(p, GM, index[static_cast<size_t>(i)], index[static_cast<size_t>(j)]) - g;
+    }
+    if (index[static_cast<size_t>(i)] == L.current()) e(i) = 1.0;  // dF_I/dU = -1
+  }
+  const Eigen::FullPivLU<Eigen::MatrixXd> lu(Mb);
+  if (!lu.isInvertible()) return false;
+  return adopt(-lu.solve(Gb), lu.solve(e), index);
+}
+
+void HoldResponse::modes(double s, std::vector<cplx>& q) const {
   for (int i = 0; i < n_; ++i) {
     const cplx z = lambda_[static_cast<size_t>(i)] * s;
     q[static_cast<size_t>(i)] = std::exp(z) * q0_[static_cast<size_t>(i)] +
@@ -106,20 +144,17 @@ void HoldResponse::modes(double s, std::array<cplx, 3>& q) const {
 void HoldResponse::hold(double t, double U) {
   if (n_ == 0) return;
   cache_valid_ = false;
-  modes(t - tk_, q0_);
+  modes(t - tk_, q_);
+  q0_ = q_;
   tk_ = t;
   dU_ = U - U0_;
 }
 
 void HoldResponse::take_fast_modes(const double* yp) {
   if (n_ == 0) return;
-  Eigen::MatrixXcd V(n_, n_);
   Eigen::VectorXcd d(n_);
-  for (int i = 0; i < n_; ++i) {
-    for (int j = 0; j < n_; ++j) V(i, j) = V_[static_cast<size_t>(i)][static_cast<size_t>(j)];
-    d(i) = yp[index_[static_cast<size_t>(i)]];
-  }
-  const Eigen::VectorXcd w = V.partialPivLu().solve(d);  // y' in the modes
+  for (int i = 0; i < n_; ++i) d(i) = yp[index_[static_cast<size_t>(i)]];
+  const Eigen::VectorXcd w = V_.partialPivLu().solve(d);  // y' in the modes
   for (int i = 0; i < n_; ++i) {
     const cplx l = lambda_[static_cast<size_t>(i)];
     q0_[static_cast<size_t>(i)] = l.real() < -kFastModeRate ? w(i) / l : cplx(0.0);
@@ -140,12 +175,12 @@ void HoldResponse::evaluate(double t) const {
   // IDA evaluates the residual, the Jacobian and the roots at the same t
   // several times (Newton iterations, root checks): u(t) is computed once.
   if (!(t == cache_t_ && cache_valid_)) {
-    std::array<cplx, 3> q;
+    std::vector<cplx>& q = q_;
     modes(t - tk_, q);
     for (int i = 0; i < n_; ++i) {
       cplx u = 0.0, ud = 0.0;
       for (int j = 0; j < n_; ++j) {
-        const cplx v = V_[static_cast<size_t>(i)][static_cast<size_t>(j)];
+        const cplx v = V_(i, j);
         u += v * q[static_cast<size_t>(j)];
         ud += v * (lambda_[static_cast<size_t>(j)] * q[static_cast<size_t>(j)] + beta_[static_cast<size_t>(j)] * dU_);
       }

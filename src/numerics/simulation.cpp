@@ -310,7 +310,7 @@ void Run::start_stage(Stage& s, double t, const std::vector<double>& y, const st
                       bool yp_consistent) {
   // Sampled control: the held voltage's response is taken out of IDA's state.
   if (hold_wanted(*s.plant))
-    s.hold.start(*s.plant, t, y.data(), yp.data(), s.ds);
+    s.hold.start(*s.plant, t, y.data(), yp.data(), s.ds, std::numeric_limits<double>::quiet_NaN(), so_.hold_beads);
   else
     s.hold.clear();
   holds_in_epoch_ = 0;
@@ -628,7 +628,7 @@ void Run::restart_after_switch(double t) {
   yr_.assign(y, y + plant.size());
   ypr_.assign(yp, yp + plant.size());
   if (hold_wanted()) {
-    st_.hold.start(plant, t, y, yp, ds);
+    st_.hold.start(plant, t, y, yp, ds, std::numeric_limits<double>::quiet_NaN(), so_.hold_beads);
     if (c_.model.drum.stick_slip) {
       st_.hold.take_fast_modes(yp);
       st_.hold.subtract(t, yr_.data(), ypr_.data());
@@ -651,7 +651,7 @@ void Run::new_hold(double t) {
     // had no usable linearisation (HoldResponse::start) is tried again here.
     holds_in_epoch_ = 0;
     const bool was_active = st_.hold.active();
-    st_.hold.start(*st_.plant, t, ys_.data(), yps_.data(), st_.ds, U_old);
+    st_.hold.start(*st_.plant, t, ys_.data(), yps_.data(), st_.ds, U_old, so_.hold_beads);
     if (was_active || st_.hold.active()) st_.ida->restart(t, ys_.data(), yps_.data());
   }
   st_.hold.hold(t, st_.ds.held_voltage);

@@ -74,5 +74,32 @@ TEST(SampledControl, ComponentTolerancesKeepTheAnswerWithTenStepsPerHold) {
   EXPECT_LE(static_cast<double>(fast.counters.steps) / holds, kMaxStepsPerHold);
 }
 
+TEST(SampledControl, HeldBeadsKeepTheAnswerInFewerSteps) {
+  // The realistic sample at N = 10 for its first 12 s (no slack before 23.9
+  // s): IDA integrates y - u with u over the drum, the motor and, with
+  // simulation.hold_beads = 2, the two beads next to the drum. Any u leaves
+  // the DAE as it is, so the answer stays within the integration's error
+  // (kAnswerRelTol, the bound for runs without slack); what the beads in u
+  // buy is fewer steps (30 s: 42.8 against 28.7 per hold, docs/benchmarks.md).
+  const std::string path = testing::source_path("cases/paper_closed_loop.toml");
+  RunOptions opt;
+  opt.store_series = false;
+  auto run = [&](const char* beads) {
+    return simulate(read_case(path, {"tether.segments=10", "controller.sample_rate_hz=200", "motor.voltage_limit=12",
+                                     "sensors.tension_noise_std=0.2", "sensors.delta_v_noise_std=0.01",
+                                     "simulation.t_end=12", "drum.coulomb_model=\"stick_slip\"", beads}),
+                    opt);
+  };
+  const RunResult drum_only = run("simulation.hold_beads=0"), beads = run("simulation.hold_beads=2");
+  ASSERT_FALSE(drum_only.metrics.first_slack_s);
+  EXPECT_NEAR(beads.metrics.peak_tension_N, drum_only.metrics.peak_tension_N,
+              kAnswerRelTol * drum_only.metrics.peak_tension_N);
+  EXPECT_NEAR(beads.metrics.deployed_length_final_m, drum_only.metrics.deployed_length_final_m,
+              kAnswerRelTol * drum_only.metrics.deployed_length_final_m);
+  EXPECT_NEAR(beads.metrics.final_delta_v_mps, drum_only.metrics.final_delta_v_mps,
+              kAnswerRelTol * std::abs(drum_only.metrics.final_delta_v_mps));
+  EXPECT_LT(beads.counters.steps, drum_only.counters.steps);
+}
+
 }  // namespace
 }  // namespace tethersim

@@ -61,5 +61,8 @@ std::string schema_markdown();
 
 /// Largest accepted tether.segments: refuses absurd sizes up front.
 inline constexpr long long kMaxSegments = 20000;
+/// Largest simulation.hold_beads: the held voltage's response is a dense
+/// block of 3 + 6 beads states, evaluated at every residual (n^2 work).
+inline constexpr long long kMaxHoldBeads = 32;
 
 }  // namespace tethersim

@@ -26,9 +26,10 @@
 ///
 /// u is propagated in the eigenbasis of A = -M^-1 G: q = V^-1 u, each mode
 /// exactly q_i(s) = e^{lambda_i s} q_i(0) + s phi_1(lambda_i s) beta_i dU.
-#include <array>
+#include <Eigen/Core>
 #include <complex>
 #include <limits>
+#include <vector>
 
 namespace tethersim {
 
@@ -41,8 +42,11 @@ class HoldResponse {
   /// epoch with u(t0) = 0 and U_0 = the held voltage. With the drum locked,
   /// or a block whose eigenvectors are near-dependent, a smaller block
   /// ({omega, I}, then {I}) is used.
+  /// `beads` > 0 (simulation.hold_beads): the block also holds the first
+  /// `beads` beads of a lumped tether (their positions and velocities), so
+  /// that u carries the chain's response next to the drum too.
   void start(const Plant& p, double t0, const double* y, const double* yp, const DiscreteState& ds,
-             double U0 = std::numeric_limits<double>::quiet_NaN());
+             double U0 = std::numeric_limits<double>::quiet_NaN(), int beads = 0);
   /// Switches the response off (u = 0): continuous control, or no epoch.
   void clear() {
     n_ = 0;
@@ -68,23 +72,29 @@ class HoldResponse {
  private:
   using cplx = std::complex<double>;
   /// Modal coordinates at t, s = t - t_k.
-  void modes(double s, std::array<cplx, 3>& q) const;
+  void modes(double s, std::vector<cplx>& q) const;
   /// u(t) and u'(t) into the cache.
   void evaluate(double t) const;
+  /// Takes x' = A x + b dU on `index` as the epoch's block, unless its
+  /// eigenvectors are near-dependent. Whether it did.
+  bool adopt(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, const std::vector<int>& index);
+  /// The block {phi, omega, I} and the first `beads` beads; whether usable.
+  bool with_beads(const Plant& p, const std::vector<double>& G, const std::vector<double>& GM, int beads);
 
-  int n_ = 0;                     ///< block size
-  std::array<int, 3> index_{};    ///< state indices of the block
-  std::array<cplx, 3> lambda_{};  ///< eigenvalues of A [1/s]
-  std::array<std::array<cplx, 3>, 3> V_{};  ///< eigenvectors (columns)
-  std::array<cplx, 3> beta_{};    ///< V^-1 M^-1 b [state units per V s]
-  std::array<cplx, 3> q0_{};      ///< modal coordinates at t_k
-  double tk_ = 0.0;               ///< start of the current hold [s]
-  double dU_ = 0.0;               ///< U - U_0 over the current hold [V]
-  double U0_ = 0.0;               ///< held voltage at the epoch's start [V]
+  int n_ = 0;                        ///< block size
+  std::vector<int> index_;           ///< state indices of the block
+  std::vector<cplx> lambda_;         ///< eigenvalues of A [1/s]
+  Eigen::MatrixXcd V_;               ///< eigenvectors (columns)
+  std::vector<cplx> beta_;           ///< V^-1 M^-1 b [state units per V s]
+  std::vector<cplx> q0_;             ///< modal coordinates at t_k
+  double tk_ = 0.0;                  ///< start of the current hold [s]
+  double dU_ = 0.0;                  ///< U - U_0 over the current hold [V]
+  double U0_ = 0.0;                  ///< held voltage at the epoch's start [V]
   // u and u' at the last t add() was called with (one run, one thread).
+  mutable std::vector<cplx> q_;      ///< modal coordinates, scratch
   mutable bool cache_valid_ = false;
   mutable double cache_t_ = 0.0;
-  mutable std::array<double, 3> cache_u_{}, cache_ud_{};
+  mutable std::vector<double> cache_u_, cache_ud_;
 };
 
 }  // namespace tethersim
