@@ -8,7 +8,9 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${TETHERSIM_FUZZ_BUILD_DIR:-$root/build-fuzz}"
 TETHERSIM_SANITIZE_DEPS=1 "$root/scripts/install-deps.sh"
+# -O1 like the fuzz targets: the library is built for coverage here, not speed.
 CC=clang-14 CXX=clang++-14 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DTETHERSIM_FUZZ=ON \
+      -DCMAKE_CXX_FLAGS_RELEASE="-O1 -DNDEBUG" -DCMAKE_C_FLAGS_RELEASE="-O1 -DNDEBUG" \
       -DTETHERSIM_BUILD_TESTS=OFF -DTETHERSIM_BUILD_BENCH=OFF >/dev/null
 cmake --build "$build" -j "$(nproc)" --target case_parser_fuzz campaign_parser_fuzz checkpoint_fuzz shard_fuzz
 scratch="$(mktemp -d)"; trap 'rm -rf "$scratch"' EXIT

@@ -6,9 +6,10 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${TETHERSIM_ASAN_BUILD_DIR:-$root/build-asan}"
 "$root/scripts/install-deps.sh"
 # Line tables only (-g1): the sanitizers' reports keep file and line, and the
-# build compiles about a third faster than with full debug information.
+# build compiles about a third faster than with full debug information. -O1,
+# AddressSanitizer's recommended level: the build was most of CI's time.
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTETHERSIM_SANITIZE=ON \
-      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" \
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
       -DTETHERSIM_BUILD_BENCH=OFF >/dev/null
 cmake --build "$build" -j "$(nproc)"
 cd "$build"
