@@ -117,7 +117,7 @@ bool HoldResponse::with_beads(const Plant& p, const std::vector<double>& G, cons
   }
   const int n = static_cast<int>(index.size());
   // M dy_b' + G dy_b = e_I dU on the block (the rest of the state held):
-  // M is not diagonal here (a bead's mass moves with phi).
+  // M is taken whole and solved, not assumed diagonal as on the drum's block.
   Eigen::MatrixXd Gb(n, n), Mb(n, n);
   Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
   for (int i = 0; i < n; ++i) {

@@ -7,7 +7,10 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <Eigen/Eigenvalues>
 #include <cmath>
+#include <complex>
+#include <limits>
 #include <vector>
 
 #include "support/test_cases.hpp"
@@ -52,51 +55,61 @@ Fixture fig4_at_200hz() {
   return s;
 }
 
-/// The block {phi, omega, I}: A = -M^-1 dF/dy by central differences of the
-/// residual, and M = dF/dy' the same way.
-Eigen::Matrix3d block_matrix(const Fixture& s, Eigen::Vector3d& minv_b) {
-  const StateLayout& L = s.plant->layout();
-  const int idx[3] = {L.drum_angle(), L.drum_rate(), L.current()};
-  const size_t n = static_cast<size_t>(s.plant->size());
+/// A = -M^-1 dF/dy and M^-1 dF/dU on the state indices `idx`, by central
+/// differences of the residual (the rest of the state held).
+Eigen::MatrixXd general_block(const Fixture& s, const std::vector<int>& idx, Eigen::VectorXd& minv_b) {
+  const int n = static_cast<int>(idx.size());
+  const size_t size = static_cast<size_t>(s.plant->size());
   auto F = [&](const std::vector<double>& y, const std::vector<double>& yp, const DiscreteState& ds) {
-    std::vector<double> r(n);
+    std::vector<double> r(size);
     s.plant->residual(0.0, y.data(), yp.data(), ds, r.data());
     return r;
   };
-  Eigen::Matrix3d G, M;
-  for (int j = 0; j < 3; ++j) {
-    const size_t c = static_cast<size_t>(idx[j]);
+  Eigen::MatrixXd G(n, n), M(n, n);
+  for (int j = 0; j < n; ++j) {
+    const size_t c = static_cast<size_t>(idx[static_cast<size_t>(j)]);
     for (int which = 0; which < 2; ++which) {
-      std::vector<double> y_plus = s.y, y_minus = s.y, ypp = s.yp, ypm = s.yp;
+      std::vector<double> yp_ = s.y, ym = s.y, ypp = s.yp, ypm = s.yp;
       const double h = kFdStep * (1.0 + std::abs(which == 0 ? s.y[c] : s.yp[c]));
       std::vector<double> rp, rm;
       if (which == 0) {
-        y_plus[c] += h;
-        y_minus[c] -= h;
-        rp = F(y_plus, s.yp, s.ds);
-        rm = F(y_minus, s.yp, s.ds);
+        yp_[c] += h;
+        ym[c] -= h;
+        rp = F(yp_, s.yp, s.ds);
+        rm = F(ym, s.yp, s.ds);
       } else {
         ypp[c] += h;
         ypm[c] -= h;
         rp = F(s.y, ypp, s.ds);
         rm = F(s.y, ypm, s.ds);
       }
-      for (int i = 0; i < 3; ++i) {
-        const double d = (rp[static_cast<size_t>(idx[i])] - rm[static_cast<size_t>(idx[i])]) / (2.0 * h);
-        (which == 0 ? G : M)(i, j) = d;
+      for (int i = 0; i < n; ++i) {
+        const size_t r = static_cast<size_t>(idx[static_cast<size_t>(i)]);
+        (which == 0 ? G : M)(i, j) = (rp[r] - rm[r]) / (2.0 * h);
       }
     }
   }
-  // dF/dU: the armature row holds -U.
   DiscreteState up = s.ds, um = s.ds;
   up.held_voltage += 1e-3;
   um.held_voltage -= 1e-3;
   const auto rp = F(s.y, s.yp, up), rm = F(s.y, s.yp, um);
-  Eigen::Vector3d dF_dU;
-  for (int i = 0; i < 3; ++i)
-    dF_dU(i) = (rp[static_cast<size_t>(idx[i])] - rm[static_cast<size_t>(idx[i])]) / 2e-3;
-  minv_b = -M.inverse() * dF_dU;
-  return -M.inverse() * G;
+  Eigen::VectorXd dF_dU(n);
+  for (int i = 0; i < n; ++i) {
+    const size_t r = static_cast<size_t>(idx[static_cast<size_t>(i)]);
+    dF_dU(i) = (rp[r] - rm[r]) / 2e-3;
+  }
+  minv_b = -M.lu().solve(dF_dU);
+  return -M.lu().solve(G);
+}
+
+/// The block {phi, omega, I}: A = -M^-1 dF/dy by central differences of the
+/// residual, and M = dF/dy' the same way.
+Eigen::Matrix3d block_matrix(const Fixture& s, Eigen::Vector3d& minv_b) {
+  const StateLayout& L = s.plant->layout();
+  Eigen::VectorXd b;
+  const Eigen::MatrixXd A = general_block(s, {L.drum_angle(), L.drum_rate(), L.current()}, b);
+  minv_b = b;
+  return A;
 }
 
 Eigen::Vector3d block_of(const Fixture& s, const std::vector<double>& v) {
@@ -169,6 +182,90 @@ TEST(HoldResponse, LockedDrumKeepsTheArmatureOnly) {
   EXPECT_NEAR(x(2), I, kCarryRelTol * std::abs(I));
   EXPECT_EQ(x(0), 0.0);
   EXPECT_EQ(x(1), 0.0);
+}
+
+TEST(HoldResponse, WithBeadsSolvesTheLinearisedBlockOfTheDrumAndTheFirstBeads) {
+  // A lumped tether of 4 segments, paying out, with two beads in the block
+  // (simulation.hold_beads = 2): 3 + 2 x 6 states, with the drum's pull on
+  // the first bead and the beads' on each other (dropping the drum rows'
+  // coupling to the beads makes this fail).
+  Fixture s;
+  s.c = read_case(testing::source_path("cases/paper_closed_loop.toml"),
+                  {"controller.sample_rate_hz=200", "tether.segments=4"});
+  s.plant = std::make_unique<Plant>(s.c.model);
+  s.plant->initial_state(s.y, s.yp, s.ds);
+  const StateLayout& L = s.plant->layout();
+  s.y[static_cast<size_t>(L.drum_rate())] = -3.0;
+  s.ds.held_voltage = 2.0;
+  s.plant->consistent_derivatives(0.0, s.y.data(), s.ds, s.yp.data());
+  HoldResponse u;
+  u.start(*s.plant, 0.0, s.y.data(), s.yp.data(), s.ds, std::numeric_limits<double>::quiet_NaN(), 2);
+  ASSERT_EQ(u.size(), 15);
+  std::vector<int> idx{L.drum_angle(), L.drum_rate(), L.current()};
+  for (int k = 1; k <= 2; ++k) {
+    for (int a = 0; a < 3; ++a) idx.push_back(L.pos(k, a));
+    for (int a = 0; a < 3; ++a) idx.push_back(L.vel(k, a));
+  }
+  Eigen::VectorXd b;
+  const Eigen::MatrixXd A = general_block(s, idx, b);
+  const double U0 = s.ds.held_voltage;
+  u.hold(0.0, 5.0);
+  auto at = [&](double t, Eigen::VectorXd& x, Eigen::VectorXd& xd) {
+    std::vector<double> z(static_cast<size_t>(s.plant->size()), 0.0), zd(z.size(), 0.0);
+    u.add(t, z.data(), zd.data());
+    x.resize(static_cast<int>(idx.size()));
+    xd.resize(x.size());
+    for (size_t i = 0; i < idx.size(); ++i) {
+      x(static_cast<int>(i)) = z[static_cast<size_t>(idx[i])];
+      xd(static_cast<int>(i)) = zd[static_cast<size_t>(idx[i])];
+    }
+  };
+  for (double t : {1e-5, 1.3e-4, 1e-3, 4.9e-3}) {
+    Eigen::VectorXd x, xd, xp, xdp, xm, xdm;
+    at(t, x, xd);
+    at(t + kFdTimeStep, xp, xdp);
+    at(t - kFdTimeStep, xm, xdm);
+    const Eigen::VectorXd fd = (xp - xm) / (2.0 * kFdTimeStep);
+    const Eigen::VectorXd rhs = A * x + b * (5.0 - U0);
+    // Relative to the largest rate of the block: the beads' rows mix terms of
+    // very different size (k x against m v').
+    const double scale = std::max({xd.cwiseAbs().maxCoeff(), rhs.cwiseAbs().maxCoeff(), 1e-12});
+    for (int i = 0; i < x.size(); ++i) {
+      EXPECT_NEAR(fd(i), xd(i), kFdRelTol * scale) << "u' against differences of u, component " << i << " at " << t;
+      EXPECT_NEAR(rhs(i), xd(i), kFdRelTol * scale) << "u' = A u + b dU, component " << i << " at " << t;
+    }
+  }
+}
+
+TEST(HoldResponse, TakingTheFastModesLeavesNoneInWhatIdaIntegrates) {
+  // At a restart under stick-slip u takes the block's fast modes (the
+  // armature's, -7.7e3 1/s) from y': then y_r' = y' - u' has no component
+  // along them, and u decays with them.
+  const Fixture s = fig4_at_200hz();
+  HoldResponse u;
+  u.start(*s.plant, 0.0, s.y.data(), s.yp.data(), s.ds);
+  ASSERT_EQ(u.size(), 3);
+  u.take_fast_modes(s.yp.data());
+  Eigen::Vector3d b;
+  const Eigen::Matrix3d A = block_matrix(s, b);
+  Eigen::EigenSolver<Eigen::Matrix3d> es(A);
+  const Eigen::Matrix3cd V = es.eigenvectors();
+  Eigen::Vector3d x0, xd0, x1, xd1;
+  response(s, u, 0.0, x0, xd0);
+  const Eigen::Vector3cd w = V.partialPivLu().solve((block_of(s, s.yp) - xd0).cast<std::complex<double>>());
+  const Eigen::Vector3cd w_all = V.partialPivLu().solve(block_of(s, s.yp).cast<std::complex<double>>());
+  int fast = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (es.eigenvalues()(i).real() > -1e3) continue;
+    ++fast;
+    // What the differences resolve of A (kFdRelTol) bounds what is left.
+    EXPECT_LE(std::abs(w(i)), kFdRelTol * std::abs(w_all(i)) + 1e-12) << "fast mode " << es.eigenvalues()(i);
+  }
+  EXPECT_EQ(fast, 1);
+  EXPECT_GT(x0.norm(), 0.0);
+  // Ten armature time constants later the fast part has decayed: u is 4.5e-5 of itself.
+  response(s, u, 10.0 * s.c.model.motor.inductance / s.c.model.motor.resistance, x1, xd1);
+  EXPECT_LT(x1.norm(), 1e-4 * x0.norm());
 }
 
 }  // namespace
