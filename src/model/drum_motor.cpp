@@ -35,7 +35,7 @@ class DrumMotor final : public Part {
       const double S = dr.stick_slip ? e.ds.drum_slip : std::tanh(omega / dr.coulomb_smoothing);
       F[L.drum_rate()] = dr.inertia * e.yp[L.drum_rate()] + dr.viscous_friction * omega -
                          mo.efficiency * mo.reduction * mo.torque_constant * Ia +
-                         (dr.coulomb_torque + dr.radius * dr.roller_friction) * S + dr.radius * T0;
+                         p.drum_friction_torque() * S + dr.radius * T0;
     }
     const double U = p.motor_voltage(e.t, e.y, e.ds);
     F[L.current()] = mo.inductance * e.yp[L.current()] - U + mo.reduction * mo.torque_constant * omega +
@@ -60,9 +60,7 @@ class DrumMotor final : public Part {
       const double omega = e.y[p.layout().drum_rate()];
       const double S = std::tanh(omega / dr.coulomb_smoothing);
       // Sliding under stick-slip, sgn(omega) is constant: no term.
-      const double coulomb = dr.stick_slip ? 0.0
-                                           : (dr.coulomb_torque + dr.radius * dr.roller_friction) * (1.0 - S * S) /
-                                                 dr.coulomb_smoothing;
+      const double coulomb = dr.stick_slip ? 0.0 : p.drum_friction_torque() * (1.0 - S * S) / dr.coulomb_smoothing;
       J[a.slot(own_, kOmegaOmega)] += e.cj * dr.inertia + dr.viscous_friction + coulomb;
       J[a.slot(own_, kOmegaI)] -= mo.efficiency * mo.reduction * mo.torque_constant;
     } else {

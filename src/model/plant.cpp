@@ -331,11 +331,12 @@ double Plant::drum_friction_torque() const {
   return model_.drum.coulomb_torque + model_.drum.radius * model_.drum.roller_friction;
 }
 
-void Plant::stop_drum(const double* y, DiscreteState& ds) const {
+double Plant::stop_drum(const double* y, DiscreteState& ds) const {
   const double tau = drum_drive_torque(y, ds);
   ds.drum_stuck = std::abs(tau) <= drum_friction_torque();
   ds.drum_locked = ds.drum_stuck;
   if (!ds.drum_stuck) ds.drum_slip = tau > 0.0 ? 1 : -1;
+  return tau;
 }
 
 SegmentMode Plant::mode_from_state(const double* y, int s) const {

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -145,7 +146,7 @@ void HoldResponse::hold(double t, double U) {
   if (n_ == 0) return;
   cache_valid_ = false;
   modes(t - tk_, q_);
-  q0_ = q_;
+  q0_.swap(q_);  // q_ is scratch
   tk_ = t;
   dU_ = U - U0_;
 }
@@ -175,8 +176,8 @@ void HoldResponse::evaluate(double t) const {
   // IDA evaluates the residual, the Jacobian and the roots at the same t
   // several times (Newton iterations, root checks): u(t) is computed once.
   if (!(t == cache_t_ && cache_valid_)) {
-    std::vector<cplx>& q = q_;
-    modes(t - tk_, q);
+    modes(t - tk_, q_);
+    const std::vector<cplx>& q = q_;
     for (int i = 0; i < n_; ++i) {
       cplx u = 0.0, ud = 0.0;
       for (int j = 0; j < n_; ++j) {

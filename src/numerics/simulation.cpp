@@ -498,8 +498,7 @@ void Run::on_drum_friction(double t, double* y) {
   const bool was_stuck = ds.drum_stuck;
   const int was_slip = ds.drum_slip;
   y[om] = 0.0;
-  plant.stop_drum(y, ds);
-  const double tau = plant.drum_drive_torque(y, ds);
+  const double tau = plant.stop_drum(y, ds);
   if (ds.drum_stuck) {
     event(t, EventKind::DrumStuck, "drive torque " + fmt(tau) + " N m within the friction's " +
                                        fmt(plant.drum_friction_torque()) + " N m");
@@ -625,16 +624,19 @@ void Run::restart_after_switch(double t) {
   // in tens of steps). u carries that transient, IDA restarts from
   // y_r = y - u(t). The smooth model keeps u(t) = 0, so its runs are those
   // of earlier versions bit for bit.
-  yr_.assign(y, y + plant.size());
-  ypr_.assign(yp, yp + plant.size());
+  const double *ry = y, *ryp = yp;
   if (hold_wanted()) {
     st_.hold.start(plant, t, y, yp, ds, std::numeric_limits<double>::quiet_NaN(), so_.hold_beads);
-    if (c_.model.drum.stick_slip) {
+    if (c_.model.drum.stick_slip && st_.hold.active()) {
       st_.hold.take_fast_modes(yp);
+      yr_.assign(y, y + plant.size());
+      ypr_.assign(yp, yp + plant.size());
       st_.hold.subtract(t, yr_.data(), ypr_.data());
+      ry = yr_.data();
+      ryp = ypr_.data();
     }
   }
-  ida.restart(t, yr_.data(), ypr_.data());
+  ida.restart(t, ry, ryp);
   ida.set_stop_time(stop_time());
   observe(t, y);
 }

@@ -181,7 +181,8 @@ class Plant {
   double drum_friction_torque() const;
   /// drum.coulomb_model = "stick_slip", the drum at rest in y: stuck while
   /// |drum_drive_torque| < drum_friction_torque, else sliding towards it.
-  void stop_drum(const double* y, DiscreteState& ds) const;
+  /// Returns the drive torque it decided on [N m].
+  double stop_drum(const double* y, DiscreteState& ds) const;
   double motor_voltage(double t, const double* y, const DiscreteState& ds) const;  ///< U [V]
   /// F_Tref of eq. 16 [N]; NaN without the controller.
   double tension_reference(const double* y, const DiscreteState& ds) const;
