@@ -86,6 +86,11 @@ struct DrumParams {
   /// Eq. 7's sgn(omega) as a stuck mode and two sliding modes switched by
   /// events (drum.coulomb_model = "stick_slip"), instead of tanh(omega / w_s).
   bool stick_slip = false;
+  /// Stick-slip: a sliding drum has come to rest when its rate has crossed 0
+  /// by this much [rad/s]. Not a case key: a run sets it to the absolute
+  /// tolerance IDA applies to omega (simulation.atol_drum, else atol), below
+  /// which the integrated rate's sign is not resolved. 0: 1e-9 w_s.
+  double rest_rate = 0.0;
   /// Initial drum rate relative to the platform [rad/s]; negative pays out.
   double initial_rate = 0.0;
   /// Unit vector of the drum's axis in the platform's body frame [-]; a

@@ -633,9 +633,12 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
   if (scalar_root_[static_cast<size_t>(RootKind::AttachmentAngle)] >= 0)
     set(RootKind::AttachmentAngle, attachment_limit_function(y, 1));
   if (scalar_root_[static_cast<size_t>(RootKind::DrumFriction)] >= 0) {
-    // Sliding in direction s: s omega falls through 0 (a hysteresis of 1e-9
-    // w_s, 1e-12 rad/s by default, keeps a slide that starts at rest off its
-    // own zero). Stuck: the drive's torque reaches the friction's.
+    // Sliding in direction s: s omega falls through -rest_rate, the rate
+    // the solver resolves (DrumParams::rest_rate). A band below it let the
+    // integration error on a slide that starts at rest, with a drive torque
+    // just past the friction's, stop the drum again and again (812 289
+    // restarts in one N = 50 run at atol 1e-7). Stuck: the drive's torque
+    // reaches the friction's.
     const double tf = drum_friction_torque();
     if (ds.drum_stuck)
       set(RootKind::DrumFriction, tf * (1.0 + kModeHysteresis) - std::abs(drum_drive_torque(y, ds)));
@@ -643,7 +646,8 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
       set(RootKind::DrumFriction, 1.0);  // the tether's end: locked for good
     else
       set(RootKind::DrumFriction,
-          ds.drum_slip * y[layout_.drum_rate()] + kModeHysteresis * model_.drum.coulomb_smoothing);
+          ds.drum_slip * y[layout_.drum_rate()] +
+              std::max(model_.drum.rest_rate, kModeHysteresis * model_.drum.coulomb_smoothing));
   }
   if (scalar_root_[static_cast<size_t>(RootKind::VoltageHigh)] >= 0) {
     const double u = voltage_command(y, ds), lim = model_.motor.voltage_limit;

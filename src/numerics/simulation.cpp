@@ -89,6 +89,14 @@ constexpr int kHoldsPerEpoch = 100;
 /// Events beyond this count mean a chattering mode switch: the run fails.
 constexpr size_t kMaxEvents = 100000;
 
+/// The case's model as a run integrates it: a stick-slip drum comes to rest
+/// within the rate IDA resolves (DrumParams::rest_rate).
+Model run_model(const Case& c) {
+  Model m = c.model;
+  m.drum.rest_rate = std::isnan(c.solver.atol_drum) ? c.solver.atol : c.solver.atol_drum;
+  return m;
+}
+
 std::string fmt(double x) { return number_text(x, 9); }
 
 /// One topology of the tether: its plant, discrete state and integrator.
@@ -150,7 +158,7 @@ class SampledController {
 class Run {
  public:
   Run(const Case& c, const RunOptions& opt)
-      : c_(c), opt_(opt), so_(c.solver), wall0_(std::chrono::steady_clock::now()) {}
+      : c_(c), opt_(opt), so_(c.solver), model_(run_model(c)), wall0_(std::chrono::steady_clock::now()) {}
 
   /// Builds the plant and its initial state at t = 0, breaks what is already
   /// overloaded, and starts IDA with consistent derivatives (IDACalcIC).
@@ -213,6 +221,7 @@ class Run {
   const Case& c_;
   const RunOptions& opt_;
   const SolverOptions& so_;
+  const Model model_;  ///< the case's model, with what the run derives from the solver's options
   std::chrono::steady_clock::time_point wall0_;
   RunResult result_;
   SolverCounters finished_;  ///< counters of integrators already replaced
@@ -282,7 +291,7 @@ void Run::toggle_segment(double t, int s, const std::string& note) {
 }
 
 bool Run::break_overloaded(double t, const double* y, DiscreteState& ds, const Plant& p) {
-  const double Tf = c_.model.tether.fracture_tension;
+  const double Tf = model_.tether.fracture_tension;
   bool broke = false;
   for (int s = 0; s < p.layout().segments(); ++s) {
     if (ds.segment[static_cast<size_t>(s)] != SegmentMode::Taut) continue;
@@ -352,7 +361,7 @@ void Run::sample(double t, const double* y) {
 }
 
 void Run::start() {
-  st_.plant = std::make_unique<Plant>(c_.model);
+  st_.plant = std::make_unique<Plant>(model_);
   std::vector<double> y0, yp0;
   st_.plant->initial_state(y0, yp0, st_.ds);
   result_.segments = st_.plant->layout().segments();
@@ -364,7 +373,7 @@ void Run::start() {
   break_overloaded(0.0, y0.data(), st_.ds, *st_.plant);
 
   if (st_.plant->sampled_control()) {
-    sampler_.emplace(c_.model);
+    sampler_.emplace(model_);
     sampler_->sample(*st_.plant, y0.data(), st_.ds);
   }
   // The plant's exact y' is IDACalcIC's starting guess: its Newton iteration
@@ -490,8 +499,9 @@ bool Run::on_tether_end(double t, double* y) {
 
 void Run::on_drum_friction(double t, double* y) {
   // Stuck: the drive's torque has reached the friction's, and the drum
-  // slides towards it. Sliding: the drum has come to rest (omega within the
-  // root's 1e-12 rad/s of 0, set to 0) and either sticks or reverses.
+  // slides towards it. Sliding: the drum has come to rest (omega past 0 by
+  // the rate the solver resolves, DrumParams::rest_rate; set to 0) and
+  // sticks, reverses, or slides on when its drive still exceeds the friction.
   const Plant& plant = *st_.plant;
   DiscreteState& ds = st_.ds;
   const int om = plant.layout().drum_rate();
@@ -542,7 +552,7 @@ void Run::change_topology(double t, int delta) {
   const Plant& plant = *st_.plant;
   const DiscreteState& ds = st_.ds;
   Stage next;
-  next.plant = std::make_unique<Plant>(c_.model, plant.layout().segments() + delta, plant.nominal_segment_length());
+  next.plant = std::make_unique<Plant>(model_, plant.layout().segments() + delta, plant.nominal_segment_length());
   std::vector<double> z = retopologise(plant, *next.plant, ys_.data(), ds.segment[0] == SegmentMode::Taut);
   next.ds = ds;
   if (delta > 0) {
@@ -551,7 +561,7 @@ void Run::change_topology(double t, int delta) {
     next.ds.segment.erase(next.ds.segment.begin() + 1);
     if (next.ds.segment[0] != SegmentMode::Broken) next.ds.segment[0] = next.plant->mode_from_state(z.data(), 0);
   }
-  if (delta > 0 && next.plant->layout().segments() >= kCoarsenFactor * c_.model.tether.segments) {
+  if (delta > 0 && next.plant->layout().segments() >= kCoarsenFactor * model_.tether.segments) {
     coarsen(t, next, z);
   }
   // The next release, at the pay-out rate of this instant.
@@ -573,7 +583,7 @@ void Run::change_topology(double t, int delta) {
 void Run::coarsen(double t, Stage& next, std::vector<double>& z) {
   const Plant& fine = *next.plant;
   const std::vector<int> kept = coarsened_nodes(fine, z.data());
-  auto coarse = std::make_unique<Plant>(c_.model, static_cast<int>(kept.size()) - 1,
+  auto coarse = std::make_unique<Plant>(model_, static_cast<int>(kept.size()) - 1,
                                         kCoarsenFactor * fine.nominal_segment_length());
   std::vector<double> zc = remove_beads(fine, *coarse, z.data(), kept);
   std::vector<SegmentMode> modes(kept.size() - 1);
@@ -627,7 +637,7 @@ void Run::restart_after_switch(double t) {
   const double *ry = y, *ryp = yp;
   if (hold_wanted()) {
     st_.hold.start(plant, t, y, yp, ds, std::numeric_limits<double>::quiet_NaN(), so_.hold_beads);
-    if (c_.model.drum.stick_slip && st_.hold.active()) {
+    if (model_.drum.stick_slip && st_.hold.active()) {
       st_.hold.take_fast_modes(yp);
       yr_.assign(y, y + plant.size());
       ypr_.assign(yp, yp + plant.size());

@@ -5,6 +5,7 @@
 //   damped spring-mass reaches tau_f / R, and does not turn before it.
 // - In the realistic sample (noise, 12 V, sampled at 200 Hz), every record
 //   of a stuck drum has omega = 0 and a drive torque within the friction.
+// - A slide that starts at rest is not stopped by the integration error.
 // - The realistic sample's cost (README, "The realistic sample") and the
 //   quantities that converge, against a run at rtol 1e-10.
 #include <gtest/gtest.h>
@@ -134,6 +135,30 @@ TEST(StickSlip, TheRealisticSampleTakesAboutTenStepsPerHoldWithItsConvergedAnswe
   constexpr double kMaxStepsPerHold = 12.0;
   const double holds = c.solver.t_end * c.model.controller.sample_rate_hz;
   EXPECT_LE(static_cast<double>(fast.counters.steps) / holds, kMaxStepsPerHold);
+}
+
+TEST(StickSlip, ASlideThatStartsAtRestIsNotStoppedByTheIntegrationError) {
+  // N = 50 at rtol 1e-6 / atol 1e-7: at 22.656 s the drum starts to slide
+  // with a drive torque just past the friction's, so omega grows from 0 at
+  // ~1e-7 rad/s^2, below what IDA resolves at atol 1e-7. With a rest band
+  // of 1e-12 rad/s the integration error took omega back through 0 again and
+  // again: each time the drum was stopped, slid on the same way, and IDA was
+  // restarted, 511 000 times by 22.7 s (54 events). A restart is now an event
+  // or a re-basing of the held voltage's response (every 100 control steps,
+  // simulation.cpp's kHoldsPerEpoch).
+  RunOptions opt;
+  opt.store_series = false;
+  const Case c = read_case(testing::source_path("cases/paper_closed_loop.toml"),
+                           realistic({"tether.segments=50", "simulation.hold_beads=2", "simulation.t_end=22.7",
+                                      "simulation.rtol=1e-6", "simulation.atol=1e-7",
+                                      // the chattering run passes it within 50 ms of its start
+                                      "simulation.max_steps=300000"}));
+  const RunResult r = simulate(c, opt);
+  constexpr double kHoldsPerEpoch = 100.0;
+  const double holds = c.solver.t_end * c.model.controller.sample_rate_hz;
+  EXPECT_GT(r.events.size(), 20u);  // the slide at 22.656 s is among them
+  EXPECT_LE(static_cast<double>(r.counters.reinits),
+            static_cast<double>(r.events.size()) + std::ceil(holds / kHoldsPerEpoch) + 1.0);
 }
 
 TEST(StickSlip, AStickSlipDrumOnARigidPlatformIsRefusedByName) {
