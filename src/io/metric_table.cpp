@@ -14,6 +14,7 @@ const std::vector<RunMetricField>& run_metric_fields() {
       {"t_peak_tension_s", "s", [](R r) -> O { return r.metrics.t_peak_tension_s; }},
       {"peak_tension_drum_N", "N", [](R r) -> O { return r.metrics.peak_tension_drum_N; }},
       {"peak_tension_target_N", "N", [](R r) -> O { return r.metrics.peak_tension_target_N; }},
+      {"peak_tension_before_slack_N", "N", [](R r) -> O { return r.metrics.peak_tension_before_slack_N; }},
       {"settling_time_s", "s", [](R r) { return r.metrics.settling_time_s; }},
       {"first_slack_s", "s", [](R r) { return r.metrics.first_slack_s; }},
       {"min_tension_after_first_peak_N", "N", [](R r) { return r.metrics.min_tension_after_first_peak_N; }},

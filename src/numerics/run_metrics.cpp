@@ -93,6 +93,7 @@ void MetricsTracker::observe(const Plant& p, double t, const double* y, const Di
   }
   m.peak_tension_drum_N = std::max(m.peak_tension_drum_N, T_drum);
   m.peak_tension_target_N = std::max(m.peak_tension_target_N, T_target);
+  if (!m.first_slack_s) m.peak_tension_before_slack_N = std::max(m.peak_tension_before_slack_N, T);
   floor.observe(t, T_target);
   // Settling: the first observation after the last one outside the band.
   const double dv_signed = p.delta_v(y), dv = std::abs(dv_signed);

@@ -305,6 +305,8 @@ bool Run::break_overloaded(double t, const double* y, DiscreteState& ds, const P
     if (s == 0) metrics_.m.peak_tension_drum_N = std::max(metrics_.m.peak_tension_drum_N, T);
     if (s == p.layout().segments() - 1)
       metrics_.m.peak_tension_target_N = std::max(metrics_.m.peak_tension_target_N, T);
+    if (!metrics_.m.first_slack_s)
+      metrics_.m.peak_tension_before_slack_N = std::max(metrics_.m.peak_tension_before_slack_N, T);
     ds.segment[static_cast<size_t>(s)] = SegmentMode::Broken;
     metrics_.m.rupture = true;
     if (!metrics_.m.rupture_time_s) metrics_.m.rupture_time_s = t;

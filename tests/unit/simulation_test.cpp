@@ -195,5 +195,29 @@ TEST(RunMetrics, CaptureWindowIsTheWaveRoundTripPlusTheSettlingAndItsMinimumTheT
   EXPECT_EQ(slack.metrics.min_tension_capture_window_N, 0.0);
 }
 
+TEST(RunMetrics, ThePeakBeforeTheFirstSlackIsTheRecordsPeakUpToItAndTheWholeRunsWithoutSlack) {
+  // The paper's closed loop never goes slack: the two peaks are one.
+  const RunResult taut = simulate(closed_loop({}));
+  ASSERT_FALSE(taut.metrics.first_slack_s);
+  EXPECT_EQ(taut.metrics.peak_tension_before_slack_N, taut.metrics.peak_tension_N);
+  // The open loop arrests the target (the peak, 0.85 s), rebounds slack at
+  // 1.70 s and collides. The single spring's tension is the stored drum
+  // tension; up to the first slack its stored peak bounds the metric from
+  // below, within the tension's largest change between two records.
+  const RunResult open =
+      simulate(read_case(testing::source_path("cases/paper_open_loop.toml"), {"simulation.output_dt=0.001"}));
+  ASSERT_TRUE(open.metrics.first_slack_s);
+  double stored = 0.0, step = 0.0;
+  const auto& T = open.series.tension_drum;
+  for (size_t k = 0; k < open.series.time.size(); ++k) {
+    if (open.series.time[k] < *open.metrics.first_slack_s) stored = std::max(stored, T[k]);
+    if (k) step = std::max(step, std::abs(T[k] - T[k - 1]));
+  }
+  EXPECT_GT(stored, 0.0);
+  EXPECT_GE(open.metrics.peak_tension_before_slack_N, stored);
+  EXPECT_LE(open.metrics.peak_tension_before_slack_N, stored + step);
+  EXPECT_LE(open.metrics.peak_tension_before_slack_N, open.metrics.peak_tension_N);
+}
+
 }  // namespace
 }  // namespace tethersim

@@ -125,6 +125,13 @@ struct RunMetrics {
   double t_peak_tension_s = 0.0;
   double peak_tension_drum_N = 0.0;        ///< largest F_T (segment 0, what the controller regulates)
   double peak_tension_target_N = 0.0;      ///< largest tension of the segment at the target
+  /// Largest tension in any segment before the first slack (the whole run
+  /// when the tether never goes slack): the capture's peak. After a slack
+  /// the tension controller can reel in and the tether snap taut, and the
+  /// whole run's peak then depends on the slack end game's path, which no
+  /// tolerance converges (docs/results.md, "What a sample can report after its first
+  /// slack"); this one does.
+  double peak_tension_before_slack_N = 0.0;
   /// When |delta v| last entered 1 % of |delta v(0)| (kSettlingFraction); unset if outside at the end.
   std::optional<double> settling_time_s;
   std::optional<double> first_slack_s;
