@@ -6,6 +6,7 @@
 // - In the realistic sample (noise, 12 V, sampled at 200 Hz), every record
 //   of a stuck drum has omega = 0 and a drive torque within the friction.
 // - A slide that starts at rest is not stopped by the integration error.
+// - With the slack guard the lumped sample converges at rtol 1e-5.
 // - The realistic sample's cost (README, "The realistic sample") and the
 //   quantities that converge, against a run at rtol 1e-10.
 #include <gtest/gtest.h>
@@ -133,6 +134,41 @@ TEST(StickSlip, TheRealisticSampleTakesAboutTenStepsPerHoldWithItsConvergedAnswe
   // The smooth model takes 42 steps per hold on this sample, stick-slip 10.9
   // (the goal is 10): 12 guards the gain.
   constexpr double kMaxStepsPerHold = 12.0;
+  const double holds = c.solver.t_end * c.model.controller.sample_rate_hz;
+  EXPECT_LE(static_cast<double>(fast.counters.steps) / holds, kMaxStepsPerHold);
+}
+
+TEST(StickSlip, WithTheSlackGuardTheLumpedSampleConvergesAtALooseToleranceInTenStepsPerHold) {
+  // Without the guard the end game after the first slack is not a function
+  // of the case that any tolerance converges (docs/results.md, "The whole
+  // run's peak is an end-game quantity too"). With it (the integral held
+  // while the measured tension is below 0.75 N, 3 sigma of the 0.2 N noise
+  // plus a margin) the N = 10 sample's answers at rtol 1e-5 stay within the
+  // issue's 1e-3 of rtol 1e-10 (measured 7.7e-5 at most, final delta v), in
+  // 9.2 IDA steps per hold (29.8 at the case's rtol 1e-8).
+  RunOptions opt;
+  opt.store_series = false;
+  const std::string path = testing::source_path("cases/paper_closed_loop.toml");
+  const std::vector<std::string> guarded{"tether.segments=10", "simulation.hold_beads=2",
+                                         "controller.slack_threshold=0.75", "controller.slack_hysteresis=0.25"};
+  auto with = [&](std::vector<std::string> more) {
+    more.insert(more.begin(), guarded.begin(), guarded.end());
+    return read_case(path, realistic(more));
+  };
+  const Case c = with({"simulation.rtol=1e-5", "simulation.atol=1e-6"});
+  const RunResult fast = simulate(c, opt);
+  const RunResult ref = simulate(with({"simulation.rtol=1e-10", "simulation.atol=1e-11"}), opt);
+  constexpr double kAnswerRelTol = 1e-3;  // the issue's bound for runs with slack
+  auto near = [&](double a, double b, const char* what) {
+    EXPECT_NEAR(a, b, kAnswerRelTol * std::abs(b)) << what;
+  };
+  near(fast.metrics.peak_tension_N, ref.metrics.peak_tension_N, "peak tension");
+  near(fast.metrics.peak_tension_target_N, ref.metrics.peak_tension_target_N, "target-end peak");
+  near(fast.metrics.deployed_length_final_m, ref.metrics.deployed_length_final_m, "paid out");
+  near(fast.metrics.final_delta_v_mps, ref.metrics.final_delta_v_mps, "final delta v");
+  ASSERT_EQ(fast.metrics.first_slack_s.has_value(), ref.metrics.first_slack_s.has_value());
+  if (ref.metrics.first_slack_s) near(*fast.metrics.first_slack_s, *ref.metrics.first_slack_s, "first slack");
+  constexpr double kMaxStepsPerHold = 10.0;  // the issue's goal
   const double holds = c.solver.t_end * c.model.controller.sample_rate_hz;
   EXPECT_LE(static_cast<double>(fast.counters.steps) / holds, kMaxStepsPerHold);
 }
