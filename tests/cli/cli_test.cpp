@@ -139,13 +139,16 @@ TEST(Cli, LinearizeJsonAndBodeFile) {
 // whose keys drift from the reader fails here, not in a user's hands.
 TEST(Cli, EveryShippedCaseAndCampaignPassesCheck) {
   int files = 0;
-  for (const auto& e : fs::directory_iterator(tethersim::testing::source_path("cases"))) {
-    if (e.path().extension() != ".toml") continue;
-    ++files;
-    const CliResult r = cli("check " + e.path().string());
-    EXPECT_EQ(r.code, 0) << e.path() << ": " << r.err;
+  // The cases and campaigns users run, and the benchmarks' campaigns.
+  for (const char* dir : {"cases", "bench"}) {
+    for (const auto& e : fs::directory_iterator(tethersim::testing::source_path(dir))) {
+      if (e.path().extension() != ".toml") continue;
+      ++files;
+      const CliResult r = cli("check " + e.path().string());
+      EXPECT_EQ(r.code, 0) << e.path() << ": " << r.err;
+    }
   }
-  EXPECT_GE(files, 12);
+  EXPECT_GE(files, 14);
 }
 
 TEST(Cli, CheckExplainsACampaignsLossCriterion) {
