@@ -636,9 +636,9 @@ void Plant::roots(double /*t*/, const double* y, const DiscreteState& ds, double
     // Sliding in direction s: s omega falls through -rest_rate, the rate
     // the solver resolves (DrumParams::rest_rate). A band below it let the
     // integration error on a slide that starts at rest, with a drive torque
-    // just past the friction's, stop the drum again and again (812 289
-    // restarts in one N = 50 run at atol 1e-7). Stuck: the drive's torque
-    // reaches the friction's.
+    // just past the friction's, stop the drum again and again
+    // (docs/benchmarks.md, "Stick-slip's rest band"). Stuck: the drive's
+    // torque reaches the friction's.
     const double tf = drum_friction_torque();
     if (ds.drum_stuck)
       set(RootKind::DrumFriction, tf * (1.0 + kModeHysteresis) - std::abs(drum_drive_torque(y, ds)));
