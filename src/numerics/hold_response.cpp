@@ -75,7 +75,7 @@ bool HoldResponse::adopt(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, con
 }
 
 void HoldResponse::start(const Plant& p, double t0, const double* y, const double* yp, const DiscreteState& ds,
-                         double U0, int beads) {
+                         int beads, double U0) {
   n_ = 0;
   cache_valid_ = false;
   tk_ = t0;

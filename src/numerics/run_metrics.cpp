@@ -61,6 +61,16 @@ void MetricsTracker::observe_bodies(const Plant& p, const double* y) {
   }
 }
 
+void MetricsTracker::observe_peaks(double t, double T, double T_drum, double T_target) {
+  if (T > m.peak_tension_N) {
+    m.peak_tension_N = T;
+    m.t_peak_tension_s = t;
+  }
+  m.peak_tension_drum_N = std::max(m.peak_tension_drum_N, T_drum);
+  m.peak_tension_target_N = std::max(m.peak_tension_target_N, T_target);
+  if (!m.first_slack_s) m.peak_tension_before_slack_N = std::max(m.peak_tension_before_slack_N, T);
+}
+
 void MetricsTracker::observe(const Plant& p, double t, const double* y, const DiscreteState& ds) {
   const int N = p.layout().segments();
   observe_bodies(p, y);
@@ -72,10 +82,7 @@ void MetricsTracker::observe(const Plant& p, double t, const double* y, const Di
     if (s == 0) T_drum = Ts;
     if (s == N - 1) T_target = Ts;
   }
-  if (T > m.peak_tension_N) {
-    m.peak_tension_N = T;
-    m.t_peak_tension_s = t;
-  }
+  observe_peaks(t, T, T_drum, T_target);
   // First peak: the first running maximum the tension falls measurably below.
   if (!first_peak_found_) {
     if (T > running_max_) {
@@ -91,9 +98,6 @@ void MetricsTracker::observe(const Plant& p, double t, const double* y, const Di
   } else {
     m.min_tension_after_first_peak_N = std::min(*m.min_tension_after_first_peak_N, Tmin);
   }
-  m.peak_tension_drum_N = std::max(m.peak_tension_drum_N, T_drum);
-  m.peak_tension_target_N = std::max(m.peak_tension_target_N, T_target);
-  if (!m.first_slack_s) m.peak_tension_before_slack_N = std::max(m.peak_tension_before_slack_N, T);
   floor.observe(t, T_target);
   // Settling: the first observation after the last one outside the band.
   const double dv_signed = p.delta_v(y), dv = std::abs(dv_signed);

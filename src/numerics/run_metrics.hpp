@@ -14,6 +14,9 @@ namespace tethersim {
 class MetricsTracker {
  public:
   void observe(const Plant& p, double t, const double* y, const DiscreteState& ds);
+  /// The peaks from a tension T in some segment at t, T_drum in segment 0
+  /// and T_target in the last (0 where the segment is not one of those) [N].
+  void observe_peaks(double t, double T, double T_drum, double T_target);
 
   RunMetrics m;
   TensionFloor floor;  ///< the target end's tension

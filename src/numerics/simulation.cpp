@@ -298,15 +298,7 @@ bool Run::break_overloaded(double t, const double* y, DiscreteState& ds, const P
     const double T = p.kelvin_force(y, s);
     if (!(T >= Tf)) continue;
     // The segment carried T at this instant: that is the peak it reached.
-    if (T > metrics_.m.peak_tension_N) {
-      metrics_.m.peak_tension_N = T;
-      metrics_.m.t_peak_tension_s = t;
-    }
-    if (s == 0) metrics_.m.peak_tension_drum_N = std::max(metrics_.m.peak_tension_drum_N, T);
-    if (s == p.layout().segments() - 1)
-      metrics_.m.peak_tension_target_N = std::max(metrics_.m.peak_tension_target_N, T);
-    if (!metrics_.m.first_slack_s)
-      metrics_.m.peak_tension_before_slack_N = std::max(metrics_.m.peak_tension_before_slack_N, T);
+    metrics_.observe_peaks(t, T, s == 0 ? T : 0.0, s == p.layout().segments() - 1 ? T : 0.0);
     ds.segment[static_cast<size_t>(s)] = SegmentMode::Broken;
     metrics_.m.rupture = true;
     if (!metrics_.m.rupture_time_s) metrics_.m.rupture_time_s = t;
@@ -321,7 +313,7 @@ void Run::start_stage(Stage& s, double t, const std::vector<double>& y, const st
                       bool yp_consistent) {
   // Sampled control: the held voltage's response is taken out of IDA's state.
   if (hold_wanted(*s.plant))
-    s.hold.start(*s.plant, t, y.data(), yp.data(), s.ds, std::numeric_limits<double>::quiet_NaN(), so_.hold_beads);
+    s.hold.start(*s.plant, t, y.data(), yp.data(), s.ds, so_.hold_beads);
   else
     s.hold.clear();
   holds_in_epoch_ = 0;
@@ -638,7 +630,7 @@ void Run::restart_after_switch(double t) {
   // of earlier versions bit for bit.
   const double *ry = y, *ryp = yp;
   if (hold_wanted()) {
-    st_.hold.start(plant, t, y, yp, ds, std::numeric_limits<double>::quiet_NaN(), so_.hold_beads);
+    st_.hold.start(plant, t, y, yp, ds, so_.hold_beads);
     if (model_.drum.stick_slip && st_.hold.active()) {
       st_.hold.take_fast_modes(yp);
       yr_.assign(y, y + plant.size());
@@ -665,7 +657,7 @@ void Run::new_hold(double t) {
     // had no usable linearisation (HoldResponse::start) is tried again here.
     holds_in_epoch_ = 0;
     const bool was_active = st_.hold.active();
-    st_.hold.start(*st_.plant, t, ys_.data(), yps_.data(), st_.ds, U_old, so_.hold_beads);
+    st_.hold.start(*st_.plant, t, ys_.data(), yps_.data(), st_.ds, so_.hold_beads, U_old);
     if (was_active || st_.hold.active()) st_.ida->restart(t, ys_.data(), yps_.data());
   }
   st_.hold.hold(t, st_.ds.held_voltage);

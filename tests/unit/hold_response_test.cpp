@@ -10,7 +10,6 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <complex>
-#include <limits>
 #include <vector>
 
 #include "support/test_cases.hpp"
@@ -199,7 +198,7 @@ TEST(HoldResponse, WithBeadsSolvesTheLinearisedBlockOfTheDrumAndTheFirstBeads) {
   s.ds.held_voltage = 2.0;
   s.plant->consistent_derivatives(0.0, s.y.data(), s.ds, s.yp.data());
   HoldResponse u;
-  u.start(*s.plant, 0.0, s.y.data(), s.yp.data(), s.ds, std::numeric_limits<double>::quiet_NaN(), 2);
+  u.start(*s.plant, 0.0, s.y.data(), s.yp.data(), s.ds, 2);
   ASSERT_EQ(u.size(), 15);
   std::vector<int> idx{L.drum_angle(), L.drum_rate(), L.current()};
   for (int k = 1; k <= 2; ++k) {

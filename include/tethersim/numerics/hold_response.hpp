@@ -39,14 +39,14 @@ struct DiscreteState;
 class HoldResponse {
  public:
   /// Linearises the drum and motor block of `p` at (t0, y, y') and starts an
-  /// epoch with u(t0) = 0 and U_0 = the held voltage. With the drum locked,
-  /// or a block whose eigenvectors are near-dependent, a smaller block
-  /// ({omega, I}, then {I}) is used.
+  /// epoch with u(t0) = 0 and U_0 = `U0` (NaN: the held voltage). With the
+  /// drum locked, or a block whose eigenvectors are near-dependent, a smaller
+  /// block ({omega, I}, then {I}) is used.
   /// `beads` > 0 (simulation.hold_beads): the block also holds the first
   /// `beads` beads of a lumped tether (their positions and velocities), so
   /// that u carries the chain's response next to the drum too.
-  void start(const Plant& p, double t0, const double* y, const double* yp, const DiscreteState& ds,
-             double U0 = std::numeric_limits<double>::quiet_NaN(), int beads = 0);
+  void start(const Plant& p, double t0, const double* y, const double* yp, const DiscreteState& ds, int beads = 0,
+             double U0 = std::numeric_limits<double>::quiet_NaN());
   /// Switches the response off (u = 0): continuous control, or no epoch.
   void clear() {
     n_ = 0;
