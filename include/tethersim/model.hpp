@@ -65,6 +65,12 @@ struct TetherParams {
   /// Initial bead velocities: false interpolates linearly between the end
   /// bodies (a uniformly stretching tether), true starts the beads at rest.
   bool beads_start_at_rest = false;
+  /// Elongation below which the solver does not resolve a segment's stretch
+  /// [m]: a segment's taut/slack band is at least k times it, so the
+  /// integration error cannot toggle its mode. Not a case key: a run sets it
+  /// to the absolute tolerance IDA applies to the beads' positions
+  /// (simulation.atol). 0: the band is 1e-9 of the fracture tension alone.
+  double mode_resolution = 0.0;
 
   double area() const { return 3.14159265358979323846 * radius * radius; }  ///< cross-section A = pi r^2 [m^2]
   double EA() const { return youngs_modulus * area(); }          ///< axial stiffness [N]

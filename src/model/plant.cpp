@@ -29,6 +29,16 @@ constexpr double kReelInLimitFraction = 1e-3;
 /// far below anything measured.
 constexpr double kModeHysteresis = 1e-9;
 
+/// Half-width of a segment's taut/slack band [N]: kModeHysteresis of the
+/// fracture tension, or the Kelvin force of the stretch the solver resolves
+/// (TetherParams::mode_resolution) where that is wider. A band below the
+/// integration error lets the error itself toggle the mode: at rtol/atol
+/// 1e-5/1e-6 a 3 m segment (k = 1.6e4 N/m) resolves 0.016 N, against the
+/// 2 uN of the fraction, and chattered every 10 us (docs/benchmarks.md).
+double segment_mode_band(const TetherParams& tether, const KelvinCoefficients& kc) {
+  return std::max(kModeHysteresis * tether.fracture_tension, kc.k * tether.mode_resolution);
+}
+
 }  // namespace
 
 Plant::Plant(const Model& model, int active_segments, double segment_length)
@@ -540,11 +550,11 @@ std::pair<double, double> Plant::segment_switch_function(const double* y, const 
                                                         int s) const {
   const SegmentMode mode = ds.segment[static_cast<size_t>(s)];
   if (mode == SegmentMode::Broken) return {1.0, 0.0};
-  const double epsT = kModeHysteresis * model_.tether.fracture_tension;
   const double l = rest_length(y, s), ldot = rest_length_rate(y, s);
   const double lddot = s == 0 ? -model_.drum.radius * yp[layout_.drum_rate()] : 0.0;
   const SegmentKinematics k = kinematics(y, s);
   const KelvinCoefficients kc = kelvin_coefficients(EA_, sigma_, l);
+  const double epsT = segment_mode_band(model_.tether, kc);
   if (!(k.length > kMinLengthFraction * l)) {
     // Two beads of a slack stretch on top of each other (a pile paid out
     // faster than it is pulled away): delta'' has no value. Such a segment is
@@ -576,7 +586,6 @@ int Plant::release_beads_for(const double* y) const {
 void Plant::segment_roots(const double* y, const DiscreteState& ds, double* g) const {
   const int N = layout_.segments();
   const double Tf = model_.tether.fracture_tension;
-  const double epsT = kModeHysteresis * Tf;
   for (int s = 0; s < N; ++s) {
     const SegmentMode mode = ds.segment[static_cast<size_t>(s)];
     if (mode == SegmentMode::Broken) {
@@ -587,6 +596,7 @@ void Plant::segment_roots(const double* y, const DiscreteState& ds, double* g) c
     const SegmentKinematics k = kinematics(y, s);
     const KelvinCoefficients kc = kelvin_coefficients(EA_, sigma_, l);
     const double h = tethersim::kelvin_force(k, kc);
+    const double epsT = segment_mode_band(model_.tether, kc);
     if (mode == SegmentMode::Taut) {
       // Taut until the Kelvin force reaches zero: with it positive, delta = 0
       // can only be crossed upward (h = c delta_dot there), so h alone decides.

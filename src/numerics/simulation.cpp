@@ -90,10 +90,12 @@ constexpr int kHoldsPerEpoch = 100;
 constexpr size_t kMaxEvents = 100000;
 
 /// The case's model as a run integrates it: a stick-slip drum comes to rest
-/// within the rate IDA resolves (DrumParams::rest_rate).
+/// within the rate IDA resolves (DrumParams::rest_rate), and a segment's mode
+/// switches outside the stretch it resolves (TetherParams::mode_resolution).
 Model run_model(const Case& c) {
   Model m = c.model;
   m.drum.rest_rate = std::isnan(c.solver.atol_drum) ? c.solver.atol : c.solver.atol_drum;
+  m.tether.mode_resolution = c.solver.atol;
   return m;
 }
 

@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 
 #include "support/test_cases.hpp"
+#include "tethersim/campaign/campaign.hpp"
 #include "tethersim/io/case_reader.hpp"
 #include "tethersim/io/case_schema.hpp"
 #include "tethersim/model/plant.hpp"
@@ -268,6 +270,35 @@ TEST(LumpedTether, FiftySegmentsInTheClosedLoopShowTheTensionWave) {
   // far end overshoots by far more than that (measured +67 %; asserted +30 %).
   EXPECT_NEAR(drum_peak, a.metrics.peak_tension_N, 0.02 * a.metrics.peak_tension_N);
   EXPECT_GT(b.metrics.peak_tension_N, 1.3 * a.metrics.peak_tension_N);
+}
+
+TEST(LumpedTether, TheIntegrationErrorDoesNotToggleASegmentsMode) {
+  // bench/mc_realistic_guarded.toml's lumped sample 223: N = 50 (3 m
+  // segments of k = 1.6e4 N/m), 3-D, stick-slip, rtol 1e-5 / atol 1e-6. From
+  // 26.3 s segment 1 lies near zero tension. With a taut/slack band of
+  // 1e-9 Tf (2 uN) against the 0.016 N that atol resolves there, the
+  // integration error toggled it every ~10 us and the run failed past
+  // 100 000 events at 26.97 s. The band is now at least k atol, and the
+  // sample makes 32 mode switches over its 30 s.
+  const Campaign camp = read_campaign(testing::source_path("bench/mc_realistic_guarded.toml"));
+  const auto arm = std::find_if(camp.arms.begin(), camp.arms.end(),
+                                [](const Arm& a) { return a.model == TetherModel::Lumped; });
+  ASSERT_NE(arm, camp.arms.end());
+  Case c = sample_case(camp, 223, *arm, false);
+  ASSERT_EQ(c.model.tether.segments, 50);
+  c.solver.t_end = 27.0;
+  RunOptions opt;
+  opt.store_series = false;
+  RunResult r;
+  ASSERT_NO_THROW(r = simulate(c, opt));
+  EXPECT_EQ(r.end_reason, EndReason::TEnd);
+  long switches = 0;
+  for (const Event& e : r.events) switches += e.kind == EventKind::Slack || e.kind == EventKind::Taut;
+  // Slack waves of the end game: tens of switches (measured 32 to 30 s),
+  // against the chatter's thousands a millisecond.
+  constexpr long kMaxModeSwitches = 500;
+  EXPECT_GT(switches, 0);  // the run crosses the end game's slack
+  EXPECT_LE(switches, kMaxModeSwitches);
 }
 
 }  // namespace
