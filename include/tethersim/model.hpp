@@ -66,7 +66,7 @@ struct TetherParams {
   /// bodies (a uniformly stretching tether), true starts the beads at rest.
   bool beads_start_at_rest = false;
   /// Elongation below which the solver does not resolve a segment's stretch
-  /// [m]: a segment's taut/slack band is at least k times it, so the
+  /// [m]: a slack segment re-tensions only past k times it, so the
   /// integration error cannot toggle its mode. Not a case key: a run sets it
   /// to the absolute tolerance IDA applies to the beads' positions
   /// (simulation.atol). 0: the band is 1e-9 of the fracture tension alone.

@@ -29,14 +29,19 @@ constexpr double kReelInLimitFraction = 1e-3;
 /// far below anything measured.
 constexpr double kModeHysteresis = 1e-9;
 
-/// Half-width of a segment's taut/slack band [N]: kModeHysteresis of the
-/// fracture tension, or the Kelvin force of the stretch the solver resolves
-/// (TetherParams::mode_resolution) where that is wider. A band below the
-/// integration error lets the error itself toggle the mode: at rtol/atol
-/// 1e-5/1e-6 a 3 m segment (k = 1.6e4 N/m) resolves 0.016 N, against the
-/// 2 uN of the fraction, and chattered every 10 us (docs/benchmarks.md).
-double segment_mode_band(const TetherParams& tether, const KelvinCoefficients& kc) {
-  return std::max(kModeHysteresis * tether.fracture_tension, kc.k * tether.mode_resolution);
+/// A segment's switching threshold in its mode [N]. Taut, it goes slack at a
+/// Kelvin force of -kModeHysteresis Tf: a slack, however brief, is found where
+/// the force crosses zero. Slack, it re-tensions once k delta and the Kelvin
+/// force exceed the larger of that and the force of the stretch the solver
+/// resolves (TetherParams::mode_resolution). A band below the integration
+/// error lets the error itself re-tension a segment lying near zero force,
+/// which then goes slack again: at rtol/atol 1e-5/1e-6 a 3 m segment
+/// (k = 1.6e4 N/m) resolves 0.016 N against the 2 uN of the fraction, and
+/// toggled every 10 us (docs/benchmarks.md). The same band on the taut side
+/// would hide slacks shallower than it (tens of us long, real at rtol 1e-10).
+double segment_mode_band(const TetherParams& tether, const KelvinCoefficients& kc, SegmentMode mode) {
+  const double floor = kModeHysteresis * tether.fracture_tension;
+  return mode == SegmentMode::Taut ? floor : std::max(floor, kc.k * tether.mode_resolution);
 }
 
 }  // namespace
@@ -554,7 +559,7 @@ std::pair<double, double> Plant::segment_switch_function(const double* y, const 
   const double lddot = s == 0 ? -model_.drum.radius * yp[layout_.drum_rate()] : 0.0;
   const SegmentKinematics k = kinematics(y, s);
   const KelvinCoefficients kc = kelvin_coefficients(EA_, sigma_, l);
-  const double epsT = segment_mode_band(model_.tether, kc);
+  const double epsT = segment_mode_band(model_.tether, kc, mode);
   if (!(k.length > kMinLengthFraction * l)) {
     // Two beads of a slack stretch on top of each other (a pile paid out
     // faster than it is pulled away): delta'' has no value. Such a segment is
@@ -596,7 +601,7 @@ void Plant::segment_roots(const double* y, const DiscreteState& ds, double* g) c
     const SegmentKinematics k = kinematics(y, s);
     const KelvinCoefficients kc = kelvin_coefficients(EA_, sigma_, l);
     const double h = tethersim::kelvin_force(k, kc);
-    const double epsT = segment_mode_band(model_.tether, kc);
+    const double epsT = segment_mode_band(model_.tether, kc, mode);
     if (mode == SegmentMode::Taut) {
       // Taut until the Kelvin force reaches zero: with it positive, delta = 0
       // can only be crossed upward (h = c delta_dot there), so h alone decides.

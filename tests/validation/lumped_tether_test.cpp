@@ -272,33 +272,57 @@ TEST(LumpedTether, FiftySegmentsInTheClosedLoopShowTheTensionWave) {
   EXPECT_GT(b.metrics.peak_tension_N, 1.3 * a.metrics.peak_tension_N);
 }
 
-TEST(LumpedTether, TheIntegrationErrorDoesNotToggleASegmentsMode) {
-  // bench/mc_realistic_guarded.toml's lumped sample 223: N = 50 (3 m
-  // segments of k = 1.6e4 N/m), 3-D, stick-slip, rtol 1e-5 / atol 1e-6. From
-  // 26.3 s segment 1 lies near zero tension. With a taut/slack band of
-  // 1e-9 Tf (2 uN) against the 0.016 N that atol resolves there, the
-  // integration error toggled it every ~10 us and the run failed past
-  // 100 000 events at 26.97 s. The band is now at least k atol, and the
-  // sample makes 32 mode switches over its 30 s.
+/// bench/mc_realistic_guarded.toml's lumped arm: N = 50 (3 m segments of
+/// k = 1.6e4 N/m), 3-D, stick-slip, rtol 1e-5 / atol 1e-6.
+Case guarded_lumped_sample(long long i, double t_end) {
   const Campaign camp = read_campaign(testing::source_path("bench/mc_realistic_guarded.toml"));
   const auto arm = std::find_if(camp.arms.begin(), camp.arms.end(),
                                 [](const Arm& a) { return a.model == TetherModel::Lumped; });
-  ASSERT_NE(arm, camp.arms.end());
-  Case c = sample_case(camp, 223, *arm, false);
-  ASSERT_EQ(c.model.tether.segments, 50);
-  c.solver.t_end = 27.0;
+  EXPECT_NE(arm, camp.arms.end());
+  Case c = sample_case(camp, i, *arm, false);
+  EXPECT_EQ(c.model.tether.segments, 50);
+  c.solver.t_end = t_end;
+  return c;
+}
+
+TEST(LumpedTether, TheIntegrationErrorDoesNotToggleASegmentsMode) {
+  // Sample 223: from 26.3 s segment 1 lies near zero tension. With a
+  // re-tension threshold of 1e-9 Tf (2 uN) against the 0.016 N that atol
+  // resolves there, the integration error re-tensioned it every ~10 us and
+  // the run failed past 100 000 events at 26.97 s. A slack segment now
+  // re-tensions past k atol: 66 mode switches by 27 s.
   RunOptions opt;
   opt.store_series = false;
   RunResult r;
-  ASSERT_NO_THROW(r = simulate(c, opt));
+  ASSERT_NO_THROW(r = simulate(guarded_lumped_sample(223, 27.0), opt));
   EXPECT_EQ(r.end_reason, EndReason::TEnd);
   long switches = 0;
   for (const Event& e : r.events) switches += e.kind == EventKind::Slack || e.kind == EventKind::Taut;
-  // Slack waves of the end game: tens of switches (measured 32 to 30 s),
-  // against the chatter's thousands a millisecond.
+  // Slack waves of the end game: tens of switches, against the chatter's
+  // thousands a millisecond.
   constexpr long kMaxModeSwitches = 500;
   EXPECT_GT(switches, 0);  // the run crosses the end game's slack
   EXPECT_LE(switches, kMaxModeSwitches);
+}
+
+TEST(LumpedTether, ABriefSlackIsFoundAtALooseTolerance) {
+  // Sample 24 goes slack for 91 us at 26.07 s (rtol 1e-8 and 1e-10 agree).
+  // Its Kelvin force dips below zero by less than the 0.016 N that atol
+  // resolves: a taut segment must still go slack where the force crosses
+  // zero (a band of k atol on that side too hid this slack at rtol 1e-5 and
+  // called the lost capture captured).
+  RunOptions opt;
+  opt.store_series = false;
+  const Case loose = guarded_lumped_sample(24, 26.2);
+  Case tight = loose;
+  tight.solver.rtol = 1e-8;
+  tight.solver.atol = 1e-9;
+  const RunResult a = simulate(loose, opt), b = simulate(tight, opt);
+  ASSERT_TRUE(b.metrics.first_slack_s.has_value());
+  ASSERT_TRUE(a.metrics.first_slack_s.has_value());
+  // A tenth of the slack's 91 us: the same slack, not a later one (measured 1.6e-7 s).
+  constexpr double kSlackTimeTol = 1e-5;  // [s]
+  EXPECT_NEAR(*a.metrics.first_slack_s, *b.metrics.first_slack_s, kSlackTimeTol);
 }
 
 }  // namespace
