@@ -13,8 +13,10 @@ trap 'rm -rf "$work"' EXIT
 cd "$work"
 fail() { echo "mpi_test $case_name: $*" >&2; exit 1; }
 mpi() { local np="$1"; shift; timeout 300 mpirun -np "$np" "$bin" "$@"; }
-# Finished samples in a checkpoint (0 while there is none yet).
-done_in() { "$bin" check "$1" --json 2>/dev/null | /usr/bin/python3 -c "
+# Finished samples in a checkpoint (0 while there is none yet, or while
+# check cannot read it: under pipefail its exit status would end the script
+# without a message).
+done_in() { { "$bin" check "$1" --json 2>/dev/null || true; } | /usr/bin/python3 -c "
 import json, sys
 try:
     print(int(json.load(sys.stdin)['samples_done']))
@@ -83,9 +85,13 @@ resume_with_other_rank_counts)
   start_and_wait 3 r.h5 $((first + 2)) --resume
   kill -INT "$job"
   wait "$job" || true
-  second=$(done_in r.h5.partial)
-  (( second > first )) || fail "the 3-rank resume added nothing ($first then $second)"
-  "$bin" sweep long.toml -o r.h5 --threads 2 --resume --quiet
+  if [[ ! -e r.h5.partial && -e r.h5 ]]; then
+    second=80  # the resume finished its last samples before the interrupt reached it
+  else
+    second=$(done_in r.h5.partial)
+  fi
+  (( second > first )) || fail "the 3-rank resume added nothing ($first then $second): $(ls -l; cat r.h5.stderr)"
+  [[ ! -e r.h5.partial ]] || "$bin" sweep long.toml -o r.h5 --threads 2 --resume --quiet
   [[ ! -e r.h5.partial ]] || fail "checkpoint left after the campaign completed"
   "$same" one.h5 r.h5 --label "2 ranks, then 3, then 1 process against 1 process"
   # A one-process checkpoint finished by 2 ranks.
