@@ -24,9 +24,9 @@ constexpr double kChordRoundingUlps = 8.0;
 constexpr double kReelInLimitFraction = 1e-3;
 /// Hysteresis of the mode switches, as a fraction of the fracture tension
 /// (tension switches) or of the voltage limit: a taut segment goes slack at a
-/// Kelvin force of -eps and a slack one re-tensions at +eps; a saturated
-/// voltage command leaves the limit at U_max - eps. 1e-9 of 2041 N is 2 uN:
-/// far below anything measured.
+/// Kelvin force of -eps and a slack one re-tensions at +eps at least (see
+/// segment_mode_band); a saturated voltage command leaves the limit at U_max -
+/// eps. 1e-9 of 2041 N is 2 uN: far below anything measured.
 constexpr double kModeHysteresis = 1e-9;
 
 /// A segment's switching threshold in its mode [N]. Taut, it goes slack at a
