@@ -69,7 +69,8 @@ struct TetherParams {
   /// [m]: a slack segment re-tensions only past k times it, so the
   /// integration error cannot toggle its mode. Not a case key: a run sets it
   /// to the absolute tolerance IDA applies to the beads' positions
-  /// (simulation.atol). 0: the band is 1e-9 of the fracture tension alone.
+  /// (simulation.atol). 0: a slack segment re-tensions past 1e-9 of the
+  /// fracture tension alone, the threshold at which a taut one goes slack.
   double mode_resolution = 0.0;
 
   double area() const { return 3.14159265358979323846 * radius * radius; }  ///< cross-section A = pi r^2 [m^2]

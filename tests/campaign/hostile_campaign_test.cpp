@@ -548,14 +548,18 @@ TEST(HostileCampaign, TheLossLeavesFailedRunsOutAndCheckpointsAreNeverDiscardedS
   EXPECT_EQ(runs_ended(counts), 10);
   EXPECT_DOUBLE_EQ(loss_of(counts, default_loss_criterion()).p, 0.4);  // 4 of 10 that ran, where 4 of 17 would be 0.235
 
-  const std::string file = campaign_file("lock.toml", 200);
+  // A million samples (a sample of 2 s takes milliseconds): the sweep is
+  // still running when the second sweeps are tried, however fast or loaded
+  // the host (200 samples finished first once under ctest -j2).
+  const std::string file = campaign_file("lock.toml", 1000000);
   set_t_end(file, "2");
   const fs::path out = work_dir() / "lock.h5";
   fs::remove(out);
   fs::remove(out.string() + ".partial");
   const pid_t pid = spawn_sweep(file, out, "1");
   ASSERT_GE(pid, 0);
-  for (int k = 0; k < 200 && !fs::exists(out.string() + ".partial"); ++k) ::usleep(20000);
+  for (int k = 0; k < 1500 && !fs::exists(out.string() + ".partial"); ++k) ::usleep(20000);
+  ASSERT_TRUE(fs::exists(out.string() + ".partial")) << "the background sweep wrote no checkpoint in 30 s";
   ::usleep(300000);
   // A second sweep on the same output: without --resume it would discard the checkpoint; with it, it is locked.
   CliResult r = cli("sweep " + file + " -o " + out.string() + " --quiet");
@@ -574,7 +578,8 @@ TEST(HostileCampaign, TheLossLeavesFailedRunsOutAndCheckpointsAreNeverDiscardedS
   // how to go on, and never suggests removing it.
   r = cli("sweep " + file + " -o " + out.string() + " --quiet --resume --samples 150");
   EXPECT_EQ(r.code, 2) << r.err;
-  EXPECT_NE(r.err.find("samples = 200, where this sweep has 150: resume it with --samples 200"), std::string::npos)
+  EXPECT_NE(r.err.find("samples = 1000000, where this sweep has 150: resume it with --samples 1000000"),
+            std::string::npos)
       << r.err;
   EXPECT_EQ(r.err.find("remove"), std::string::npos) << r.err;
   // --force starts anew over it (a short campaign of the same output).
