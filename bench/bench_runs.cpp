@@ -41,6 +41,7 @@ void run_case(benchmark::State& state, const Case& c) {
   }
   report(state, r);
   state.counters["events"] = static_cast<double>(r.events.size());
+  state.counters["reinits"] = static_cast<double>(r.counters.reinits);
 }
 
 // Fig. 3 to the collision (77.5 s).
@@ -60,7 +61,9 @@ void BM_LumpedRelease(benchmark::State& state) {
 // Args: N, t_end [ms]. 3 s is the case (every segment goes slack near
 // 0.87 s, one event each); 0.8 s stops before, with the tether taut throughout.
 // N = 2000 and 20000 (7.5 mm segments, the largest allowed): the cost of the
-// finest tether against one ten times coarser over the same 3 s.
+// finest tether against one ten times coarser over the same 3 s, and over
+// 60 s, where the finest one's slack stretch re-tensions (from 52.36 s) and
+// the coarser one's does not before 78.1 s.
 BENCHMARK(BM_LumpedRelease)
     ->Args({10, 3000})
     ->Args({100, 3000})
@@ -68,9 +71,20 @@ BENCHMARK(BM_LumpedRelease)
     ->Args({1600, 3000})
     ->Args({2000, 3000})
     ->Args({20000, 3000})
+    ->Args({2000, 60000})
+    ->Args({20000, 60000})
     ->Args({100, 800})
     ->Args({400, 800})
     ->Unit(benchmark::kMillisecond);
+
+// A slack tether snapping taut segment by segment (cases/bench_snap_taut.toml,
+// 3 s), N segments: each re-tension is an event and an IDA restart, so the
+// restarts grow with N (the reinits counter).
+void BM_SnapTaut(benchmark::State& state) {
+  run_case(state, read_case(testing::source_path("cases/bench_snap_taut.toml"),
+                            {"tether.segments=" + std::to_string(state.range(0))}));
+}
+BENCHMARK(BM_SnapTaut)->Arg(10)->Arg(100)->Arg(400)->Unit(benchmark::kMillisecond);
 
 // Fig. 4 (40 s, continuous control), N segments.
 void BM_PaperClosedLoop(benchmark::State& state) {
