@@ -55,8 +55,13 @@ BENCHMARK(BM_PaperOpenLoop)->Unit(benchmark::kMillisecond);
 void BM_LumpedRelease(benchmark::State& state) {
   const int N = static_cast<int>(state.range(0));
   const double t_end = static_cast<double>(state.range(1)) / 1000.0;
+  // Over 60 s the case's 0.01 s records of 20000 segments would exceed the
+  // series' size limit, which the case reader checks whether or not a run
+  // stores them; records do not change the integration.
+  const std::string output_dt = t_end > 10.0 ? "simulation.output_dt=0.5" : "simulation.output_dt=0.01";
   run_case(state, read_case(testing::source_path("cases/bench_lumped_release.toml"),
-                            {"tether.segments=" + std::to_string(N), "simulation.t_end=" + std::to_string(t_end)}));
+                            {"tether.segments=" + std::to_string(N), "simulation.t_end=" + std::to_string(t_end),
+                             output_dt}));
 }
 // Args: N, t_end [ms]. 3 s is the case (every segment goes slack near
 // 0.87 s, one event each); 0.8 s stops before, with the tether taut throughout.
