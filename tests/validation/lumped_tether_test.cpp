@@ -331,6 +331,32 @@ TEST(LumpedTether, ABriefSlackIsFoundAtALooseTolerance) {
 namespace tethersim {
 namespace {
 
+/// A slack segment re-tensions at zero stretch: its force jumps to its
+/// damping times the stretch rate. Each segment keeps sigma = c/k, so its
+/// damping is N c, and a snap's peak grows with N (README, "Limitations").
+/// cases/bench_snap_taut.toml: the beads at rest on a chord 1/150 short of
+/// the rest length, the target leaving at 1 m/s, so the target's segment
+/// re-tensions at delta_dot = 1 m/s exactly (free beads, no force before).
+/// The threshold past which it re-tensions, k x atol, is 3e-6 of N c x 1 m/s
+/// at N = 200 (measured: the peaks exceed N c x 1 m/s by exactly that, 2.7e-6);
+/// 1e-4 leaves room for the step that first sees the force.
+constexpr double kSnapForceRelTol = 1e-4;
+
+TEST(LumpedTether, ASegmentSnapsTautAtItsDampingTimesTheStretchRate) {
+  RunOptions opt;
+  opt.store_series = false;
+  for (const int N : {200, 400}) {
+    // The target's segment re-tensions at (0.75 m / N) x (1/150) / (1 m/s) = 5 ms at N = 200.
+    const Case c = read_case(testing::source_path("cases/bench_snap_taut.toml"),
+                             {"tether.segments=" + std::to_string(N), "simulation.t_end=0.01"});
+    const RunResult r = simulate(c, opt);
+    const double stretch_rate = 1.0;  // [m/s] the target's speed, the bead at rest
+    const double snap = N * c.model.tether.damping * stretch_rate;
+    EXPECT_NEAR(r.metrics.peak_tension_target_N, snap, kSnapForceRelTol * snap) << "N = " << N;
+    EXPECT_FALSE(r.metrics.rupture) << "N = " << N;
+  }
+}
+
 TEST(LumpedTether, LargestAllowedSizeStartsAndRuns) {
   // tether.segments at its limit (kMaxSegments): 7.5 mm segments of 6.5e6 N/m
   // on 8.5 mg beads. IDACalcIC starts from the plant's exact y'.
