@@ -55,13 +55,13 @@ BENCHMARK(BM_PaperOpenLoop)->Unit(benchmark::kMillisecond);
 void BM_LumpedRelease(benchmark::State& state) {
   const int N = static_cast<int>(state.range(0));
   const double t_end = static_cast<double>(state.range(1)) / 1000.0;
+  std::vector<std::string> set = {"tether.segments=" + std::to_string(N),
+                                   "simulation.t_end=" + std::to_string(t_end)};
   // Over 60 s the case's 0.01 s records of 20000 segments would exceed the
   // series' size limit, which the case reader checks whether or not a run
   // stores them; records do not change the integration.
-  const std::string output_dt = t_end > 10.0 ? "simulation.output_dt=0.5" : "simulation.output_dt=0.01";
-  run_case(state, read_case(testing::source_path("cases/bench_lumped_release.toml"),
-                            {"tether.segments=" + std::to_string(N), "simulation.t_end=" + std::to_string(t_end),
-                             output_dt}));
+  if (t_end > 10.0) set.push_back("simulation.output_dt=0.5");
+  run_case(state, read_case(testing::source_path("cases/bench_lumped_release.toml"), set));
 }
 // Args: N, t_end [ms]. 3 s is the case (every segment goes slack near
 // 0.87 s, one event each); 0.8 s stops before, with the tether taut throughout.

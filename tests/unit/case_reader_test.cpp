@@ -167,7 +167,8 @@ TEST(CaseReader, MissingFile) {
 TEST(CaseReader, EveryShippedCaseIsValid) {
   for (const char* name : {"cases/paper_open_loop.toml", "cases/paper_closed_loop.toml", "cases/paper_closed_loop_12V.toml",
                            "cases/ground_experiment_open_loop.toml", "cases/ground_experiment_closed_loop.toml",
-                           "cases/paper_payout_brake.toml", "cases/bench_snap_taut.toml"}) EXPECT_NO_THROW(read_case(testing::source_path(name)));
+                           "cases/paper_payout_brake.toml", "cases/bench_snap_taut.toml"})
+    EXPECT_NO_THROW(read_case(testing::source_path(name)));
 }
 
 TEST(CaseSchema, MarkdownListsEveryKey) {

@@ -337,20 +337,22 @@ namespace {
 /// cases/bench_snap_taut.toml: the beads at rest on a chord 1/150 short of
 /// the rest length, the target leaving at 1 m/s, so the target's segment
 /// re-tensions at delta_dot = 1 m/s exactly (free beads, no force before).
-/// The threshold past which it re-tensions, k x atol, is 3e-6 of N c x 1 m/s
-/// at N = 200 (measured: the peaks exceed N c x 1 m/s by exactly that, 2.7e-6);
-/// 1e-4 leaves room for the step that first sees the force.
+/// The threshold past which it re-tensions, k x atol, is 2.7e-6 of N c x 1 m/s
+/// at every N (both scale with N; measured: the peaks exceed N c x 1 m/s by
+/// exactly that); 1e-4 leaves room for the step that first sees the force.
 constexpr double kSnapForceRelTol = 1e-4;
 
 TEST(LumpedTether, ASegmentSnapsTautAtItsDampingTimesTheStretchRate) {
   RunOptions opt;
   opt.store_series = false;
   for (const int N : {200, 400}) {
-    // The target's segment re-tensions at (0.75 m / N) x (1/150) / (1 m/s) = 5 ms at N = 200.
+    // The target's segment, (150 m / N) x (1/150) short, re-tensions at
+    // (1 m / N) / (1 m/s): 5 ms at N = 200.
     const Case c = read_case(testing::source_path("cases/bench_snap_taut.toml"),
                              {"tether.segments=" + std::to_string(N), "simulation.t_end=0.01"});
     const RunResult r = simulate(c, opt);
-    const double stretch_rate = 1.0;  // [m/s] the target's speed, the bead at rest
+    // The target's speed away from the fixed platform, its bead at rest [m/s].
+    const double stretch_rate = -c.model.target.velocity.x();
     const double snap = N * c.model.tether.damping * stretch_rate;
     EXPECT_NEAR(r.metrics.peak_tension_target_N, snap, kSnapForceRelTol * snap) << "N = " << N;
     EXPECT_FALSE(r.metrics.rupture) << "N = " << N;
